@@ -1,0 +1,1 @@
+//! hair-levelset (in progress)

@@ -1,0 +1,1 @@
+//! hair-shade (in progress)
