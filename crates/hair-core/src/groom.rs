@@ -175,7 +175,7 @@ impl Groom {
             if let Some((vertex, length)) = s
                 .segment_lengths()
                 .enumerate()
-                .find(|&(_, l)| !(l >= min_segment))
+                .find(|&(_, l)| l.is_nan() || l < min_segment)
             {
                 return Err(GroomError::ShortSegment {
                     strand: s.index,
