@@ -1,1 +1,3 @@
+//! The `hair` command-line tool (work in progress).
+
 fn main() {}

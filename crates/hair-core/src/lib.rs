@@ -7,7 +7,7 @@
 //!   cheap [`StrandRef`] views and [`Groom::validate`], which rejects
 //!   non-finite coordinates, strands of fewer than two vertices and segments
 //!   shorter than a tolerance, naming the strand and vertex.
-//! - [`Aabb`]: bounding boxes.
+//! - [`Aabb`]: bounding boxes; [`TriangleMesh`]: heads and colliders.
 //!
 //! Positions are `f32` (`Vec3 = nalgebra::Vector3<f32>`), in the groom's own
 //! length unit (metres for the procedural grooms and the real data).
@@ -22,10 +22,12 @@
 mod bounds;
 mod error;
 mod groom;
+mod mesh;
 
 pub use bounds::Aabb;
 pub use error::GroomError;
 pub use groom::{Groom, SegmentStats, StrandRef};
+pub use mesh::TriangleMesh;
 
 /// A 3-vector of `f32`, the position and direction type of the workspace.
 pub type Vec3 = nalgebra::Vector3<f32>;
