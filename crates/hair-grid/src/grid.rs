@@ -1,0 +1,170 @@
+//! The grid trait: a scalar field on grid vertices stored in 8^3 blocks.
+
+use crate::{GridError, GridGeometry, Vertex};
+
+/// Vertices per block edge.
+pub const BLOCK_DIM: i32 = 8;
+/// Vertices per block (`8^3`).
+pub const BLOCK_LEN: usize = 512;
+/// One block of values, `x` fastest, then `y`, then `z`
+/// (local index `lx + 8 * (ly + 8 * lz)`).
+pub type Block = [f32; BLOCK_LEN];
+/// Integer coordinates of a block: block `b` holds vertices `8*b .. 8*b + 7`.
+pub type BlockCoord = [i32; 3];
+
+/// The block holding vertex `v`.
+#[inline]
+pub fn block_of(v: Vertex) -> BlockCoord {
+    v.map(|c| c >> 3)
+}
+
+/// The index of vertex `v` inside its block.
+#[inline]
+pub fn local_index(v: Vertex) -> usize {
+    ((v[0] & 7) | ((v[1] & 7) << 3) | ((v[2] & 7) << 6)) as usize
+}
+
+/// The lowest vertex of block `b`.
+#[inline]
+pub fn block_origin(b: BlockCoord) -> Vertex {
+    b.map(|c| c * BLOCK_DIM)
+}
+
+/// The vertex at local index `i` of block `b`.
+#[inline]
+pub fn block_vertex(b: BlockCoord, i: usize) -> Vertex {
+    let i = i as i32;
+    [
+        b[0] * BLOCK_DIM + (i & 7),
+        b[1] * BLOCK_DIM + ((i >> 3) & 7),
+        b[2] * BLOCK_DIM + (i >> 6),
+    ]
+}
+
+/// Sort key giving the canonical block order (z, then y, then x), the order
+/// of [`Grid::active_blocks`].
+#[inline]
+pub fn block_order(b: &BlockCoord) -> (i32, i32, i32) {
+    (b[2], b[1], b[0])
+}
+
+/// A scalar field on the vertices of a [`GridGeometry`], stored in 8^3 blocks.
+///
+/// Blocks are *active* once written; inactive vertices read as
+/// [`Grid::background`]. Every algorithm of the crate (splatting, sampling,
+/// smoothing, density targets, export) is written once against this trait;
+/// [`crate::DenseGrid`] and [`crate::SparseGrid`] differ only in how a block
+/// is found (array arithmetic versus one hash lookup) and what memory they
+/// hold, so they give bit-identical results.
+pub trait Grid: Send + Sync {
+    /// Placement of the grid in world space.
+    fn geometry(&self) -> &GridGeometry;
+
+    /// Value of every inactive vertex (0 for densities).
+    fn background(&self) -> f32;
+
+    /// The values of block `b`, if it is active.
+    fn block(&self, b: BlockCoord) -> Option<&Block>;
+
+    /// The values of block `b`, activating it (filled with the background)
+    /// if needed. A dense grid refuses blocks outside its box.
+    fn block_mut(&mut self, b: BlockCoord) -> Result<&mut Block, GridError>;
+
+    /// Mutable access to several distinct blocks at once (activating them),
+    /// in the order of `keys`, so they can be filled in parallel. Repeated
+    /// keys are an error.
+    fn blocks_mut(&mut self, keys: &[BlockCoord]) -> Result<Vec<&mut Block>, GridError>;
+
+    /// The active blocks in canonical order ([`block_order`]).
+    fn active_blocks(&self) -> Vec<BlockCoord>;
+
+    /// Number of active blocks.
+    fn active_block_count(&self) -> usize;
+
+    /// Bytes of heap and inline memory held by the grid.
+    fn memory_bytes(&self) -> usize;
+
+    /// Deactivates every block (all vertices read as the background again).
+    fn clear(&mut self);
+
+    /// An empty grid of the same backend, geometry, background and (for a
+    /// dense grid) box.
+    fn empty_like(&self) -> Self
+    where
+        Self: Sized;
+
+    /// Value at vertex `v` (the background when its block is inactive).
+    #[inline]
+    fn get(&self, v: Vertex) -> f32 {
+        self.block(block_of(v))
+            .map_or(self.background(), |b| b[local_index(v)])
+    }
+
+    /// Sets vertex `v`, activating its block.
+    #[inline]
+    fn set(&mut self, v: Vertex, value: f32) -> Result<(), GridError> {
+        self.block_mut(block_of(v))?[local_index(v)] = value;
+        Ok(())
+    }
+
+    /// Adds to vertex `v`, activating its block.
+    #[inline]
+    fn add(&mut self, v: Vertex, value: f32) -> Result<(), GridError> {
+        self.block_mut(block_of(v))?[local_index(v)] += value;
+        Ok(())
+    }
+
+    /// The values at the 8 corners of the cell with lower corner `lower`, in
+    /// the corner order of [`crate::CellPoint::weights`]. One block lookup
+    /// when the cell lies inside one block (343 of 512 cells).
+    #[inline]
+    fn cell_values(&self, lower: Vertex) -> [f32; 8] {
+        if lower.iter().all(|&c| c & 7 != 7) {
+            let bg = self.background();
+            return match self.block(block_of(lower)) {
+                None => [bg; 8],
+                Some(b) => {
+                    let i = local_index(lower);
+                    [
+                        b[i],
+                        b[i + 1],
+                        b[i + 8],
+                        b[i + 9],
+                        b[i + 64],
+                        b[i + 65],
+                        b[i + 72],
+                        b[i + 73],
+                    ]
+                }
+            };
+        }
+        std::array::from_fn(|c| {
+            let d = [c as i32 & 1, (c as i32 >> 1) & 1, c as i32 >> 2];
+            self.get([lower[0] + d[0], lower[1] + d[1], lower[2] + d[2]])
+        })
+    }
+
+    /// Sum of all values in active blocks, accumulated in `f64` in block order.
+    fn total(&self) -> f64 {
+        self.active_blocks()
+            .iter()
+            .filter_map(|&b| self.block(b))
+            .map(|blk| blk.iter().map(|&x| f64::from(x)).sum::<f64>())
+            .sum()
+    }
+}
+
+/// Hands out disjoint `&mut` references to `slots[indices[i]]`, in order.
+/// Shared by both backends' [`Grid::blocks_mut`].
+pub(crate) fn disjoint_mut<'a>(
+    slots: &'a mut [Block],
+    indices: &[usize],
+    keys: &[BlockCoord],
+) -> Result<Vec<&'a mut Block>, GridError> {
+    let mut all: Vec<Option<&'a mut Block>> = slots.iter_mut().map(Some).collect();
+    indices
+        .iter()
+        .zip(keys)
+        .map(|(&i, &k)| all[i].take().ok_or(GridError::DuplicateBlock(k)))
+        .collect()
+}

@@ -1,0 +1,116 @@
+//! The hashed sparse-block backend: 8^3 blocks in an arena, found through one
+//! hash table at the top level.
+
+use crate::grid::{BLOCK_LEN, disjoint_mut};
+use crate::hash::{BlockKey, BlockMap};
+use crate::{Block, BlockCoord, Grid, GridError, GridGeometry, block_order};
+
+/// Sparse grid: only blocks that were written hold memory.
+///
+/// Blocks live in one `Vec<[f32; 512]>` arena (no box per block) and a
+/// hashbrown table maps packed block keys to arena indices
+/// ([`crate::hash`]). Within a block, access is array arithmetic: algorithms
+/// look a block up once and then work on all its vertices.
+#[derive(Clone, Debug)]
+pub struct SparseGrid {
+    geometry: GridGeometry,
+    background: f32,
+    index: BlockMap<u32>,
+    coords: Vec<BlockCoord>,
+    blocks: Vec<Block>,
+}
+
+impl SparseGrid {
+    /// An empty sparse grid with background 0.
+    pub fn new(geometry: GridGeometry) -> Self {
+        Self::with_background(geometry, 0.0)
+    }
+
+    /// An empty sparse grid whose inactive vertices read as `background`.
+    pub fn with_background(geometry: GridGeometry, background: f32) -> Self {
+        SparseGrid {
+            geometry,
+            background,
+            index: BlockMap::default(),
+            coords: Vec::new(),
+            blocks: Vec::new(),
+        }
+    }
+
+    fn slot(&mut self, b: BlockCoord) -> usize {
+        let next = self.blocks.len() as u32;
+        let i = *self.index.entry(BlockKey::new(b)).or_insert(next);
+        if i == next {
+            self.coords.push(b);
+            self.blocks.push([self.background; BLOCK_LEN]);
+        }
+        i as usize
+    }
+
+    fn check(b: BlockCoord) -> Result<(), GridError> {
+        // Packed keys hold 21 bits per axis.
+        if b.iter().all(|&c| (-(1 << 20)..(1 << 20)).contains(&c)) {
+            Ok(())
+        } else {
+            Err(GridError::BadVertex(crate::block_origin(b)))
+        }
+    }
+}
+
+impl Grid for SparseGrid {
+    fn geometry(&self) -> &GridGeometry {
+        &self.geometry
+    }
+
+    fn background(&self) -> f32 {
+        self.background
+    }
+
+    #[inline]
+    fn block(&self, b: BlockCoord) -> Option<&Block> {
+        self.index
+            .get(&BlockKey::new(b))
+            .map(|&i| &self.blocks[i as usize])
+    }
+
+    #[inline]
+    fn block_mut(&mut self, b: BlockCoord) -> Result<&mut Block, GridError> {
+        Self::check(b)?;
+        let i = self.slot(b);
+        Ok(&mut self.blocks[i])
+    }
+
+    fn blocks_mut(&mut self, keys: &[BlockCoord]) -> Result<Vec<&mut Block>, GridError> {
+        keys.iter().try_for_each(|&b| Self::check(b))?;
+        self.index.reserve(keys.len());
+        let indices: Vec<usize> = keys.iter().map(|&b| self.slot(b)).collect();
+        disjoint_mut(&mut self.blocks, &indices, keys)
+    }
+
+    fn active_blocks(&self) -> Vec<BlockCoord> {
+        let mut v = self.coords.clone();
+        v.sort_unstable_by_key(block_order);
+        v
+    }
+
+    fn active_block_count(&self) -> usize {
+        self.blocks.len()
+    }
+
+    fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.blocks.capacity() * std::mem::size_of::<Block>()
+            + self.coords.capacity() * std::mem::size_of::<BlockCoord>()
+            + self.index.allocation_size()
+    }
+
+    fn clear(&mut self) {
+        self.index.clear();
+        self.coords.clear();
+        self.blocks.clear();
+    }
+
+    fn empty_like(&self) -> Self {
+        Self::with_background(self.geometry, self.background)
+    }
+}
