@@ -63,3 +63,37 @@ pub enum GroomError {
         value: f32,
     },
 }
+
+/// Why a B-spline could not be built or resampled.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SplineError {
+    /// A control hull needs at least two points to span a curve.
+    #[error("strand {strand}: a B-spline hull needs at least 2 control points, got {count}")]
+    TooFewControlPoints {
+        /// Strand index (0 for a hull given without a groom).
+        strand: usize,
+        /// Number of control points found.
+        count: usize,
+    },
+    /// Resampling needs at least the root and the tip.
+    #[error("cannot resample to {requested} points; need at least 2 (root and tip)")]
+    TooFewSamples {
+        /// The number of points asked for.
+        requested: usize,
+    },
+    /// The resampled strands do not fit in a groom.
+    #[error(transparent)]
+    Groom(#[from] GroomError),
+}
+
+/// A generator or fixture parameter out of its valid range.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("parameter `{field}` = {value}: {reason}")]
+pub struct ParamsError {
+    /// The parameter's name, as spelled in a scene file.
+    pub field: &'static str,
+    /// The rejected value, formatted.
+    pub value: String,
+    /// What the value must satisfy.
+    pub reason: &'static str,
+}

@@ -23,7 +23,9 @@ impl TriangleMesh {
     /// The first triangle that indexes past the vertex array, if any.
     pub fn first_bad_triangle(&self) -> Option<usize> {
         let n = self.vertices.len() as u64;
-        self.triangles.iter().position(|t| t.iter().any(|&i| u64::from(i) >= n))
+        self.triangles
+            .iter()
+            .position(|t| t.iter().any(|&i| u64::from(i) >= n))
     }
 
     /// Area-weighted vertex normals computed from the triangles.
