@@ -1,1 +1,193 @@
-//! hair-io (in progress)
+//! # hair-io: grooms, meshes and frame logs in and out
+//!
+//! Readers turn the files real grooms come in into [`hair_core::Groom`] and
+//! [`hair_core::TriangleMesh`]; writers export grooms; the [`log`] module
+//! records a simulation frame by frame in MCAP for replay, diffing and crash
+//! recovery.
+//!
+//! | format | read | write |
+//! |---|---|---|
+//! | TressFX 4 / 3 `.tfx` (binary) | [`parse_tfx`] | |
+//! | cyHair `.hair` (binary) | [`parse_cyhair`] | [`write_cyhair`] |
+//! | OBJ polylines (`l` lines) | [`parse_obj_polylines`] | [`write_obj_polylines`] |
+//! | OBJ meshes (`f` lines) | [`parse_obj_mesh`] | |
+//! | TressFX `.tfxmesh` (text) | [`parse_tfxmesh`] | |
+//! | MCAP frame log | [`log::FrameLogReader`] | [`log::FrameLogWriter`] |
+//!
+//! [`load_groom`] and [`load_mesh`] pick the reader by signature, then by
+//! extension. Each module documents its byte layout.
+//!
+//! **Untrusted input.** Every reader returns an [`IoError`] naming the file,
+//! the byte offset (binary) or line (text) and the reason; none panics. For a
+//! binary array of `count` elements of `stride` bytes at `offset` the reader
+//! checks `offset + count * stride <= file length` (in 64-bit arithmetic)
+//! before it allocates, so an absurd header count costs nothing; text readers
+//! cap capacities by the bytes left. Geometry is checked with
+//! [`Groom::validate`] at tolerance [`READ_MIN_SEGMENT`] = 0 (non-finite
+//! coordinates, strands of fewer than 2 vertices and bad thicknesses are
+//! refused; coincident vertices are left to the simulator's own tolerance),
+//! and a bad vertex is reported at its byte offset or line.
+//!
+//! ```
+//! use hair_core::{Groom, Vec3};
+//! let groom = Groom::from_strands([vec![Vec3::zeros(), Vec3::new(0.0, -0.01, 0.0)]]).unwrap();
+//! let mut bytes = Vec::new();
+//! hair_io::write_cyhair(&groom, &mut bytes).unwrap();
+//! let back = hair_io::parse_cyhair(&bytes, "mem.hair".as_ref()).unwrap();
+//! assert_eq!(back, groom);
+//! // A header that claims more points than the file holds is refused, not allocated.
+//! bytes[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
+//! let err = hair_io::parse_cyhair(&bytes, "mem.hair".as_ref()).unwrap_err();
+//! assert!(err.to_string().starts_with("mem.hair at byte"), "{err}");
+//! ```
+
+mod bin;
+mod cyhair;
+mod error;
+pub mod log;
+mod obj;
+mod text;
+mod tfx;
+mod tfxmesh;
+
+use std::path::Path;
+
+use hair_core::{Groom, GroomError, TriangleMesh};
+
+pub use cyhair::{parse_cyhair, write_cyhair};
+pub use error::{ErrorKind, IoError, Location};
+pub use obj::{parse_obj_mesh, parse_obj_polylines, write_obj_polylines};
+pub use tfx::{TfxVersion, detect_tfx, parse_tfx};
+pub use tfxmesh::parse_tfxmesh;
+
+/// The segment tolerance readers validate with: 0, so only non-finite and
+/// structurally impossible geometry is refused at read time.
+pub const READ_MIN_SEGMENT: f32 = 0.0;
+
+/// Groom file formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GroomFormat {
+    /// TressFX 3 or 4 `.tfx`.
+    Tfx,
+    /// cyHair `.hair`.
+    CyHair,
+    /// OBJ polylines.
+    ObjPolylines,
+}
+
+/// Mesh file formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// Wavefront OBJ.
+    Obj,
+    /// TressFX `.tfxmesh` text.
+    TfxMesh,
+}
+
+fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default()
+}
+
+/// The groom format of a file: by signature (`HAIR`) first, then extension,
+/// then whether a TressFX header fits.
+pub fn groom_format(data: &[u8], path: &Path) -> Option<GroomFormat> {
+    if data.starts_with(b"HAIR") {
+        return Some(GroomFormat::CyHair);
+    }
+    match extension(path).as_str() {
+        "tfx" => Some(GroomFormat::Tfx),
+        "hair" => Some(GroomFormat::CyHair),
+        "obj" => Some(GroomFormat::ObjPolylines),
+        _ => detect_tfx(data).map(|_| GroomFormat::Tfx),
+    }
+}
+
+/// The mesh format of a file: by extension, else `.tfxmesh` if it mentions
+/// `numOfVertices`, else OBJ.
+pub fn mesh_format(data: &[u8], path: &Path) -> MeshFormat {
+    match extension(path).as_str() {
+        "tfxmesh" => MeshFormat::TfxMesh,
+        "obj" => MeshFormat::Obj,
+        _ if data.windows(13).any(|w| w == b"numOfVertices") => MeshFormat::TfxMesh,
+        _ => MeshFormat::Obj,
+    }
+}
+
+/// Reads a groom held in memory; `path` names it in errors and its
+/// extension helps pick the format (see [`groom_format`]).
+pub fn parse_groom(data: &[u8], path: &Path) -> Result<Groom, IoError> {
+    match groom_format(data, path) {
+        Some(GroomFormat::Tfx) => parse_tfx(data, path),
+        Some(GroomFormat::CyHair) => parse_cyhair(data, path),
+        Some(GroomFormat::ObjPolylines) => parse_obj_polylines(data, path),
+        None => Err(IoError::new(
+            path,
+            Location::File,
+            ErrorKind::UnknownFormat("not a cyHair, TressFX or OBJ groom (use .tfx, .hair or .obj)".into()),
+        )),
+    }
+}
+
+/// Reads a mesh held in memory (see [`mesh_format`]).
+pub fn parse_mesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> {
+    match mesh_format(data, path) {
+        MeshFormat::TfxMesh => parse_tfxmesh(data, path),
+        MeshFormat::Obj => parse_obj_mesh(data, path),
+    }
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>, IoError> {
+    std::fs::read(path).map_err(|e| IoError::new(path, Location::File, e.into()))
+}
+
+/// Reads a groom file (`.tfx`, `.hair`, `.obj` polylines).
+pub fn load_groom(path: impl AsRef<Path>) -> Result<Groom, IoError> {
+    let path = path.as_ref();
+    parse_groom(&read_file(path)?, path)
+}
+
+/// Reads a mesh file (`.obj`, `.tfxmesh`).
+pub fn load_mesh(path: impl AsRef<Path>) -> Result<TriangleMesh, IoError> {
+    let path = path.as_ref();
+    parse_mesh(&read_file(path)?, path)
+}
+
+/// Writes a groom by extension: `.hair` (cyHair) or `.obj` (polylines).
+pub fn save_groom(groom: &Groom, path: impl AsRef<Path>) -> Result<(), IoError> {
+    let path = path.as_ref();
+    let fail = |kind: ErrorKind| IoError::new(path, Location::File, kind);
+    let write = |f: fn(&Groom, std::io::BufWriter<std::fs::File>) -> std::io::Result<()>| {
+        let file = std::fs::File::create(path).map_err(|e| fail(e.into()))?;
+        f(groom, std::io::BufWriter::new(file)).map_err(|e| fail(e.into()))
+    };
+    match extension(path).as_str() {
+        "hair" => write(write_cyhair),
+        "obj" => write(write_obj_polylines),
+        other => Err(fail(ErrorKind::UnknownFormat(format!(
+            "cannot write a groom as {other:?}: use .hair or .obj"
+        )))),
+    }
+}
+
+/// Validates a freshly read groom at [`READ_MIN_SEGMENT`]; on failure,
+/// `locate(strand, vertex)` turns the strand and vertex at fault into a file
+/// position.
+pub(crate) fn groom_error<T>(
+    groom: &Groom,
+    locate: impl Fn(usize, usize) -> T,
+) -> Result<(), (T, GroomError)> {
+    groom.validate(READ_MIN_SEGMENT).map_err(|e| {
+        let (strand, vertex) = match &e {
+            GroomError::NonFinite { strand, vertex, .. }
+            | GroomError::ShortSegment { strand, vertex, .. } => (*strand, *vertex),
+            GroomError::TooFewVertices { strand, .. } | GroomError::BadThickness { strand, .. } => {
+                (*strand, 0)
+            }
+            _ => (0, 0),
+        };
+        (locate(strand, vertex), e)
+    })
+}

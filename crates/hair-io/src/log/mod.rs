@@ -1,0 +1,1 @@
+//! MCAP frame logs (in progress).
