@@ -23,16 +23,28 @@
 
 mod dense;
 mod error;
+mod export;
 mod geometry;
 mod grid;
 pub mod hash;
+mod sample;
+mod smooth;
 mod sparse;
+mod splat;
+mod target;
+mod velocity;
 
 pub use dense::DenseGrid;
 pub use error::GridError;
+pub use export::{DenseArray, to_dense, to_dense_box};
 pub use geometry::{CellPoint, GridGeometry, MAX_GRID_COORD, Vertex};
 pub use grid::{
     BLOCK_DIM, BLOCK_LEN, Block, BlockCoord, Grid, block_of, block_order, block_origin, block_vertex,
     local_index,
 };
+pub use sample::{sample, sample_gradient, sample_gradient_many, sample_many};
+pub use smooth::{filter_121, passes_for_radius, smooth};
 pub use sparse::SparseGrid;
+pub use splat::{splat_density, splat_density_direct, splat_momentum};
+pub use target::{density_target_energy, density_target_forces};
+pub use velocity::VelocityGrid;

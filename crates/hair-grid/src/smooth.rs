@@ -1,0 +1,124 @@
+//! The momentum-conserving smoothing filter (DESIGN 1.2).
+//!
+//! The separable kernel `[1, 2, 1] / 4` is applied along x, then y, then z,
+//! `passes` times, to momentum `D * V` and to density `D` alike; velocity is
+//! divided out afterwards. Each 1-D pass hands every value out with weights
+//! summing to 1, so total momentum and total density are unchanged, and
+//! since `|m|^2 / d` is jointly convex and 1-homogeneous the grid kinetic
+//! energy `1/2 sum |M|^2 / D` can only fall. Blocks that the kernel spreads
+//! into are activated, so nothing is lost at block boundaries.
+
+use rayon::prelude::*;
+
+use crate::{Block, BlockCoord, Grid, GridError, VelocityGrid, block_order};
+
+/// Stride of one step along each axis inside a block.
+const STRIDE: [usize; 3] = [1, 8, 64];
+
+fn coord(i: usize, axis: usize) -> usize {
+    (i / STRIDE[axis]) & 7
+}
+
+/// Whether the face `layer` (0 or 7) normal to `axis` holds a value other
+/// than `bg`.
+fn face_differs(blk: &Block, axis: usize, layer: usize, bg: f32) -> bool {
+    (0..512)
+        .filter(|&i| coord(i, axis) == layer)
+        .any(|i| blk[i] != bg)
+}
+
+/// One pass of `[1, 2, 1] / 4` along `axis` (0, 1 or 2), into a new grid.
+pub fn filter_121<G: Grid>(input: &G, axis: usize) -> Result<G, GridError> {
+    let axis = axis.min(2);
+    let bg = input.background();
+    let step = |b: BlockCoord, s: i32| {
+        let mut n = b;
+        n[axis] += s;
+        n
+    };
+    let active = input.active_blocks();
+    let mut dest = active.clone();
+    for &b in &active {
+        if let Some(blk) = input.block(b) {
+            if face_differs(blk, axis, 0, bg) {
+                dest.push(step(b, -1));
+            }
+            if face_differs(blk, axis, 7, bg) {
+                dest.push(step(b, 1));
+            }
+        }
+    }
+    dest.sort_unstable_by_key(block_order);
+    dest.dedup();
+    let mut out = input.empty_like();
+    let blocks = out.blocks_mut(&dest)?;
+    let s = STRIDE[axis];
+    blocks.into_par_iter().zip(dest.par_iter()).for_each(|(o, &b)| {
+        let cur = input.block(b);
+        let prev = input.block(step(b, -1));
+        let next = input.block(step(b, 1));
+        let at = |blk: Option<&Block>, i: usize| blk.map_or(bg, |x| x[i]);
+        for (i, oi) in o.iter_mut().enumerate() {
+            let c = coord(i, axis);
+            let left = if c > 0 {
+                at(cur, i - s)
+            } else {
+                at(prev, i + 7 * s)
+            };
+            let right = if c < 7 {
+                at(cur, i + s)
+            } else {
+                at(next, i - 7 * s)
+            };
+            *oi = (0.25 * left + 0.5 * at(cur, i)) + 0.25 * right;
+        }
+    });
+    Ok(out)
+}
+
+/// `passes` rounds of the separable `[1, 2, 1] / 4` filter (x, y, z) on one grid.
+pub fn smooth<G: Grid>(input: &G, passes: usize) -> Result<G, GridError> {
+    let mut g: Option<G> = None;
+    for _ in 0..passes {
+        for axis in 0..3 {
+            g = Some(filter_121(g.as_ref().unwrap_or(input), axis)?);
+        }
+    }
+    match g {
+        Some(g) => Ok(g),
+        None => {
+            // Zero passes: a copy, built through the trait.
+            let mut out = input.empty_like();
+            let keys = input.active_blocks();
+            let blocks = out.blocks_mut(&keys)?;
+            for (o, b) in blocks.into_iter().zip(&keys) {
+                if let Some(src) = input.block(*b) {
+                    o.copy_from_slice(src);
+                }
+            }
+            Ok(out)
+        }
+    }
+}
+
+/// Filter passes of `[1, 2, 1] / 4` whose combined kernel has standard
+/// deviation about `radius_cells` (each pass adds variance 1/2 per axis).
+pub fn passes_for_radius(radius_cells: f32) -> usize {
+    if radius_cells.is_finite() && radius_cells > 0.0 {
+        (2.0 * radius_cells * radius_cells).ceil() as usize
+    } else {
+        0
+    }
+}
+
+impl<G: Grid> VelocityGrid<G> {
+    /// The momentum-conserving smoothing of DESIGN 1.2: `passes` rounds of
+    /// the separable `[1, 2, 1] / 4` filter on momentum and on density.
+    pub fn smoothed(&self, passes: usize) -> Result<Self, GridError> {
+        let [mx, my, mz] = &self.momentum;
+        Ok(VelocityGrid {
+            density: smooth(&self.density, passes)?,
+            momentum: [smooth(mx, passes)?, smooth(my, passes)?, smooth(mz, passes)?],
+        })
+    }
+}
