@@ -61,7 +61,7 @@ pub fn detect_tfx(data: &[u8]) -> Option<TfxVersion> {
     };
     if fits(TFX4_HEADER_LEN, 12, 16).is_some() {
         Some(TfxVersion::V4)
-    } else if fits(TFX3_HEADER_LEN, 160, 12).is_some() {
+    } else if fits(TFX3_HEADER_LEN, 144, 12).is_some() {
         Some(TfxVersion::V3)
     } else {
         None

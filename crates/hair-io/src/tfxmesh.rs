@@ -25,7 +25,6 @@ pub fn parse_tfxmesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> 
     let mut triangles = Vec::new();
     let mut bones = 0usize;
     let mut state = 0; // 0 bones, 1 vertices, 2 triangles, 3 done
-    let mut last_line = 0;
     // A line holds at least this many bytes per entry, so a count above
     // `remaining / MIN` cannot be honest; capacity never exceeds that.
     let remaining_cap =
@@ -34,7 +33,6 @@ pub fn parse_tfxmesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> 
         let Some((line, text)) = content.next() else {
             break;
         };
-        last_line = line;
         let mut tok = tokens(text);
         let keyword = tok.next().unwrap_or_default();
         let count: usize = match keyword {
@@ -55,19 +53,22 @@ pub fn parse_tfxmesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> 
         };
         // Byte position of this line, to bound capacities by what remains.
         let offset = (text.as_ptr() as usize).saturating_sub(data.as_ptr() as usize);
-        let mut entry = |what: &'static str| {
-            content.next().ok_or_else(|| {
-                IoError::new(
-                    path,
-                    Location::Line(line),
-                    ErrorKind::Syntax(format!("file ends inside the {count} {what} announced here")),
-                )
-            })
+        // The k-th entry line of this section; a section keyword or the end
+        // of the file before `count` entries is reported at the count line.
+        let mut entry = |k: usize, what: &'static str| match content.next() {
+            Some((l, t)) if !tokens(t).next().unwrap_or_default().starts_with(b"numOf") => Ok((l, t)),
+            _ => Err(IoError::new(
+                path,
+                Location::Line(line),
+                ErrorKind::Syntax(format!(
+                    "file ends after {k} of the {count} {what} announced here"
+                )),
+            )),
         };
         match keyword {
             b"numOfBones" => {
-                for _ in 0..count {
-                    let (l, t) = entry("bones")?;
+                for k in 0..count {
+                    let (l, t) = entry(k, "bones")?;
                     let mut tok = tokens(t);
                     let _: u64 = parse_token(path, l, tok.next(), "bone index")?;
                     if tok.next().is_none() {
@@ -81,8 +82,8 @@ pub fn parse_tfxmesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> 
                 let cap = count.min(remaining_cap(offset, 14));
                 vertices.reserve_exact(cap);
                 normals.reserve_exact(cap);
-                for _ in 0..count {
-                    let (l, t) = entry("vertices")?;
+                for k in 0..count {
+                    let (l, t) = entry(k, "vertices")?;
                     let mut tok = tokens(t);
                     let _: u64 = parse_token(path, l, tok.next(), "vertex index")?;
                     vertices.push(parse_vec3(path, l, &mut tok, "vertex coordinate")?);
@@ -111,8 +112,8 @@ pub fn parse_tfxmesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> 
             }
             _ => {
                 triangles.reserve_exact(count.min(remaining_cap(offset, 8)));
-                for _ in 0..count {
-                    let (l, t) = entry("triangles")?;
+                for k in 0..count {
+                    let (l, t) = entry(k, "triangles")?;
                     let mut tok = tokens(t);
                     let _: u64 = parse_token(path, l, tok.next(), "triangle index")?;
                     let mut tri = [0u32; 3];
@@ -140,7 +141,11 @@ pub fn parse_tfxmesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> 
     if state < 3 {
         return Err(line_err(
             path,
-            last_line.max(1),
+            // The last non-blank line: the file ends there without the section.
+            lines(data)
+                .filter(|(_, l)| tokens(l).next().is_some())
+                .last()
+                .map_or(1, |(l, _)| l),
             ErrorKind::Syntax(
                 [
                     "no numOfVertices section",

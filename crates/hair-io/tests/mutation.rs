@@ -1,0 +1,309 @@
+//! Robustness of every groom and mesh parser: each real file in
+//! `../shared/data` is flipped, truncated, extended, spliced and overwritten
+//! many thousands of times (deterministically), and every result must be a
+//! typed error or a valid parse, never a panic. An absurd header count is
+//! refused before allocating (were it not, the allocation itself would abort
+//! the test process).
+//!
+//! `HAIR_IO_MUTATIONS=N` sets the count per small input (default 10,000 per
+//! format); big files get a tenth of it.
+
+mod common;
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+
+use common::{Rng, data_dir, mutate, mutation_count};
+use hair_core::Groom;
+use hair_io::{IoError, parse_cyhair, parse_obj_mesh, parse_obj_polylines, parse_tfx, parse_tfxmesh};
+
+/// Runs `count` mutations of `base` through `parse`, checking that an `Ok`
+/// passes `check`. Returns (ok, err) counts.
+fn fuzz<T>(
+    name: &str,
+    base: &[u8],
+    count: usize,
+    seed: u64,
+    header_len: usize,
+    parse: impl Fn(&[u8]) -> Result<T, IoError>,
+    check: impl Fn(&T) -> bool,
+) -> (usize, usize) {
+    let mut rng = Rng(seed);
+    let (mut ok, mut err) = (0, 0);
+    for i in 0..count {
+        let input = mutate(base, &mut rng, header_len);
+        match catch_unwind(AssertUnwindSafe(|| parse(&input))) {
+            Ok(Ok(v)) => {
+                assert!(
+                    check(&v),
+                    "{name}: mutation {i} (seed {seed}) parsed to an invalid result"
+                );
+                ok += 1;
+            }
+            Ok(Err(e)) => {
+                // Errors name the file.
+                assert!(e.to_string().starts_with(name), "{e}");
+                err += 1;
+            }
+            Err(_) => panic!("{name}: mutation {i} (seed {seed}) panicked"),
+        }
+    }
+    println!("{name}: {count} mutations, {ok} parsed, {err} refused");
+    (ok, err)
+}
+
+fn groom_ok(g: &Groom) -> bool {
+    g.validate(hair_io::READ_MIN_SEGMENT).is_ok()
+}
+
+fn mesh_ok(m: &hair_core::TriangleMesh) -> bool {
+    m.first_bad_triangle().is_none() && m.vertices.iter().all(|v| v.iter().all(|c| c.is_finite()))
+}
+
+#[test]
+fn tfx_mutations_never_panic() {
+    let Some(d) = data_dir() else { return };
+    let n = mutation_count(10_000);
+    for (file, count, seed) in [
+        ("sintel/sintel_lite_emit001_hair.tfx", n, 1),
+        ("tressfx4_ratboy/Ratboy_mohawk.tfx", n / 20, 2),
+        ("sintel/SintelHairOriginal-sintel_hair.16points.tfx", n / 50, 3),
+    ] {
+        let base = std::fs::read(d.join(file)).unwrap();
+        let name = Path::new(file);
+        let (_, err) = fuzz(file, &base, count, seed, 160, |b| parse_tfx(b, name), groom_ok);
+        assert!(err > 0, "some mutations must be refused");
+    }
+}
+
+#[test]
+fn tfx3_mutations_never_panic() {
+    // No public TressFX 3 file is in the data set: convert the emitter.
+    let Some(d) = data_dir() else { return };
+    let g = hair_io::load_groom(d.join("sintel/sintel_lite_emit001_hair.tfx")).unwrap();
+    let base = formats_support::tfx3_bytes(&g, true);
+    assert_eq!(
+        parse_tfx(&base, Path::new("v3.tfx")).unwrap().positions(),
+        g.positions()
+    );
+    fuzz(
+        "v3.tfx",
+        &base,
+        mutation_count(10_000) / 2,
+        4,
+        296,
+        |b| parse_tfx(b, Path::new("v3.tfx")),
+        groom_ok,
+    );
+}
+
+#[test]
+fn cyhair_mutations_never_panic() {
+    let Some(d) = data_dir() else { return };
+    let n = mutation_count(10_000);
+    for (file, count, seed) in [
+        ("derived/sintel_lite_emit001.hair", n, 5),
+        ("derived/ratboy_mohawk_noseg.hair", n / 20, 6),
+    ] {
+        let base = std::fs::read(d.join(file)).unwrap();
+        let name = Path::new(file);
+        fuzz(file, &base, count, seed, 128, |b| parse_cyhair(b, name), groom_ok);
+    }
+}
+
+#[test]
+fn obj_mutations_never_panic() {
+    let Some(d) = data_dir() else { return };
+    let n = mutation_count(10_000);
+    let collider = std::fs::read(d.join("sintel/sintel-collider.obj")).unwrap();
+    // The bulk runs on an excerpt of the real file (text parsing is the
+    // slow part), a share on the whole files.
+    let excerpt = formats_support::obj_excerpt(&collider, 60);
+    let m = parse_obj_mesh(&excerpt, Path::new("excerpt.obj")).unwrap();
+    assert_eq!(m.vertices.len(), 60);
+    assert!(!m.triangles.is_empty());
+    fuzz(
+        "excerpt.obj",
+        &excerpt,
+        n,
+        7,
+        4096,
+        |b| parse_obj_mesh(b, Path::new("excerpt.obj")),
+        mesh_ok,
+    );
+    for (file, count, seed) in [
+        ("sintel/sintel-collider.obj", n / 20, 8),
+        ("sintel/sintel.obj", n / 200, 9),
+    ] {
+        let base = std::fs::read(d.join(file)).unwrap();
+        let name = Path::new(file);
+        fuzz(
+            file,
+            &base,
+            count,
+            seed,
+            4096,
+            |b| parse_obj_mesh(b, name),
+            mesh_ok,
+        );
+    }
+    // Polylines: 20 strands of the emitter written as OBJ.
+    let g = hair_io::load_groom(d.join("sintel/sintel_lite_emit001_hair.tfx")).unwrap();
+    let g = Groom::from_strands(g.strands().take(20).map(|s| s.positions.to_vec())).unwrap();
+    let mut base = Vec::new();
+    hair_io::write_obj_polylines(&g, &mut base).unwrap();
+    fuzz(
+        "lines.obj",
+        &base,
+        n / 4,
+        9,
+        4096,
+        |b| parse_obj_polylines(b, Path::new("lines.obj")),
+        groom_ok,
+    );
+}
+
+#[test]
+fn tfxmesh_mutations_never_panic() {
+    let Some(d) = data_dir() else { return };
+    let n = mutation_count(10_000);
+    let full = std::fs::read(d.join("tressfx4_ratboy/Ratboy_body.tfxmesh")).unwrap();
+    // A small excerpt of the real file keeps 10k mutations fast: all bones,
+    // the first 400 vertices and the triangles among them.
+    let base = formats_support::tfxmesh_excerpt(&full, 60);
+    let m = parse_tfxmesh(&base, Path::new("excerpt.tfxmesh")).unwrap();
+    assert_eq!(m.vertices.len(), 60);
+    assert!(!m.triangles.is_empty());
+    fuzz(
+        "excerpt.tfxmesh",
+        &base,
+        n,
+        10,
+        4096,
+        |b| parse_tfxmesh(b, Path::new("excerpt.tfxmesh")),
+        mesh_ok,
+    );
+    fuzz(
+        "full.tfxmesh",
+        &full,
+        n / 500,
+        11,
+        4096,
+        |b| parse_tfxmesh(b, Path::new("full.tfxmesh")),
+        mesh_ok,
+    );
+}
+
+/// Helpers that build inputs from real files.
+mod formats_support {
+    use hair_core::Groom;
+
+    /// A TressFX 3 file of a uniform groom (296-byte header, 3 x f32 positions,
+    /// per-strand thickness 1).
+    pub fn tfx3_bytes(g: &Groom, with_thickness: bool) -> Vec<u8> {
+        let n = g.strand_count() as u32;
+        let v = g.strand(0).len() as u32;
+        let mut h = vec![0u8; 296];
+        let mut put = |at: usize, x: u32| h[at..at + 4].copy_from_slice(&x.to_le_bytes());
+        put(0, 3.0f32.to_bits());
+        put(4, n);
+        put(8, v);
+        put(144, 296);
+        if with_thickness {
+            put(148, 296 + 12 * n * v);
+        }
+        for p in g.positions() {
+            for c in p.iter() {
+                h.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        if with_thickness {
+            for _ in 0..n {
+                h.extend_from_slice(&1.0f32.to_le_bytes());
+            }
+        }
+        h
+    }
+
+    /// The first `keep` vertices of an OBJ file and the faces among them
+    /// (texture and normal lines dropped; face corners keep their `i/t/n` form).
+    pub fn obj_excerpt(full: &[u8], keep: usize) -> Vec<u8> {
+        let text = std::str::from_utf8(full).unwrap();
+        let mut out = String::new();
+        let mut v = 0;
+        for line in text.lines() {
+            let mut tok = line.split_whitespace();
+            let keep_line = match tok.next() {
+                Some("v") => {
+                    v += 1;
+                    v <= keep
+                }
+                Some("f") => tok.all(|t| {
+                    t.split('/')
+                        .next()
+                        .and_then(|i| i.parse::<usize>().ok())
+                        .is_some_and(|i| i <= keep)
+                }),
+                Some("vn" | "vt") => false,
+                _ => true,
+            };
+            if keep_line {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+        out.into_bytes()
+    }
+
+    /// The bones, the first `keep` vertices and the triangles among them.
+    pub fn tfxmesh_excerpt(full: &[u8], keep: usize) -> Vec<u8> {
+        let text = std::str::from_utf8(full).unwrap();
+        let mut out = String::new();
+        let mut section = "";
+        let mut tris = Vec::new();
+        for line in text.lines() {
+            let first = line.split_whitespace().next().unwrap_or("");
+            match first {
+                "numOfBones" => section = "bones",
+                "numOfVertices" => {
+                    section = "vertices";
+                    out.push_str(&format!("numOfVertices {keep}\n"));
+                    continue;
+                }
+                "numOfTriangles" => {
+                    section = "triangles";
+                    continue;
+                }
+                _ => {}
+            }
+            match section {
+                "vertices" if !first.starts_with('#') => {
+                    if first.parse::<usize>().is_ok_and(|i| i < keep) {
+                        out.push_str(line);
+                        out.push('\n');
+                    }
+                }
+                "triangles" if !first.starts_with('#') => {
+                    let ix: Vec<usize> = line
+                        .split_whitespace()
+                        .skip(1)
+                        .filter_map(|t| t.parse().ok())
+                        .collect();
+                    if ix.len() == 3 && ix.iter().all(|&i| i < keep) {
+                        tris.push(format!("{} {} {} {}", tris.len(), ix[0], ix[1], ix[2]));
+                    }
+                }
+                _ => {
+                    out.push_str(line);
+                    out.push('\n');
+                }
+            }
+        }
+        out.push_str(&format!("numOfTriangles {}\n", tris.len()));
+        for t in tris {
+            out.push_str(&t);
+            out.push('\n');
+        }
+        out.into_bytes()
+    }
+}
