@@ -1,1 +1,50 @@
-//! hair-shade (in progress)
+//! # hair-shade: shading and rendering of hair
+//!
+//! The illumination half of Petrovic, Henne and Anderson (paper section 4,
+//! DESIGN 1.4-1.6).
+//!
+//! - **Shading** ([`shading`]): Kajiya-Kay from the tangent `T`
+//!   (`Kd sin(T,L)`, `Ks (cos(T,L) cos(T,E) + sin(T,L) sin(T,E))^p`, `E` the
+//!   viewing ray); the paper's *volumetric normal* model, Phong-like about the
+//!   level-set normal `N = grad S` (eq. 2): `Kd max(0, N.L) + Ks max(0, R.V)^p`;
+//!   and a linear blend of the two ([`ShadingModel`]).
+//! - **Shadows** ([`shadow`]): deep shadow maps (Lokovic and Veach 2000), a
+//!   compressed piecewise-linear transmittance of depth per light pixel built
+//!   from the hair fragments (each multiplies by `1 - alpha`) and the opaque
+//!   head; or Beer-Lambert transmittance `exp(-k integral D)` through a density
+//!   grid ([`ShadowMode`]).
+//! - **Renderer** ([`render()`]): a tile rasteriser (rayon, deterministic for
+//!   any thread count) for a z-buffered head mesh and hair drawn as tapering
+//!   ribbons along each strand's uniform cubic B-spline, with coverage
+//!   antialiasing and per-pixel depth-sorted compositing of every fragment.
+//!   [`Image::write_png`] writes 8-bit sRGB.
+//!
+//! ```
+//! use hair_shade::{fixtures, render, RenderInput, RenderOptions, ShadowMode};
+//! use hair_core::Vec3;
+//! let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 16, 24);
+//! let hair = fixtures::falling_groom(Vec3::zeros(), 0.1, 300, 12, 1);
+//! let input = RenderInput { head: Some(&head), ..RenderInput::hair(&hair) };
+//! let options = RenderOptions { width: 96, height: 72, shadows: ShadowMode::Deep, ..Default::default() };
+//! let out = render(&input, &options).unwrap();
+//! assert_eq!(out.image.pixels.len(), 96 * 72);
+//! assert!(out.stats.fragments > 0);
+//! ```
+
+mod bspline;
+pub mod camera;
+mod curves;
+mod error;
+pub mod fixtures;
+mod image;
+mod raster;
+mod render;
+pub mod shading;
+pub mod shadow;
+
+pub use camera::{Camera, DirectionalLight};
+pub use error::ShadeError;
+pub use image::Image;
+pub use render::{RenderInput, RenderOptions, RenderStats, Rendered, render};
+pub use shading::{HairMaterial, ShadingModel, ShadingTerms, kajiya_kay, shade_hair, volumetric_phong};
+pub use shadow::{DeepShadowMap, DeepShadowParams, DensityVolume, GridShadow, ShadowCaster, ShadowMode};

@@ -1,0 +1,102 @@
+//! Procedural scenes for tests, examples and benchmarks: a sphere head and a
+//! groom of strands falling over it.
+
+use hair_core::{Groom, TriangleMesh, Vec3};
+
+/// A UV sphere with outward normals.
+pub fn sphere_mesh(center: Vec3, radius: f32, rings: u32, segments: u32) -> TriangleMesh {
+    let (rings, segments) = (rings.max(2), segments.max(3));
+    let mut vertices = Vec::new();
+    let mut normals = Vec::new();
+    for r in 0..=rings {
+        let theta = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..segments {
+            let phi = std::f32::consts::TAU * s as f32 / segments as f32;
+            let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+            vertices.push(center + n * radius);
+            normals.push(n);
+        }
+    }
+    let mut triangles = Vec::new();
+    for r in 0..rings {
+        for s in 0..segments {
+            let a = r * segments + s;
+            let b = r * segments + (s + 1) % segments;
+            let c = a + segments;
+            let d = b + segments;
+            triangles.push([a, b, d]);
+            triangles.push([a, d, c]);
+        }
+    }
+    TriangleMesh {
+        vertices,
+        normals: Some(normals),
+        triangles,
+    }
+}
+
+/// A small deterministic hash to `[0, 1)`.
+pub(crate) fn hash01(seed: u64, a: u64, b: u64) -> f32 {
+    let mut x = seed ^ a.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    x ^= x >> 30;
+    x = x.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x ^= x >> 27;
+    x = x.wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^= x >> 31;
+    (x >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// `strands` strands of `vertices` vertices rooted on the upper back of a
+/// sphere (`center`, `radius`) and falling under a bending "gravity", kept
+/// outside the sphere; lengths vary with `seed`. Deterministic.
+pub fn falling_groom(center: Vec3, radius: f32, strands: usize, vertices: usize, seed: u64) -> Groom {
+    let vertices = vertices.max(2);
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    let mut all = Vec::with_capacity(strands);
+    let mut i = 0u64;
+    while all.len() < strands {
+        // Fibonacci points on the sphere; keep the scalp (top and back, not the face).
+        let k = i as f32 + 0.5;
+        let y = 1.0 - 2.0 * (k / (3.2 * strands as f32)).min(1.0);
+        let r = (1.0 - y * y).max(0.0).sqrt();
+        let phi = golden * i as f32;
+        let n = Vec3::new(r * phi.cos(), y, r * phi.sin());
+        i += 1;
+        if i as usize > 4 * strands + 16 {
+            break;
+        }
+        if n.y < -0.25 || (n.z > 0.35 && n.y < 0.55) {
+            continue;
+        }
+        let s = all.len() as u64;
+        let length = radius * (1.3 + 0.7 * hash01(seed, s, 1));
+        let seg = length / (vertices - 1) as f32;
+        let wave = 0.25 * hash01(seed, s, 2);
+        let mut p = center + n * (radius * 1.01);
+        let mut dir = n;
+        let mut strand = Vec::with_capacity(vertices);
+        strand.push(p);
+        for v in 1..vertices {
+            let side = n.cross(&Vec3::y());
+            let side = if side.norm() > 1e-6 { side.normalize() } else { Vec3::x() };
+            let sway = side * (wave * (v as f32 * 0.9 + s as f32).sin());
+            dir = (dir + Vec3::new(0.0, -0.35, 0.0) + sway * 0.3).normalize();
+            let mut q = p + dir * seg;
+            let d = q - center;
+            let min_r = radius * (1.02 + 0.04 * v as f32 / vertices as f32);
+            if d.norm() < min_r {
+                q = center + d.normalize() * min_r;
+                dir = (q - p).normalize();
+            }
+            p = q;
+            strand.push(p);
+        }
+        all.push(strand);
+    }
+    // The strands are built by construction with positive segments; an empty groom is valid too.
+    Groom::from_strands(all).unwrap_or_else(|_| unreachable_groom())
+}
+
+fn unreachable_groom() -> Groom {
+    Groom::from_strands(Vec::<Vec<Vec3>>::new()).expect("an empty groom is always valid")
+}

@@ -1,0 +1,396 @@
+//! The high-level renderer: head mesh and hair curves, shadows, shading,
+//! compositing, with per-phase timings.
+
+use std::time::Instant;
+
+use hair_core::{Aabb, Groom, TriangleMesh, Vec3};
+use rayon::prelude::*;
+
+use crate::camera::{Camera, DirectionalLight, Projection, normalize_or};
+use crate::curves::{StrandStyle, tessellate_groom};
+use crate::raster::{SurfaceHit, Tiling, bin_segments, project_triangles, raster_triangles, tile_fragments};
+use crate::shading::{HairMaterial, ShadingModel, shade_hair};
+use crate::shadow::{DeepShadowMap, DeepShadowParams, GridShadow, ShadowCaster, ShadowMode};
+use crate::{Image, ShadeError};
+
+/// What to draw.
+#[derive(Debug, Clone, Copy)]
+pub struct RenderInput<'a> {
+    /// The strands to draw (render hairs, or keyhairs).
+    pub hair: &'a Groom,
+    /// Volumetric normals, one per vertex of `hair` (for [`ShadingModel::Volumetric`]
+    /// and [`ShadingModel::Blend`]).
+    pub normals: Option<&'a [Vec3]>,
+    /// An opaque head or body.
+    pub head: Option<&'a TriangleMesh>,
+    /// A prebuilt grid shadow for [`ShadowMode::Grid`]; built from `hair` when absent.
+    pub grid_shadow: Option<&'a GridShadow>,
+}
+
+impl<'a> RenderInput<'a> {
+    /// Hair alone, no normals, no head.
+    pub fn hair(hair: &'a Groom) -> Self {
+        Self {
+            hair,
+            normals: None,
+            head: None,
+            grid_shadow: None,
+        }
+    }
+}
+
+/// How to draw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderOptions {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// The camera; `None` frames the hair and head from `view_from`.
+    pub camera: Option<Camera>,
+    /// Direction from the scene toward the default camera.
+    pub view_from: Vec3,
+    /// Lights (at least one for anything but ambient light).
+    pub lights: Vec<DirectionalLight>,
+    /// Hair illumination model.
+    pub shading: ShadingModel,
+    /// Hair reflectance and opacity.
+    pub material: HairMaterial,
+    /// Head albedo (linear RGB).
+    pub head_color: Vec3,
+    /// Shadowing.
+    pub shadows: ShadowMode,
+    /// Deep shadow map parameters.
+    pub deep_shadows: DeepShadowParams,
+    /// Cell size of the grid built for [`ShadowMode::Grid`]; `None` is 1/64 of
+    /// the hair's largest extent.
+    pub grid_cell: Option<f32>,
+    /// Root width of a strand in world units; `None` makes it one pixel at the
+    /// centre of the scene.
+    pub hair_width: Option<f32>,
+    /// Tip width as a fraction of the root width.
+    pub tip_ratio: f32,
+    /// Longest tessellated curve segment, pixels.
+    pub max_segment_px: f32,
+    /// Background colour (linear RGB).
+    pub background: Vec3,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            camera: None,
+            view_from: Vec3::new(0.35, 0.1, 1.0),
+            lights: vec![DirectionalLight::key()],
+            shading: ShadingModel::KajiyaKay,
+            material: HairMaterial::default(),
+            head_color: Vec3::new(0.72, 0.52, 0.42),
+            shadows: ShadowMode::Deep,
+            deep_shadows: DeepShadowParams::default(),
+            grid_cell: None,
+            hair_width: None,
+            tip_ratio: 0.25,
+            max_segment_px: 3.0,
+            background: Vec3::new(0.06, 0.065, 0.08),
+        }
+    }
+}
+
+/// Counts and per-phase wall-clock times of one render.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RenderStats {
+    /// Building the shadow maps or grid (seconds).
+    pub shadow_s: f64,
+    /// Rasterising the head and the hair fragments, sorting and compositing (seconds).
+    pub raster_s: f64,
+    /// Tessellating and shading hair samples and shading head pixels (seconds).
+    pub shading_s: f64,
+    /// The whole call (seconds).
+    pub total_s: f64,
+    /// Strands drawn.
+    pub curves: usize,
+    /// Tessellated curve samples (each shaded once).
+    pub samples: usize,
+    /// Hair fragments composited.
+    pub fragments: usize,
+    /// Vertices of all deep shadow functions.
+    pub shadow_nodes: usize,
+    /// Hair fragments that went into the deep shadow maps.
+    pub shadow_fragments: usize,
+}
+
+/// An image and how it was made.
+#[derive(Debug, Clone)]
+pub struct Rendered {
+    /// The picture (linear RGB).
+    pub image: Image,
+    /// Timings and counts.
+    pub stats: RenderStats,
+    /// The camera used (the framing one when none was given).
+    pub camera: Camera,
+}
+
+enum Shadows {
+    None,
+    Deep(Vec<DeepShadowMap>),
+    Grid(GridShadow),
+}
+
+impl Shadows {
+    #[inline]
+    fn transmittance(&self, light: usize, to_light: Vec3, p: Vec3) -> f32 {
+        match self {
+            Shadows::None => 1.0,
+            Shadows::Deep(maps) => maps[light].transmittance(p),
+            Shadows::Grid(g) => g.transmittance(p, to_light),
+        }
+    }
+}
+
+fn check_options(o: &RenderOptions) -> Result<(), ShadeError> {
+    let bad = |option: &'static str, reason: String| Err(ShadeError::BadOption { option, reason });
+    if o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384 {
+        return bad("size", format!("{}x{} is not within 1..=16384 per side", o.width, o.height));
+    }
+    if !(o.max_segment_px.is_finite() && o.max_segment_px > 0.0) {
+        return bad("max_segment_px", format!("{} is not positive", o.max_segment_px));
+    }
+    if let Some(w) = o.hair_width
+        && !(w.is_finite() && w > 0.0)
+    {
+        return bad("hair_width", format!("{w} is not positive"));
+    }
+    if !(o.tip_ratio.is_finite() && (0.0..=1.0).contains(&o.tip_ratio)) {
+        return bad("tip_ratio", format!("{} is not in [0, 1]", o.tip_ratio));
+    }
+    if !(o.material.opacity > 0.0 && o.material.opacity <= 1.0) {
+        return bad("material.opacity", format!("{} is not in (0, 1]", o.material.opacity));
+    }
+    if o.deep_shadows.resolution == 0 || o.deep_shadows.resolution > 8192 {
+        return bad("deep_shadows.resolution", format!("{} is not in 1..=8192", o.deep_shadows.resolution));
+    }
+    Ok(())
+}
+
+/// Renders hair (and a head) with shadows; see the crate docs for the method.
+pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Rendered, ShadeError> {
+    let t_start = Instant::now();
+    check_options(options)?;
+    let hair = input.hair;
+    if let Some(n) = input.normals
+        && n.len() != hair.vertex_count()
+    {
+        return Err(ShadeError::LengthMismatch {
+            array: "normals",
+            got: n.len(),
+            expected: hair.vertex_count(),
+        });
+    }
+    if let Some(i) = hair.positions().iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        let strand = hair.strand_offsets().partition_point(|&o| o as usize <= i) - 1;
+        return Err(ShadeError::NonFinite {
+            strand,
+            vertex: i - hair.strand_offsets()[strand] as usize,
+            what: "position",
+        });
+    }
+    let (w, h) = (options.width, options.height);
+    let head = input.head.filter(|m| m.first_bad_triangle().is_none() && !m.triangles.is_empty());
+    let mut bounds = hair.bounds();
+    if let Some(m) = head {
+        bounds = bounds.union(&m.bounds());
+    }
+    if bounds.is_empty() {
+        bounds = Aabb::from_points(&[Vec3::zeros()]).padded(1.0);
+    }
+    let camera = options
+        .camera
+        .unwrap_or_else(|| Camera::framing(&bounds, options.view_from, w, h));
+    let near = 1e-4 * bounds.extent().norm().max(1e-6);
+    let proj = Projection::perspective(&camera, w, h, near);
+    let center_depth = (bounds.center() - proj.eye()).dot(&proj.forward()).max(near);
+    let hair_width = options.hair_width.unwrap_or(1.0 / proj.pixels_per_unit(center_depth));
+    let material = options.material;
+    let lights: Vec<DirectionalLight> = options
+        .lights
+        .iter()
+        .map(|l| DirectionalLight::new(l.direction, l.color))
+        .collect();
+
+    // Phase 1: shadows.
+    let t0 = Instant::now();
+    let caster = ShadowCaster {
+        groom: hair,
+        root_width: hair_width,
+        tip_ratio: options.tip_ratio,
+        opacity: material.opacity,
+    };
+    let mut stats = RenderStats::default();
+    let shadows = match options.shadows {
+        ShadowMode::None => Shadows::None,
+        ShadowMode::Deep => {
+            let maps: Vec<DeepShadowMap> = lights
+                .iter()
+                .map(|l| DeepShadowMap::build(l.direction, &bounds, &caster, head, &options.deep_shadows))
+                .collect();
+            stats.shadow_nodes = maps.iter().map(DeepShadowMap::node_count).sum();
+            stats.shadow_fragments = maps.iter().map(DeepShadowMap::fragment_count).sum();
+            Shadows::Deep(maps)
+        }
+        ShadowMode::Grid => match input.grid_shadow {
+            Some(g) => Shadows::Grid(g.clone()),
+            None => {
+                let cell = options
+                    .grid_cell
+                    .unwrap_or(hair.bounds().extent().max() / 64.0)
+                    .max(1e-6);
+                Shadows::Grid(GridShadow::from_hair(&caster, cell))
+            }
+        },
+    };
+    stats.shadow_s = t0.elapsed().as_secs_f64();
+
+    // Phase 2a: head z-buffer.
+    let t1 = Instant::now();
+    let tiling = Tiling::new(w, h);
+    let tris = head
+        .map(|m| project_triangles(&m.vertices, &m.triangles, &proj))
+        .unwrap_or_default();
+    let gbuffer: Vec<Vec<SurfaceHit>> = (0..tiling.count())
+        .into_par_iter()
+        .map(|t| raster_triangles(&tris, &tiling.rect(t), true))
+        .collect();
+    let mut raster_s = t1.elapsed().as_secs_f64();
+
+    // Phase 3: shading (head pixels, then hair samples).
+    let t2 = Instant::now();
+    let eye = camera.eye;
+    let head_normals = head.map(|m| match &m.normals {
+        Some(n) if n.len() == m.vertices.len() => n.clone(),
+        _ => m.vertex_normals(),
+    });
+    let background: [f32; 3] = options.background.into();
+    let head_rgb: Vec<Vec<[f32; 3]>> = gbuffer
+        .par_iter()
+        .map(|hits| {
+            hits.iter()
+                .map(|hit| match (head, &head_normals) {
+                    (Some(m), Some(normals)) if hit.triangle != u32::MAX => {
+                        let t = m.triangles[hit.triangle as usize].map(|i| i as usize);
+                        let b0 = 1.0 - hit.b1 - hit.b2;
+                        let p = m.vertices[t[0]] * b0 + m.vertices[t[1]] * hit.b1 + m.vertices[t[2]] * hit.b2;
+                        let n = normals[t[0]] * b0 + normals[t[1]] * hit.b1 + normals[t[2]] * hit.b2;
+                        let ray = normalize_or(p - eye, proj.forward());
+                        let mut n = normalize_or(n, -ray);
+                        if n.dot(&ray) > 0.0 {
+                            n = -n;
+                        }
+                        shade_head(&lights, &shadows, options.head_color, p, n, ray, hair_width).into()
+                    }
+                    _ => background,
+                })
+                .collect()
+        })
+        .collect();
+    let style = StrandStyle {
+        root_half_width: 0.5 * hair_width,
+        tip_ratio: options.tip_ratio,
+        min_half_width_px: 0.35,
+        max_segment_px: options.max_segment_px,
+        max_subdivisions: 16,
+    };
+    let ambient = material.color * material.ambient;
+    let shade = |c: &crate::curves::CurvePoint| {
+        let ray = normalize_or(c.position - eye, proj.forward());
+        let mut rgb = ambient;
+        for (li, l) in lights.iter().enumerate() {
+            let tr = shadows.transmittance(li, l.direction, c.position);
+            rgb += shade_hair(
+                options.shading,
+                &material,
+                c.tangent,
+                c.normal,
+                l.direction,
+                ray,
+                l.color,
+                tr,
+            );
+        }
+        (rgb.into(), material.opacity)
+    };
+    let samples = tessellate_groom(hair, input.normals, &proj, &style, &shade);
+    stats.shading_s = t2.elapsed().as_secs_f64();
+
+    // Phase 2b: hair fragments, sorted per pixel and composited over the head.
+    let t3 = Instant::now();
+    let bins = bin_segments(&samples, &tiling);
+    let tiles: Vec<(Vec<[f32; 3]>, usize)> = (0..tiling.count())
+        .into_par_iter()
+        .map(|t| {
+            let rect = tiling.rect(t);
+            let opaque: Vec<f32> = gbuffer[t].iter().map(|h| h.depth).collect();
+            let (offs, frags) = tile_fragments(&samples, &bins[t], &rect, &opaque);
+            let out = (0..rect.pixel_count())
+                .map(|p| {
+                    let mut c = [0.0f32; 3];
+                    let mut tr = 1.0f32;
+                    for f in &frags[offs[p] as usize..offs[p + 1] as usize] {
+                        let a = f.alpha.min(1.0);
+                        for k in 0..3 {
+                            c[k] += tr * a * f.rgb[k];
+                        }
+                        tr *= 1.0 - a;
+                        if tr < 1e-4 {
+                            break;
+                        }
+                    }
+                    let behind = head_rgb[t][p];
+                    [c[0] + tr * behind[0], c[1] + tr * behind[1], c[2] + tr * behind[2]]
+                })
+                .collect();
+            (out, frags.len())
+        })
+        .collect();
+    let mut image = Image::filled(w, h, background);
+    for (t, (px, _)) in tiles.iter().enumerate() {
+        let rect = tiling.rect(t);
+        for y in rect.y0..rect.y1 {
+            let row = ((y - rect.y0) * rect.width()) as usize;
+            let dst = (y * w + rect.x0) as usize;
+            image.pixels[dst..dst + rect.width() as usize].copy_from_slice(&px[row..row + rect.width() as usize]);
+        }
+    }
+    raster_s += t3.elapsed().as_secs_f64();
+    stats.raster_s = raster_s;
+    stats.curves = hair.strand_count();
+    stats.samples = samples.len();
+    stats.fragments = tiles.iter().map(|t| t.1).sum();
+    stats.total_s = t_start.elapsed().as_secs_f64();
+    Ok(Rendered { image, stats, camera })
+}
+
+/// Lambert plus Blinn-Phong for the head, shadowed by the hair.
+fn shade_head(
+    lights: &[DirectionalLight],
+    shadows: &Shadows,
+    albedo: Vec3,
+    p: Vec3,
+    n: Vec3,
+    ray: Vec3,
+    offset: f32,
+) -> Vec3 {
+    let mut rgb = albedo * 0.15;
+    for (li, l) in lights.iter().enumerate() {
+        let n_dot_l = n.dot(&l.direction);
+        if n_dot_l <= 0.0 {
+            continue;
+        }
+        let tr = shadows.transmittance(li, l.direction, p + n * offset);
+        let half = normalize_or(l.direction - ray, n);
+        let spec = 0.15 * n.dot(&half).max(0.0).powf(30.0);
+        rgb += (albedo * (0.85 * n_dot_l) + Vec3::repeat(spec)).component_mul(&l.color) * tr;
+    }
+    rgb
+}
