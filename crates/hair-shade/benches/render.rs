@@ -1,1 +1,57 @@
-fn main() {}
+//! Render speed: 1280x720, 10 render hairs per keyhair of the Sintel groom
+//! (11,400 keyhairs, about 114,000 curves) with deep shadows, on 2 threads.
+//! Falls back to a procedural groom of the same size without the data.
+//!
+//! `cargo bench -p hair-shade --bench render`; the phase split is printed once.
+
+#[path = "support/sintel.rs"]
+mod sintel;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hair_core::Vec3;
+use hair_shade::bench::time_render;
+use hair_shade::{RenderOptions, ShadowMode, fixtures};
+
+fn scene() -> (hair_core::Groom, hair_core::TriangleMesh, &'static str) {
+    match sintel::sintel() {
+        Some((g, m)) => (g, m, "sintel"),
+        None => (
+            fixtures::falling_groom(Vec3::zeros(), 0.1, 11_400, 16, 1),
+            fixtures::sphere_mesh(Vec3::zeros(), 0.1, 48, 64),
+            "procedural",
+        ),
+    }
+}
+
+fn bench_render(c: &mut Criterion) {
+    let (groom, head, name) = scene();
+    let options = RenderOptions {
+        width: 1280,
+        height: 720,
+        shadows: ShadowMode::Deep,
+        ..Default::default()
+    };
+    let threads = 2;
+    if let Ok((r, report)) = time_render(&groom, None, Some(&head), 10, &options, threads) {
+        let s = report.render;
+        println!(
+            "{name}: {} curves, {threads} threads: total {:.2} s = shadow {:.2} + raster {:.2} + shading {:.2} \
+             (interpolation {:.2} s); {} samples, {} fragments, {} shadow fragments, {} shadow nodes",
+            report.curves, s.total_s, s.shadow_s, s.raster_s, s.shading_s, report.interpolate_s, s.samples,
+            s.fragments, s.shadow_fragments, s.shadow_nodes
+        );
+        let out = std::env::temp_dir().join("hair-shade-bench.png");
+        if r.image.write_png(&out).is_ok() {
+            println!("image: {}", out.display());
+        }
+    }
+    let mut group = c.benchmark_group("render");
+    group.sample_size(10);
+    group.bench_function(format!("{name}_1280x720_10_per_keyhair_deep_2_threads"), |b| {
+        b.iter(|| time_render(&groom, None, Some(&head), 10, &options, threads).map(|r| r.1.render.total_s))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_render);
+criterion_main!(benches);

@@ -1,10 +1,12 @@
-//! Tessellation of strands into raster-space samples along their cubic
-//! B-splines, with tapering widths and adaptive subdivision.
+//! Tessellation of strands into raster-space samples along their uniform
+//! cubic B-splines (hair-core [`BSplineCurve`]: the hull's phantom end points
+//! make the curve start at the root and end at the tip), with widths tapering
+//! linearly in the curve parameter and subdivision adapted to the projected
+//! length of each span. Per-vertex normals are blended with the same basis.
 
-use hair_core::{Groom, Vec3};
+use hair_core::{BSplineCurve, Groom, Vec3};
 use rayon::prelude::*;
 
-use crate::bspline::{basis, combine, span_points};
 use crate::camera::{Projection, normalize_or};
 use crate::raster::Sample;
 
@@ -47,9 +49,12 @@ pub(crate) fn tessellate_strand<F>(
     F: Fn(&CurvePoint) -> ([f32; 3], f32),
 {
     let n = positions.len();
-    if n < 2 {
+    let (Ok(curve), normal_curve) = (
+        BSplineCurve::new(positions),
+        normals.map(BSplineCurve::new).and_then(Result::ok),
+    ) else {
         return;
-    }
+    };
     let spans = n - 1;
     let mut prev_valid = false;
     for k in 0..spans {
@@ -60,16 +65,14 @@ pub(crate) fn tessellate_strand<F>(
             }
             _ => 1,
         };
-        let cp = span_points(positions, k);
-        let cn = normals.map(|nv| span_points(nv, k));
+        let chord = normalize_or(positions[k + 1] - positions[k], Vec3::x());
         let last_span = k + 1 == spans;
         let count = if last_span { subdiv + 1 } else { subdiv };
         for j in 0..count {
             let u = j as f32 / subdiv as f32;
-            let (w, dw) = basis(u);
-            let position = combine(&cp, &w);
-            let tangent = normalize_or(combine(&cp, &dw), normalize_or(positions[k + 1] - positions[k], Vec3::x()));
-            let normal = cn.map(|c| normalize_or(combine(&c, &w), tangent));
+            let position = curve.point_on_segment(k, u);
+            let tangent = normalize_or(curve.derivative_on_segment(k, u), chord);
+            let normal = normal_curve.map(|c| normalize_or(c.point_on_segment(k, u), tangent));
             let Some(q) = proj.project(position) else {
                 if prev_valid && let Some(s) = out.last_mut() {
                     s.linked = false;

@@ -31,20 +31,24 @@
 //! assert!(out.stats.fragments > 0);
 //! ```
 
-mod bspline;
+pub mod bench;
 pub mod camera;
 mod curves;
 mod error;
 pub mod fixtures;
 mod image;
+pub mod interpolate;
 mod raster;
 mod render;
 pub mod shading;
 pub mod shadow;
+pub mod transport;
 
 pub use camera::{Camera, DirectionalLight};
 pub use error::ShadeError;
 pub use image::Image;
 pub use render::{RenderInput, RenderOptions, RenderStats, Rendered, render};
 pub use shading::{HairMaterial, ShadingModel, ShadingTerms, kajiya_kay, shade_hair, volumetric_phong};
+pub use interpolate::{InterpolationParams, RenderHairs, interpolate_render_hairs};
 pub use shadow::{DeepShadowMap, DeepShadowParams, DensityVolume, GridShadow, ShadowCaster, ShadowMode};
+pub use transport::TransportedNormals;

@@ -1,0 +1,43 @@
+//! Renders the Sintel groom on its bust (if ../shared/data is present):
+//! `cargo run --release -p hair-shade --example sintel -- OUT.png [per_keyhair] [kajiya|volumetric|blend] [deep|grid|none]`.
+
+#[path = "../benches/support/sintel.rs"]
+mod sintel;
+
+use hair_core::Vec3;
+use hair_shade::bench::time_render;
+use hair_shade::{RenderOptions, ShadingModel, ShadowMode};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let out = args.get(1).map_or("/tmp/hair-shade-sintel.png", String::as_str);
+    let per_keyhair = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let shading = match args.get(3).map(String::as_str) {
+        Some("volumetric") => ShadingModel::Volumetric,
+        Some("blend") => ShadingModel::Blend(0.5),
+        _ => ShadingModel::KajiyaKay,
+    };
+    let shadows = match args.get(4).map(String::as_str) {
+        Some("grid") => ShadowMode::Grid,
+        Some("none") => ShadowMode::None,
+        _ => ShadowMode::Deep,
+    };
+    let Some((groom, head)) = sintel::sintel() else {
+        println!("skipped: no real data");
+        return Ok(());
+    };
+    // Stand-in normals (the level set provides the real ones): away from the bust's axis.
+    let c = groom.bounds().center();
+    let normals: Vec<Vec3> = groom.positions().iter().map(|p| (p - c).normalize()).collect();
+    let options = RenderOptions {
+        width: 1280,
+        height: 720,
+        shading,
+        shadows,
+        ..Default::default()
+    };
+    let (r, report) = time_render(&groom, Some(&normals), Some(&head), per_keyhair, &options, 2)?;
+    r.image.write_png(out)?;
+    println!("{out}: {report:?}");
+    Ok(())
+}

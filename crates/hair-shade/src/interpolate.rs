@@ -1,0 +1,337 @@
+//! Render hairs interpolated from keyhairs (paper section 4: only keyhairs are
+//! simulated, render hairs follow them).
+//!
+//! Each keyhair `i` spawns `per_keyhair` render hairs. The first is the
+//! keyhair itself; the others get roots `p = r_i + o`, where `o` is a
+//! deterministic jittered point (hashed from `seed`, `i`, `j`) of the disk of
+//! radius `spread * s_i / 2` in the plane of `r_i`'s nearest roots, and `s_i`
+//! is the mean distance from `r_i` to its three nearest roots (the local root
+//! spacing). The shape is blended from the three keyhairs whose roots are
+//! nearest `p` (among `i` and its six nearest roots) with inverse-square
+//! distance weights `w_k ~ 1 / (|p - r_k|^2 + e^2)`, as root-relative offsets:
+//!
+//! ```text
+//! x_j = p + sum_k w_k (P_k(s_j) - r_k),     N_j = normalize(sum_k w_k N_k(s_j))
+//! ```
+//!
+//! with `s_j` the vertex's fraction of the strand (keyhairs with other vertex
+//! counts are sampled by linear interpolation). Offsets are carried in world
+//! space, which is exact for translated keyhairs and smooth across the scalp.
+
+use hair_core::{Groom, Vec3};
+use rayon::prelude::*;
+
+use crate::ShadeError;
+use crate::camera::{any_perpendicular, normalize_or};
+use crate::fixtures::hash01;
+
+/// How many render hairs to make and how far to spread them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InterpolationParams {
+    /// Render hairs per keyhair (the first is the keyhair itself).
+    pub per_keyhair: usize,
+    /// Root disk radius as a fraction of half the local root spacing.
+    pub spread: f32,
+    /// Seed of the root jitter.
+    pub seed: u64,
+}
+
+impl Default for InterpolationParams {
+    fn default() -> Self {
+        Self {
+            per_keyhair: 10,
+            spread: 1.0,
+            seed: 1,
+        }
+    }
+}
+
+/// Interpolated render hairs.
+#[derive(Debug, Clone)]
+pub struct RenderHairs {
+    /// The render hairs, `per_keyhair` consecutive strands per keyhair.
+    pub groom: Groom,
+    /// Their normals (when keyhair normals were given), one per vertex.
+    pub normals: Option<Vec<Vec3>>,
+    /// The keyhair each render hair was spawned from.
+    pub parent: Vec<u32>,
+}
+
+const NEIGHBOURS: usize = 6;
+
+/// The `NEIGHBOURS` nearest other roots of every root (sweep over roots
+/// sorted by x; ties broken by index, so the result is deterministic).
+fn nearest_roots(roots: &[Vec3]) -> Vec<Vec<u32>> {
+    let mut order: Vec<u32> = (0..roots.len() as u32).collect();
+    order.sort_by(|&a, &b| roots[a as usize].x.total_cmp(&roots[b as usize].x).then(a.cmp(&b)));
+    let mut rank = vec![0usize; roots.len()];
+    for (r, &i) in order.iter().enumerate() {
+        rank[i as usize] = r;
+    }
+    (0..roots.len())
+        .into_par_iter()
+        .map(|i| {
+            let p = roots[i];
+            let mut best: Vec<(f32, u32)> = Vec::with_capacity(NEIGHBOURS + 1);
+            fn consider(best: &mut Vec<(f32, u32)>, d2: f32, j: u32) {
+                if best.len() == NEIGHBOURS && (d2, j) >= best[NEIGHBOURS - 1] {
+                    return;
+                }
+                let at = best.partition_point(|&e| e < (d2, j));
+                best.insert(at, (d2, j));
+                best.truncate(NEIGHBOURS);
+            }
+            let r = rank[i];
+            let bound = |best: &Vec<(f32, u32)>| {
+                if best.len() < NEIGHBOURS { f32::INFINITY } else { best[NEIGHBOURS - 1].0 }
+            };
+            let (mut lo, mut hi) = (r, r + 1);
+            loop {
+                let mut moved = false;
+                if lo > 0 {
+                    let j = order[lo - 1];
+                    let dx = p.x - roots[j as usize].x;
+                    if dx * dx <= bound(&best) {
+                        consider(&mut best, (roots[j as usize] - p).norm_squared(), j);
+                        lo -= 1;
+                        moved = true;
+                    }
+                }
+                if hi < order.len() {
+                    let j = order[hi];
+                    let dx = roots[j as usize].x - p.x;
+                    if dx * dx <= bound(&best) {
+                        consider(&mut best, (roots[j as usize] - p).norm_squared(), j);
+                        hi += 1;
+                        moved = true;
+                    }
+                }
+                if !moved {
+                    break;
+                }
+            }
+            best.into_iter().map(|e| e.1).collect()
+        })
+        .collect()
+}
+
+/// `P(s) - P(0)` on a polyline, `s` in `[0, 1]` by vertex index.
+fn offset_at(p: &[Vec3], s: f32) -> Vec3 {
+    let f = s * (p.len() - 1) as f32;
+    let i = (f.floor() as usize).min(p.len() - 2);
+    let t = f - i as f32;
+    p[i] * (1.0 - t) + p[i + 1] * t - p[0]
+}
+
+fn value_at(p: &[Vec3], s: f32) -> Vec3 {
+    offset_at(p, s) + p[0]
+}
+
+/// Interpolates render hairs from `keyhairs` (and their per-vertex `normals`).
+pub fn interpolate_render_hairs(
+    keyhairs: &Groom,
+    normals: Option<&[Vec3]>,
+    params: &InterpolationParams,
+) -> Result<RenderHairs, ShadeError> {
+    if let Some(n) = normals
+        && n.len() != keyhairs.vertex_count()
+    {
+        return Err(ShadeError::LengthMismatch {
+            array: "keyhair normals",
+            got: n.len(),
+            expected: keyhairs.vertex_count(),
+        });
+    }
+    if params.per_keyhair == 0 {
+        return Err(ShadeError::BadOption {
+            option: "per_keyhair",
+            reason: "must be at least 1".into(),
+        });
+    }
+    if let Some(s) = keyhairs.strands().find(|s| s.len() < 2) {
+        return Err(hair_core::GroomError::TooFewVertices {
+            strand: s.index,
+            count: s.len(),
+        }
+        .into());
+    }
+    let roots: Vec<Vec3> = keyhairs.strands().map(|s| s.positions[0]).collect();
+    if let Some((i, _)) = roots.iter().enumerate().find(|(_, r)| !r.iter().all(|c| c.is_finite())) {
+        return Err(ShadeError::NonFinite {
+            strand: i,
+            vertex: 0,
+            what: "root position",
+        });
+    }
+    let neighbours = nearest_roots(&roots);
+    let k = params.per_keyhair;
+    let spread = if params.spread.is_finite() { params.spread.max(0.0) } else { 1.0 };
+    let per_key: Vec<(Vec<Vec3>, Vec<Vec3>, Vec<u32>)> = (0..keyhairs.strand_count())
+        .into_par_iter()
+        .map(|i| {
+            let key = keyhairs.strand(i);
+            let n_vert = key.len();
+            let r = roots[i];
+            let nb = &neighbours[i];
+            let spacing = if nb.is_empty() {
+                0.0
+            } else {
+                let m = nb.len().min(3);
+                nb[..m].iter().map(|&j| (roots[j as usize] - r).norm()).sum::<f32>() / m as f32
+            };
+            let radius = 0.5 * spacing * spread;
+            // Scalp plane from the two nearest roots; else perpendicular to the root segment.
+            let root_dir = normalize_or(key.positions[1] - key.positions[0], Vec3::y());
+            let plane_n = match nb.as_slice() {
+                [a, b, ..] => normalize_or((roots[*a as usize] - r).cross(&(roots[*b as usize] - r)), root_dir),
+                _ => root_dir,
+            };
+            let e1 = any_perpendicular(plane_n);
+            let e2 = plane_n.cross(&e1);
+            let eps2 = (1e-3 * radius).powi(2) + 1e-30;
+            let mut pos = Vec::with_capacity(k * n_vert);
+            let mut nrm = Vec::new();
+            let mut off = Vec::with_capacity(k + 1);
+            for j in 0..k {
+                off.push(pos.len() as u32);
+                if j == 0 {
+                    pos.extend_from_slice(key.positions);
+                    if let Some(nv) = normals {
+                        nrm.extend_from_slice(&nv[keyhairs.strand_range(i)]);
+                    }
+                    continue;
+                }
+                let u1 = hash01(params.seed, i as u64, 2 * j as u64);
+                let u2 = hash01(params.seed, i as u64, 2 * j as u64 + 1);
+                let rho = radius * u1.sqrt();
+                let theta = std::f32::consts::TAU * u2;
+                let p = r + (e1 * theta.cos() + e2 * theta.sin()) * rho;
+                // The three nearest candidate roots to p, inverse-square weights.
+                let mut cand: Vec<(f32, u32)> = std::iter::once(i as u32)
+                    .chain(nb.iter().copied())
+                    .map(|c| ((roots[c as usize] - p).norm_squared(), c))
+                    .collect();
+                cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                cand.truncate(3);
+                let wsum: f32 = cand.iter().map(|c| 1.0 / (c.0 + eps2)).sum();
+                let weights: Vec<(f32, usize)> =
+                    cand.iter().map(|c| (1.0 / (c.0 + eps2) / wsum, c.1 as usize)).collect();
+                for v in 0..n_vert {
+                    let s = v as f32 / (n_vert - 1) as f32;
+                    let mut x = p;
+                    for &(w, c) in &weights {
+                        x += offset_at(keyhairs.strand(c).positions, s) * w;
+                    }
+                    pos.push(x);
+                    if let Some(nv) = normals {
+                        let mut acc = Vec3::zeros();
+                        for &(w, c) in &weights {
+                            acc += value_at(&nv[keyhairs.strand_range(c)], s) * w;
+                        }
+                        let own = nv[keyhairs.strand_range(i)][v];
+                        nrm.push(normalize_or(acc, own));
+                    }
+                }
+            }
+            (pos, nrm, off)
+        })
+        .collect();
+    let mut positions = Vec::with_capacity(per_key.iter().map(|p| p.0.len()).sum());
+    let mut all_normals = Vec::new();
+    let mut offsets = vec![0u32];
+    let mut parent = Vec::with_capacity(k * keyhairs.strand_count());
+    for (i, (pos, nrm, off)) in per_key.into_iter().enumerate() {
+        let base = positions.len() as u32;
+        for w in off.windows(2) {
+            offsets.push(base + w[1]);
+        }
+        positions.extend(pos);
+        offsets.push(positions.len() as u32);
+        all_normals.extend(nrm);
+        parent.extend(std::iter::repeat_n(i as u32, k));
+    }
+    let pinned = {
+        let mut p = vec![false; positions.len()];
+        for &o in &offsets[..offsets.len() - 1] {
+            p[o as usize] = true;
+        }
+        p
+    };
+    let thickness = keyhairs.thickness().map(|t| parent.iter().map(|&i| t[i as usize]).collect());
+    let groom = Groom::new(positions, offsets, pinned, thickness)?;
+    Ok(RenderHairs {
+        groom,
+        normals: normals.map(|_| all_normals),
+        parent,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn comb(n: usize) -> Groom {
+        // A row of parallel straight strands 1 cm apart along x, hanging down.
+        Groom::from_strands((0..n).map(|i| {
+            let x = i as f32 * 0.01;
+            (0..5).map(|v| Vec3::new(x, -0.02 * v as f32, 0.001 * (i % 3) as f32)).collect::<Vec<_>>()
+        }))
+        .unwrap()
+    }
+
+    #[test]
+    fn one_per_keyhair_reproduces_the_keyhairs() {
+        let g = comb(8);
+        let r = interpolate_render_hairs(&g, None, &InterpolationParams { per_keyhair: 1, ..Default::default() }).unwrap();
+        assert_eq!(r.groom.positions(), g.positions());
+        assert_eq!(r.groom.strand_offsets(), g.strand_offsets());
+    }
+
+    #[test]
+    fn render_hairs_stay_near_their_keyhair_and_keep_its_shape() {
+        let g = comb(10);
+        let normals = vec![Vec3::z(); g.vertex_count()];
+        let p = InterpolationParams { per_keyhair: 6, spread: 1.0, seed: 3 };
+        let r = interpolate_render_hairs(&g, Some(&normals), &p).unwrap();
+        assert_eq!(r.groom.strand_count(), 60);
+        r.groom.validate(Groom::DEFAULT_MIN_SEGMENT).unwrap();
+        for s in r.groom.strands() {
+            let parent = g.strand(r.parent[s.index] as usize);
+            // Roots within half the 1 cm spacing (plus the 1 mm z stagger).
+            assert!((s.positions[0] - parent.positions[0]).norm() <= 0.0062, "strand {}", s.index);
+            // Identical keyhair shapes: every render hair is a translate of them.
+            for v in 1..s.len() {
+                let d = (s.positions[v] - s.positions[0]) - (parent.positions[v] - parent.positions[0]);
+                assert!(d.norm() < 1e-5);
+            }
+        }
+        assert!(r.normals.unwrap().iter().all(|n| (n - Vec3::z()).norm() < 1e-5));
+        // Deterministic.
+        let again = interpolate_render_hairs(&g, Some(&normals), &p).unwrap();
+        assert_eq!(again.groom, r.groom);
+    }
+
+    #[test]
+    fn nearest_roots_match_brute_force() {
+        let roots: Vec<Vec3> = (0..200)
+            .map(|i| Vec3::new(hash01(5, i, 0), hash01(5, i, 1), hash01(5, i, 2)))
+            .collect();
+        let nb = nearest_roots(&roots);
+        for i in 0..roots.len() {
+            let mut all: Vec<(f32, u32)> = (0..roots.len() as u32)
+                .filter(|&j| j as usize != i)
+                .map(|j| ((roots[j as usize] - roots[i]).norm_squared(), j))
+                .collect();
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let want: Vec<u32> = all[..NEIGHBOURS].iter().map(|e| e.1).collect();
+            assert_eq!(nb[i], want);
+        }
+    }
+
+    #[test]
+    fn mismatched_normals_are_rejected() {
+        let g = comb(3);
+        let e = interpolate_render_hairs(&g, Some(&[Vec3::z()]), &InterpolationParams::default()).unwrap_err();
+        assert!(matches!(e, ShadeError::LengthMismatch { array: "keyhair normals", .. }));
+    }
+}
