@@ -147,17 +147,26 @@ impl<'a> BSplineCurve<'a> {
 
     /// `(t, cumulative length)` at `ARC_SAMPLES_PER_SEGMENT` points per segment.
     fn arc_table(&self) -> Vec<(f32, f32)> {
-        let n = self.segment_count() * ARC_SAMPLES_PER_SEGMENT;
+        let segs = self.segment_count();
+        let n = segs * ARC_SAMPLES_PER_SEGMENT;
         let mut table = Vec::with_capacity(n + 1);
-        let mut prev = self.hull[0];
         let mut s = 0.0f32;
         table.push((0.0, 0.0));
-        for j in 1..=n {
-            let t = j as f32 / n as f32;
-            let p = self.point(t);
-            s += (p - prev).norm();
-            prev = p;
-            table.push((t, s));
+        for seg in 0..segs {
+            // Lengths only need differences, so one window (anchored at the
+            // segment's first hull point) serves the whole segment.
+            let q = self.window(seg, seg);
+            let mut prev = Vec3::zeros();
+            for j in 0..=ARC_SAMPLES_PER_SEGMENT {
+                let w = basis(j as f32 / ARC_SAMPLES_PER_SEGMENT as f32);
+                let p = q[0] * w[0] + q[1] * w[1] + q[2] * w[2] + q[3] * w[3];
+                if j > 0 {
+                    s += (p - prev).norm();
+                    let t = (seg * ARC_SAMPLES_PER_SEGMENT + j) as f32 / n as f32;
+                    table.push((t, s));
+                }
+                prev = p;
+            }
         }
         table
     }
@@ -272,16 +281,17 @@ fn basis_derivative(u: f32) -> [f32; 4] {
     ]
 }
 
+/// `v / |v|`, or `None` when `v` is zero, tiny or not finite.
+pub(crate) fn try_normalize(v: Vec3) -> Option<Vec3> {
+    let len = v.norm();
+    // Above 1e-18 the division cannot overflow, and a finite length means
+    // finite components.
+    (len.is_finite() && len > 1e-18).then(|| v / len)
+}
+
 /// `v / |v|`, or `fallback` when `v` is zero, tiny or not finite.
 pub(crate) fn normalize_or(v: Vec3, fallback: Vec3) -> Vec3 {
-    let len = v.norm();
-    if len.is_finite() && len > 1e-20 {
-        let u = v / len;
-        if u.iter().all(|c| c.is_finite()) {
-            return u;
-        }
-    }
-    fallback
+    try_normalize(v).unwrap_or(fallback)
 }
 
 #[cfg(test)]
@@ -458,6 +468,35 @@ mod tests {
             resample(g.strand(0), 1).unwrap_err(),
             SplineError::TooFewSamples { requested: 1 }
         );
+    }
+
+    fn hull_strategy() -> impl proptest::strategy::Strategy<Value = Vec<Vec3>> {
+        use proptest::prelude::*;
+        prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0), 2..24)
+            .prop_map(|v| v.into_iter().map(|(x, y, z)| Vec3::new(x, y, z)).collect())
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn random_hulls_resample_finitely_with_exact_ends(hull in hull_strategy(), n in 2usize..50) {
+            let c = BSplineCurve::new(&hull).unwrap();
+            let pts = c.resample(n).unwrap();
+            proptest::prop_assert_eq!(pts.len(), n);
+            proptest::prop_assert_eq!(pts[0], hull[0]);
+            proptest::prop_assert_eq!(pts[n - 1], hull[hull.len() - 1]);
+            proptest::prop_assert!(pts.iter().flatten().all(|x| x.is_finite()));
+            // The curve is no shorter than its chord, and its resampled
+            // polyline no longer than the curve (up to the table's rounding).
+            let chord = (hull[hull.len() - 1] - hull[0]).norm();
+            let length = c.arc_length();
+            let polyline: f32 = pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+            proptest::prop_assert!(length >= chord * (1.0 - 1e-5));
+            proptest::prop_assert!(polyline <= length * (1.0 + 1e-4) + 1e-6);
+            for i in 0..=20 {
+                let t = c.tangent(i as f32 / 20.0);
+                proptest::prop_assert!((t.norm() - 1.0).abs() < 1e-5);
+            }
+        }
     }
 
     #[test]

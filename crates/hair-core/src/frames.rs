@@ -26,7 +26,7 @@
 //! head's rotation applied to the rest reference directions, so that the root
 //! frames follow the head.
 
-use crate::bspline::normalize_or;
+use crate::bspline::{normalize_or, try_normalize};
 use crate::{Groom, GroomError, Vec3};
 
 /// Cross-product norm below which two unit tangents count as (anti)parallel.
@@ -69,11 +69,12 @@ impl Frame {
     /// it; falls back to the default normal when `n` is (nearly) along `t`.
     fn orthonormalize(t: Vec3, n: Vec3) -> Frame {
         let perp = n - t * t.dot(&n);
-        let normal = if perp.norm() > REFERENCE_MIN_SIN {
-            normalize_or(perp, default_normal(&t))
+        let normal = if perp.norm_squared() > REFERENCE_MIN_SIN * REFERENCE_MIN_SIN {
+            try_normalize(perp)
         } else {
-            default_normal(&t)
-        };
+            None
+        }
+        .unwrap_or_else(|| default_normal(&t));
         Frame {
             tangent: t,
             normal,
@@ -111,17 +112,23 @@ impl Frame {
     pub fn transported(&self, next_tangent: &Vec3) -> Frame {
         let t0 = self.tangent;
         let t1 = normalize_or(*next_tangent, t0);
-        let axis = t0.cross(&t1);
-        let sin = axis.norm();
         let cos = t0.dot(&t1);
-        let n = if sin > PARALLEL_SIN {
-            // Rodrigues about the unit axis k: n c + (k x n) s + k (k . n)(1 - c).
-            let k = axis / sin;
-            self.normal * cos + k.cross(&self.normal) * sin + k * (k.dot(&self.normal) * (1.0 - cos))
+        let n = if cos > 0.0 {
+            // Closed form of the minimal rotation for n perpendicular to t0
+            // (the composition of two reflections); 1 + cos > 1, so stable.
+            self.normal - (t0 + t1) * (self.normal.dot(&t1) / (1.0 + cos))
         } else {
-            // Parallel: identity. Antiparallel: half turn about the normal,
-            // which keeps the normal (Gram-Schmidt below flips the binormal).
-            self.normal
+            let axis = t0.cross(&t1);
+            let sin = axis.norm();
+            if sin > PARALLEL_SIN {
+                // Rodrigues about the unit axis k: n c + (k x n) s + k (k . n)(1 - c).
+                let k = axis / sin;
+                self.normal * cos + k.cross(&self.normal) * sin + k * (k.dot(&self.normal) * (1.0 - cos))
+            } else {
+                // Antiparallel: a half turn about the normal, which keeps the
+                // normal (Gram-Schmidt below flips the binormal).
+                self.normal
+            }
         };
         Self::orthonormalize(t1, n)
     }
@@ -145,9 +152,7 @@ fn default_normal(t: &Vec3) -> Vec3 {
 /// Unit tangent of segment `k` (`positions[k+1] - positions[k]`), or `None`
 /// when it is zero-length or not finite.
 fn segment_tangent(positions: &[Vec3], k: usize) -> Option<Vec3> {
-    let d = positions[k + 1] - positions[k];
-    let t = normalize_or(d, Vec3::zeros());
-    (t != Vec3::zeros()).then_some(t)
+    try_normalize(positions[k + 1] - positions[k])
 }
 
 /// Parallel-transport frames of one strand, one per vertex (see the module
@@ -274,6 +279,21 @@ impl GroomFrames {
         self.frames.is_empty()
     }
 
+    /// The largest [`Frame::orthonormality_error`] over all frames (0 when
+    /// empty; NaN would show as NaN): a diagnostic for tests and logs.
+    pub fn max_orthonormality_error(&self) -> f32 {
+        self.frames
+            .iter()
+            .map(Frame::orthonormality_error)
+            .fold(0.0, |a, e| {
+                if e.is_nan() || a.is_nan() {
+                    f32::NAN
+                } else {
+                    a.max(e)
+                }
+            })
+    }
+
     /// Per-vertex world vectors (for example rest-pose shading normals) in
     /// the local coordinates of their vertex's frame.
     pub fn to_local(&self, world: &[Vec3]) -> Result<Vec<Vec3>, GroomError> {
@@ -355,7 +375,35 @@ mod tests {
 
     #[test]
     fn every_step_is_the_minimal_rotation() {
-        // Independent closed form of the minimal rotation applied to n (module docs).
+        // Against nalgebra's rotation between the two tangents, on a coarse
+        // helix (large turns) and a sharply zig-zagging strand (turns past 90 degrees).
+        let zigzag: Vec<Vec3> = (0..30)
+            .map(|k| {
+                Vec3::new(
+                    0.01 * (k % 2) as f32,
+                    -0.004 * k as f32,
+                    0.002 * (k * k % 7) as f32,
+                )
+            })
+            .collect();
+        for pts in [helix(60, 0.02, 0.05, 2.5), helix(12, 0.02, 0.01, 2.0), zigzag] {
+            let frames = strand_frames(&pts, Some(Vec3::y()));
+            assert_orthonormal(&frames);
+            for k in 0..frames.len() - 2 {
+                let (t0, t1) = (frames[k].tangent, frames[k + 1].tangent);
+                let rot = Rotation3::rotation_between(&t0, &t1).unwrap();
+                assert!(
+                    (frames[k + 1].normal - rot * frames[k].normal).norm() < 1e-5,
+                    "step {k}"
+                );
+                assert!((t1 - (pts[k + 2] - pts[k + 1]).normalize()).norm() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn minimal_rotation_closed_form_matches() {
+        // The closed form in the module docs, on a helix.
         let pts = helix(60, 0.02, 0.05, 2.5);
         let frames = strand_frames(&pts, Some(Vec3::y()));
         assert_orthonormal(&frames);
@@ -523,6 +571,7 @@ mod tests {
         }
         assert_eq!(frames.strand(1).len(), 7);
         assert_eq!(frames.len(), 19);
+        assert!(frames.max_orthonormality_error() < TOL);
     }
 
     #[test]

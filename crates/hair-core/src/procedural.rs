@@ -144,7 +144,8 @@ pub enum HairStyle {
 }
 
 /// Parameters of [`generate_groom`]. `Default` is a sensible head: a
-/// 17 x 20 x 20 cm ellipsoid with 18 cm hair.
+/// 17 x 20 x 20 cm ellipsoid with 400 strands of 18 cm (plus or minus 15%),
+/// combed down and back into a bob.
 ///
 /// In TOML (every field optional):
 ///
@@ -201,8 +202,8 @@ impl Default for GroomParams {
             style: HairStyle::Straight,
             amplitude_m: 0.008,
             frequency_per_m: 12.0,
-            tilt_deg: 35.0,
-            droop_per_m: 14.0,
+            tilt_deg: 70.0,
+            droop_per_m: 20.0,
             thickness_m: 1e-4,
             thickness_jitter: 0.2,
         }
