@@ -1,1 +1,93 @@
-//! MCAP frame logs (in progress).
+//! MCAP frame logs: every simulated frame, exactly, for replay, diffing and
+//! crash recovery.
+//!
+//! A log is an [MCAP](https://mcap.dev) file (the `mcap` crate) that any MCAP
+//! tool can open. It holds:
+//!
+//! | record | content |
+//! |---|---|
+//! | Metadata `hair.scene` | `{"format": "toml", "text": <scene file>}` |
+//! | Metadata `hair.version` | `{"library": "hair-io <version>", "layout": "1"}` |
+//! | Metadata `hair.stages` (optional, any time) | which simulation stages ran, a string map |
+//! | channel [`TOPOLOGY_TOPIC`], one message at `log_time` 0 | strand offsets, pinned flags, thickness |
+//! | channel [`STATE_TOPIC`], one message per frame | the exact state (below) |
+//! | channel [`STATS_TOPIC`] (optional), one per frame | JSON `{"frame", "time_s", "values": {name: number}}` |
+//!
+//! **Exact-state layout** (schema `hair.State`, encodings [`BINARY_ENCODING`];
+//! little-endian; the schema record carries this description as text):
+//!
+//! ```text
+//! u64 frame; f64 time_s; u32 vertex_count; u32 reserved = 0;
+//! f32 positions[vertex_count][3]; f32 velocities[vertex_count][3]
+//! ```
+//!
+//! **Topology layout** (schema `hair.Topology`):
+//!
+//! ```text
+//! u32 layout = 1; u32 strand_count; u32 vertex_count; u32 flags (bit 0: thickness);
+//! u32 strand_offsets[strand_count + 1]; u8 pinned[vertex_count];
+//! f32 thickness[strand_count] (if flags & 1)
+//! ```
+//!
+//! Messages carry `log_time = publish_time = round(time_s * 1e9)` ns of
+//! simulated time and `sequence = frame` (mod 2^32); nothing in the file
+//! depends on the wall clock or the thread count, so the same run gives the
+//! same bytes. Frames must be consecutive (`first, first + 1, ...`), which
+//! makes frame N the `(N - first)`-th state message and lets
+//! [`FrameLogReader::read_frame`] find its chunk from the message indexes
+//! alone.
+//!
+//! **Chunks and crash safety.** The writer closes a chunk (and flushes the
+//! file) every [`LogOptions::frames_per_chunk`] frames, so a run killed with
+//! SIGKILL loses at most that many frames: the file then has no summary or
+//! footer, and [`FrameLogReader::open`] falls back to a linear walk that
+//! keeps every complete chunk whose CRC checks out, reporting the count in
+//! [`LogSummary::recovered`]. A finished log has a summary section with
+//! statistics, chunk, message and metadata indexes and CRCs.
+//!
+//! ```
+//! use hair_core::{Groom, Vec3};
+//! use hair_io::log::{FrameLogReader, FrameLogWriter, LogOptions};
+//! let groom = Groom::from_strands([vec![Vec3::zeros(), Vec3::new(0.0, -0.1, 0.0)]]).unwrap();
+//! let mut w = FrameLogWriter::new(std::io::Cursor::new(Vec::new()), &LogOptions::default(),
+//!     "dt = 0.04\n", &groom).unwrap();
+//! let v = vec![Vec3::zeros(); 2];
+//! for frame in 0..3 {
+//!     w.write_frame(frame, frame as f64 / 24.0, groom.positions(), &v).unwrap();
+//! }
+//! let bytes = w.finish().unwrap().into_inner();
+//! let mut r = FrameLogReader::from_bytes(bytes, "run.mcap".as_ref()).unwrap();
+//! assert_eq!(r.summary().frames, 3);
+//! assert_eq!(r.read_frame(2).unwrap().positions, groom.positions());
+//! ```
+
+mod diff;
+mod payload;
+mod reader;
+mod writer;
+
+pub use diff::{FrameDeviation, LogDiff, ParamDiff, diff_logs, diff_readers, diff_scenes};
+pub use payload::{Frame, Topology};
+pub use reader::{ChannelInfo, FrameIter, FrameLogReader, LogSummary, Recovery};
+pub use writer::{FrameLogWriter, LogCompression, LogOptions};
+
+/// Topic of the exact per-frame state.
+pub const STATE_TOPIC: &str = "/hair/state";
+/// Topic of the one topology message.
+pub const TOPOLOGY_TOPIC: &str = "/hair/topology";
+/// Topic of the optional per-frame statistics (JSON).
+pub const STATS_TOPIC: &str = "/hair/stats";
+/// Schema name of [`STATE_TOPIC`] messages.
+pub const STATE_SCHEMA: &str = "hair.State";
+/// Schema name of [`TOPOLOGY_TOPIC`] messages.
+pub const TOPOLOGY_SCHEMA: &str = "hair.Topology";
+/// Schema name of [`STATS_TOPIC`] messages.
+pub const STATS_SCHEMA: &str = "hair.FrameStats";
+/// Schema and message encoding of the binary channels: the layouts above.
+pub const BINARY_ENCODING: &str = "x-hair-le";
+/// Metadata record holding the scene text.
+pub const SCENE_METADATA: &str = "hair.scene";
+/// Metadata record holding which stages ran.
+pub const STAGES_METADATA: &str = "hair.stages";
+/// Metadata record holding the library version.
+pub const VERSION_METADATA: &str = "hair.version";

@@ -1,0 +1,217 @@
+//! Encoding and decoding of the topology and state messages (layouts in the
+//! module docs).
+
+use hair_core::{Groom, GroomError, Vec3};
+
+/// The parts of a groom that do not change during a run: strand offsets,
+/// pinned flags and thicknesses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Topology {
+    /// `strands + 1` offsets into the vertex arrays.
+    pub strand_offsets: Vec<u32>,
+    /// Per-vertex pinned flags.
+    pub pinned: Vec<bool>,
+    /// Per-strand thickness, when the groom has one.
+    pub thickness: Option<Vec<f32>>,
+}
+
+impl Topology {
+    /// The topology of `groom`.
+    pub fn of(groom: &Groom) -> Self {
+        Self {
+            strand_offsets: groom.strand_offsets().to_vec(),
+            pinned: groom.pinned().to_vec(),
+            thickness: groom.thickness().map(<[f32]>::to_vec),
+        }
+    }
+
+    /// Number of strands.
+    pub fn strand_count(&self) -> usize {
+        self.strand_offsets.len().saturating_sub(1)
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.pinned.len()
+    }
+
+    /// The strand holding vertex `v` (vertex index over the whole groom).
+    pub fn strand_of(&self, v: usize) -> usize {
+        self.strand_offsets
+            .partition_point(|&o| o as usize <= v)
+            .saturating_sub(1)
+    }
+
+    /// A groom of this topology at the given positions (for example a frame's).
+    pub fn to_groom(&self, positions: Vec<Vec3>) -> Result<Groom, GroomError> {
+        Groom::new(
+            positions,
+            self.strand_offsets.clone(),
+            self.pinned.clone(),
+            self.thickness.clone(),
+        )
+    }
+}
+
+/// One frame read back from a log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Frame number.
+    pub frame: u64,
+    /// Simulated time in seconds.
+    pub time_s: f64,
+    /// Vertex positions, exactly as written.
+    pub positions: Vec<Vec3>,
+    /// Vertex velocities, exactly as written.
+    pub velocities: Vec<Vec3>,
+    /// The frame's statistics (name, value), sorted by name; empty when none
+    /// were logged.
+    pub stats: Vec<(String, f64)>,
+}
+
+pub(crate) const STATE_HEADER_LEN: usize = 24;
+
+pub(crate) fn encode_topology(t: &Topology) -> Vec<u8> {
+    let mut b = Vec::with_capacity(16 + 4 * t.strand_offsets.len() + t.pinned.len());
+    let flags = u32::from(t.thickness.is_some());
+    for v in [1, t.strand_count() as u32, t.vertex_count() as u32, flags] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    for o in &t.strand_offsets {
+        b.extend_from_slice(&o.to_le_bytes());
+    }
+    b.extend(t.pinned.iter().map(|&p| u8::from(p)));
+    for x in t.thickness.iter().flatten() {
+        b.extend_from_slice(&x.to_le_bytes());
+    }
+    b
+}
+
+fn u32_at(b: &[u8], at: usize) -> Option<u32> {
+    Some(u32::from_le_bytes(b.get(at..at + 4)?.try_into().ok()?))
+}
+
+fn u64_at(b: &[u8], at: usize) -> Option<u64> {
+    Some(u64::from_le_bytes(b.get(at..at + 8)?.try_into().ok()?))
+}
+
+/// Decodes a topology message; the error says what is inconsistent.
+pub(crate) fn decode_topology(b: &[u8]) -> Result<Topology, String> {
+    let short = || format!("topology message of {} bytes is too short", b.len());
+    let layout = u32_at(b, 0).ok_or_else(short)?;
+    if layout != 1 {
+        return Err(format!("unknown topology layout {layout}"));
+    }
+    let strands = u64::from(u32_at(b, 4).ok_or_else(short)?);
+    let vertices = u64::from(u32_at(b, 8).ok_or_else(short)?);
+    let flags = u32_at(b, 12).ok_or_else(short)?;
+    let thick = flags & 1 != 0;
+    let expected = 16 + 4 * (strands + 1) + vertices + if thick { 4 * strands } else { 0 };
+    if expected != b.len() as u64 {
+        return Err(format!(
+            "topology of {strands} strands and {vertices} vertices needs {expected} bytes, message has {}",
+            b.len()
+        ));
+    }
+    let mut at = 16;
+    let strand_offsets: Vec<u32> = (0..=strands)
+        .map(|i| u32_at(b, at + 4 * i as usize).unwrap_or(0))
+        .collect();
+    at += 4 * (strands as usize + 1);
+    let pinned: Vec<bool> = b[at..at + vertices as usize].iter().map(|&p| p != 0).collect();
+    at += vertices as usize;
+    let thickness = thick.then(|| {
+        b[at..]
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect()
+    });
+    let t = Topology {
+        strand_offsets,
+        pinned,
+        thickness,
+    };
+    // Groom::new checks offsets against the vertex count.
+    t.to_groom(vec![Vec3::zeros(); t.vertex_count()])
+        .map_err(|e| e.to_string())?;
+    Ok(t)
+}
+
+pub(crate) fn encode_state(
+    buf: &mut Vec<u8>,
+    frame: u64,
+    time_s: f64,
+    positions: &[Vec3],
+    velocities: &[Vec3],
+) {
+    buf.clear();
+    buf.reserve(STATE_HEADER_LEN + 24 * positions.len());
+    buf.extend_from_slice(&frame.to_le_bytes());
+    buf.extend_from_slice(&time_s.to_le_bytes());
+    buf.extend_from_slice(&(positions.len() as u32).to_le_bytes());
+    buf.extend_from_slice(&0u32.to_le_bytes());
+    for v in positions.iter().chain(velocities) {
+        for c in v.iter() {
+            buf.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+}
+
+/// Frame number of a state message, from its header only.
+pub(crate) fn state_frame(b: &[u8]) -> Option<u64> {
+    u64_at(b, 0)
+}
+
+/// Decodes a state message; the error says what is inconsistent.
+pub(crate) fn decode_state(b: &[u8]) -> Result<Frame, String> {
+    let short = || format!("state message of {} bytes is shorter than its header", b.len());
+    if b.len() < STATE_HEADER_LEN {
+        return Err(short());
+    }
+    let frame = u64_at(b, 0).ok_or_else(short)?;
+    let time_s = f64::from_bits(u64_at(b, 8).ok_or_else(short)?);
+    let n = u32_at(b, 16).ok_or_else(short)? as usize;
+    if (b.len() - STATE_HEADER_LEN) as u64 != 24 * n as u64 {
+        return Err(format!(
+            "state of frame {frame} announces {n} vertices but holds {} bytes of them",
+            b.len() - STATE_HEADER_LEN
+        ));
+    }
+    let vecs = |bytes: &[u8]| -> Vec<Vec3> {
+        bytes
+            .chunks_exact(12)
+            .map(|c| {
+                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+                Vec3::new(f(0), f(4), f(8))
+            })
+            .collect()
+    };
+    let (p, v) = b[STATE_HEADER_LEN..].split_at(12 * n);
+    Ok(Frame {
+        frame,
+        time_s,
+        positions: vecs(p),
+        velocities: vecs(v),
+        stats: Vec::new(),
+    })
+}
+
+/// The JSON of a stats message.
+#[derive(serde::Serialize, serde::Deserialize)]
+pub(crate) struct StatsMessage {
+    pub frame: u64,
+    pub time_s: f64,
+    pub values: std::collections::BTreeMap<String, Option<f64>>,
+}
+
+/// JSON Schema of [`StatsMessage`], so that MCAP tools can plot it.
+pub(crate) const STATS_JSON_SCHEMA: &str = r#"{"type":"object","title":"hair.FrameStats","properties":{"frame":{"type":"integer"},"time_s":{"type":"number"},"values":{"type":"object","additionalProperties":{"type":["number","null"]}}}}"#;
+
+/// Text stored as the state schema's data.
+pub(crate) const STATE_LAYOUT_DOC: &str = "hair.State, little-endian: u64 frame; f64 time_s; u32 vertex_count; \
+u32 reserved = 0; f32 positions[vertex_count][3]; f32 velocities[vertex_count][3]\n";
+
+/// Text stored as the topology schema's data.
+pub(crate) const TOPOLOGY_LAYOUT_DOC: &str = "hair.Topology, little-endian: u32 layout = 1; u32 strand_count; \
+u32 vertex_count; u32 flags (bit 0: thickness); u32 strand_offsets[strand_count + 1]; u8 pinned[vertex_count]; \
+f32 thickness[strand_count] if flags & 1\n";

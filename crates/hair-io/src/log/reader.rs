@@ -1,0 +1,857 @@
+//! Reading frame logs: summary, streaming, random access and recovery of
+//! files cut short.
+
+use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::fs::File;
+use std::io::{self, Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
+
+use mcap::records::{Record, op};
+use mcap::sans_io::{
+    LinearReadEvent, LinearReader, LinearReaderOptions, SummaryReadEvent, SummaryReader, SummaryReaderOptions,
+};
+
+use super::payload::{Frame, StatsMessage, Topology, decode_state, decode_topology, state_frame};
+use super::{SCENE_METADATA, STAGES_METADATA, STATE_TOPIC, STATS_TOPIC, TOPOLOGY_TOPIC};
+use crate::{ErrorKind, IoError, Location};
+
+const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+/// A chunk may decompress to at most this many times its compressed size
+/// (or 16 MiB), which bounds what a corrupt header can make us allocate.
+const MAX_CHUNK_RATIO: u64 = 1024;
+const MIN_CHUNK_BOUND: u64 = 16 << 20;
+
+/// A channel of the log.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelInfo {
+    /// Channel id.
+    pub id: u16,
+    /// Topic name.
+    pub topic: String,
+    /// Schema name (`None` for schemaless channels).
+    pub schema: Option<String>,
+    /// Message encoding.
+    pub message_encoding: String,
+    /// Messages on the channel (from the statistics, or counted in recovery).
+    pub message_count: u64,
+}
+
+/// How a log without a readable summary was recovered.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Recovery {
+    /// Complete frames read back.
+    pub frames_recovered: u64,
+    /// Bytes from the start of the file that hold the recovered records.
+    pub valid_bytes: u64,
+    /// Why reading stopped (for example "file ends in the middle of a record").
+    pub reason: String,
+}
+
+/// What a log holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogSummary {
+    /// Frames in the log (recovered frames for a damaged file).
+    pub frames: u64,
+    /// Number of the first frame (frames are consecutive), `None` when empty.
+    pub first_frame: Option<u64>,
+    /// Simulated time of the first and last frame, in seconds (to the ns of
+    /// the MCAP log time).
+    pub time_range_s: Option<(f64, f64)>,
+    /// Strands in the groom.
+    pub strand_count: usize,
+    /// Vertices in the groom.
+    pub vertex_count: usize,
+    /// Channels, by id.
+    pub channels: Vec<ChannelInfo>,
+    /// Chunks holding frames.
+    pub chunks: usize,
+    /// Chunk compressions used (`"none"`, `"lz4"`, `"zstd"`), sorted.
+    pub compression: Vec<String>,
+    /// The scene file the run was made from, if logged.
+    pub scene_toml: Option<String>,
+    /// Which simulation stages ran, if logged.
+    pub stages: BTreeMap<String, String>,
+    /// Every metadata record, by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// File size in bytes.
+    pub file_len: u64,
+    /// Set when the file had no readable summary (a run killed mid-way) and
+    /// was read by a linear walk.
+    pub recovered: Option<Recovery>,
+}
+
+/// Where the frames of one chunk are.
+#[derive(Debug, Clone, Copy)]
+struct ChunkRef {
+    /// Offset and length of the whole chunk record.
+    offset: u64,
+    length: u64,
+    /// Ordinal (0-based over the log) of the chunk's first frame, and count.
+    first: u64,
+    count: u64,
+}
+
+/// Read + Seek over a file or bytes in memory.
+enum Source {
+    File(File),
+    Bytes(io::Cursor<Vec<u8>>),
+}
+
+impl Read for Source {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        match self {
+            Source::File(f) => f.read(buf),
+            Source::Bytes(c) => c.read(buf),
+        }
+    }
+}
+
+impl Seek for Source {
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        match self {
+            Source::File(f) => f.seek(pos),
+            Source::Bytes(c) => c.seek(pos),
+        }
+    }
+}
+
+/// A message decoded from a chunk.
+struct Msg {
+    channel: u16,
+    data: Vec<u8>,
+}
+
+/// Reads a frame log. Opening reads the summary and indexes (or, for a file
+/// cut short, walks it); frames are decoded on demand.
+pub struct FrameLogReader {
+    path: PathBuf,
+    src: Source,
+    len: u64,
+    summary: LogSummary,
+    topology: Topology,
+    chunks: Vec<ChunkRef>,
+    state_channel: u16,
+    stats_channel: Option<u16>,
+}
+
+/// Channel and schema records seen, by id.
+#[derive(Default)]
+struct Registry {
+    schemas: HashMap<u16, String>,
+    channels: BTreeMap<u16, (String, u16, String)>,
+}
+
+impl Registry {
+    fn add(&mut self, record: &Record<'_>) {
+        match record {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, header.name.clone());
+            }
+            Record::Channel(c) => {
+                self.channels
+                    .insert(c.id, (c.topic.clone(), c.schema_id, c.message_encoding.clone()));
+            }
+            _ => {}
+        }
+    }
+
+    fn channel(&self, topic: &str) -> Option<u16> {
+        self.channels
+            .iter()
+            .find(|(_, (t, _, _))| t == topic)
+            .map(|(&id, _)| id)
+    }
+}
+
+impl FrameLogReader {
+    /// Opens a log file.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, IoError> {
+        let path = path.as_ref();
+        let fail = |e: io::Error| IoError::new(path, Location::File, e.into());
+        let file = File::open(path).map_err(fail)?;
+        let len = file.metadata().map_err(fail)?.len();
+        Self::init(path, Source::File(file), len)
+    }
+
+    /// Reads a log held in memory; `name` names it in errors.
+    pub fn from_bytes(bytes: Vec<u8>, name: &Path) -> Result<Self, IoError> {
+        let len = bytes.len() as u64;
+        Self::init(name, Source::Bytes(io::Cursor::new(bytes)), len)
+    }
+
+    fn init(path: &Path, mut src: Source, len: u64) -> Result<Self, IoError> {
+        let mut magic = [0u8; 8];
+        let got =
+            read_up_to(&mut src, 0, &mut magic).map_err(|e| IoError::new(path, Location::File, e.into()))?;
+        if got < MAGIC.len() {
+            return Err(IoError::new(
+                path,
+                Location::Byte(0),
+                ErrorKind::Truncated {
+                    what: "MCAP magic",
+                    needed: MAGIC.len() as u64,
+                    available: got as u64,
+                },
+            ));
+        }
+        if magic != MAGIC {
+            return Err(IoError::new(
+                path,
+                Location::Byte(0),
+                ErrorKind::BadMagic {
+                    expected: "the MCAP magic \\x89MCAP0\\r\\n",
+                    found: format!("{:?}", String::from_utf8_lossy(&magic)),
+                },
+            ));
+        }
+        let mut reader = Self {
+            path: path.to_path_buf(),
+            src,
+            len,
+            summary: LogSummary {
+                frames: 0,
+                first_frame: None,
+                time_range_s: None,
+                strand_count: 0,
+                vertex_count: 0,
+                channels: Vec::new(),
+                chunks: 0,
+                compression: Vec::new(),
+                scene_toml: None,
+                stages: BTreeMap::new(),
+                metadata: BTreeMap::new(),
+                file_len: len,
+                recovered: None,
+            },
+            topology: Topology {
+                strand_offsets: vec![0],
+                pinned: Vec::new(),
+                thickness: None,
+            },
+            chunks: Vec::new(),
+            state_channel: 0,
+            stats_channel: None,
+        };
+        match reader.load_indexed() {
+            Ok(true) => Ok(reader),
+            Ok(false) => {
+                reader.recover("no summary section (the run did not finish)".into())?;
+                Ok(reader)
+            }
+            Err(e) => {
+                reader.recover(format!("summary unreadable ({e})"))?;
+                Ok(reader)
+            }
+        }
+    }
+
+    fn err(&self, at: Location, kind: ErrorKind) -> IoError {
+        IoError::new(&self.path, at, kind)
+    }
+
+    fn log_err(&self, at: Location, msg: impl Into<String>) -> IoError {
+        self.err(at, ErrorKind::Log(msg.into()))
+    }
+
+    /// Reads `len` bytes at `offset`, after checking they lie in the file.
+    fn read_exact_at(&mut self, offset: u64, len: u64) -> Result<Vec<u8>, IoError> {
+        if offset.checked_add(len).is_none_or(|end| end > self.len) {
+            return Err(self.err(
+                Location::Byte(offset),
+                ErrorKind::Truncated {
+                    what: "indexed record",
+                    needed: len,
+                    available: self.len.saturating_sub(offset),
+                },
+            ));
+        }
+        let mut buf = vec![0u8; len as usize];
+        let io = |e: io::Error| IoError::new(&self.path, Location::Byte(offset), e.into());
+        self.src.seek(SeekFrom::Start(offset)).map_err(io)?;
+        self.src.read_exact(&mut buf).map_err(io)?;
+        Ok(buf)
+    }
+
+    /// Loads summary and indexes; `Ok(false)` when the file has no summary.
+    fn load_indexed(&mut self) -> Result<bool, IoError> {
+        let Some(summary) = self.read_summary()? else {
+            return Ok(false);
+        };
+        let mut reg = Registry::default();
+        for (id, s) in &summary.schemas {
+            reg.schemas.insert(*id, s.name.clone());
+        }
+        for (id, c) in &summary.channels {
+            let schema = c.schema.as_ref().map_or(0, |s| s.id);
+            reg.channels
+                .insert(*id, (c.topic.clone(), schema, c.message_encoding.clone()));
+        }
+        let state = reg.channel(STATE_TOPIC).ok_or_else(|| {
+            self.log_err(
+                Location::File,
+                format!("no {STATE_TOPIC} channel: not a hair frame log"),
+            )
+        })?;
+        let topo = reg
+            .channel(TOPOLOGY_TOPIC)
+            .ok_or_else(|| self.log_err(Location::File, format!("no {TOPOLOGY_TOPIC} channel")))?;
+        self.state_channel = state;
+        self.stats_channel = reg.channel(STATS_TOPIC);
+
+        let mut indexes = summary.chunk_indexes.clone();
+        indexes.sort_by_key(|c| c.chunk_start_offset);
+        let mut total = 0u64;
+        let mut times = (None, None);
+        let mut topology = None;
+        let mut compression = Vec::new();
+        for ci in &indexes {
+            let at = Location::Byte(ci.chunk_start_offset);
+            if ci.chunk_start_offset < MAGIC.len() as u64
+                || ci.chunk_length < 9
+                || ci
+                    .chunk_start_offset
+                    .checked_add(ci.chunk_length)
+                    .is_none_or(|e| e > self.len)
+            {
+                return Err(self.log_err(at, "chunk index points outside the file"));
+            }
+            compression.push(compression_name(&ci.compression));
+            if topology.is_none() && ci.message_index_offsets.contains_key(&topo) {
+                let msgs = self.chunk_messages(ci.chunk_start_offset, ci.chunk_length)?;
+                if let Some(m) = msgs.iter().find(|m| m.channel == topo) {
+                    topology = Some(decode_topology(&m.data).map_err(|e| self.log_err(at, e))?);
+                }
+            }
+            let Some(&mi) = ci.message_index_offsets.get(&state) else {
+                continue;
+            };
+            let log_times = self.message_index_times(mi, state)?;
+            if log_times.is_empty() {
+                continue;
+            }
+            times.0.get_or_insert(log_times[0]);
+            times.1 = log_times.last().copied();
+            self.chunks.push(ChunkRef {
+                offset: ci.chunk_start_offset,
+                length: ci.chunk_length,
+                first: total,
+                count: log_times.len() as u64,
+            });
+            total += log_times.len() as u64;
+        }
+        let counts = summary
+            .stats
+            .as_ref()
+            .map(|s| s.channel_message_counts.clone())
+            .unwrap_or_default();
+        if let Some(&n) = counts.get(&state)
+            && n != total
+        {
+            return Err(self.log_err(
+                Location::File,
+                format!("statistics count {n} frames but the message indexes {total}"),
+            ));
+        }
+        self.topology = topology.ok_or_else(|| self.log_err(Location::File, "no topology message"))?;
+        for mi in &summary.metadata_indexes {
+            if mi.length < 9 {
+                return Err(self.log_err(Location::Byte(mi.offset), "metadata index too short"));
+            }
+            let bytes = self.read_exact_at(mi.offset, mi.length)?;
+            if bytes[0] != op::METADATA {
+                return Err(self.log_err(
+                    Location::Byte(mi.offset),
+                    "metadata index points at another record",
+                ));
+            }
+            match mcap::parse_record(op::METADATA, &bytes[9..]) {
+                Ok(Record::Metadata(m)) => {
+                    self.summary.metadata.insert(m.name, m.metadata);
+                }
+                Ok(_) => return Err(self.log_err(Location::Byte(mi.offset), "not a metadata record")),
+                Err(e) => return Err(self.err(Location::Byte(mi.offset), e.into())),
+            }
+        }
+        self.summary.channels = reg
+            .channels
+            .iter()
+            .map(|(&id, (topic, schema, enc))| ChannelInfo {
+                id,
+                topic: topic.clone(),
+                schema: reg.schemas.get(schema).cloned(),
+                message_encoding: enc.clone(),
+                message_count: counts.get(&id).copied().unwrap_or(0),
+            })
+            .collect();
+        compression.sort();
+        compression.dedup();
+        self.summary.compression = compression;
+        self.finish_summary(times)?;
+        Ok(true)
+    }
+
+    fn read_summary(&mut self) -> Result<Option<mcap::Summary>, IoError> {
+        let mut r = SummaryReader::new_with_options(
+            SummaryReaderOptions::default()
+                .with_file_size(self.len)
+                .with_record_length_limit(self.len as usize),
+        );
+        let path = self.path.clone();
+        let io = |e: io::Error| IoError::new(&path, Location::File, e.into());
+        while let Some(event) = r.next_event() {
+            match event.map_err(|e| IoError::new(&path, Location::File, e.into()))? {
+                SummaryReadEvent::ReadRequest(n) => {
+                    let n = n.min(self.len as usize);
+                    let got = self.src.read(r.insert(n)).map_err(io)?;
+                    r.notify_read(got);
+                }
+                SummaryReadEvent::SeekRequest(to) => {
+                    let pos = self.src.seek(to).map_err(io)?;
+                    r.notify_seeked(pos);
+                }
+            }
+        }
+        Ok(r.finish())
+    }
+
+    /// Log times of the entries of the message index at `offset`, which must
+    /// belong to `channel`.
+    fn message_index_times(&mut self, offset: u64, channel: u16) -> Result<Vec<u64>, IoError> {
+        let at = Location::Byte(offset);
+        let head = self.read_exact_at(offset, 15)?;
+        let record_len = u64::from_le_bytes(head[1..9].try_into().unwrap_or_default());
+        let id = u16::from_le_bytes([head[9], head[10]]);
+        let array_len = u64::from(u32::from_le_bytes([head[11], head[12], head[13], head[14]]));
+        if head[0] != op::MESSAGE_INDEX || id != channel || array_len % 16 != 0 || array_len + 6 > record_len
+        {
+            return Err(self.log_err(at, "bad message index"));
+        }
+        let entries = self.read_exact_at(offset + 15, array_len)?;
+        Ok(entries
+            .chunks_exact(16)
+            .map(|e| u64::from_le_bytes(e[..8].try_into().unwrap_or_default()))
+            .collect())
+    }
+
+    /// Reads and decodes the chunk record at `offset` (whole record of
+    /// `length` bytes) into its messages, checking the CRC.
+    fn chunk_messages(&mut self, offset: u64, length: u64) -> Result<Vec<Msg>, IoError> {
+        let bytes = self.read_exact_at(offset, length)?;
+        let record_len = u64::from_le_bytes(bytes[1..9].try_into().unwrap_or_default());
+        if bytes[0] != op::CHUNK || record_len != length - 9 {
+            return Err(self.log_err(Location::Byte(offset), "index does not point at a chunk"));
+        }
+        decode_chunk(&bytes[9..], &mut Registry::default()).map_err(|e| self.err(Location::Byte(offset), e))
+    }
+
+    /// Walks the file record by record, keeping every complete chunk.
+    fn recover(&mut self, why: String) -> Result<(), IoError> {
+        let mut reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_emit_chunks(true)
+                .with_record_length_limit(self.len as usize),
+        );
+        let mut reg = Registry::default();
+        let mut counts: BTreeMap<u16, u64> = BTreeMap::new();
+        let mut offset = 0u64; // of the next record (after the magic)
+        let mut pos = 0u64; // bytes fed to the reader
+        let mut valid = MAGIC.len() as u64;
+        let mut topology = None;
+        let mut frames = 0u64;
+        let mut times = (None, None);
+        let mut compression = Vec::new();
+        let mut pending: Vec<(u64, Vec<u8>)> = Vec::new();
+        let stop: String;
+        'walk: loop {
+            let event = match reader.next_event() {
+                None => {
+                    stop = "end of file".into();
+                    break;
+                }
+                Some(e) => e,
+            };
+            match event {
+                Ok(LinearReadEvent::ReadRequest(n)) => {
+                    let n = n.min((self.len - pos.min(self.len)) as usize).max(1);
+                    let buf = reader.insert(n);
+                    let got = match read_up_to(&mut self.src, pos, buf) {
+                        Ok(g) => g,
+                        Err(e) => {
+                            stop = format!("read error: {e}");
+                            break;
+                        }
+                    };
+                    pos += got as u64;
+                    reader.notify_read(got);
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    let at = if offset == 0 { MAGIC.len() as u64 } else { offset };
+                    let end = at + 9 + data.len() as u64;
+                    offset = end;
+                    match opcode {
+                        op::SCHEMA | op::CHANNEL | op::METADATA => match mcap::parse_record(opcode, data) {
+                            Ok(Record::Metadata(m)) => {
+                                self.summary.metadata.insert(m.name, m.metadata);
+                            }
+                            Ok(r) => reg.add(&r),
+                            Err(e) => {
+                                stop = format!("record at byte {at}: {e}");
+                                break;
+                            }
+                        },
+                        op::CHUNK => pending.push((at, data.to_vec())),
+                        op::DATA_END | op::FOOTER => {
+                            stop = "end of the data section".into();
+                            break;
+                        }
+                        _ => {}
+                    }
+                    // Decode chunks outside the borrow of `reader`.
+                    for (at, body) in pending.drain(..) {
+                        let msgs = match decode_chunk(&body, &mut reg) {
+                            Ok(m) => m,
+                            Err(e) => {
+                                stop = format!("chunk at byte {at}: {e}");
+                                break 'walk;
+                            }
+                        };
+                        let mut chunk_frames = 0u64;
+                        let state = reg.channel(STATE_TOPIC);
+                        if topology.is_none()
+                            && let Some(topo) = reg.channel(TOPOLOGY_TOPIC)
+                            && let Some(m) = msgs.iter().find(|m| m.channel == topo)
+                        {
+                            topology = Some(
+                                decode_topology(&m.data).map_err(|e| self.log_err(Location::Byte(at), e))?,
+                            );
+                        }
+                        for m in &msgs {
+                            *counts.entry(m.channel).or_default() += 1;
+                            if Some(m.channel) == state {
+                                let time = decode_time(&m.data);
+                                times.0.get_or_insert(time);
+                                times.1 = Some(time);
+                                chunk_frames += 1;
+                            }
+                        }
+                        compression.push(chunk_compression(&body));
+                        if chunk_frames > 0 {
+                            self.chunks.push(ChunkRef {
+                                offset: at,
+                                length: 9 + body.len() as u64,
+                                first: frames,
+                                count: chunk_frames,
+                            });
+                            frames += chunk_frames;
+                        }
+                        valid = at + 9 + body.len() as u64;
+                    }
+                    if opcode != op::CHUNK {
+                        valid = valid.max(end);
+                    }
+                }
+                Err(e) => {
+                    stop = match e {
+                        mcap::McapError::UnexpectedEof => "the file ends in the middle of a record".into(),
+                        e => format!("{e} after byte {valid}"),
+                    };
+                    break;
+                }
+            }
+        }
+        self.state_channel = reg.channel(STATE_TOPIC).ok_or_else(|| {
+            self.log_err(
+                Location::File,
+                format!("{why}; no {STATE_TOPIC} channel recovered ({stop})"),
+            )
+        })?;
+        self.stats_channel = reg.channel(STATS_TOPIC);
+        self.topology = topology
+            .ok_or_else(|| self.log_err(Location::File, format!("{why}; no topology recovered ({stop})")))?;
+        self.summary.channels = reg
+            .channels
+            .iter()
+            .map(|(&id, (topic, schema, enc))| ChannelInfo {
+                id,
+                topic: topic.clone(),
+                schema: reg.schemas.get(schema).cloned(),
+                message_encoding: enc.clone(),
+                message_count: counts.get(&id).copied().unwrap_or(0),
+            })
+            .collect();
+        compression.sort();
+        compression.dedup();
+        self.summary.compression = compression;
+        self.summary.recovered = Some(Recovery {
+            frames_recovered: frames,
+            valid_bytes: valid,
+            reason: format!("{why}; stopped at {stop}"),
+        });
+        self.finish_summary((
+            times.0.map(|t| (t * 1e9) as u64),
+            times.1.map(|t| (t * 1e9) as u64),
+        ))?;
+        if let (Some(first), Some(last)) = times {
+            self.summary.time_range_s = Some((first, last));
+        }
+        Ok(())
+    }
+
+    /// Fills the summary fields common to both paths and checks the first
+    /// frame.
+    fn finish_summary(&mut self, times_ns: (Option<u64>, Option<u64>)) -> Result<(), IoError> {
+        let frames = self.chunks.last().map_or(0, |c| c.first + c.count);
+        self.summary.frames = frames;
+        self.summary.chunks = self.chunks.len();
+        self.summary.strand_count = self.topology.strand_count();
+        self.summary.vertex_count = self.topology.vertex_count();
+        self.summary.scene_toml = self
+            .summary
+            .metadata
+            .get(SCENE_METADATA)
+            .and_then(|m| m.get("text"))
+            .cloned();
+        self.summary.stages = self
+            .summary
+            .metadata
+            .get(STAGES_METADATA)
+            .cloned()
+            .unwrap_or_default();
+        if let (Some(a), Some(b)) = times_ns {
+            self.summary.time_range_s = Some((a as f64 * 1e-9, b as f64 * 1e-9));
+        }
+        if let Some(c) = self.chunks.first().copied() {
+            let msgs = self.chunk_messages(c.offset, c.length)?;
+            let first = msgs
+                .iter()
+                .find(|m| m.channel == self.state_channel)
+                .and_then(|m| state_frame(&m.data))
+                .ok_or_else(|| self.log_err(Location::Byte(c.offset), "first chunk has no frame"))?;
+            self.summary.first_frame = Some(first);
+        }
+        Ok(())
+    }
+
+    /// What the log holds.
+    pub fn summary(&self) -> &LogSummary {
+        &self.summary
+    }
+
+    /// The groom's topology.
+    pub fn topology(&self) -> &Topology {
+        &self.topology
+    }
+
+    /// Number of frames.
+    pub fn frame_count(&self) -> u64 {
+        self.summary.frames
+    }
+
+    /// Frame number `frame` (between `first_frame` and `first_frame +
+    /// frames - 1`), located through the chunk and message indexes: only
+    /// its chunk is read.
+    pub fn read_frame(&mut self, frame: u64) -> Result<Frame, IoError> {
+        let first = self.summary.first_frame.unwrap_or(0);
+        let ordinal = frame
+            .checked_sub(first)
+            .filter(|&o| o < self.summary.frames)
+            .ok_or_else(|| {
+                self.log_err(
+                    Location::File,
+                    format!(
+                        "frame {frame} is not in the log (frames {first}..{})",
+                        first + self.summary.frames
+                    ),
+                )
+            })?;
+        let ci = self.chunks.partition_point(|c| c.first + c.count <= ordinal);
+        let c = self.chunks[ci];
+        let frames = self.decode_frames(ci)?;
+        let index = (ordinal - c.first) as usize;
+        frames.into_iter().nth(index).ok_or_else(|| {
+            self.log_err(
+                Location::Byte(c.offset),
+                "chunk holds fewer frames than its index",
+            )
+        })
+    }
+
+    /// All frames of chunk `ci`, with their stats, checked against the
+    /// frame numbers the index implies.
+    fn decode_frames(&mut self, ci: usize) -> Result<Vec<Frame>, IoError> {
+        let c = self.chunks[ci];
+        let at = Location::Byte(c.offset);
+        let msgs = self.chunk_messages(c.offset, c.length)?;
+        let first = self.summary.first_frame.unwrap_or(0) + c.first;
+        let mut frames: Vec<Frame> = Vec::with_capacity(c.count as usize);
+        for m in &msgs {
+            if m.channel == self.state_channel {
+                let f = decode_state(&m.data).map_err(|e| self.log_err(at, e))?;
+                let expected = first + frames.len() as u64;
+                if f.frame != expected || f.positions.len() != self.topology.vertex_count() {
+                    return Err(self.log_err(
+                        at,
+                        format!(
+                            "frame {} with {} vertices where frame {expected} with {} was expected",
+                            f.frame,
+                            f.positions.len(),
+                            self.topology.vertex_count()
+                        ),
+                    ));
+                }
+                frames.push(f);
+            } else if Some(m.channel) == self.stats_channel {
+                let s: StatsMessage =
+                    serde_json::from_slice(&m.data).map_err(|e| self.log_err(at, format!("stats: {e}")))?;
+                if let Some(f) = frames.iter_mut().rev().find(|f| f.frame == s.frame) {
+                    f.stats = s
+                        .values
+                        .into_iter()
+                        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+                        .collect();
+                }
+            }
+        }
+        if frames.len() as u64 != c.count {
+            return Err(self.log_err(
+                at,
+                format!("chunk holds {} frames, its index {}", frames.len(), c.count),
+            ));
+        }
+        Ok(frames)
+    }
+
+    /// Iterates over every frame in order, one chunk in memory at a time.
+    pub fn frames(&mut self) -> FrameIter<'_> {
+        FrameIter {
+            reader: self,
+            next_chunk: 0,
+            pending: VecDeque::new(),
+            failed: false,
+        }
+    }
+}
+
+impl std::fmt::Debug for FrameLogReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FrameLogReader")
+            .field("path", &self.path)
+            .field("frames", &self.summary.frames)
+            .field("chunks", &self.chunks.len())
+            .field("recovered", &self.summary.recovered)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Iterator over the frames of a log ([`FrameLogReader::frames`]); stops after
+/// the first error.
+pub struct FrameIter<'a> {
+    reader: &'a mut FrameLogReader,
+    next_chunk: usize,
+    pending: VecDeque<Frame>,
+    failed: bool,
+}
+
+impl Iterator for FrameIter<'_> {
+    type Item = Result<Frame, IoError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.failed {
+            return None;
+        }
+        while self.pending.is_empty() {
+            if self.next_chunk >= self.reader.chunks.len() {
+                return None;
+            }
+            match self.reader.decode_frames(self.next_chunk) {
+                Ok(f) => self.pending.extend(f),
+                Err(e) => {
+                    self.failed = true;
+                    return Some(Err(e));
+                }
+            }
+            self.next_chunk += 1;
+        }
+        self.pending.pop_front().map(Ok)
+    }
+}
+
+/// Reads from `offset` until `buf` is full or the source ends.
+fn read_up_to(src: &mut Source, offset: u64, buf: &mut [u8]) -> io::Result<usize> {
+    src.seek(SeekFrom::Start(offset))?;
+    let mut got = 0;
+    while got < buf.len() {
+        match src.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
+}
+
+fn compression_name(c: &str) -> String {
+    if c.is_empty() { "none".into() } else { c.into() }
+}
+
+fn chunk_compression(body: &[u8]) -> String {
+    match mcap::parse_record(op::CHUNK, body) {
+        Ok(Record::Chunk { header, .. }) => compression_name(&header.compression),
+        _ => "?".into(),
+    }
+}
+
+fn decode_time(state: &[u8]) -> f64 {
+    state
+        .get(8..16)
+        .and_then(|b| b.try_into().ok())
+        .map_or(f64::NAN, |b| f64::from_bits(u64::from_le_bytes(b)))
+}
+
+/// Decompresses a chunk (its record body) and returns its messages, after
+/// checking its CRC; schema and channel records inside are added to `reg`.
+fn decode_chunk(body: &[u8], reg: &mut Registry) -> Result<Vec<Msg>, ErrorKind> {
+    let header = match mcap::parse_record(op::CHUNK, body)? {
+        Record::Chunk { header, .. } => header,
+        _ => return Err(ErrorKind::Log("not a chunk".into())),
+    };
+    let bound = MIN_CHUNK_BOUND.max(header.compressed_size.saturating_mul(MAX_CHUNK_RATIO));
+    if header.uncompressed_size > bound || header.compressed_size > body.len() as u64 {
+        return Err(ErrorKind::Log(format!(
+            "chunk claims {} bytes uncompressed from {} compressed",
+            header.uncompressed_size, header.compressed_size
+        )));
+    }
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_validate_chunk_crcs(true)
+            .with_prevalidate_chunk_crcs(true)
+            .with_record_length_limit(bound as usize),
+    );
+    let mut prefix = vec![op::CHUNK];
+    prefix.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    let mut input: [&[u8]; 2] = [&prefix, body];
+    let mut out = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event? {
+            LinearReadEvent::ReadRequest(n) => {
+                let part = if input[0].is_empty() { 1 } else { 0 };
+                let take = n.min(input[part].len());
+                reader.insert(take).copy_from_slice(&input[part][..take]);
+                input[part] = &input[part][take..];
+                reader.notify_read(take);
+            }
+            LinearReadEvent::Record { data, opcode } => match mcap::parse_record(opcode, data)? {
+                Record::Message { header, data } => out.push(Msg {
+                    channel: header.channel_id,
+                    data: data.into_owned(),
+                }),
+                r => reg.add(&r),
+            },
+        }
+    }
+    Ok(out)
+}

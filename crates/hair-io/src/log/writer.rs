@@ -1,0 +1,328 @@
+//! Writing frame logs.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+
+use hair_core::{Groom, Vec3};
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Compression, WriteOptions, Writer};
+
+use super::payload::{
+    STATE_LAYOUT_DOC, STATS_JSON_SCHEMA, StatsMessage, TOPOLOGY_LAYOUT_DOC, Topology, encode_state,
+    encode_topology,
+};
+use super::{
+    BINARY_ENCODING, SCENE_METADATA, STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC,
+    TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
+};
+use crate::{ErrorKind, IoError, Location};
+
+/// Chunk compression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogCompression {
+    /// Uncompressed chunks: the fastest to write and read.
+    None,
+    /// LZ4 frames: cheap, modest gain on f32 state.
+    #[default]
+    Lz4,
+    /// Zstandard (single-threaded, so output does not depend on the machine).
+    Zstd,
+}
+
+/// How a log is written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LogOptions {
+    /// Chunk compression.
+    pub compression: LogCompression,
+    /// Frames per chunk; the file is flushed after each chunk, so a killed run
+    /// loses at most this many frames. At least 1.
+    pub frames_per_chunk: u32,
+}
+
+impl Default for LogOptions {
+    /// LZ4, one chunk per frame (see the crate README for the measurements).
+    fn default() -> Self {
+        Self {
+            compression: LogCompression::Lz4,
+            frames_per_chunk: 1,
+        }
+    }
+}
+
+/// Writes a frame log: scene and topology first, then one state message per
+/// frame. See the [module docs](super) for the layout.
+pub struct FrameLogWriter<W: Write + Seek = BufWriter<File>> {
+    path: PathBuf,
+    mcap: Writer<W>,
+    state_channel: u16,
+    stats_channel: Option<u16>,
+    vertex_count: usize,
+    frames_per_chunk: u64,
+    /// Frames written, and the number the next one must have.
+    written: u64,
+    next_frame: Option<u64>,
+    last_time_ns: u64,
+    in_chunk: u64,
+    buf: Vec<u8>,
+}
+
+impl FrameLogWriter<BufWriter<File>> {
+    /// Creates (truncates) the log file at `path`.
+    pub fn create(
+        path: impl AsRef<Path>,
+        options: &LogOptions,
+        scene_toml: &str,
+        groom: &Groom,
+    ) -> Result<Self, IoError> {
+        let path = path.as_ref();
+        let file = File::create(path).map_err(|e| IoError::new(path, Location::File, e.into()))?;
+        let mut w = Self::new(BufWriter::new(file), options, scene_toml, groom)?;
+        w.path = path.to_path_buf();
+        Ok(w)
+    }
+}
+
+impl<W: Write + Seek> FrameLogWriter<W> {
+    /// Starts a log on `out`: header, the scene text and version as metadata,
+    /// the topology of `groom` (its positions are not written: log them as a
+    /// frame), flushed as the first chunk.
+    pub fn new(out: W, options: &LogOptions, scene_toml: &str, groom: &Groom) -> Result<Self, IoError> {
+        let path = PathBuf::from("<log>");
+        let fail = |e: mcap::McapError| IoError::new(&path, Location::File, e.into());
+        let compression = match options.compression {
+            LogCompression::None => None,
+            LogCompression::Lz4 => Some(Compression::Lz4),
+            LogCompression::Zstd => Some(Compression::Zstd),
+        };
+        let mut mcap = WriteOptions::new()
+            .compression(compression)
+            .compression_threads(0)
+            .chunk_size(None)
+            .profile("")
+            .library(concat!("hair-io/", env!("CARGO_PKG_VERSION")))
+            .create(out)
+            .map_err(fail)?;
+        let map = |pairs: &[(&str, &str)]| -> BTreeMap<String, String> {
+            pairs
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        };
+        mcap.write_metadata(&Metadata {
+            name: SCENE_METADATA.into(),
+            metadata: map(&[("format", "toml"), ("text", scene_toml)]),
+        })
+        .map_err(fail)?;
+        mcap.write_metadata(&Metadata {
+            name: VERSION_METADATA.into(),
+            metadata: map(&[
+                ("library", concat!("hair-io ", env!("CARGO_PKG_VERSION"))),
+                ("layout", "1"),
+            ]),
+        })
+        .map_err(fail)?;
+        let topo_schema = mcap
+            .add_schema(TOPOLOGY_SCHEMA, BINARY_ENCODING, TOPOLOGY_LAYOUT_DOC.as_bytes())
+            .map_err(fail)?;
+        let state_schema = mcap
+            .add_schema(STATE_SCHEMA, BINARY_ENCODING, STATE_LAYOUT_DOC.as_bytes())
+            .map_err(fail)?;
+        let topo_channel = mcap
+            .add_channel(topo_schema, TOPOLOGY_TOPIC, BINARY_ENCODING, &BTreeMap::new())
+            .map_err(fail)?;
+        let state_channel = mcap
+            .add_channel(state_schema, STATE_TOPIC, BINARY_ENCODING, &BTreeMap::new())
+            .map_err(fail)?;
+        let header = MessageHeader {
+            channel_id: topo_channel,
+            sequence: 0,
+            log_time: 0,
+            publish_time: 0,
+        };
+        mcap.write_to_known_channel(&header, &encode_topology(&Topology::of(groom)))
+            .map_err(fail)?;
+        mcap.flush().map_err(fail)?;
+        Ok(Self {
+            path,
+            mcap,
+            state_channel,
+            stats_channel: None,
+            vertex_count: groom.vertex_count(),
+            frames_per_chunk: u64::from(options.frames_per_chunk.max(1)),
+            written: 0,
+            next_frame: None,
+            last_time_ns: 0,
+            in_chunk: 0,
+            buf: Vec::new(),
+        })
+    }
+
+    fn err(&self, kind: ErrorKind) -> IoError {
+        IoError::new(&self.path, Location::File, kind)
+    }
+
+    /// Writes a metadata record (for example [`STAGES_METADATA`](super::STAGES_METADATA)).
+    /// Metadata goes between chunks, so the current chunk is closed first.
+    pub fn write_metadata(&mut self, name: &str, map: &BTreeMap<String, String>) -> Result<(), IoError> {
+        self.close_chunk()?;
+        self.mcap
+            .write_metadata(&Metadata {
+                name: name.into(),
+                metadata: map.clone(),
+            })
+            .map_err(|e| self.err(e.into()))
+    }
+
+    /// Records which simulation stages ran (stage name to a description such
+    /// as `"on"` or `"skipped: no smoothing"`).
+    pub fn write_stages(&mut self, stages: &BTreeMap<String, String>) -> Result<(), IoError> {
+        self.write_metadata(STAGES_METADATA, stages)
+    }
+
+    /// Appends one frame. Frames must be consecutive, times finite,
+    /// non-negative and non-decreasing, and both slices as long as the groom.
+    /// The chunk is closed and the file flushed once it holds
+    /// `frames_per_chunk` frames.
+    pub fn write_frame(
+        &mut self,
+        frame: u64,
+        time_s: f64,
+        positions: &[Vec3],
+        velocities: &[Vec3],
+    ) -> Result<(), IoError> {
+        self.write_frame_with_stats(frame, time_s, positions, velocities, &[])
+    }
+
+    /// [`write_frame`](Self::write_frame) plus the frame's statistics (name,
+    /// value) on [`STATS_TOPIC`](super::STATS_TOPIC) as JSON, in the same
+    /// chunk; non-finite values are stored as `null` and read back as NaN. An
+    /// empty `stats` writes no stats message.
+    pub fn write_frame_with_stats(
+        &mut self,
+        frame: u64,
+        time_s: f64,
+        positions: &[Vec3],
+        velocities: &[Vec3],
+        stats: &[(&str, f64)],
+    ) -> Result<(), IoError> {
+        if let Some(next) = self.next_frame
+            && frame != next
+        {
+            return Err(self.err(ErrorKind::Log(format!(
+                "frame {frame} written after frame {}",
+                next - 1
+            ))));
+        }
+        if positions.len() != self.vertex_count || velocities.len() != self.vertex_count {
+            return Err(self.err(ErrorKind::Log(format!(
+                "frame {frame}: {} positions and {} velocities for a groom of {} vertices",
+                positions.len(),
+                velocities.len(),
+                self.vertex_count
+            ))));
+        }
+        let time_ns = time_to_ns(time_s)
+            .filter(|&t| self.written == 0 || t >= self.last_time_ns)
+            .ok_or_else(|| {
+                self.err(ErrorKind::Log(format!(
+                    "frame {frame}: time {time_s} s goes backwards or is not finite and non-negative"
+                )))
+            })?;
+        encode_state(&mut self.buf, frame, time_s, positions, velocities);
+        let header = MessageHeader {
+            channel_id: self.state_channel,
+            sequence: frame as u32,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.mcap
+            .write_to_known_channel(&header, &self.buf)
+            .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
+        if !stats.is_empty() {
+            self.write_stats(frame, time_s, time_ns, stats)?;
+        }
+        self.written += 1;
+        self.next_frame = Some(frame + 1);
+        self.last_time_ns = time_ns;
+        self.in_chunk += 1;
+        if self.in_chunk >= self.frames_per_chunk {
+            self.close_chunk()?;
+        }
+        Ok(())
+    }
+
+    fn write_stats(
+        &mut self,
+        frame: u64,
+        time_s: f64,
+        time_ns: u64,
+        stats: &[(&str, f64)],
+    ) -> Result<(), IoError> {
+        let channel = match self.stats_channel {
+            Some(c) => c,
+            None => {
+                let schema = self
+                    .mcap
+                    .add_schema(STATS_SCHEMA, "jsonschema", STATS_JSON_SCHEMA.as_bytes())
+                    .map_err(|e| self.err(e.into()))?;
+                let c = self
+                    .mcap
+                    .add_channel(schema, STATS_TOPIC, "json", &BTreeMap::new())
+                    .map_err(|e| self.err(e.into()))?;
+                self.stats_channel = Some(c);
+                c
+            }
+        };
+        let message = StatsMessage {
+            frame,
+            time_s,
+            values: stats
+                .iter()
+                .map(|&(k, v)| (k.to_string(), v.is_finite().then_some(v)))
+                .collect(),
+        };
+        let json = serde_json::to_vec(&message).map_err(|e| self.err(ErrorKind::Log(e.to_string())))?;
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: frame as u32,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.mcap
+            .write_to_known_channel(&header, &json)
+            .map_err(|e| self.err(e.into()))
+    }
+
+    fn close_chunk(&mut self) -> Result<(), IoError> {
+        if self.in_chunk > 0 {
+            self.mcap
+                .flush()
+                .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
+            self.in_chunk = 0;
+        }
+        Ok(())
+    }
+
+    /// Frames written so far.
+    pub fn frames_written(&self) -> u64 {
+        self.written
+    }
+
+    /// Writes the summary (statistics, indexes, CRCs) and footer; returns
+    /// the underlying writer.
+    pub fn finish(mut self) -> Result<W, IoError> {
+        self.mcap.finish().map_err(|e| self.err(e.into()))?;
+        let mut out = self.mcap.into_inner();
+        out.flush()
+            .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
+        Ok(out)
+    }
+}
+
+/// Simulated time in whole nanoseconds, or `None` if negative or not finite.
+pub(crate) fn time_to_ns(time_s: f64) -> Option<u64> {
+    let ns = (time_s * 1e9).round();
+    (ns.is_finite() && ns >= 0.0 && ns < u64::MAX as f64).then_some(ns as u64)
+}

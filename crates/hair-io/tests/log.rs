@@ -1,0 +1,410 @@
+//! Frame logs: exact round trips, random access, determinism, recovery of
+//! files cut short, damaged files, and diffs.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::Path;
+
+use common::Rng;
+use hair_core::{Groom, Vec3};
+use hair_io::ErrorKind;
+use hair_io::log::{
+    FrameLogReader, FrameLogWriter, LogCompression, LogOptions, STATE_TOPIC, STATS_TOPIC, TOPOLOGY_TOPIC,
+    diff_readers, diff_scenes,
+};
+
+const SCENE: &str = "[solver]\ndt = 0.004\nsubsteps = 4\n\n[groom]\nfile = \"emit001.tfx\"\n";
+
+fn groom(strands: usize, per_strand: usize) -> Groom {
+    let g = Groom::from_strands((0..strands).map(|s| {
+        (0..per_strand)
+            .map(|i| Vec3::new(s as f32 * 0.01, -(i as f32) * 0.005, (s % 7) as f32 * 1e-3))
+            .collect::<Vec<_>>()
+    }))
+    .unwrap();
+    // Some thickness and an extra pinned vertex, so the topology is not trivial.
+    let mut pinned = g.pinned().to_vec();
+    pinned[1] = true;
+    Groom::new(
+        g.positions().to_vec(),
+        g.strand_offsets().to_vec(),
+        pinned,
+        Some((0..strands).map(|s| 1e-4 + s as f32 * 1e-6).collect()),
+    )
+    .unwrap()
+}
+
+/// Deterministic frame state, including awkward values (negative zero,
+/// subnormals, large magnitudes) whose bits must survive.
+fn state(g: &Groom, frame: u64) -> (Vec<Vec3>, Vec<Vec3>) {
+    let mut rng = Rng(frame * 7919 + 1);
+    let mut unit = || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32 - 0.5;
+    let p: Vec<Vec3> = g
+        .positions()
+        .iter()
+        .map(|p| p + Vec3::new(unit(), unit(), unit()) * 0.01 * frame as f32)
+        .collect();
+    let mut v: Vec<Vec3> = p.iter().map(|_| Vec3::new(unit(), unit(), unit())).collect();
+    v[0] = Vec3::new(-0.0, f32::MIN_POSITIVE / 4.0, 3.0e38);
+    (p, v)
+}
+
+fn write_log(g: &Groom, frames: u64, options: &LogOptions, stats: bool) -> Vec<u8> {
+    let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), options, SCENE, g).unwrap();
+    let mut stages = BTreeMap::new();
+    stages.insert("springs".to_string(), "on".to_string());
+    stages.insert("smoothing".to_string(), "off".to_string());
+    w.write_stages(&stages).unwrap();
+    for f in 0..frames {
+        let (p, v) = state(g, f);
+        let t = f as f64 / 24.0;
+        if stats {
+            w.write_frame_with_stats(
+                f,
+                t,
+                &p,
+                &v,
+                &[("energy", f as f64 * 0.5), ("residual", f64::NAN)],
+            )
+            .unwrap();
+        } else {
+            w.write_frame(f, t, &p, &v).unwrap();
+        }
+    }
+    assert_eq!(w.frames_written(), frames);
+    w.finish().unwrap().into_inner()
+}
+
+fn bits(v: &[Vec3]) -> Vec<u32> {
+    v.iter()
+        .flat_map(|p| p.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+        .collect()
+}
+
+fn all_options() -> Vec<LogOptions> {
+    let mut out = Vec::new();
+    for compression in [LogCompression::None, LogCompression::Lz4, LogCompression::Zstd] {
+        for frames_per_chunk in [1, 3] {
+            out.push(LogOptions {
+                compression,
+                frames_per_chunk,
+            });
+        }
+    }
+    out
+}
+
+#[test]
+fn round_trip_is_bit_exact_and_random_access_equals_stream() {
+    let g = groom(30, 8);
+    for options in all_options() {
+        let bytes = write_log(&g, 10, &options, true);
+        let mut r = FrameLogReader::from_bytes(bytes, Path::new("a.mcap")).unwrap();
+        let s = r.summary().clone();
+        assert_eq!(s.frames, 10, "{options:?}");
+        assert_eq!(s.first_frame, Some(0));
+        assert_eq!(s.recovered, None);
+        assert_eq!(s.chunks, 10usize.div_ceil(options.frames_per_chunk as usize));
+        assert_eq!((s.strand_count, s.vertex_count), (30, 240));
+        assert_eq!(s.scene_toml.as_deref(), Some(SCENE));
+        assert_eq!(s.stages.get("springs").map(String::as_str), Some("on"));
+        let (t0, t1) = s.time_range_s.unwrap();
+        assert_eq!(t0, 0.0);
+        assert!((t1 - 9.0 / 24.0).abs() < 1e-9);
+        let topics: Vec<&str> = s.channels.iter().map(|c| c.topic.as_str()).collect();
+        assert!(
+            topics.contains(&STATE_TOPIC)
+                && topics.contains(&TOPOLOGY_TOPIC)
+                && topics.contains(&STATS_TOPIC)
+        );
+        let state_channel = s.channels.iter().find(|c| c.topic == STATE_TOPIC).unwrap();
+        assert_eq!(state_channel.message_count, 10);
+        let expected = match options.compression {
+            LogCompression::None => "none",
+            LogCompression::Lz4 => "lz4",
+            LogCompression::Zstd => "zstd",
+        };
+        assert!(s.compression.iter().any(|c| c == expected), "{:?}", s.compression);
+        assert_eq!(r.topology(), &hair_io::log::Topology::of(&g));
+
+        let stream: Vec<_> = r.frames().map(Result::unwrap).collect();
+        assert_eq!(stream.len(), 10);
+        for (f, frame) in stream.iter().enumerate() {
+            let (p, v) = state(&g, f as u64);
+            assert_eq!(frame.frame, f as u64);
+            assert_eq!(frame.time_s, f as f64 / 24.0);
+            assert_eq!(bits(&frame.positions), bits(&p), "{options:?} frame {f}");
+            assert_eq!(bits(&frame.velocities), bits(&v));
+            assert_eq!(frame.stats.len(), 2);
+            assert_eq!(frame.stats[0], ("energy".to_string(), f as f64 * 0.5));
+            assert!(frame.stats[1].1.is_nan(), "non-finite stats come back as NaN");
+        }
+        for f in [9u64, 0, 4, 5, 3] {
+            let frame = r.read_frame(f).unwrap();
+            assert_eq!(bits(&frame.positions), bits(&stream[f as usize].positions));
+            assert_eq!(bits(&frame.velocities), bits(&stream[f as usize].velocities));
+            let stat_bits = |s: &[(String, f64)]| {
+                s.iter()
+                    .map(|(k, v)| (k.clone(), v.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(stat_bits(&frame.stats), stat_bits(&stream[f as usize].stats));
+        }
+        let e = r.read_frame(10).unwrap_err();
+        assert!(e.to_string().contains("not in the log"), "{e}");
+    }
+}
+
+#[test]
+fn logs_are_deterministic() {
+    let g = groom(12, 6);
+    for options in all_options() {
+        assert_eq!(
+            write_log(&g, 6, &options, true),
+            write_log(&g, 6, &options, true),
+            "{options:?}"
+        );
+    }
+}
+
+#[test]
+fn writer_refuses_inconsistent_frames() {
+    let g = groom(3, 4);
+    let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), &LogOptions::default(), SCENE, &g).unwrap();
+    let (p, v) = state(&g, 0);
+    w.write_frame(5, 0.0, &p, &v).unwrap();
+    let e = w.write_frame(7, 0.1, &p, &v).unwrap_err();
+    assert!(e.to_string().contains("frame 7 written after frame 5"), "{e}");
+    assert!(w.write_frame(6, 0.1, &p[1..], &v[1..]).is_err());
+    assert!(w.write_frame(6, -1.0, &p, &v).is_err());
+    assert!(w.write_frame(6, f64::NAN, &p, &v).is_err());
+    w.write_frame(6, 0.1, &p, &v).unwrap();
+    let bytes = w.finish().unwrap().into_inner();
+    let mut r = FrameLogReader::from_bytes(bytes, Path::new("a.mcap")).unwrap();
+    assert_eq!(r.summary().first_frame, Some(5));
+    assert_eq!(r.read_frame(6).unwrap().frame, 6);
+    assert!(r.read_frame(4).is_err());
+}
+
+/// Cuts a finished log at many offsets: every cut either is refused with an
+/// error (before the topology chunk is complete) or recovers exactly the
+/// frames of the complete chunks before it, bit for bit.
+#[test]
+fn truncated_logs_recover_every_complete_chunk() {
+    let g = groom(10, 5);
+    for options in [
+        LogOptions {
+            compression: LogCompression::Lz4,
+            frames_per_chunk: 1,
+        },
+        LogOptions {
+            compression: LogCompression::Zstd,
+            frames_per_chunk: 2,
+        },
+        LogOptions {
+            compression: LogCompression::None,
+            frames_per_chunk: 1,
+        },
+    ] {
+        let full = write_log(&g, 8, &options, true);
+        // Where each chunk ends, from a reader over the full file's linear walk:
+        // recovering the whole file minus its summary gives all frames.
+        let mut recovered_counts = Vec::new();
+        let step = (full.len() / 400).max(1);
+        for cut in (0..full.len()).step_by(step).chain([full.len() - 1]) {
+            let part = full[..cut].to_vec();
+            match std::panic::catch_unwind(|| FrameLogReader::from_bytes(part, Path::new("cut.mcap"))) {
+                Err(_) => panic!("cut at {cut} panicked"),
+                Ok(Err(e)) => assert!(e.to_string().starts_with("cut.mcap"), "{e}"),
+                Ok(Ok(mut r)) => {
+                    let rec = r.summary().recovered.clone().expect("a cut file has no summary");
+                    assert_eq!(rec.frames_recovered, r.frame_count());
+                    assert!(rec.valid_bytes <= cut as u64);
+                    let frames: Vec<_> = r.frames().map(Result::unwrap).collect();
+                    assert_eq!(frames.len() as u64, rec.frames_recovered);
+                    for f in &frames {
+                        let (p, v) = state(&g, f.frame);
+                        assert_eq!(bits(&f.positions), bits(&p));
+                        assert_eq!(bits(&f.velocities), bits(&v));
+                    }
+                    if let Some(last) = frames.last() {
+                        let again = r.read_frame(last.frame).unwrap();
+                        assert_eq!(bits(&again.positions), bits(&last.positions));
+                    }
+                    recovered_counts.push((cut, rec.frames_recovered));
+                }
+            }
+        }
+        // More bytes never recover fewer frames, and the data section alone
+        // recovers every frame.
+        assert!(
+            recovered_counts.windows(2).all(|w| w[0].1 <= w[1].1),
+            "{recovered_counts:?}"
+        );
+        assert_eq!(recovered_counts.last().map(|c| c.1), Some(8), "{options:?}");
+        // A cut loses at most frames_per_chunk frames of the ones fully written.
+        assert!(
+            recovered_counts
+                .iter()
+                .any(|c| c.1 == 8 - u64::from(options.frames_per_chunk))
+        );
+    }
+}
+
+#[test]
+fn damaged_logs_give_errors_or_correct_frames_never_panics() {
+    let g = groom(8, 4);
+    let base = write_log(
+        &g,
+        6,
+        &LogOptions {
+            compression: LogCompression::Lz4,
+            frames_per_chunk: 2,
+        },
+        true,
+    );
+    let mut rng = Rng(42);
+    let n = common::mutation_count(10_000) / 4;
+    let (mut opened, mut refused) = (0, 0);
+    for i in 0..n {
+        let input = common::mutate(&base, &mut rng, 64);
+        let result = std::panic::catch_unwind(|| {
+            let mut r = FrameLogReader::from_bytes(input, Path::new("bad.mcap"))?;
+            let mut good = Vec::new();
+            for f in r.frames() {
+                match f {
+                    Ok(f) => good.push(f),
+                    Err(_) => break,
+                }
+            }
+            let count = r.frame_count();
+            if count > 0 {
+                let _ = r.read_frame(r.summary().first_frame.unwrap_or(0) + count - 1);
+            }
+            Ok::<_, hair_io::IoError>(good)
+        });
+        match result {
+            Err(_) => panic!("mutation {i} panicked"),
+            Ok(Err(_)) => refused += 1,
+            Ok(Ok(frames)) => {
+                opened += 1;
+                // Chunk CRCs guard the state: whatever is read is what was written.
+                for f in frames {
+                    let (p, v) = state(&g, f.frame);
+                    assert_eq!(bits(&f.positions), bits(&p), "mutation {i}, frame {}", f.frame);
+                    assert_eq!(bits(&f.velocities), bits(&v), "mutation {i}");
+                }
+            }
+        }
+    }
+    println!("{n} damaged logs: {opened} opened, {refused} refused");
+    assert!(refused > 0);
+}
+
+#[test]
+fn empty_and_foreign_files_are_errors() {
+    let e = FrameLogReader::from_bytes(Vec::new(), Path::new("empty.mcap")).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::Truncated { .. }), "{e}");
+    let e = FrameLogReader::from_bytes(b"not an mcap file at all".to_vec(), Path::new("x.mcap")).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::BadMagic { .. }), "{e}");
+    // A valid MCAP without our channels.
+    let mut w = mcap::WriteOptions::new().create(Cursor::new(Vec::new())).unwrap();
+    w.finish().unwrap();
+    let bytes = w.into_inner().into_inner();
+    let e = FrameLogReader::from_bytes(bytes, Path::new("other.mcap")).unwrap_err();
+    assert!(e.to_string().contains("/hair/state"), "{e}");
+    let e = FrameLogReader::open("/nonexistent/run.mcap").unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::Io(_)), "{e}");
+}
+
+#[test]
+fn files_round_trip_through_the_file_system() {
+    let g = groom(5, 4);
+    let path = std::env::temp_dir().join(format!("hair-io-log-{}.mcap", std::process::id()));
+    let mut w = FrameLogWriter::create(&path, &LogOptions::default(), SCENE, &g).unwrap();
+    for f in 0..3 {
+        let (p, v) = state(&g, f);
+        w.write_frame(f, f as f64 * 0.1, &p, &v).unwrap();
+    }
+    w.finish().unwrap();
+    let mut r = FrameLogReader::open(&path).unwrap();
+    assert_eq!(r.frame_count(), 3);
+    assert_eq!(bits(&r.read_frame(2).unwrap().positions), bits(&state(&g, 2).0));
+    assert!(r.summary().file_len > 0);
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn diff_of_identical_runs_is_zero_and_a_perturbation_is_located() {
+    let g = groom(10, 5);
+    let a = write_log(&g, 5, &LogOptions::default(), false);
+    let b = write_log(
+        &g,
+        5,
+        &LogOptions {
+            compression: LogCompression::Zstd,
+            frames_per_chunk: 2,
+        },
+        true,
+    );
+    let mut ra = FrameLogReader::from_bytes(a.clone(), Path::new("a.mcap")).unwrap();
+    let mut rb = FrameLogReader::from_bytes(b, Path::new("b.mcap")).unwrap();
+    let d = diff_readers(&mut ra, &mut rb, 0.0).unwrap();
+    assert!(d.matches() && d.identical, "{d:?}");
+    assert_eq!(d.max, 0.0);
+    assert_eq!(d.per_frame.len(), 5);
+    assert!(d.scene.is_empty());
+
+    // Move strand 3, vertex 2 by 1 mm from frame 3 on, in another scene.
+    let scene_b = SCENE.replace("dt = 0.004", "dt = 0.002") + "[wind]\nspeed = 3.0\n";
+    let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), &LogOptions::default(), &scene_b, &g).unwrap();
+    for f in 0..5 {
+        let (mut p, v) = state(&g, f);
+        if f >= 3 {
+            p[3 * 5 + 2].x += 1e-3;
+        }
+        w.write_frame(f, f as f64 / 24.0, &p, &v).unwrap();
+    }
+    let c = w.finish().unwrap().into_inner();
+    let mut rc = FrameLogReader::from_bytes(c, Path::new("c.mcap")).unwrap();
+    let d = diff_readers(&mut ra, &mut rc, 1e-4).unwrap();
+    assert!(!d.matches() && !d.identical);
+    let (frame, strand, vertex, dev) = d.first_exceeding.unwrap();
+    assert_eq!((frame, strand, vertex), (3, 3, 2));
+    assert!((dev - 1e-3).abs() < 1e-6, "{dev}");
+    assert_eq!(d.per_frame[2].max, 0.0);
+    assert!((d.per_frame[4].mean - dev / 50.0).abs() < 1e-9);
+    assert!((d.per_frame[4].rms - dev / 50f64.sqrt()).abs() < 1e-9);
+    let keys: Vec<&str> = d.scene.iter().map(|p| p.key.as_str()).collect();
+    assert_eq!(keys, ["solver.dt", "wind.speed"]);
+    assert_eq!(d.scene[0].a.as_deref(), Some("0.004"));
+    assert_eq!(d.scene[1].a, None);
+    // Within a loose tolerance the runs match.
+    let mut ra = FrameLogReader::from_bytes(a, Path::new("a.mcap")).unwrap();
+    let mut rc2 = FrameLogReader::from_bytes(rc_bytes(&g, &scene_b), Path::new("c.mcap")).unwrap();
+    assert!(diff_readers(&mut ra, &mut rc2, 1e-2).unwrap().matches());
+}
+
+fn rc_bytes(g: &Groom, scene: &str) -> Vec<u8> {
+    let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), &LogOptions::default(), scene, g).unwrap();
+    for f in 0..5 {
+        let (mut p, v) = state(g, f);
+        if f >= 3 {
+            p[3 * 5 + 2].x += 1e-3;
+        }
+        w.write_frame(f, f as f64 / 24.0, &p, &v).unwrap();
+    }
+    w.finish().unwrap().into_inner()
+}
+
+#[test]
+fn scene_diff_falls_back_to_text_for_invalid_toml() {
+    assert!(diff_scenes("a = 1", "a = 1").is_empty());
+    let d = diff_scenes("a = [1, 2]\n[t]\nb = 'x'", "a = [1, 3]\n[t]\nb = 'x'");
+    assert_eq!(d.len(), 1);
+    assert_eq!(d[0].key, "a");
+    let d = diff_scenes("not = = toml", "a = 1");
+    assert_eq!(d[0].key, "<scene text>");
+}
