@@ -329,6 +329,15 @@ mod tests {
         assert_eq!(c.point(0.0), hull[0]);
         assert_eq!(c.point(1.0), hull[hull.len() - 1]);
         assert_eq!(c.point_on_segment(0, 0.0), hull[0]);
+        // Far from the origin, where rounding is coarse, the ends stay exact.
+        let far: Vec<Vec3> = hull
+            .iter()
+            .map(|p| p + Vec3::new(1234.5, -987.25, 3.0e3))
+            .collect();
+        let cf = BSplineCurve::new(&far).unwrap();
+        assert_eq!(cf.point(0.0), far[0]);
+        assert_eq!(cf.point(1.0), far[far.len() - 1]);
+        assert_eq!(cf.resample(7).unwrap()[6], far[far.len() - 1]);
         // Two-point hull: one segment, both ends on the control points.
         let two = [Vec3::new(0.3, 0.1, -0.2), Vec3::new(-0.1, 0.7, 0.05)];
         let c2 = BSplineCurve::new(&two).unwrap();

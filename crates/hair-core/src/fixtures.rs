@@ -12,6 +12,7 @@ use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
 
+use crate::procedural::MAX_GENERATED_VERTICES;
 use crate::{Groom, ParamsError, Vec3};
 
 /// The golden angle, radians: consecutive Vogel-spiral points are this far apart.
@@ -151,12 +152,12 @@ pub fn parallel_locks(params: &LocksParams) -> Result<TwoLocks, ParamsError> {
     let count = params.strands_per_lock;
     if count
         .checked_mul(2 * params.vertices)
-        .is_none_or(|v| v > u32::MAX as usize)
+        .is_none_or(|v| v > MAX_GENERATED_VERTICES)
     {
         return Err(ParamsError {
             field: "strands_per_lock",
             value: count.to_string(),
-            reason: "2 * strands_per_lock * vertices must fit in u32",
+            reason: "2 * strands_per_lock * vertices must be at most 2^26",
         });
     }
     let h = params.length_m / (params.vertices - 1) as f32;
@@ -267,5 +268,10 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(parallel_locks(&bad).unwrap_err().field, "separation_m");
+        let huge = LocksParams {
+            strands_per_lock: 1 << 40,
+            ..Default::default()
+        };
+        assert_eq!(parallel_locks(&huge).unwrap_err().field, "strands_per_lock");
     }
 }

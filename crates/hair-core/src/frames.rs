@@ -452,6 +452,18 @@ mod tests {
     }
 
     #[test]
+    fn long_strands_do_not_drift_from_orthonormal() {
+        let pts = helix(20_000, 0.01, 0.02, 200.0);
+        let frames = strand_frames(&pts, None);
+        assert_orthonormal(&frames);
+        let worst = frames
+            .iter()
+            .map(|f| f.normal.dot(&f.tangent).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-6, "normal leaves the tangent's plane by {worst}");
+    }
+
+    #[test]
     fn transport_commutes_with_rigid_motion() {
         let pts = helix(80, 0.015, 0.04, 2.0);
         let reference = Vec3::new(0.2, 0.9, -0.3);

@@ -43,6 +43,9 @@ use crate::{Groom, ParamsError, Vec3};
 /// ellipsoid's implicit value `sum((p - c) / r)^2` stays at or above
 /// `(1 + SCALP_CLEARANCE)^2`.
 const SCALP_CLEARANCE: f32 = 0.01;
+/// At most this many vertices are generated (about 800 MB of positions), so
+/// a scene file cannot ask for an allocation that aborts the process.
+pub const MAX_GENERATED_VERTICES: usize = 1 << 26;
 /// Root sampling gives up after this many rejected directions in a row.
 const MAX_ROOT_ATTEMPTS: usize = 10_000;
 /// Per-strand jitter of the comb direction about the scalp normal, radians.
@@ -225,10 +228,10 @@ impl GroomParams {
             (
                 self.strand_count
                     .checked_mul(self.vertices_per_strand)
-                    .is_some_and(|v| v <= u32::MAX as usize),
+                    .is_some_and(|v| v <= MAX_GENERATED_VERTICES),
                 "strand_count",
                 self.strand_count.to_string(),
-                "strand_count * vertices_per_strand must fit in u32",
+                "strand_count * vertices_per_strand must be at most 2^26 (67 M vertices)",
             ),
             (
                 finite3(s.center_m),
@@ -328,7 +331,7 @@ pub fn generate_groom(params: &GroomParams) -> Result<Groom, ParamsError> {
         let mut rng = SplitMix64::for_stream(params.seed, i as u64);
         grow_strand(params, &mut rng, &mut strand)?;
         positions.extend_from_slice(&strand);
-        // Fits: check() bounded strand_count * vertices_per_strand by u32::MAX.
+        // Fits: check() bounded strand_count * vertices_per_strand by 2^26.
         offsets.push(positions.len() as u32);
         thickness.push(params.thickness_m * (1.0 + params.thickness_jitter * rng.symmetric()));
     }
@@ -652,8 +655,68 @@ mod tests {
     }
 
     #[test]
+    fn waves_stay_within_the_amplitude_and_reach_it() {
+        let p = GroomParams {
+            vertices_per_strand: 80,
+            amplitude_m: 0.01,
+            frequency_per_m: 15.0,
+            droop_per_m: 0.0,
+            tilt_deg: 0.0,
+            ..small(HairStyle::Wavy)
+        };
+        let straight = generate_groom(&GroomParams {
+            style: HairStyle::Straight,
+            ..p.clone()
+        })
+        .unwrap();
+        let wavy = generate_groom(&p).unwrap();
+        let mut largest = 0.0f32;
+        for (s, w) in straight.strands().zip(wavy.strands()) {
+            assert_eq!(s.positions[..2], w.positions[..2], "pinned vertices moved");
+            let axis = (s.positions[79] - s.positions[0]).normalize();
+            for k in 2..80 {
+                let d = w.positions[k] - s.positions[k];
+                assert!(
+                    d.norm() <= 0.01 + 1e-5,
+                    "strand {} vertex {k}: {}",
+                    s.index,
+                    d.norm()
+                );
+                // Planar waves: the offset is across the (straight) centreline.
+                assert!(d.dot(&axis).abs() < 1e-4);
+                largest = largest.max(d.norm());
+            }
+        }
+        assert!(largest > 0.0099, "largest offset {largest}");
+    }
+
+    #[test]
+    fn an_off_centre_elongated_scalp_keeps_roots_on_it() {
+        let p = GroomParams {
+            scalp: ScalpParams {
+                center_m: [0.3, 1.5, -0.2],
+                radii_m: [0.05, 0.12, 0.08],
+                min_latitude_deg: -30.0,
+                face_direction: [1.0, 0.0, 0.0],
+                face_exclusion_deg: 30.0,
+            },
+            amplitude_m: 0.015,
+            ..small(HairStyle::Curly)
+        };
+        let scalp = p.scalp.ellipsoid();
+        let g = generate_groom(&p).unwrap();
+        g.validate(Groom::DEFAULT_MIN_SEGMENT).unwrap();
+        for s in g.strands() {
+            assert!((scalp.implicit(&s.positions[0]) - 1.0).abs() < 1e-5);
+            assert!(s.positions[1..].iter().all(|q| scalp.implicit(q) > 1.0));
+            let u = (s.positions[0] - scalp.center).component_div(&scalp.radii);
+            assert!(u.x < 30f32.to_radians().cos() + 1e-5, "root in the face cone");
+        }
+    }
+
+    #[test]
     fn bad_parameters_name_the_field() {
-        let cases: [(GroomParams, &str); 6] = [
+        let cases: [(GroomParams, &str); 7] = [
             (
                 GroomParams {
                     vertices_per_strand: 1,
@@ -684,6 +747,13 @@ mod tests {
                     ..Default::default()
                 },
                 "scalp.radii_m",
+            ),
+            (
+                GroomParams {
+                    strand_count: 10_000_000,
+                    ..Default::default()
+                },
+                "strand_count",
             ),
             (
                 GroomParams {
