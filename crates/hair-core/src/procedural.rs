@@ -387,7 +387,8 @@ fn grow_strand(params: &GroomParams, rng: &mut SplitMix64, out: &mut Vec<Vec3>) 
         let frames = strand_frames(out, Some(comb));
         let phase = TAU * rng.next_f32();
         let fade_len = 0.1 * length;
-        let mut s = 0.0f32;
+        // Centreline arc length from the root; the fade starts at vertex 1.
+        let mut s = h;
         let centre: Vec<Vec3> = out.clone();
         for k in 2..n {
             s += (centre[k] - centre[k - 1]).norm();
