@@ -46,6 +46,13 @@ impl Camera {
         Self::look_at(center + dir * distance, center, up, fov_y_deg)
     }
 
+    /// Where `p_world` lands in a `width x height` image: `(x_px, y_px, depth)`
+    /// with pixel centres at `i + 0.5`, `y` down, and depth along the view
+    /// axis; `None` behind the camera.
+    pub fn project(&self, p_world: Vec3, width: u32, height: u32) -> Option<[f32; 3]> {
+        Projection::perspective(self, width, height, 0.0).project(p_world)
+    }
+
     /// The camera's orthonormal basis `(right, up, forward)`.
     pub fn basis(&self) -> (Vec3, Vec3, Vec3) {
         let forward = normalize_or(self.target - self.eye, -Vec3::z());
@@ -86,7 +93,11 @@ impl DirectionalLight {
 /// `v / |v|`, or `fallback` when `v` is zero or not finite.
 pub(crate) fn normalize_or(v: Vec3, fallback: Vec3) -> Vec3 {
     let n = v.norm();
-    if n > 1e-20 && n.is_finite() { v / n } else { fallback }
+    if n > 1e-20 && n.is_finite() {
+        v / n
+    } else {
+        fallback
+    }
 }
 
 /// Some unit vector perpendicular to unit `v`.
@@ -116,8 +127,6 @@ pub(crate) struct Projection {
     cy: f32,
     perspective: bool,
     near: f32,
-    pub width: u32,
-    pub height: u32,
 }
 
 impl Projection {
@@ -134,8 +143,6 @@ impl Projection {
             cy: 0.5 * height as f32,
             perspective: true,
             near,
-            width,
-            height,
         }
     }
 
@@ -157,13 +164,7 @@ impl Projection {
             cy: 0.5 * resolution as f32,
             perspective: false,
             near: -f32::INFINITY,
-            width: resolution,
-            height: resolution,
         }
-    }
-
-    pub(crate) fn is_perspective(&self) -> bool {
-        self.perspective
     }
 
     /// `(x_px, y_px, depth)`, or `None` behind the near plane.
@@ -178,14 +179,22 @@ impl Projection {
             let s = self.scale / z;
             Some([self.cx + d.dot(&self.right) * s, self.cy - d.dot(&self.up) * s, z])
         } else {
-            Some([self.cx + d.dot(&self.right) * self.scale, self.cy - d.dot(&self.up) * self.scale, z])
+            Some([
+                self.cx + d.dot(&self.right) * self.scale,
+                self.cy - d.dot(&self.up) * self.scale,
+                z,
+            ])
         }
     }
 
     /// Pixels per world unit at `depth`.
     #[inline]
     pub(crate) fn pixels_per_unit(&self, depth: f32) -> f32 {
-        if self.perspective { self.scale / depth } else { self.scale }
+        if self.perspective {
+            self.scale / depth
+        } else {
+            self.scale
+        }
     }
 
     pub(crate) fn eye(&self) -> Vec3 {

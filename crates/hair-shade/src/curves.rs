@@ -32,13 +32,10 @@ pub(crate) struct CurvePoint {
     pub position: Vec3,
     pub tangent: Vec3,
     pub normal: Option<Vec3>,
-    /// Strand index.
-    pub strand: usize,
 }
 
 /// Tessellates one strand; `shade` returns the colour and opacity of a point.
 pub(crate) fn tessellate_strand<F>(
-    strand: usize,
     positions: &[Vec3],
     normals: Option<&[Vec3]>,
     proj: &Projection,
@@ -88,7 +85,6 @@ pub(crate) fn tessellate_strand<F>(
                 position,
                 tangent,
                 normal,
-                strand,
             });
             if half_px < style.min_half_width_px {
                 alpha *= half_px / style.min_half_width_px;
@@ -138,7 +134,7 @@ where
             for s in c * CHUNK..((c + 1) * CHUNK).min(strands) {
                 let r = groom.strand_range(s);
                 let nv = normals.map(|n| &n[r.clone()]);
-                tessellate_strand(s, &groom.positions()[r], nv, proj, style, shade, &mut out);
+                tessellate_strand(&groom.positions()[r], nv, proj, style, shade, &mut out);
             }
             out
         })

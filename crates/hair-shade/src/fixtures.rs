@@ -78,7 +78,11 @@ pub fn falling_groom(center: Vec3, radius: f32, strands: usize, vertices: usize,
         strand.push(p);
         for v in 1..vertices {
             let side = n.cross(&Vec3::y());
-            let side = if side.norm() > 1e-6 { side.normalize() } else { Vec3::x() };
+            let side = if side.norm() > 1e-6 {
+                side.normalize()
+            } else {
+                Vec3::x()
+            };
             let sway = side * (wave * (v as f32 * 0.9 + s as f32).sin());
             dir = (dir + Vec3::new(0.0, -0.35, 0.0) + sway * 0.3).normalize();
             let mut q = p + dir * seg;

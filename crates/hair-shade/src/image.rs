@@ -80,7 +80,8 @@ impl Image {
         enc.set_depth(png::BitDepth::Eight);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
         let mut w = enc.write_header().map_err(|e| err(e.to_string()))?;
-        w.write_image_data(&self.to_srgb8()).map_err(|e| err(e.to_string()))?;
+        w.write_image_data(&self.to_srgb8())
+            .map_err(|e| err(e.to_string()))?;
         w.finish().map_err(|e| err(e.to_string()))
     }
 }
@@ -105,7 +106,7 @@ mod tests {
         assert_eq!(linear_to_srgb8(0.0), 0);
         assert_eq!(linear_to_srgb8(1.0), 255);
         assert_eq!(linear_to_srgb8(f32::NAN), 0);
-        assert_eq!(linear_to_srgb8(0.214), 128);
+        assert_eq!(linear_to_srgb8(0.18), 118);
     }
 
     #[test]

@@ -144,7 +144,13 @@ pub(crate) struct Fragment {
 /// Emits the fragments of segment `a b` inside `rect`, skipping those at or
 /// behind `opaque_depth` (tile-local, row-major).
 #[inline]
-pub(crate) fn raster_segment(a: &Sample, b: &Sample, rect: &Rect, opaque_depth: &[f32], out: &mut Vec<Fragment>) {
+pub(crate) fn raster_segment(
+    a: &Sample,
+    b: &Sample,
+    rect: &Rect,
+    opaque_depth: &[f32],
+    out: &mut Vec<Fragment>,
+) {
     let (dx, dy) = (b.x - a.x, b.y - a.y);
     let len2 = dx * dx + dy * dy;
     if len2 < 1e-12 {
@@ -299,7 +305,11 @@ impl SurfaceHit {
 
 /// Z-buffers the triangles into a tile (pixel centres; nearest wins, the
 /// earlier triangle on exact ties).
-pub(crate) fn raster_triangles(tris: &[Option<ScreenTriangle>], rect: &Rect, perspective: bool) -> Vec<SurfaceHit> {
+pub(crate) fn raster_triangles(
+    tris: &[Option<ScreenTriangle>],
+    rect: &Rect,
+    perspective: bool,
+) -> Vec<SurfaceHit> {
     let mut hits = vec![SurfaceHit::EMPTY; rect.pixel_count()];
     let (rx0, ry0, rx1, ry1) = (rect.x0 as f32, rect.y0 as f32, rect.x1 as f32, rect.y1 as f32);
     for (ti, tri) in tris.iter().enumerate() {
@@ -378,7 +388,11 @@ mod tests {
     fn a_thin_line_covers_its_width_times_its_length() {
         // A horizontal polyline of 4 segments, 20 px long, 0.3 px wide, at a generic height.
         let xs = [4.0, 9.0, 14.0, 19.0, 24.0];
-        let s: Vec<Sample> = xs.iter().enumerate().map(|(i, &x)| sample(x, 10.3, 0.15, i < 4, i == 3)).collect();
+        let s: Vec<Sample> = xs
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| sample(x, 10.3, 0.15, i < 4, i == 3))
+            .collect();
         let rect = Rect {
             x0: 0,
             y0: 0,
@@ -401,7 +415,10 @@ mod tests {
 
     #[test]
     fn fragments_behind_the_opaque_depth_are_dropped() {
-        let s = [sample(2.0, 2.5, 1.0, true, true), sample(20.0, 2.5, 1.0, false, false)];
+        let s = [
+            sample(2.0, 2.5, 1.0, true, true),
+            sample(20.0, 2.5, 1.0, false, false),
+        ];
         let rect = Rect {
             x0: 0,
             y0: 0,
@@ -418,7 +435,10 @@ mod tests {
     #[test]
     fn binning_lists_segments_in_every_tile_they_touch() {
         let tiling = Tiling::new(100, 40);
-        let s = [sample(10.0, 10.0, 1.0, true, true), sample(70.0, 10.0, 1.0, false, false)];
+        let s = [
+            sample(10.0, 10.0, 1.0, true, true),
+            sample(70.0, 10.0, 1.0, false, false),
+        ];
         let bins = bin_segments(&s, &tiling);
         let touched: Vec<usize> = (0..tiling.count()).filter(|&t| !bins[t].is_empty()).collect();
         assert_eq!(touched, vec![0, 1, 2]);

@@ -152,7 +152,10 @@ impl Shadows {
 fn check_options(o: &RenderOptions) -> Result<(), ShadeError> {
     let bad = |option: &'static str, reason: String| Err(ShadeError::BadOption { option, reason });
     if o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384 {
-        return bad("size", format!("{}x{} is not within 1..=16384 per side", o.width, o.height));
+        return bad(
+            "size",
+            format!("{}x{} is not within 1..=16384 per side", o.width, o.height),
+        );
     }
     if !(o.max_segment_px.is_finite() && o.max_segment_px > 0.0) {
         return bad("max_segment_px", format!("{} is not positive", o.max_segment_px));
@@ -166,10 +169,16 @@ fn check_options(o: &RenderOptions) -> Result<(), ShadeError> {
         return bad("tip_ratio", format!("{} is not in [0, 1]", o.tip_ratio));
     }
     if !(o.material.opacity > 0.0 && o.material.opacity <= 1.0) {
-        return bad("material.opacity", format!("{} is not in (0, 1]", o.material.opacity));
+        return bad(
+            "material.opacity",
+            format!("{} is not in (0, 1]", o.material.opacity),
+        );
     }
     if o.deep_shadows.resolution == 0 || o.deep_shadows.resolution > 8192 {
-        return bad("deep_shadows.resolution", format!("{} is not in 1..=8192", o.deep_shadows.resolution));
+        return bad(
+            "deep_shadows.resolution",
+            format!("{} is not in 1..=8192", o.deep_shadows.resolution),
+        );
     }
     Ok(())
 }
@@ -188,7 +197,11 @@ pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Render
             expected: hair.vertex_count(),
         });
     }
-    if let Some(i) = hair.positions().iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+    if let Some(i) = hair
+        .positions()
+        .iter()
+        .position(|p| !p.iter().all(|c| c.is_finite()))
+    {
         let strand = hair.strand_offsets().partition_point(|&o| o as usize <= i) - 1;
         return Err(ShadeError::NonFinite {
             strand,
@@ -197,7 +210,9 @@ pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Render
         });
     }
     let (w, h) = (options.width, options.height);
-    let head = input.head.filter(|m| m.first_bad_triangle().is_none() && !m.triangles.is_empty());
+    let head = input
+        .head
+        .filter(|m| m.first_bad_triangle().is_none() && !m.triangles.is_empty());
     let mut bounds = hair.bounds();
     if let Some(m) = head {
         bounds = bounds.union(&m.bounds());
@@ -211,7 +226,9 @@ pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Render
     let near = 1e-4 * bounds.extent().norm().max(1e-6);
     let proj = Projection::perspective(&camera, w, h, near);
     let center_depth = (bounds.center() - proj.eye()).dot(&proj.forward()).max(near);
-    let hair_width = options.hair_width.unwrap_or(1.0 / proj.pixels_per_unit(center_depth));
+    let hair_width = options
+        .hair_width
+        .unwrap_or(1.0 / proj.pixels_per_unit(center_depth));
     let material = options.material;
     let lights: Vec<DirectionalLight> = options
         .lights
@@ -338,8 +355,8 @@ pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Render
                     let mut tr = 1.0f32;
                     for f in &frags[offs[p] as usize..offs[p + 1] as usize] {
                         let a = f.alpha.min(1.0);
-                        for k in 0..3 {
-                            c[k] += tr * a * f.rgb[k];
+                        for (ck, fk) in c.iter_mut().zip(f.rgb) {
+                            *ck += tr * a * fk;
                         }
                         tr *= 1.0 - a;
                         if tr < 1e-4 {
@@ -347,7 +364,11 @@ pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Render
                         }
                     }
                     let behind = head_rgb[t][p];
-                    [c[0] + tr * behind[0], c[1] + tr * behind[1], c[2] + tr * behind[2]]
+                    [
+                        c[0] + tr * behind[0],
+                        c[1] + tr * behind[1],
+                        c[2] + tr * behind[2],
+                    ]
                 })
                 .collect();
             (out, frags.len())
@@ -359,7 +380,8 @@ pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Render
         for y in rect.y0..rect.y1 {
             let row = ((y - rect.y0) * rect.width()) as usize;
             let dst = (y * w + rect.x0) as usize;
-            image.pixels[dst..dst + rect.width() as usize].copy_from_slice(&px[row..row + rect.width() as usize]);
+            image.pixels[dst..dst + rect.width() as usize]
+                .copy_from_slice(&px[row..row + rect.width() as usize]);
         }
     }
     raster_s += t3.elapsed().as_secs_f64();

@@ -148,7 +148,11 @@ pub fn shade_hair(
     transmittance: f32,
 ) -> Vec3 {
     let m = material;
-    let b = if normal.is_some() { model.volumetric_weight() } else { 0.0 };
+    let b = if normal.is_some() {
+        model.volumetric_weight()
+    } else {
+        0.0
+    };
     let mut terms = ShadingTerms::default();
     if b < 1.0 {
         let k = kajiya_kay(tangent, to_light, view_ray, m.kd, m.ks, m.shininess);
@@ -214,12 +218,27 @@ mod tests {
     #[test]
     fn tangent_parallel_to_light_or_eye_gives_no_nan() {
         let t = unit(0.3, -0.2, 0.9);
-        for (l, e) in [(t, t), (t, -t), (-t, t), (t, unit(1.0, 0.0, 0.0)), (unit(0.0, 1.0, 0.0), -t)] {
+        for (l, e) in [
+            (t, t),
+            (t, -t),
+            (-t, t),
+            (t, unit(1.0, 0.0, 0.0)),
+            (unit(0.0, 1.0, 0.0), -t),
+        ] {
             // Nudge by an ulp-sized error as real normalised vectors have.
             let l = l * (1.0 + 1e-7);
             let k = kajiya_kay(t, l, e, 1.0, 1.0, 40.0);
             assert!(k.diffuse.is_finite() && k.specular.is_finite(), "{k:?}");
-            let c = shade_hair(ShadingModel::Blend(0.5), &HairMaterial::default(), t, Some(t), l, e, Vec3::repeat(1.0), 1.0);
+            let c = shade_hair(
+                ShadingModel::Blend(0.5),
+                &HairMaterial::default(),
+                t,
+                Some(t),
+                l,
+                e,
+                Vec3::repeat(1.0),
+                1.0,
+            );
             assert!(c.iter().all(|v| v.is_finite()));
         }
         let k = kajiya_kay(t, t, t, 1.0, 1.0, 40.0);
@@ -229,14 +248,55 @@ mod tests {
     #[test]
     fn blend_is_linear_between_the_models() {
         let m = HairMaterial::default();
-        let (t, n, l, e) = (unit(1.0, 0.2, 0.0), unit(0.0, 1.0, 0.3), unit(0.2, 1.0, 0.5), unit(0.0, -0.3, -1.0));
-        let kk = shade_hair(ShadingModel::KajiyaKay, &m, t, Some(n), l, e, Vec3::repeat(1.0), 1.0);
-        let vol = shade_hair(ShadingModel::Volumetric, &m, t, Some(n), l, e, Vec3::repeat(1.0), 1.0);
-        let half = shade_hair(ShadingModel::Blend(0.25), &m, t, Some(n), l, e, Vec3::repeat(1.0), 1.0);
+        let (t, n, l, e) = (
+            unit(1.0, 0.2, 0.0),
+            unit(0.0, 1.0, 0.3),
+            unit(0.2, 1.0, 0.5),
+            unit(0.0, -0.3, -1.0),
+        );
+        let kk = shade_hair(
+            ShadingModel::KajiyaKay,
+            &m,
+            t,
+            Some(n),
+            l,
+            e,
+            Vec3::repeat(1.0),
+            1.0,
+        );
+        let vol = shade_hair(
+            ShadingModel::Volumetric,
+            &m,
+            t,
+            Some(n),
+            l,
+            e,
+            Vec3::repeat(1.0),
+            1.0,
+        );
+        let half = shade_hair(
+            ShadingModel::Blend(0.25),
+            &m,
+            t,
+            Some(n),
+            l,
+            e,
+            Vec3::repeat(1.0),
+            1.0,
+        );
         assert!((half - (kk * 0.75 + vol * 0.25)).norm() < 1e-6);
         assert!((kk - vol).norm() > 1e-3, "the models must differ for this case");
         // No normal: volumetric falls back to Kajiya-Kay.
-        let fallback = shade_hair(ShadingModel::Volumetric, &m, t, None, l, e, Vec3::repeat(1.0), 1.0);
+        let fallback = shade_hair(
+            ShadingModel::Volumetric,
+            &m,
+            t,
+            None,
+            l,
+            e,
+            Vec3::repeat(1.0),
+            1.0,
+        );
         assert_eq!(fallback, kk);
     }
 }

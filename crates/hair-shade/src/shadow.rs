@@ -12,12 +12,13 @@
 //! the point's depth minus a bias, and filters them bilinearly.
 //!
 //! **Grid transmittance.** `T = exp(-integral sigma(x) dx)` along the ray to
-//! the light, with `sigma = k * D(x)` from a tent-splatted density of hair
-//! vertices `D` (points per cell, DESIGN 1.1). Each vertex stands for one
-//! segment of length `l` and width `w` at opacity `alpha`, so
-//! `k = alpha * w * l / h^3` makes the grid and the deep map agree on a
-//! uniform slab: both give Beer-Lambert `exp(-n alpha w l z)` for `n` vertices
-//! per unit volume.
+//! the light, with `sigma = k * D(x)` from a tent-splatted density `D`
+//! (DESIGN 1.1) of hair vertices each weighted by its share of strand length,
+//! so that `D / h^3` is the hair length per unit volume `lambda`. A strand of
+//! width `w` and opacity `alpha` seen side-on removes `alpha w` of the light
+//! per unit length, so `k = alpha * w / h^3`: on a uniform slab of strands
+//! crossing the light, the grid and the deep map both give Beer-Lambert
+//! `exp(-lambda alpha w z)`.
 
 use hair_core::{Aabb, Groom, TriangleMesh, Vec3};
 use rayon::prelude::*;
@@ -57,6 +58,9 @@ impl Default for DeepShadowParams {
         }
     }
 }
+
+/// One tile's compressed functions: per-pixel offsets, vertices, fragment count.
+type TileFunctions = (Vec<u32>, Vec<(f32, f32)>, usize);
 
 /// A deep shadow map for one directional light.
 #[derive(Debug, Clone)]
@@ -108,11 +112,13 @@ impl DeepShadowMap {
         let samples = tessellate_groom(hair.groom, None, &proj, &style, &|_| ([0.0; 3], opacity));
         let tiling = Tiling::new(res, res);
         let bins = bin_segments(&samples, &tiling);
-        let tris = head.map(|m| project_triangles(&m.vertices, &m.triangles, &proj)).unwrap_or_default();
+        let tris = head
+            .map(|m| project_triangles(&m.vertices, &m.triangles, &proj))
+            .unwrap_or_default();
         let depth_range = 2.0 * (0.5 * bounds.extent().norm()).max(1e-6);
         let dz = depth_range * 1e-5;
         let eps = params.error_tolerance.max(0.0);
-        let tiles: Vec<(Vec<u32>, Vec<(f32, f32)>, usize)> = (0..tiling.count())
+        let tiles: Vec<TileFunctions> = (0..tiling.count())
             .into_par_iter()
             .map(|t| {
                 let rect = tiling.rect(t);
@@ -195,12 +201,17 @@ impl DeepShadowMap {
             return 1.0;
         }
         let p = (y * self.resolution + x) as usize;
-        eval_transmittance(&self.nodes[self.offsets[p] as usize..self.offsets[p + 1] as usize], z)
+        eval_transmittance(
+            &self.nodes[self.offsets[p] as usize..self.offsets[p + 1] as usize],
+            z,
+        )
     }
 
     /// Light-space `(x_px, y_px, depth)` of a world point.
     pub fn light_space(&self, p_world: Vec3) -> [f32; 3] {
-        self.proj.project(p_world).unwrap_or([0.0, 0.0, f32::NEG_INFINITY])
+        self.proj
+            .project(p_world)
+            .unwrap_or([0.0, 0.0, f32::NEG_INFINITY])
     }
 
     /// Fraction of the light reaching `p_world` (bilinear over map pixels,
@@ -301,7 +312,18 @@ impl DensityVolume {
     /// Splats `points` with tent weights (DESIGN 1.1) onto a grid of cell
     /// `cell_size` covering their bounds plus two cells.
     pub fn splat(points: &[Vec3], cell_size: f32) -> Self {
-        let h = if cell_size.is_finite() && cell_size > 0.0 { cell_size } else { 1.0 };
+        Self::splat_weighted(points, None, cell_size)
+    }
+
+    /// Like [`DensityVolume::splat`], each point carrying `weights[i]` (1 when `None`
+    /// or when the weights do not match the points).
+    pub fn splat_weighted(points: &[Vec3], weights: Option<&[f32]>, cell_size: f32) -> Self {
+        let weights = weights.filter(|w| w.len() == points.len());
+        let h = if cell_size.is_finite() && cell_size > 0.0 {
+            cell_size
+        } else {
+            1.0
+        };
         let b = Aabb::from_points(points.iter().filter(|p| p.iter().all(|c| c.is_finite())));
         if b.is_empty() {
             return Self {
@@ -315,9 +337,10 @@ impl DensityVolume {
         let ext = b.extent();
         let dims = [0, 1, 2].map(|a| (ext[a] / h).ceil() as usize + 5);
         let mut values = vec![0.0f32; dims[0] * dims[1] * dims[2]];
-        for p in points {
+        for (n, p) in points.iter().enumerate() {
             let g = (p - origin) / h;
-            if !g.iter().all(|c| c.is_finite()) {
+            let weight = weights.map_or(1.0, |w| w[n]);
+            if !g.iter().all(|c| c.is_finite()) || !weight.is_finite() {
                 continue;
             }
             let (i, j, k) = (g.x.floor() as usize, g.y.floor() as usize, g.z.floor() as usize);
@@ -327,8 +350,8 @@ impl DensityVolume {
                 for dj in 0..2 {
                     let wy = if dj == 0 { 1.0 - fy } else { fy };
                     let row = ((k + dk) * dims[1] + j + dj) * dims[0] + i;
-                    values[row] += (1.0 - fx) * wy * wz;
-                    values[row + 1] += fx * wy * wz;
+                    values[row] += weight * (1.0 - fx) * wy * wz;
+                    values[row + 1] += weight * fx * wy * wz;
                 }
             }
         }
@@ -363,11 +386,12 @@ impl DensityVolume {
 
     /// The world-space box of the grid.
     pub fn bounds(&self) -> Aabb {
-        let far = self.origin + Vec3::new(
-            (self.dims[0] - 1) as f32,
-            (self.dims[1] - 1) as f32,
-            (self.dims[2] - 1) as f32,
-        ) * self.cell_size;
+        let far = self.origin
+            + Vec3::new(
+                (self.dims[0] - 1) as f32,
+                (self.dims[1] - 1) as f32,
+                (self.dims[2] - 1) as f32,
+            ) * self.cell_size;
         Aabb {
             min: self.origin,
             max: far,
@@ -387,18 +411,25 @@ pub struct GridShadow {
 }
 
 impl GridShadow {
-    /// Splats the vertices of `hair.groom` on a grid of cell `cell_size` and
-    /// derives `k = opacity * mean width * mean segment length / h^3`.
+    /// Splats the vertices of `hair.groom` on a grid of cell `cell_size`, each
+    /// weighted by its share of its strand's length (half of each adjacent
+    /// segment), so that `D / h^3` is the hair length per unit volume, and sets
+    /// `k = opacity * mean width / h^3`.
     pub fn from_hair(hair: &ShadowCaster<'_>, cell_size: f32) -> Self {
-        let volume = DensityVolume::splat(hair.groom.positions(), cell_size);
-        let total_length: f64 = hair.groom.strands().map(|s| f64::from(s.length())).sum();
-        let points = hair.groom.vertex_count().max(1) as f64;
-        // Each vertex stands for total_length / points of hair.
-        let length_per_point = (total_length / points) as f32;
+        let g = hair.groom;
+        let mut weights = vec![0.0f32; g.vertex_count()];
+        for s in g.strands() {
+            let base = g.strand_range(s.index).start;
+            for (k, l) in s.segment_lengths().enumerate() {
+                weights[base + k] += 0.5 * l;
+                weights[base + k + 1] += 0.5 * l;
+            }
+        }
+        let volume = DensityVolume::splat_weighted(g.positions(), Some(&weights), cell_size);
         let mean_width = hair.root_width * 0.5 * (1.0 + hair.tip_ratio);
         let h = volume.cell_size;
         Self {
-            extinction_per_density: hair.opacity.clamp(0.0, 1.0) * mean_width * length_per_point / (h * h * h),
+            extinction_per_density: hair.opacity.clamp(0.0, 1.0) * mean_width / (h * h * h),
             bias: 0.5 * h,
             volume,
         }
@@ -437,7 +468,9 @@ mod tests {
 
     #[test]
     fn compression_stays_within_tolerance_and_shrinks_a_smooth_ramp() {
-        let input: Vec<(f32, f32)> = (0..200).map(|i| (i as f32 * 0.01, (-(i as f32) * 0.01).exp())).collect();
+        let input: Vec<(f32, f32)> = (0..200)
+            .map(|i| (i as f32 * 0.01, (-(i as f32) * 0.01).exp()))
+            .collect();
         let mut out = Vec::new();
         compress_transmittance(&input, 0.01, &mut out);
         assert!(out.len() < 20, "{}", out.len());
@@ -457,7 +490,9 @@ mod tests {
 
     #[test]
     fn splat_conserves_the_point_count() {
-        let pts: Vec<Vec3> = (0..100).map(|i| Vec3::new(i as f32 * 0.013, (i % 7) as f32 * 0.02, 0.1)).collect();
+        let pts: Vec<Vec3> = (0..100)
+            .map(|i| Vec3::new(i as f32 * 0.013, (i % 7) as f32 * 0.02, 0.1))
+            .collect();
         let v = DensityVolume::splat(&pts, 0.05);
         let sum: f32 = v.values.iter().sum();
         assert!((sum - 100.0).abs() < 1e-3);

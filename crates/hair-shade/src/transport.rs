@@ -95,7 +95,11 @@ impl TransportedNormals {
                 .zip(self.offsets.windows(2))
                 .position(|(a, b)| a[1] - a[0] != b[1] - b[0])
                 .unwrap_or(offs.len().min(self.offsets.len()).saturating_sub(1));
-            let len = |o: &[u32]| o.get(strand + 1).zip(o.get(strand)).map_or(0, |(b, a)| (b - a) as usize);
+            let len = |o: &[u32]| {
+                o.get(strand + 1)
+                    .zip(o.get(strand))
+                    .map_or(0, |(b, a)| (b - a) as usize)
+            };
             return Err(ShadeError::TopologyMismatch {
                 strand,
                 got: len(offs),
@@ -124,7 +128,14 @@ mod tests {
 
     fn some_normals(g: &Groom) -> Vec<Vec3> {
         (0..g.vertex_count() as u64)
-            .map(|i| Vec3::new(hash01(9, i, 0) - 0.5, hash01(9, i, 1) - 0.5, hash01(9, i, 2) - 0.5).normalize())
+            .map(|i| {
+                Vec3::new(
+                    hash01(9, i, 0) - 0.5,
+                    hash01(9, i, 1) - 0.5,
+                    hash01(9, i, 2) - 0.5,
+                )
+                .normalize()
+            })
             .collect()
     }
 
@@ -142,8 +153,10 @@ mod tests {
         let g = falling_groom(Vec3::zeros(), 0.1, 200, 12, 4);
         let n = some_normals(&g);
         let t = TransportedNormals::at_rest(&g, &n).unwrap();
-        let rot = Rotation3::from_axis_angle(&Vec3::new(0.3, 1.0, -0.2).normalize().into(), 0.8);
-        let turned = g.with_positions(g.positions().iter().map(|p| rot * p).collect()).unwrap();
+        let rot = Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(Vec3::new(0.3, 1.0, -0.2)), 0.8);
+        let turned = g
+            .with_positions(g.positions().iter().map(|p| rot * p).collect())
+            .unwrap();
         let posed = t.pose_with_head_rotation(&turned, &rot).unwrap();
         for (a, b) in posed.iter().zip(&n) {
             assert!((a - rot * b).norm() < 2e-5, "{a:?} vs {:?}", rot * b);
@@ -184,12 +197,23 @@ mod tests {
         ));
         let t = TransportedNormals::at_rest(&g, &vec![Vec3::x(); g.vertex_count()]).unwrap();
         let other = falling_groom(Vec3::zeros(), 0.1, 5, 7, 1);
-        assert!(matches!(t.pose(&other), Err(ShadeError::TopologyMismatch { strand: 0, got: 7, expected: 6 })));
+        assert!(matches!(
+            t.pose(&other),
+            Err(ShadeError::TopologyMismatch {
+                strand: 0,
+                got: 7,
+                expected: 6
+            })
+        ));
         let mut bad = vec![Vec3::x(); g.vertex_count()];
         bad[8] = Vec3::new(f32::NAN, 0.0, 0.0);
         assert!(matches!(
             TransportedNormals::at_rest(&g, &bad),
-            Err(ShadeError::NonFinite { strand: 1, vertex: 2, .. })
+            Err(ShadeError::NonFinite {
+                strand: 1,
+                vertex: 2,
+                ..
+            })
         ));
     }
 }

@@ -35,7 +35,11 @@ pub fn read_tfx(path: &std::path::Path) -> Option<Groom> {
         let mut strand = Vec::with_capacity(verts);
         for v in 0..verts {
             let at = off + (s * verts + v) * 16;
-            strand.push(Vec3::new(f32_at(&b, at)?, f32_at(&b, at + 4)?, f32_at(&b, at + 8)?));
+            strand.push(Vec3::new(
+                f32_at(&b, at)?,
+                f32_at(&b, at + 4)?,
+                f32_at(&b, at + 8)?,
+            ));
         }
         all.push(strand);
     }

@@ -1,0 +1,228 @@
+//! End-to-end rendering: determinism across thread counts, visible hair,
+//! occlusion by the head, and option validation.
+
+use hair_core::{Groom, Vec3};
+use hair_shade::bench::with_threads;
+use hair_shade::{
+    InterpolationParams, RenderInput, RenderOptions, ShadeError, ShadingModel, ShadowMode, fixtures,
+    interpolate_render_hairs, render,
+};
+
+fn scene() -> (Groom, hair_core::TriangleMesh, Vec<Vec3>) {
+    let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 24, 32);
+    let keys = fixtures::falling_groom(Vec3::zeros(), 0.1, 400, 12, 5);
+    let normals: Vec<Vec3> = keys.positions().iter().map(|p| p.normalize()).collect();
+    let r = interpolate_render_hairs(
+        &keys,
+        Some(&normals),
+        &InterpolationParams {
+            per_keyhair: 4,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    (r.groom, head, r.normals.unwrap())
+}
+
+#[test]
+fn same_image_twice_and_on_one_and_two_threads() {
+    let (hair, head, normals) = scene();
+    let input = RenderInput {
+        normals: Some(&normals),
+        head: Some(&head),
+        ..RenderInput::hair(&hair)
+    };
+    for (shadows, shading) in [
+        (ShadowMode::Deep, ShadingModel::Blend(0.5)),
+        (ShadowMode::Grid, ShadingModel::KajiyaKay),
+    ] {
+        let options = RenderOptions {
+            width: 160,
+            height: 120,
+            shadows,
+            shading,
+            deep_shadows: hair_shade::DeepShadowParams {
+                resolution: 256,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let one = with_threads(1, || render(&input, &options).unwrap().image).unwrap();
+        let two = with_threads(2, || render(&input, &options).unwrap().image).unwrap();
+        let again = with_threads(2, || render(&input, &options).unwrap().image).unwrap();
+        assert!(one.pixels == two.pixels, "{shadows:?}: 1 and 2 threads differ");
+        assert!(two.pixels == again.pixels, "{shadows:?}: two runs differ");
+    }
+}
+
+#[test]
+fn hair_shows_where_strands_project_and_nowhere_else() {
+    let (hair, _, _) = scene();
+    let options = RenderOptions {
+        width: 200,
+        height: 150,
+        shadows: ShadowMode::None,
+        ..Default::default()
+    };
+    let r = render(&RenderInput::hair(&hair), &options).unwrap();
+    let bg: [f32; 3] = options.background.into();
+    let img = &r.image;
+    // Mid-strand vertices land on hair pixels.
+    let mut hit = 0;
+    let mut tried = 0;
+    for s in hair.strands().step_by(37) {
+        let p = s.positions[s.len() / 2];
+        let [x, y, _] = r.camera.project(p, img.width, img.height).unwrap();
+        let (x, y) = (x as u32, y as u32);
+        tried += 1;
+        if img.pixel(x, y) != bg {
+            hit += 1;
+        }
+    }
+    assert!(
+        hit as f32 >= 0.95 * tried as f32,
+        "{hit} of {tried} strand points are hair pixels"
+    );
+    // Corners are far from any strand.
+    for (x, y) in [(0, 0), (199, 0), (0, 149), (199, 149)] {
+        assert_eq!(img.pixel(x, y), bg);
+    }
+    let covered = img.pixels.iter().filter(|p| **p != bg).count();
+    assert!(covered > img.pixels.len() / 20, "only {covered} hair pixels");
+    assert!(r.stats.fragments > 0 && r.stats.samples > hair.vertex_count());
+}
+
+#[test]
+fn hair_hidden_behind_the_head_changes_nothing() {
+    let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 32, 48);
+    // One strand right behind the sphere as seen from +z.
+    let hidden = Groom::from_strands([vec![
+        Vec3::new(-0.03, 0.0, -0.12),
+        Vec3::new(0.0, -0.01, -0.12),
+        Vec3::new(0.03, 0.0, -0.12),
+    ]])
+    .unwrap();
+    let empty_hair = Groom::from_strands(Vec::<Vec<Vec3>>::new()).unwrap();
+    let camera = hair_shade::Camera::look_at(Vec3::new(0.0, 0.0, 0.6), Vec3::zeros(), Vec3::y(), 40.0);
+    let options = RenderOptions {
+        width: 120,
+        height: 90,
+        camera: Some(camera),
+        shadows: ShadowMode::None,
+        hair_width: Some(0.004),
+        ..Default::default()
+    };
+    let with = render(
+        &RenderInput {
+            head: Some(&head),
+            ..RenderInput::hair(&hidden)
+        },
+        &options,
+    )
+    .unwrap();
+    let without = render(
+        &RenderInput {
+            head: Some(&head),
+            ..RenderInput::hair(&empty_hair)
+        },
+        &options,
+    )
+    .unwrap();
+    assert!(with.image.pixels == without.image.pixels);
+    assert_eq!(with.stats.fragments, 0);
+    // The same strand in front of the head does show.
+    let front = hidden
+        .with_positions(
+            hidden
+                .positions()
+                .iter()
+                .map(|p| Vec3::new(p.x, p.y, 0.12))
+                .collect(),
+        )
+        .unwrap();
+    let shown = render(
+        &RenderInput {
+            head: Some(&head),
+            ..RenderInput::hair(&front)
+        },
+        &options,
+    )
+    .unwrap();
+    assert!(shown.stats.fragments > 0);
+    assert!(shown.image.pixels != without.image.pixels);
+}
+
+#[test]
+fn bad_inputs_are_rejected_with_reasons() {
+    let (hair, _, _) = scene();
+    let short = [Vec3::x()];
+    let e = render(
+        &RenderInput {
+            normals: Some(&short),
+            ..RenderInput::hair(&hair)
+        },
+        &RenderOptions::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, ShadeError::LengthMismatch { array: "normals", .. }),
+        "{e}"
+    );
+    let e = render(
+        &RenderInput::hair(&hair),
+        &RenderOptions {
+            width: 0,
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("size"), "{e}");
+    let mut nan = hair.clone();
+    let third_strand_vertex_2 = hair.strand_range(3).start + 2;
+    nan.positions_mut()[third_strand_vertex_2].x = f32::NAN;
+    let e = render(&RenderInput::hair(&nan), &RenderOptions::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ShadeError::NonFinite {
+                strand: 3,
+                vertex: 2,
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn shading_models_give_different_images() {
+    let (hair, head, normals) = scene();
+    let input = RenderInput {
+        normals: Some(&normals),
+        head: Some(&head),
+        ..RenderInput::hair(&hair)
+    };
+    let img = |shading| {
+        render(
+            &input,
+            &RenderOptions {
+                width: 120,
+                height: 90,
+                shading,
+                shadows: ShadowMode::None,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+        .image
+    };
+    let kk = img(ShadingModel::KajiyaKay);
+    let vol = img(ShadingModel::Volumetric);
+    assert!(kk.pixels != vol.pixels);
+    assert!(
+        kk.pixels
+            .iter()
+            .chain(&vol.pixels)
+            .all(|p| p.iter().all(|c| c.is_finite()))
+    );
+}
