@@ -114,7 +114,10 @@ impl GridGeometry {
             if !(g[k].abs() < MAX_GRID_COORD) {
                 return None;
             }
-            let fl = g[k].floor();
+            // `f64::floor` is a libm call without SSE4.1; |g| < 2^23 here,
+            // so truncation through i64 is exact.
+            let t = g[k] as i64 as f64;
+            let fl = if t > g[k] { t - 1.0 } else { t };
             let f = (g[k] - fl) as f32;
             // A fraction just below 1 may round up to 1.0 in f32: the point is
             // then on the next plane.

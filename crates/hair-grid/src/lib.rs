@@ -21,6 +21,7 @@
 //! assert_eq!(g.active_block_count(), 1);
 //! ```
 
+pub mod bench;
 mod dense;
 mod error;
 mod export;
@@ -45,6 +46,6 @@ pub use grid::{
 pub use sample::{sample, sample_gradient, sample_gradient_many, sample_many};
 pub use smooth::{filter_121, passes_for_radius, smooth};
 pub use sparse::SparseGrid;
-pub use splat::{splat_density, splat_density_direct, splat_momentum};
+pub use splat::{Splatter, splat_density, splat_density_direct, splat_momentum};
 pub use target::{density_target_energy, density_target_forces};
 pub use velocity::VelocityGrid;

@@ -1,20 +1,14 @@
 //! Tent splatting of points into grids (paper eq. 1), in parallel and
 //! deterministically.
 //!
-//! The method (CRATES.md 1d): points are located in `f64`, bucketed by the
-//! block of their cell's lower corner with a counting sort (buckets in order
-//! of first appearance, points in input order within a bucket), each bucket
-//! is scattered into a private padded 9^3 tile, and each destination block
-//! then gathers from the (at most 8) tiles that overlap it in a fixed order.
-//! No step's arithmetic depends on the thread count, so 1 and 2 threads give
-//! bit-identical grids, and both backends give bit-identical grids because
-//! they run the same arithmetic.
+//! Points are bucketed by block before anything is scattered (CRATES.md 1d:
+//! hashing per corner was 4-10x slower than dense); see [`Splatter`].
 
 use hair_core::Vec3;
 use rayon::prelude::*;
 
 use crate::hash::{BlockKey, BlockMap};
-use crate::{BlockCoord, Grid, GridError, GridGeometry, block_order};
+use crate::{Block, BlockCoord, Grid, GridError, GridGeometry, block_of, block_order, local_index};
 
 /// Tile edge: a block plus the `+1` layer the tent stencil reaches.
 const TILE: usize = 9;
@@ -25,7 +19,7 @@ const CORNER_OFFSETS: [usize; 8] = [0, 1, 9, 10, 81, 82, 90, 91];
 const CHUNK: usize = 4096;
 
 /// A point located relative to the block of its cell.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 struct Located {
     block: BlockCoord,
     /// `lx + 8 * (ly + 8 * lz)` of the cell's lower corner within the block.
@@ -33,139 +27,419 @@ struct Located {
     frac: [f32; 3],
 }
 
-/// Points grouped by block: `order[start[b]..start[b + 1]]` are the indices
-/// of the points of bucket `b`, whose block is `keys[b]`.
-struct Buckets {
+/// A point as the scatter reads it, stored in bucket order so the scatter
+/// streams through memory (gathering by index missed the cache on 2 of 3
+/// points here: a block is visited by strands from all over the groom).
+/// Records are 16 bytes for density and 28 with momentum: the scatter into
+/// bucket order is the most memory-bound step.
+#[derive(Clone, Copy, Default)]
+struct Rec<P> {
+    frac: [f32; 3],
+    local: u32,
+    payload: P,
+}
+
+/// What a point carries besides its position: nothing (density) or its
+/// velocity (momentum channels).
+trait Payload: Copy + Default + Send + Sync {
+    /// The channel values `[1, ...]`; the first `C` are used.
+    fn channels(&self) -> [f32; 4];
+    /// The splatter's scratch buffer for records of this payload.
+    fn buffer(s: &mut Splatter) -> &mut Vec<Rec<Self>>;
+}
+
+impl Payload for () {
+    #[inline]
+    fn channels(&self) -> [f32; 4] {
+        [1.0, 0.0, 0.0, 0.0]
+    }
+    fn buffer(s: &mut Splatter) -> &mut Vec<Rec<()>> {
+        &mut s.sorted_density
+    }
+}
+
+impl Payload for [f32; 3] {
+    #[inline]
+    fn channels(&self) -> [f32; 4] {
+        [1.0, self[0], self[1], self[2]]
+    }
+    fn buffer(s: &mut Splatter) -> &mut Vec<Rec<[f32; 3]>> {
+        &mut s.sorted_momentum
+    }
+}
+
+/// What one chunk of points found: its distinct blocks in order of first
+/// appearance and how many of its points fall in each.
+#[derive(Default)]
+struct ChunkBuckets {
+    keys: Vec<BlockCoord>,
+    counts: Vec<u32>,
+    /// Set when a point of the chunk could not be located.
+    failed: bool,
+}
+
+/// Reusable scratch memory for splatting (located points, the bucket
+/// order, per-block tiles). Splatting through one `Splatter` per simulation
+/// avoids reallocating (and page-faulting) megabytes every step; the free
+/// functions [`splat_density`] and [`splat_momentum`] make a fresh one.
+///
+/// The method: points are located in `f64` and bucketed by the block of
+/// their cell's lower corner with a counting sort done per fixed-size chunk
+/// (buckets numbered by first appearance, points kept in input order within
+/// a bucket); each bucket is scattered into a private padded 9^3 tile; each
+/// destination block then gathers the (at most 8) tiles overlapping it in a
+/// fixed order. No arithmetic depends on the thread count, so 1 and 2
+/// threads give bit-identical grids, and both backends give bit-identical
+/// grids because they run the same arithmetic.
+#[derive(Default)]
+pub struct Splatter {
     located: Vec<Located>,
+    /// Chunk-local bucket of each point.
+    local_bucket: Vec<u32>,
+    /// Points grouped by bucket, for density and for momentum splats.
+    sorted_density: Vec<Rec<()>>,
+    sorted_momentum: Vec<Rec<[f32; 3]>>,
+    start: Vec<u32>,
     keys: Vec<BlockCoord>,
     index: BlockMap<u32>,
-    start: Vec<u32>,
-    order: Vec<u32>,
+    tiles: Vec<f32>,
+    masks: Vec<u8>,
 }
 
-fn locate_all(geometry: &GridGeometry, points: &[Vec3]) -> Result<Vec<Located>, GridError> {
-    let located: Vec<Option<Located>> = points
-        .par_chunks(CHUNK)
-        .flat_map_iter(|chunk| {
-            chunk.iter().map(|p| {
-                geometry.locate(p).map(|c| Located {
-                    block: crate::block_of(c.lower),
-                    local: crate::local_index(c.lower) as u16,
-                    frac: c.frac,
-                })
-            })
-        })
-        .collect();
-    // Report the first bad point, whatever the thread count.
-    if let Some(i) = located.iter().position(Option::is_none) {
-        return Err(geometry
-            .try_locate(i, &points[i])
-            .err()
-            .unwrap_or(GridError::BadVertex([0; 3])));
+impl std::fmt::Debug for Splatter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Splatter")
+            .field("points", &self.located.len())
+            .field("buckets", &self.keys.len())
+            .finish()
     }
-    Ok(located.into_iter().flatten().collect())
 }
 
-fn bucket(geometry: &GridGeometry, points: &[Vec3]) -> Result<Buckets, GridError> {
-    let located = locate_all(geometry, points)?;
-    let mut index = BlockMap::default();
-    let mut keys = Vec::new();
-    let mut counts: Vec<u32> = Vec::new();
-    let mut bucket_of = Vec::with_capacity(located.len());
-    // Strand-ordered points mostly stay in one block: skip the hash then.
-    let mut last: Option<(BlockCoord, u32)> = None;
-    for l in &located {
-        let b = match last {
-            Some((k, b)) if k == l.block => b,
-            _ => {
-                let next = keys.len() as u32;
-                let b = *index.entry(BlockKey::new(l.block)).or_insert(next);
-                if b == next {
-                    keys.push(l.block);
+impl Splatter {
+    /// A splatter with no scratch memory yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Bytes of scratch memory held.
+    pub fn memory_bytes(&self) -> usize {
+        self.located.capacity() * std::mem::size_of::<Located>()
+            + self.local_bucket.capacity() * 4
+            + self.sorted_density.capacity() * std::mem::size_of::<Rec<()>>()
+            + self.sorted_momentum.capacity() * std::mem::size_of::<Rec<[f32; 3]>>()
+            + self.start.capacity() * 4
+            + self.keys.capacity() * std::mem::size_of::<BlockCoord>()
+            + self.index.allocation_size()
+            + self.tiles.capacity() * 4
+            + self.masks.capacity()
+    }
+
+    /// Adds the tent-weighted density of `points_world` (paper eq. 1) to
+    /// `density`; see [`splat_density`].
+    pub fn density<G: Grid>(&mut self, density: &mut G, points_world: &[Vec3]) -> Result<(), GridError> {
+        self.splat_channels::<G, (), 1>([density], points_world, |_| ())
+    }
+
+    /// Adds density and momentum of points with velocities to four grids in
+    /// one pass; see [`splat_momentum`].
+    pub fn momentum<G: Grid>(
+        &mut self,
+        density: &mut G,
+        momentum: &mut [G; 3],
+        points_world: &[Vec3],
+        velocities: &[Vec3],
+    ) -> Result<(), GridError> {
+        if velocities.len() != points_world.len() {
+            return Err(GridError::LengthMismatch {
+                what: "velocities",
+                got: velocities.len(),
+                expected: points_world.len(),
+            });
+        }
+        let [mx, my, mz] = momentum;
+        self.splat_channels::<G, [f32; 3], 4>([density, mx, my, mz], points_world, |i| velocities[i].into())
+    }
+
+    /// Locates every point and groups the points by block.
+    fn bucket<P: Payload>(
+        &mut self,
+        sorted: &mut Vec<Rec<P>>,
+        geometry: &GridGeometry,
+        points: &[Vec3],
+        payload: &(impl Fn(usize) -> P + Sync),
+    ) -> Result<(), GridError> {
+        let n = points.len();
+        self.located.resize(n, Located::default());
+        self.local_bucket.resize(n, 0);
+        // Locate, and bucket within each fixed-size chunk, in parallel.
+        let chunks: Vec<ChunkBuckets> = self
+            .located
+            .par_chunks_mut(CHUNK)
+            .zip(self.local_bucket.par_chunks_mut(CHUNK))
+            .zip(points.par_chunks(CHUNK))
+            .map(|((loc, lb), pts)| {
+                let mut cb = ChunkBuckets::default();
+                let mut map: BlockMap<u32> = BlockMap::with_capacity_and_hasher(256, Default::default());
+                // Strand-ordered points mostly stay in one block: skip the hash then.
+                let mut last: Option<(BlockCoord, u32)> = None;
+                for ((l, b), p) in loc.iter_mut().zip(lb.iter_mut()).zip(pts) {
+                    let Some(c) = geometry.locate(p) else {
+                        cb.failed = true;
+                        continue;
+                    };
+                    *l = Located {
+                        block: block_of(c.lower),
+                        local: local_index(c.lower) as u16,
+                        frac: c.frac,
+                    };
+                    let id = match last {
+                        Some((k, id)) if k == l.block => id,
+                        _ => {
+                            let next = cb.keys.len() as u32;
+                            let id = *map.entry(BlockKey::new(l.block)).or_insert(next);
+                            if id == next {
+                                cb.keys.push(l.block);
+                                cb.counts.push(0);
+                            }
+                            last = Some((l.block, id));
+                            id
+                        }
+                    };
+                    cb.counts[id as usize] += 1;
+                    *b = id;
+                }
+                cb
+            })
+            .collect();
+        if chunks.iter().any(|c| c.failed) {
+            // Report the first bad point, whatever the thread count.
+            let i = points
+                .iter()
+                .position(|p| geometry.locate(p).is_none())
+                .unwrap_or(0);
+            return Err(geometry
+                .try_locate(i, &points[i])
+                .err()
+                .unwrap_or(GridError::BadVertex([0; 3])));
+        }
+        // Number buckets by first appearance over the chunks in order, and
+        // give each (chunk, bucket) pair its place within the bucket.
+        self.keys.clear();
+        self.index.clear();
+        let mut counts: Vec<u32> = Vec::new();
+        let mut chunk_offsets: Vec<Vec<u32>> = Vec::with_capacity(chunks.len());
+        let mut chunk_global: Vec<Vec<u32>> = Vec::with_capacity(chunks.len());
+        for cb in &chunks {
+            let mut offs = Vec::with_capacity(cb.keys.len());
+            let mut glob = Vec::with_capacity(cb.keys.len());
+            for (k, &c) in cb.keys.iter().zip(&cb.counts) {
+                let next = self.keys.len() as u32;
+                let g = *self.index.entry(BlockKey::new(*k)).or_insert(next);
+                if g == next {
+                    self.keys.push(*k);
                     counts.push(0);
                 }
-                last = Some((l.block, b));
-                b
+                offs.push(counts[g as usize]);
+                glob.push(g);
+                counts[g as usize] += c;
             }
-        };
-        counts[b as usize] += 1;
-        bucket_of.push(b);
-    }
-    let mut start = Vec::with_capacity(keys.len() + 1);
-    let mut acc = 0u32;
-    start.push(0);
-    for c in &counts {
-        acc += c;
-        start.push(acc);
-    }
-    let mut fill: Vec<u32> = start[..keys.len()].to_vec();
-    let mut order = vec![0u32; located.len()];
-    for (i, &b) in bucket_of.iter().enumerate() {
-        order[fill[b as usize] as usize] = i as u32;
-        fill[b as usize] += 1;
-    }
-    Ok(Buckets {
-        located,
-        keys,
-        index,
-        start,
-        order,
-    })
-}
-
-/// Scatters every bucket into its tile (`C` channels, channel-major) and
-/// returns the tiles and, per bucket, the mask of the 8 blocks
-/// `key + (dx, dy, dz)` (bit `dx + 2dy + 4dz`) that its tile reaches.
-fn scatter_tiles<const C: usize>(
-    buckets: &Buckets,
-    values: &(impl Fn(usize) -> [f32; C] + Sync),
-) -> (Vec<f32>, Vec<u8>) {
-    let nb = buckets.keys.len();
-    let mut tiles = vec![0f32; nb * C * TILE_LEN];
-    let mut masks = vec![0u8; nb];
-    tiles
-        .par_chunks_mut(C * TILE_LEN)
-        .zip(masks.par_iter_mut())
-        .enumerate()
-        .for_each(|(b, (tile, mask))| {
-            let range = buckets.start[b] as usize..buckets.start[b + 1] as usize;
-            let mut spill = 0u8;
-            for &i in &buckets.order[range] {
-                let l = &buckets.located[i as usize];
-                let lx = usize::from(l.local & 7);
-                let ly = usize::from((l.local >> 3) & 7);
-                let lz = usize::from(l.local >> 6);
-                let axes = u8::from(lx == 7) | (u8::from(ly == 7) << 1) | (u8::from(lz == 7) << 2);
-                spill |= 1 << axes;
-                let base = lx + TILE * (ly + TILE * lz);
-                let w = crate::CellPoint {
-                    lower: [0; 3],
-                    frac: l.frac,
-                }
-                .weights();
-                let v = values(i as usize);
-                for (c, &vc) in v.iter().enumerate() {
-                    let t = &mut tile[c * TILE_LEN..(c + 1) * TILE_LEN];
-                    for k in 0..8 {
-                        t[base + CORNER_OFFSETS[k]] += w[k] * vc;
+            chunk_offsets.push(offs);
+            chunk_global.push(glob);
+        }
+        self.start.clear();
+        self.start.push(0);
+        let mut acc = 0u32;
+        for c in &counts {
+            acc += c;
+            self.start.push(acc);
+        }
+        // Cut the output into one piece per (bucket, chunk) pair, in bucket
+        // then chunk order, and hand each chunk its pieces: the chunks then
+        // fill disjoint pieces in parallel, in the order a sequential
+        // counting sort would.
+        let mut pairs: Vec<Vec<(u32, u32)>> = vec![Vec::new(); self.keys.len()];
+        for (ci, glob) in chunk_global.iter().enumerate() {
+            for (l, &g) in glob.iter().enumerate() {
+                pairs[g as usize].push((ci as u32, l as u32));
+            }
+        }
+        sorted.resize(n, Rec::default());
+        let mut pieces: Vec<Vec<std::slice::IterMut<'_, Rec<P>>>> =
+            chunks.iter().map(|c| Vec::with_capacity(c.keys.len())).collect();
+        // Each chunk's pieces must be indexed by its local bucket id: fill
+        // placeholders first, then swap the real pieces in.
+        for (p, c) in pieces.iter_mut().zip(&chunks) {
+            p.resize_with(c.keys.len(), || [].iter_mut());
+        }
+        let mut rest: &mut [Rec<P>] = &mut sorted[..n];
+        for bucket_pairs in &pairs {
+            for &(ci, l) in bucket_pairs {
+                let count = chunks[ci as usize].counts[l as usize] as usize;
+                let (head, tail) = std::mem::take(&mut rest).split_at_mut(count);
+                pieces[ci as usize][l as usize] = head.iter_mut();
+                rest = tail;
+            }
+        }
+        let located = &self.located;
+        self.local_bucket
+            .par_chunks(CHUNK)
+            .zip(pieces.par_iter_mut())
+            .enumerate()
+            .for_each(|(ci, (lb, pcs))| {
+                for (j, &l) in lb.iter().enumerate() {
+                    let i = ci * CHUNK + j;
+                    let loc = &located[i];
+                    if let Some(slot) = pcs[l as usize].next() {
+                        *slot = Rec {
+                            frac: loc.frac,
+                            local: u32::from(loc.local),
+                            payload: payload(i),
+                        };
                     }
                 }
-            }
-            // A point whose cell touches the +x and +y faces reaches the blocks
-            // +x, +y and +x+y: every subset of its spill axes.
-            let mut m = 0u8;
-            for s in 0..8u8 {
-                if spill & (1 << s) != 0 {
-                    for sub in 0..8u8 {
-                        if sub & !s == 0 {
-                            m |= 1 << sub;
+            });
+        Ok(())
+    }
+
+    /// Scatters every bucket into its tile (`C` channels, channel-major) and
+    /// records, per bucket, the mask of the 8 blocks `key + (dx, dy, dz)`
+    /// (bit `dx + 2dy + 4dz`) that its tile reaches.
+    fn scatter_tiles<P: Payload, const C: usize>(&mut self, sorted: &[Rec<P>]) {
+        let nb = self.keys.len();
+        self.tiles.resize(nb * C * TILE_LEN, 0.0);
+        self.masks.resize(nb, 0);
+        let start = &self.start;
+        self.tiles[..nb * C * TILE_LEN]
+            .par_chunks_mut(C * TILE_LEN)
+            .zip(self.masks[..nb].par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (tile, mask))| {
+                tile.fill(0.0);
+                let mut spill = 0u8;
+                for l in &sorted[start[b] as usize..start[b + 1] as usize] {
+                    let lx = (l.local & 7) as usize;
+                    let ly = ((l.local >> 3) & 7) as usize;
+                    let lz = (l.local >> 6) as usize;
+                    let axes = u8::from(lx == 7) | (u8::from(ly == 7) << 1) | (u8::from(lz == 7) << 2);
+                    spill |= 1 << axes;
+                    let base = lx + TILE * (ly + TILE * lz);
+                    let w = crate::CellPoint {
+                        lower: [0; 3],
+                        frac: l.frac,
+                    }
+                    .weights();
+                    let v = l.payload.channels();
+                    for (c, &vc) in v[..C].iter().enumerate() {
+                        let t = &mut tile[c * TILE_LEN..(c + 1) * TILE_LEN];
+                        for k in 0..8 {
+                            t[base + CORNER_OFFSETS[k]] += w[k] * vc;
                         }
                     }
                 }
+                // A point whose cell touches the +x and +y faces reaches the
+                // blocks +x, +y and +x+y: every subset of its spill axes.
+                let mut m = 0u8;
+                for s in 0..8u8 {
+                    if spill & (1 << s) != 0 {
+                        for sub in 0..8u8 {
+                            if sub & !s == 0 {
+                                m |= 1 << sub;
+                            }
+                        }
+                    }
+                }
+                *mask = m;
+            });
+    }
+
+    /// Adds `C` channels of per-point values, tent-weighted, to `C` grids.
+    fn splat_channels<G: Grid, P: Payload, const C: usize>(
+        &mut self,
+        grids: [&mut G; C],
+        points_world: &[Vec3],
+        payload: impl Fn(usize) -> P + Sync,
+    ) -> Result<(), GridError> {
+        for g in &grids[1..] {
+            check_geometry(grids[0], g)?;
+        }
+        if points_world.len() >= u32::MAX as usize {
+            return Err(GridError::LengthMismatch {
+                what: "points",
+                got: points_world.len(),
+                expected: u32::MAX as usize - 1,
+            });
+        }
+        let mut sorted = std::mem::take(P::buffer(self));
+        self.bucket(&mut sorted, grids[0].geometry(), points_world, &payload)?;
+        self.scatter_tiles::<P, C>(&sorted);
+        *P::buffer(self) = sorted;
+
+        let mut dest: Vec<BlockCoord> = Vec::new();
+        for (key, &m) in self.keys.iter().zip(&self.masks) {
+            for d in 0..8 {
+                if m & (1 << d) != 0 {
+                    dest.push([key[0] + (d & 1), key[1] + ((d >> 1) & 1), key[2] + (d >> 2)]);
+                }
             }
-            *mask = m;
-        });
-    (tiles, masks)
+        }
+        dest.sort_unstable_by_key(block_order);
+        dest.dedup();
+        // Sources of each destination, in the fixed order d = 0..8.
+        let (index, masks) = (&self.index, &self.masks);
+        let sources: Vec<[u32; 8]> = dest
+            .par_iter()
+            .map(|b| {
+                std::array::from_fn(|d| {
+                    let d = d as i32;
+                    let src = [b[0] - (d & 1), b[1] - ((d >> 1) & 1), b[2] - (d >> 2)];
+                    match index.get(&BlockKey::new(src)) {
+                        Some(&s) if masks[s as usize] & (1 << d) != 0 => s,
+                        _ => u32::MAX,
+                    }
+                })
+            })
+            .collect();
+
+        let tiles = &self.tiles;
+        for (c, grid) in grids.into_iter().enumerate() {
+            let blocks = grid.blocks_mut(&dest)?;
+            blocks
+                .into_par_iter()
+                .zip(sources.par_iter())
+                .for_each(|(out, src)| {
+                    for (d, &s) in src.iter().enumerate() {
+                        if s == u32::MAX {
+                            continue;
+                        }
+                        let tile = &tiles[(s as usize * C + c) * TILE_LEN..][..TILE_LEN];
+                        gather(out, tile, d);
+                    }
+                });
+        }
+        Ok(())
+    }
+}
+
+/// Adds the part of a source tile at offset `d` (bit `dx + 2dy + 4dz`) below
+/// the destination block to that block: along each axis the tile's layers
+/// 0..8 are the source block's own and layer 8 is local 0 of the next.
+#[inline]
+fn gather(out: &mut Block, tile: &[f32], d: usize) {
+    let r = |bit: usize| if d & bit == 0 { (0usize, 8usize) } else { (8, 9) };
+    let ((y0, y1), (z0, z1)) = (r(2), r(4));
+    for tz in z0..z1 {
+        for ty in y0..y1 {
+            let trow = &tile[TILE * (ty + TILE * tz)..][..TILE];
+            let orow = &mut out[8 * ((ty & 7) + 8 * (tz & 7))..][..8];
+            if d & 1 == 0 {
+                for (o, t) in orow.iter_mut().zip(&trow[..8]) {
+                    *o += t;
+                }
+            } else {
+                orow[0] += trow[8];
+            }
+        }
+    }
 }
 
 fn check_geometry<G: Grid>(a: &G, b: &G) -> Result<(), GridError> {
@@ -180,73 +454,6 @@ fn check_geometry<G: Grid>(a: &G, b: &G) -> Result<(), GridError> {
     }
 }
 
-/// Adds `C` channels of per-point values, tent-weighted, to `C` grids.
-fn splat_channels<G: Grid, const C: usize>(
-    grids: [&mut G; C],
-    points_world: &[Vec3],
-    values: impl Fn(usize) -> [f32; C] + Sync,
-) -> Result<(), GridError> {
-    for g in &grids[1..] {
-        check_geometry(grids[0], g)?;
-    }
-    let buckets = bucket(grids[0].geometry(), points_world)?;
-    let (tiles, masks) = scatter_tiles::<C>(&buckets, &values);
-
-    let mut dest: Vec<BlockCoord> = Vec::new();
-    for (key, &m) in buckets.keys.iter().zip(&masks) {
-        for d in 0..8 {
-            if m & (1 << d) != 0 {
-                dest.push([key[0] + (d & 1), key[1] + ((d >> 1) & 1), key[2] + (d >> 2)]);
-            }
-        }
-    }
-    dest.sort_unstable_by_key(block_order);
-    dest.dedup();
-    // Sources of each destination, in the fixed order d = 0..8.
-    let sources: Vec<[u32; 8]> = dest
-        .iter()
-        .map(|b| {
-            std::array::from_fn(|d| {
-                let d = d as i32;
-                let src = [b[0] - (d & 1), b[1] - ((d >> 1) & 1), b[2] - (d >> 2)];
-                match buckets.index.get(&BlockKey::new(src)) {
-                    Some(&s) if masks[s as usize] & (1 << d) != 0 => s,
-                    _ => u32::MAX,
-                }
-            })
-        })
-        .collect();
-
-    for (c, grid) in grids.into_iter().enumerate() {
-        let blocks = grid.blocks_mut(&dest)?;
-        blocks
-            .into_par_iter()
-            .zip(sources.par_iter())
-            .for_each(|(out, src)| {
-                for (d, &s) in src.iter().enumerate() {
-                    if s == u32::MAX {
-                        continue;
-                    }
-                    let tile = &tiles[(s as usize * C + c) * TILE_LEN..][..TILE_LEN];
-                    // Along each axis the tile's layers 0..8 land on local 0..8
-                    // of the source block and layer 8 on local 0 of the next.
-                    let r = |bit: usize| if d & bit == 0 { (0usize, 8usize) } else { (8, 9) };
-                    let ((x0, x1), (y0, y1), (z0, z1)) = (r(1), r(2), r(4));
-                    for tz in z0..z1 {
-                        for ty in y0..y1 {
-                            let trow = TILE * (ty + TILE * tz);
-                            let orow = 8 * ((ty & 7) + 8 * (tz & 7));
-                            for tx in x0..x1 {
-                                out[orow + (tx & 7)] += tile[trow + tx];
-                            }
-                        }
-                    }
-                }
-            });
-    }
-    Ok(())
-}
-
 /// Adds the tent-weighted density of `points_world` (paper eq. 1) to
 /// `density`: each point adds `w(p, v)` to the 8 corners `v` of its cell, the
 /// weights summing to 1.
@@ -256,7 +463,7 @@ fn splat_channels<G: Grid, const C: usize>(
 /// more than [`crate::MAX_GRID_COORD`] cells from the origin, and (dense
 /// backend) when a point's stencil leaves the box.
 pub fn splat_density<G: Grid>(density: &mut G, points_world: &[Vec3]) -> Result<(), GridError> {
-    splat_channels::<G, 1>([density], points_world, |_| [1.0])
+    Splatter::new().density(density, points_world)
 }
 
 /// Adds density and momentum `w(p_i, v) * v_i` (DESIGN 1.2) of points with
@@ -268,18 +475,7 @@ pub fn splat_momentum<G: Grid>(
     points_world: &[Vec3],
     velocities: &[Vec3],
 ) -> Result<(), GridError> {
-    if velocities.len() != points_world.len() {
-        return Err(GridError::LengthMismatch {
-            what: "velocities",
-            got: velocities.len(),
-            expected: points_world.len(),
-        });
-    }
-    let [mx, my, mz] = momentum;
-    splat_channels::<G, 4>([density, mx, my, mz], points_world, |i| {
-        let v = velocities[i];
-        [1.0, v.x, v.y, v.z]
-    })
+    Splatter::new().momentum(density, momentum, points_world, velocities)
 }
 
 /// The straightforward sequential splat: 8 [`Grid::add`] calls per point.

@@ -3,7 +3,7 @@
 use hair_core::Vec3;
 use rayon::prelude::*;
 
-use crate::{Grid, GridError, Vertex, splat_momentum};
+use crate::{Grid, GridError, Splatter, Vertex};
 
 /// Density `D` and momentum `D * V` on four grids of one backend.
 ///
@@ -28,11 +28,22 @@ impl<G: Grid> VelocityGrid<G> {
     }
 
     /// Clears the grids and splats points with velocities into them
-    /// ([`splat_momentum`]).
+    /// ([`crate::splat_momentum`]).
     pub fn splat(&mut self, points_world: &[Vec3], velocities: &[Vec3]) -> Result<(), GridError> {
+        self.splat_with(&mut Splatter::new(), points_world, velocities)
+    }
+
+    /// [`VelocityGrid::splat`] reusing a splatter's scratch memory (once per
+    /// step in a simulation).
+    pub fn splat_with(
+        &mut self,
+        splatter: &mut Splatter,
+        points_world: &[Vec3],
+        velocities: &[Vec3],
+    ) -> Result<(), GridError> {
         self.density.clear();
         self.momentum.iter_mut().for_each(Grid::clear);
-        splat_momentum(&mut self.density, &mut self.momentum, points_world, velocities)
+        splatter.momentum(&mut self.density, &mut self.momentum, points_world, velocities)
     }
 
     /// Momentum at a vertex.

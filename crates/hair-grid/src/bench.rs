@@ -1,0 +1,296 @@
+//! Splat throughput measurement, callable from `hair bench speed`, the
+//! `splat_report` example and the criterion bench.
+//!
+//! Measures density and density+momentum splats on both backends at 1 and
+//! 2 threads, and the sparse memory when the same points sit in a 10x larger
+//! bounding box. Timings are medians over repetitions; on a shared 2-core
+//! machine read them as ranges and compare ratios.
+
+use std::time::Instant;
+
+use hair_core::Vec3;
+
+use crate::{
+    DenseGrid, Grid, GridError, GridGeometry, SparseGrid, Splatter, splat_density, splat_density_direct,
+};
+
+/// A deterministic, strand-ordered, Sintel-like groom: `strands` strands of
+/// `per_strand` vertices rooted on the upper part of a 0.1 m sphere and
+/// falling outward and down (Sintel is 11,400 x 16 = 182,400 vertices in a
+/// box of about 0.22 x 0.28 x 0.26 m).
+pub fn shell_cloud(strands: usize, per_strand: usize, seed: u64) -> Vec<Vec3> {
+    let mut state = seed ^ 0x9E37_79B9_7F4A_7C15;
+    let mut uniform = move || {
+        // splitmix64: reproducible without a dependency.
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let centre = Vec3::new(0.0, 1.55, 0.0);
+    let mut out = Vec::with_capacity(strands * per_strand);
+    for _ in 0..strands {
+        // Root direction on the sphere above y = -0.3.
+        let y = -0.3 + 1.3 * uniform();
+        let phi = std::f32::consts::TAU * uniform();
+        let r = (1.0 - y * y).max(0.0).sqrt();
+        let n = Vec3::new(r * phi.cos(), y, r * phi.sin());
+        let mut p = centre + 0.1 * n;
+        let length = 0.08 + 0.06 * uniform();
+        let seg = length / per_strand.saturating_sub(1).max(1) as f32;
+        let mut dir = n;
+        for _ in 0..per_strand {
+            out.push(p);
+            // Bend toward -y (gravity) while keeping off the head.
+            dir = (dir + Vec3::new(0.0, -0.35, 0.0)).normalize();
+            p += seg * dir;
+        }
+    }
+    out
+}
+
+/// One timed configuration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplatBenchRow {
+    /// `"dense"`, `"sparse"` or `"dense-direct"` (8 adds per point, 1 thread).
+    pub backend: &'static str,
+    /// 1 (density) or 4 (density + momentum).
+    pub channels: usize,
+    /// Rayon threads.
+    pub threads: usize,
+    /// Median wall time of one splat, milliseconds.
+    pub median_ms: f64,
+    /// Points per second at the median.
+    pub points_per_s: f64,
+}
+
+/// Grid memory for the points as given and inside a 10x larger box.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemoryRow {
+    /// Sparse density grid of the points.
+    pub sparse_bytes: usize,
+    /// Sparse density grid of the points plus two markers at the corners of
+    /// a box 10x larger per axis.
+    pub sparse_wide_bytes: usize,
+    /// Dense grid of the points' box.
+    pub dense_bytes: u64,
+    /// Dense grid of the 10x box (computed, not allocated).
+    pub dense_wide_bytes: u64,
+}
+
+/// Everything [`run_splat_bench`] measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplatBenchReport {
+    /// Number of points splatted.
+    pub points: usize,
+    /// Cell size used.
+    pub cell_size: f32,
+    /// Active sparse blocks.
+    pub active_blocks: usize,
+    /// Timed rows.
+    pub rows: Vec<SplatBenchRow>,
+    /// Memory figures.
+    pub memory: MemoryRow,
+}
+
+impl SplatBenchReport {
+    /// The row of one configuration.
+    pub fn row(&self, backend: &str, channels: usize, threads: usize) -> Option<&SplatBenchRow> {
+        self.rows
+            .iter()
+            .find(|r| r.backend == backend && r.channels == channels && r.threads == threads)
+    }
+
+    /// Throughput ratio of two rows (`a / b`).
+    fn ratio(&self, a: (&str, usize, usize), b: (&str, usize, usize)) -> Option<f64> {
+        Some(self.row(a.0, a.1, a.2)?.points_per_s / self.row(b.0, b.1, b.2)?.points_per_s)
+    }
+
+    /// A markdown table of the rows, the target ratios and the memory figures.
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!(
+            "Splat, {} points, cell {} m, {} active blocks\n\n| backend | channels | threads | median ms | M points/s |\n|---|---|---|---|---|\n",
+            self.points, self.cell_size, self.active_blocks
+        );
+        for r in &self.rows {
+            s += &format!(
+                "| {} | {} | {} | {:.2} | {:.1} |\n",
+                r.backend,
+                r.channels,
+                r.threads,
+                r.median_ms,
+                r.points_per_s / 1e6
+            );
+        }
+        s += "\n| ratio | value | target |\n|---|---|---|\n";
+        for c in [1, 4] {
+            for t in [1, 2] {
+                if let Some(x) = self.ratio(("sparse", c, t), ("dense", c, t)) {
+                    s += &format!("| sparse / dense, {c} ch, {t} T | {x:.2} | >= 0.7 |\n");
+                }
+            }
+            for b in ["sparse", "dense"] {
+                if let Some(x) = self.ratio((b, c, 2), (b, c, 1)) {
+                    s += &format!("| 2 T / 1 T, {b}, {c} ch | {x:.2} | >= 1.6 |\n");
+                }
+            }
+        }
+        let m = &self.memory;
+        s += &format!(
+            "| sparse memory, 10x box / own box | {:.3} ({} / {} bytes) | < 1.2 |\n",
+            m.sparse_wide_bytes as f64 / m.sparse_bytes as f64,
+            m.sparse_wide_bytes,
+            m.sparse_bytes
+        );
+        s += &format!(
+            "| dense memory, own box / 10x box | {} / {} bytes | |\n",
+            m.dense_bytes, m.dense_wide_bytes
+        );
+        s
+    }
+}
+
+fn median_ms(mut samples: Vec<f64>) -> f64 {
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+/// Times `splat` on freshly cleared grids, `reps` times (plus one warm-up).
+fn time_reps<G: Grid>(
+    grids: &mut [G],
+    reps: usize,
+    mut splat: impl FnMut(&mut [G]) -> Result<(), GridError>,
+) -> Result<f64, GridError> {
+    let mut samples = Vec::with_capacity(reps);
+    for rep in 0..=reps {
+        grids.iter_mut().for_each(Grid::clear);
+        let t = Instant::now();
+        splat(grids)?;
+        if rep > 0 {
+            samples.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(median_ms(samples))
+}
+
+fn bench_backend<G: Grid>(
+    name: &'static str,
+    make: impl Fn() -> G,
+    points: &[Vec3],
+    velocities: &[Vec3],
+    reps: usize,
+    pools: &[(usize, rayon::ThreadPool)],
+    rows: &mut Vec<SplatBenchRow>,
+) -> Result<(), GridError> {
+    let n = points.len() as f64;
+    let mut push = |channels, threads, ms: f64| {
+        rows.push(SplatBenchRow {
+            backend: name,
+            channels,
+            threads,
+            median_ms: ms,
+            points_per_s: n / (ms * 1e-3),
+        });
+    };
+    for (threads, pool) in pools {
+        // One splatter per configuration, reused across repetitions as a
+        // simulation reuses it across steps.
+        let mut splatter = Splatter::new();
+        let mut one = [make()];
+        let ms = pool.install(|| time_reps(&mut one, reps, |g| splatter.density(&mut g[0], points)))?;
+        push(1, *threads, ms);
+        let mut four = [make(), make(), make(), make()];
+        let ms = pool.install(|| {
+            time_reps(&mut four, reps, |g| {
+                let (d, m) = g.split_at_mut(1);
+                let m: &mut [G; 3] = m.try_into().map_err(|_| GridError::BadVertex([0; 3]))?;
+                splatter.momentum(&mut d[0], m, points, velocities)
+            })
+        })?;
+        push(4, *threads, ms);
+    }
+    Ok(())
+}
+
+/// Measures splat throughput for `points` at `cell_size` (median of `reps`
+/// runs each): density and density+momentum, dense and sparse, on 1 and 2
+/// threads, plus the 1-thread direct dense splat and the memory figures.
+pub fn run_splat_bench(points: &[Vec3], cell_size: f32, reps: usize) -> Result<SplatBenchReport, GridError> {
+    let reps = reps.max(1);
+    let geometry = GridGeometry::new(Vec3::zeros(), cell_size)?;
+    // A smooth, strand-coherent velocity field.
+    let velocities: Vec<Vec3> = points
+        .iter()
+        .map(|p| Vec3::new(p.y.sin(), p.z.cos(), 0.5 * p.x))
+        .collect();
+    let pools: Vec<(usize, rayon::ThreadPool)> = [1, 2]
+        .into_iter()
+        .filter_map(|t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .ok()
+                .map(|p| (t, p))
+        })
+        .collect();
+    let mut rows = Vec::new();
+    let dense = || DenseGrid::covering(geometry, points, 1);
+    // Surface an allocation failure once, then build freely.
+    let proto = dense()?;
+    bench_backend(
+        "dense",
+        || proto.empty_like(),
+        points,
+        &velocities,
+        reps,
+        &pools,
+        &mut rows,
+    )?;
+    bench_backend(
+        "sparse",
+        || SparseGrid::new(geometry),
+        points,
+        &velocities,
+        reps,
+        &pools,
+        &mut rows,
+    )?;
+    let mut direct = [proto.empty_like()];
+    let ms = time_reps(&mut direct, reps, |g| splat_density_direct(&mut g[0], points))?;
+    rows.push(SplatBenchRow {
+        backend: "dense-direct",
+        channels: 1,
+        threads: 1,
+        median_ms: ms,
+        points_per_s: points.len() as f64 / (ms * 1e-3),
+    });
+
+    let mut sparse = SparseGrid::new(geometry);
+    splat_density(&mut sparse, points)?;
+    let bounds = hair_core::Aabb::from_points(points);
+    let ext = bounds.extent();
+    let mut wide = points.to_vec();
+    wide.push(bounds.min - 4.5 * ext);
+    wide.push(bounds.max + 4.5 * ext);
+    let mut sparse_wide = SparseGrid::new(geometry);
+    splat_density(&mut sparse_wide, &wide)?;
+    let dense_box = |p: &[Vec3]| -> Result<u64, GridError> {
+        Ok(geometry
+            .vertex_bounds(p, 1)?
+            .map_or(0, |(lo, hi)| DenseGrid::bytes_for_box(lo, hi)))
+    };
+    let memory = MemoryRow {
+        sparse_bytes: sparse.memory_bytes(),
+        sparse_wide_bytes: sparse_wide.memory_bytes(),
+        dense_bytes: dense_box(points)?,
+        dense_wide_bytes: dense_box(&wide)?,
+    };
+    Ok(SplatBenchReport {
+        points: points.len(),
+        cell_size,
+        active_blocks: sparse.active_block_count(),
+        rows,
+        memory,
+    })
+}
