@@ -34,6 +34,13 @@ fn geometry(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    group.bench_function("GroomFrames::update_parallel", |b| {
+        b.iter(|| {
+            frames
+                .update_parallel(black_box(&groom), RootReference::Uniform(Vec3::z()))
+                .unwrap()
+        })
+    });
     let normals = vec![Vec3::y(); groom.vertex_count()];
     let local = frames.to_local(&normals).unwrap();
     group.bench_function("GroomFrames::to_world", |b| {

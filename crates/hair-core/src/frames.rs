@@ -238,6 +238,34 @@ impl GroomFrames {
     /// Recomputes the frames in place for new positions of the same strands
     /// (one simulated frame), allocating nothing.
     pub fn update(&mut self, groom: &Groom, reference: RootReference<'_>) -> Result<(), GroomError> {
+        self.check_topology(groom, &reference)?;
+        for s in groom.strands() {
+            let range = groom.strand_range(s.index);
+            strand_frames_into(s.positions, reference.get(s.index), &mut self.frames[range]);
+        }
+        Ok(())
+    }
+
+    /// [`GroomFrames::update`] with the strands spread over rayon's pool.
+    /// Strands are independent, so the frames are bit-identical to the
+    /// sequential ones for any number of threads. Allocates one slice table.
+    pub fn update_parallel(&mut self, groom: &Groom, reference: RootReference<'_>) -> Result<(), GroomError> {
+        use rayon::prelude::*;
+        self.check_topology(groom, &reference)?;
+        let mut slices: Vec<(usize, &mut [Frame])> = Vec::with_capacity(groom.strand_count());
+        let mut rest: &mut [Frame] = &mut self.frames;
+        for s in 0..groom.strand_count() {
+            let (head, tail) = rest.split_at_mut(groom.strand_range(s).len());
+            slices.push((s, head));
+            rest = tail;
+        }
+        slices.into_par_iter().with_min_len(64).for_each(|(s, out)| {
+            strand_frames_into(groom.strand(s).positions, reference.get(s), out);
+        });
+        Ok(())
+    }
+
+    fn check_topology(&self, groom: &Groom, reference: &RootReference<'_>) -> Result<(), GroomError> {
         if let RootReference::PerStrand(r) = reference
             && r.len() != groom.strand_count()
         {
@@ -251,10 +279,6 @@ impl GroomFrames {
             return Err(GroomError::BadOffsets {
                 reason: "the groom's strands differ from those the frames were built for".into(),
             });
-        }
-        for s in groom.strands() {
-            let range = groom.strand_range(s.index);
-            strand_frames_into(s.positions, reference.get(s.index), &mut self.frames[range]);
         }
         Ok(())
     }
@@ -584,6 +608,37 @@ mod tests {
         assert_eq!(frames.strand(1).len(), 7);
         assert_eq!(frames.len(), 19);
         assert!(frames.max_orthonormality_error() < TOL);
+    }
+
+    #[test]
+    fn parallel_update_is_bit_identical_on_one_and_two_threads() {
+        let strands: Vec<Vec<Vec3>> = (0..300)
+            .map(|i| helix(5 + i % 23, 0.01 + 0.0001 * i as f32, 0.03, 1.0 + 0.01 * i as f32))
+            .collect();
+        let g = Groom::from_strands(&strands).unwrap();
+        let refs: Vec<Vec3> = (0..300).map(|i| Vec3::new(1.0, (i as f32).sin(), 0.3)).collect();
+        let reference = RootReference::PerStrand(&refs);
+        let serial = GroomFrames::compute(&g, reference).unwrap();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut par = GroomFrames::compute(&g, RootReference::Default).unwrap();
+            pool.install(|| par.update_parallel(&g, reference)).unwrap();
+            let bits = |f: &GroomFrames| -> Vec<u32> {
+                f.frames()
+                    .iter()
+                    .flat_map(|f| f.matrix().iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+                    .collect()
+            };
+            assert_eq!(bits(&par), bits(&serial), "{threads} threads");
+        }
+        let mut f = serial.clone();
+        assert!(matches!(
+            f.update_parallel(&g, RootReference::PerStrand(&refs[1..])),
+            Err(GroomError::LengthMismatch { .. })
+        ));
     }
 
     #[test]
