@@ -266,10 +266,12 @@ fn damaged_logs_give_errors_or_correct_frames_never_panics() {
         true,
     );
     let mut rng = Rng(42);
-    let n = common::mutation_count(10_000) / 4;
+    let n = common::mutation_count(10_000);
     let (mut opened, mut refused) = (0, 0);
     for i in 0..n {
-        let input = common::mutate(&base, &mut rng, 64);
+        // Half the field overwrites aim at the header, half anywhere (the
+        // summary and footer sit at the end).
+        let input = common::mutate(&base, &mut rng, if i % 2 == 0 { 64 } else { base.len() });
         let result = std::panic::catch_unwind(|| {
             let mut r = FrameLogReader::from_bytes(input, Path::new("bad.mcap"))?;
             let mut good = Vec::new();
@@ -407,4 +409,62 @@ fn scene_diff_falls_back_to_text_for_invalid_toml() {
     assert_eq!(d[0].key, "a");
     let d = diff_scenes("not = = toml", "a = 1");
     assert_eq!(d[0].key, "<scene text>");
+}
+
+/// A run cut short (anywhere in its data section) and resumed writes the
+/// same bytes as an uninterrupted run.
+#[test]
+fn resumed_log_equals_uninterrupted_log() {
+    let g = groom(6, 4);
+    let dir = std::env::temp_dir().join(format!("hair-io-resume-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for options in [
+        LogOptions {
+            compression: LogCompression::Lz4,
+            frames_per_chunk: 1,
+        },
+        LogOptions {
+            compression: LogCompression::Zstd,
+            frames_per_chunk: 3,
+        },
+    ] {
+        let full = write_log(&g, 9, &options, true);
+        let path = dir.join("run.mcap");
+        let step = (full.len() / 40).max(1);
+        let mut resumed_from = Vec::new();
+        for cut in (0..full.len()).step_by(step) {
+            std::fs::write(&path, &full[..cut]).unwrap();
+            let Ok((mut w, last)) = FrameLogWriter::resume(&path, &options) else {
+                continue; // cut before the topology: nothing to resume
+            };
+            let next = last.as_ref().map_or(0, |f| f.frame + 1);
+            resumed_from.push(next);
+            for f in next..9 {
+                let (p, v) = state(&g, f);
+                w.write_frame_with_stats(
+                    f,
+                    f as f64 / 24.0,
+                    &p,
+                    &v,
+                    &[("energy", f as f64 * 0.5), ("residual", f64::NAN)],
+                )
+                .unwrap();
+            }
+            w.finish().unwrap();
+            if last.is_some() {
+                assert!(
+                    std::fs::read(&path).unwrap() == full,
+                    "{options:?}: cut at {cut} resumed from frame {next}"
+                );
+            } else {
+                // Cut before the first frame: metadata written after the
+                // topology (the stages) may be lost, the frames are not.
+                let mut r = FrameLogReader::open(&path).unwrap();
+                assert_eq!(r.frame_count(), 9);
+                assert_eq!(bits(&r.read_frame(8).unwrap().positions), bits(&state(&g, 8).0));
+            }
+        }
+        assert!(resumed_from.iter().any(|&f| f > 0 && f < 9), "{resumed_from:?}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -9,6 +9,7 @@
 //! | Metadata `hair.scene` | `{"format": "toml", "text": <scene file>}` |
 //! | Metadata `hair.version` | `{"library": "hair-io <version>", "layout": "1"}` |
 //! | Metadata `hair.stages` (optional, any time) | which simulation stages ran, a string map |
+//! | Metadata `hair.frames`, before the first frame | `{"first_frame": N}` |
 //! | channel [`TOPOLOGY_TOPIC`], one message at `log_time` 0 | strand offsets, pinned flags, thickness |
 //! | channel [`STATE_TOPIC`], one message per frame | the exact state (below) |
 //! | channel [`STATS_TOPIC`] (optional), one per frame | JSON `{"frame", "time_s", "values": {name: number}}` |
@@ -89,5 +90,8 @@ pub const BINARY_ENCODING: &str = "x-hair-le";
 pub const SCENE_METADATA: &str = "hair.scene";
 /// Metadata record holding which stages ran.
 pub const STAGES_METADATA: &str = "hair.stages";
+/// Metadata record holding the first frame's number (`first_frame`),
+/// written just before that frame.
+pub const FRAMES_METADATA: &str = "hair.frames";
 /// Metadata record holding the library version.
 pub const VERSION_METADATA: &str = "hair.version";

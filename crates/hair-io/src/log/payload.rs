@@ -145,15 +145,17 @@ pub(crate) fn encode_state(
     velocities: &[Vec3],
 ) {
     buf.clear();
-    buf.reserve(STATE_HEADER_LEN + 24 * positions.len());
-    buf.extend_from_slice(&frame.to_le_bytes());
-    buf.extend_from_slice(&time_s.to_le_bytes());
-    buf.extend_from_slice(&(positions.len() as u32).to_le_bytes());
-    buf.extend_from_slice(&0u32.to_le_bytes());
-    for v in positions.iter().chain(velocities) {
-        for c in v.iter() {
-            buf.extend_from_slice(&c.to_le_bytes());
-        }
+    buf.resize(STATE_HEADER_LEN + 12 * (positions.len() + velocities.len()), 0);
+    buf[0..8].copy_from_slice(&frame.to_le_bytes());
+    buf[8..16].copy_from_slice(&time_s.to_le_bytes());
+    buf[16..20].copy_from_slice(&(positions.len() as u32).to_le_bytes());
+    for (out, v) in buf[STATE_HEADER_LEN..]
+        .chunks_exact_mut(12)
+        .zip(positions.iter().chain(velocities))
+    {
+        out[0..4].copy_from_slice(&v.x.to_le_bytes());
+        out[4..8].copy_from_slice(&v.y.to_le_bytes());
+        out[8..12].copy_from_slice(&v.z.to_le_bytes());
     }
 }
 

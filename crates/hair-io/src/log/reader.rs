@@ -12,7 +12,7 @@ use mcap::sans_io::{
 };
 
 use super::payload::{Frame, StatsMessage, Topology, decode_state, decode_topology, state_frame};
-use super::{SCENE_METADATA, STAGES_METADATA, STATE_TOPIC, STATS_TOPIC, TOPOLOGY_TOPIC};
+use super::{FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATE_TOPIC, STATS_TOPIC, TOPOLOGY_TOPIC};
 use crate::{ErrorKind, IoError, Location};
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
@@ -317,7 +317,7 @@ impl FrameLogReader {
             }
             compression.push(compression_name(&ci.compression));
             if topology.is_none() && ci.message_index_offsets.contains_key(&topo) {
-                let msgs = self.chunk_messages(ci.chunk_start_offset, ci.chunk_length)?;
+                let msgs = self.chunk_messages(ci.chunk_start_offset, ci.chunk_length, |ch, _| ch == topo)?;
                 if let Some(m) = msgs.iter().find(|m| m.channel == topo) {
                     topology = Some(decode_topology(&m.data).map_err(|e| self.log_err(at, e))?);
                 }
@@ -435,13 +435,21 @@ impl FrameLogReader {
 
     /// Reads and decodes the chunk record at `offset` (whole record of
     /// `length` bytes) into its messages, checking the CRC.
-    fn chunk_messages(&mut self, offset: u64, length: u64) -> Result<Vec<Msg>, IoError> {
+    /// `keep(channel, k)` selects the `k`-th message of `channel` in the chunk;
+    /// the others are decompressed and checked but not copied.
+    fn chunk_messages(
+        &mut self,
+        offset: u64,
+        length: u64,
+        keep: impl FnMut(u16, u64) -> bool,
+    ) -> Result<Vec<Msg>, IoError> {
         let bytes = self.read_exact_at(offset, length)?;
         let record_len = u64::from_le_bytes(bytes[1..9].try_into().unwrap_or_default());
         if bytes[0] != op::CHUNK || record_len != length - 9 {
             return Err(self.log_err(Location::Byte(offset), "index does not point at a chunk"));
         }
-        decode_chunk(&bytes[9..], &mut Registry::default()).map_err(|e| self.err(Location::Byte(offset), e))
+        decode_chunk(&bytes[9..], &mut Registry::default(), keep)
+            .map_err(|e| self.err(Location::Byte(offset), e))
     }
 
     /// Walks the file record by record, keeping every complete chunk.
@@ -508,7 +516,7 @@ impl FrameLogReader {
                     }
                     // Decode chunks outside the borrow of `reader`.
                     for (at, body) in pending.drain(..) {
-                        let msgs = match decode_chunk(&body, &mut reg) {
+                        let msgs = match decode_chunk(&body, &mut reg, |_, _| true) {
                             Ok(m) => m,
                             Err(e) => {
                                 stop = format!("chunk at byte {at}: {e}");
@@ -620,15 +628,28 @@ impl FrameLogReader {
         if let (Some(a), Some(b)) = times_ns {
             self.summary.time_range_s = Some((a as f64 * 1e-9, b as f64 * 1e-9));
         }
-        if let Some(c) = self.chunks.first().copied() {
-            let msgs = self.chunk_messages(c.offset, c.length)?;
-            let first = msgs
-                .iter()
-                .find(|m| m.channel == self.state_channel)
-                .and_then(|m| state_frame(&m.data))
-                .ok_or_else(|| self.log_err(Location::Byte(c.offset), "first chunk has no frame"))?;
-            self.summary.first_frame = Some(first);
+        if self.chunks.is_empty() {
+            return Ok(());
         }
+        // The writer records the first frame number as metadata, so opening
+        // reads no frame; a log without it has its first chunk decoded.
+        let recorded = self
+            .summary
+            .metadata
+            .get(FRAMES_METADATA)
+            .and_then(|m| m.get("first_frame"));
+        let first = match recorded.and_then(|f| f.parse().ok()) {
+            Some(f) => f,
+            None => {
+                let c = self.chunks[0];
+                let state = self.state_channel;
+                let msgs = self.chunk_messages(c.offset, c.length, |ch, k| ch == state && k == 0)?;
+                msgs.first()
+                    .and_then(|m| state_frame(&m.data))
+                    .ok_or_else(|| self.log_err(Location::Byte(c.offset), "first chunk has no frame"))?
+            }
+        };
+        self.summary.first_frame = Some(first);
         Ok(())
     }
 
@@ -666,9 +687,8 @@ impl FrameLogReader {
             })?;
         let ci = self.chunks.partition_point(|c| c.first + c.count <= ordinal);
         let c = self.chunks[ci];
-        let frames = self.decode_frames(ci)?;
-        let index = (ordinal - c.first) as usize;
-        frames.into_iter().nth(index).ok_or_else(|| {
+        let mut frames = self.decode_frames(ci, Some(ordinal - c.first))?;
+        frames.pop().ok_or_else(|| {
             self.log_err(
                 Location::Byte(c.offset),
                 "chunk holds fewer frames than its index",
@@ -676,16 +696,19 @@ impl FrameLogReader {
         })
     }
 
-    /// All frames of chunk `ci`, with their stats, checked against the
-    /// frame numbers the index implies.
-    fn decode_frames(&mut self, ci: usize) -> Result<Vec<Frame>, IoError> {
+    /// The frames of chunk `ci` (only its `only`-th when given), with their
+    /// stats, checked against the frame numbers the index implies.
+    fn decode_frames(&mut self, ci: usize, only: Option<u64>) -> Result<Vec<Frame>, IoError> {
         let c = self.chunks[ci];
         let at = Location::Byte(c.offset);
-        let msgs = self.chunk_messages(c.offset, c.length)?;
-        let first = self.summary.first_frame.unwrap_or(0) + c.first;
-        let mut frames: Vec<Frame> = Vec::with_capacity(c.count as usize);
+        let (state, stats) = (self.state_channel, self.stats_channel);
+        let msgs = self.chunk_messages(c.offset, c.length, |ch, k| {
+            (ch == state && only.is_none_or(|o| o == k)) || Some(ch) == stats
+        })?;
+        let first = self.summary.first_frame.unwrap_or(0) + c.first + only.unwrap_or(0);
+        let mut frames: Vec<Frame> = Vec::with_capacity(if only.is_some() { 1 } else { c.count as usize });
         for m in &msgs {
-            if m.channel == self.state_channel {
+            if m.channel == state {
                 let f = decode_state(&m.data).map_err(|e| self.log_err(at, e))?;
                 let expected = first + frames.len() as u64;
                 if f.frame != expected || f.positions.len() != self.topology.vertex_count() {
@@ -700,7 +723,7 @@ impl FrameLogReader {
                     ));
                 }
                 frames.push(f);
-            } else if Some(m.channel) == self.stats_channel {
+            } else if Some(m.channel) == stats {
                 let s: StatsMessage =
                     serde_json::from_slice(&m.data).map_err(|e| self.log_err(at, format!("stats: {e}")))?;
                 if let Some(f) = frames.iter_mut().rev().find(|f| f.frame == s.frame) {
@@ -712,7 +735,8 @@ impl FrameLogReader {
                 }
             }
         }
-        if frames.len() as u64 != c.count {
+        let wanted = if only.is_some() { 1 } else { c.count };
+        if frames.len() as u64 != wanted {
             return Err(self.log_err(
                 at,
                 format!("chunk holds {} frames, its index {}", frames.len(), c.count),
@@ -763,7 +787,7 @@ impl Iterator for FrameIter<'_> {
             if self.next_chunk >= self.reader.chunks.len() {
                 return None;
             }
-            match self.reader.decode_frames(self.next_chunk) {
+            match self.reader.decode_frames(self.next_chunk, None) {
                 Ok(f) => self.pending.extend(f),
                 Err(e) => {
                     self.failed = true;
@@ -811,7 +835,11 @@ fn decode_time(state: &[u8]) -> f64 {
 
 /// Decompresses a chunk (its record body) and returns its messages, after
 /// checking its CRC; schema and channel records inside are added to `reg`.
-fn decode_chunk(body: &[u8], reg: &mut Registry) -> Result<Vec<Msg>, ErrorKind> {
+fn decode_chunk(
+    body: &[u8],
+    reg: &mut Registry,
+    mut keep: impl FnMut(u16, u64) -> bool,
+) -> Result<Vec<Msg>, ErrorKind> {
     let header = match mcap::parse_record(op::CHUNK, body)? {
         Record::Chunk { header, .. } => header,
         _ => return Err(ErrorKind::Log("not a chunk".into())),
@@ -835,6 +863,7 @@ fn decode_chunk(body: &[u8], reg: &mut Registry) -> Result<Vec<Msg>, ErrorKind> 
     prefix.extend_from_slice(&(body.len() as u64).to_le_bytes());
     let mut input: [&[u8]; 2] = [&prefix, body];
     let mut out = Vec::new();
+    let mut seen: HashMap<u16, u64> = HashMap::new();
     while let Some(event) = reader.next_event() {
         match event? {
             LinearReadEvent::ReadRequest(n) => {
@@ -845,10 +874,16 @@ fn decode_chunk(body: &[u8], reg: &mut Registry) -> Result<Vec<Msg>, ErrorKind> 
                 reader.notify_read(take);
             }
             LinearReadEvent::Record { data, opcode } => match mcap::parse_record(opcode, data)? {
-                Record::Message { header, data } => out.push(Msg {
-                    channel: header.channel_id,
-                    data: data.into_owned(),
-                }),
+                Record::Message { header, data } => {
+                    let k = seen.entry(header.channel_id).or_default();
+                    if keep(header.channel_id, *k) {
+                        out.push(Msg {
+                            channel: header.channel_id,
+                            data: data.into_owned(),
+                        });
+                    }
+                    *k += 1;
+                }
                 r => reg.add(&r),
             },
         }

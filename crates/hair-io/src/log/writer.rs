@@ -9,13 +9,14 @@ use hair_core::{Groom, Vec3};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 
+use super::FrameLogReader;
 use super::payload::{
-    STATE_LAYOUT_DOC, STATS_JSON_SCHEMA, StatsMessage, TOPOLOGY_LAYOUT_DOC, Topology, encode_state,
+    Frame, STATE_LAYOUT_DOC, STATS_JSON_SCHEMA, StatsMessage, TOPOLOGY_LAYOUT_DOC, Topology, encode_state,
     encode_topology,
 };
 use super::{
-    BINARY_ENCODING, SCENE_METADATA, STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC,
-    TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
+    BINARY_ENCODING, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC,
+    STATS_SCHEMA, STATS_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
 };
 use crate::{ErrorKind, IoError, Location};
 
@@ -81,6 +82,47 @@ impl FrameLogWriter<BufWriter<File>> {
         let mut w = Self::new(BufWriter::new(file), options, scene_toml, groom)?;
         w.path = path.to_path_buf();
         Ok(w)
+    }
+}
+
+impl FrameLogWriter<BufWriter<File>> {
+    /// Continues the log at `path`, typically one left by a killed run:
+    /// every frame that can be read back (all complete chunks) is copied,
+    /// with its stats, into a fresh log written with `options`, which then
+    /// replaces the file; the writer is returned with the last frame copied
+    /// (`None` if there was none), from which the simulation resumes.
+    ///
+    /// With the original `options`, and extra metadata (such as stages)
+    /// written before the first frame, the finished log is byte-for-byte
+    /// the log an uninterrupted run writes.
+    pub fn resume(path: impl AsRef<Path>, options: &LogOptions) -> Result<(Self, Option<Frame>), IoError> {
+        let path = path.as_ref();
+        let mut reader = FrameLogReader::open(path)?;
+        let summary = reader.summary().clone();
+        let groom = reader
+            .topology()
+            .to_groom(vec![Vec3::zeros(); reader.topology().vertex_count()])
+            .map_err(|e| IoError::new(path, Location::File, e.into()))?;
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".resume");
+        let tmp = PathBuf::from(tmp);
+        let mut writer = Self::create(&tmp, options, summary.scene_toml.as_deref().unwrap_or(""), &groom)?;
+        for (name, map) in &summary.metadata {
+            if ![SCENE_METADATA, VERSION_METADATA, FRAMES_METADATA].contains(&name.as_str()) {
+                writer.write_metadata(name, map)?;
+            }
+        }
+        let mut last = None;
+        for frame in reader.frames() {
+            let f = frame?;
+            let stats: Vec<(&str, f64)> = f.stats.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+            writer.write_frame_with_stats(f.frame, f.time_s, &f.positions, &f.velocities, &stats)?;
+            last = Some(f);
+        }
+        drop(reader);
+        std::fs::rename(&tmp, path).map_err(|e| IoError::new(path, Location::File, e.into()))?;
+        writer.path = path.to_path_buf();
+        Ok((writer, last))
     }
 }
 
@@ -230,6 +272,11 @@ impl<W: Write + Seek> FrameLogWriter<W> {
                     "frame {frame}: time {time_s} s goes backwards or is not finite and non-negative"
                 )))
             })?;
+        if self.next_frame.is_none() {
+            let mut m = BTreeMap::new();
+            m.insert("first_frame".to_string(), frame.to_string());
+            self.write_metadata(FRAMES_METADATA, &m)?;
+        }
         encode_state(&mut self.buf, frame, time_s, positions, velocities);
         let header = MessageHeader {
             channel_id: self.state_channel,
