@@ -1,0 +1,333 @@
+//! Density to signed distance: find the shell, initialise the nodes next to
+//! it with sub-cell accuracy, march the band, clamp the rest.
+
+use hair_core::Vec3;
+use hair_grid::Grid;
+use hair_grid::hash::{BlockKey, BlockMap};
+
+use crate::blocks::{BLOCK_LEN, join, split, step};
+use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, TRIAL, march};
+use crate::refine::Patch;
+use crate::sdf::SdfGrid;
+use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell};
+use crate::{Init, LevelSetError, SdfOptions};
+
+/// A grid edge whose two nodes lie on opposite sides of the shell.
+struct Edge {
+    /// The lower node; the other is `lo + e_axis`.
+    lo: [i32; 3],
+    axis: usize,
+    lo_inside: bool,
+    /// Distance from `lo` to the linearly interpolated crossing, in cells.
+    t: f32,
+}
+
+impl Edge {
+    fn hi(&self) -> [i32; 3] {
+        step(self.lo, 2 * self.axis + 1)
+    }
+}
+
+/// Sort key putting nodes block by block, z-major, so block allocation order
+/// does not depend on the grid backend's walk order.
+fn node_order(ijk: [i32; 3]) -> ([i32; 3], usize) {
+    let (k, l) = split(ijk);
+    ([k[2], k[1], k[0]], l)
+}
+
+/// Combines per-axis crossing distances into the distance to the plane
+/// through them: `1 / d^2 = sum_a 1 / d_a^2`. Exact for a planar shell.
+fn combine_axes(d: [f32; 3]) -> f32 {
+    if d.contains(&0.0) {
+        return 0.0;
+    }
+    let inv: f32 = d.iter().filter(|x| x.is_finite()).map(|x| 1.0 / (x * x)).sum();
+    1.0 / inv.sqrt()
+}
+
+/// The result of the scan over the stored density.
+struct Scan {
+    edges: Vec<Edge>,
+    inside_blocks: Vec<[i32; 3]>,
+}
+
+/// Every sign change has an inside end (density > iso), so visiting the
+/// inside nodes of the active blocks and looking at their six neighbours
+/// finds all of them. Neighbours inside the same block are read from the
+/// block directly; only block faces cost a lookup.
+fn scan(grid: &dyn Grid, iso: f32) -> Result<Scan, LevelSetError> {
+    let mut edges = Vec::new();
+    let mut inside_blocks = Vec::new();
+    let mut max_density = 0.0f32;
+    for key in grid.active_blocks() {
+        let Some(block) = grid.block(key) else { continue };
+        let mut has_inside = false;
+        for (l, &d) in block.iter().enumerate() {
+            let ijk = join(key, l);
+            if !d.is_finite() {
+                return Err(LevelSetError::NonFiniteDensity { index: ijk, value: d });
+            }
+            max_density = max_density.max(d);
+            if d <= iso {
+                continue;
+            }
+            has_inside = true;
+            for dir in 0..6 {
+                let axis = dir >> 1;
+                let c = (l >> (3 * axis)) & 7;
+                let stride = 1usize << (3 * axis);
+                let dn = match (dir & 1, c) {
+                    (0, 1..) => block[l - stride],
+                    (1, ..7) => block[l + stride],
+                    _ => grid.get(step(ijk, dir)),
+                };
+                // A non-finite neighbour is reported when the walk reaches it.
+                if dn > iso || !dn.is_finite() {
+                    continue;
+                }
+                // Linear interpolation: d > iso >= dn, so d - dn > 0.
+                let t = ((d - iso) / (d - dn)).clamp(0.0, 1.0);
+                edges.push(if dir & 1 == 1 {
+                    Edge {
+                        lo: ijk,
+                        axis,
+                        lo_inside: true,
+                        t,
+                    }
+                } else {
+                    Edge {
+                        lo: step(ijk, dir),
+                        axis,
+                        lo_inside: false,
+                        t: 1.0 - t,
+                    }
+                });
+            }
+        }
+        if has_inside {
+            inside_blocks.push(key);
+        }
+    }
+    if max_density <= 0.0 {
+        return Err(LevelSetError::EmptyGrid);
+    }
+    if max_density <= iso {
+        return Err(LevelSetError::NoShell { iso, max_density });
+    }
+    Ok(Scan { edges, inside_blocks })
+}
+
+fn set_node(
+    arena: &mut Arena,
+    ijk: [i32; 3],
+    dist: f32,
+    state: u8,
+    inside: bool,
+) -> Result<(), LevelSetError> {
+    let id = arena.node(ijk)?;
+    arena.set_dist(id, dist);
+    arena.flags[(id >> 9) as usize][(id & 511) as usize] = state | HAS_SIGN | if inside { INSIDE } else { 0 };
+    Ok(())
+}
+
+/// Per-axis initialisation: each edge end gets its crossing distance, and
+/// the axes of one node combine as `1/d^2 = sum 1/d_a^2`.
+fn init_axes(arena: &mut Arena, edges: &[Edge]) -> Result<(), LevelSetError> {
+    let mut ends: Vec<([i32; 3], usize, bool, f32)> = Vec::with_capacity(2 * edges.len());
+    for e in edges {
+        ends.push((e.lo, e.axis, e.lo_inside, e.t));
+        ends.push((e.hi(), e.axis, !e.lo_inside, 1.0 - e.t));
+    }
+    ends.sort_unstable_by_key(|e| node_order(e.0));
+    let mut i = 0;
+    while i < ends.len() {
+        let (ijk, _, inside, _) = ends[i];
+        let mut d = [f32::INFINITY; 3];
+        while i < ends.len() && ends[i].0 == ijk {
+            d[ends[i].1] = d[ends[i].1].min(ends[i].3);
+            i += 1;
+        }
+        set_node(arena, ijk, combine_axes(d), KNOWN, inside)?;
+    }
+    Ok(())
+}
+
+/// Triangulated initialisation: the cells around every crossing edge are
+/// triangulated; the ends of crossing edges are frozen at their distance to
+/// those triangles, and the other corners of those cells start as trial
+/// nodes with theirs, so the march can still lower them.
+fn init_triangulated(
+    arena: &mut Arena,
+    grid: &dyn Grid,
+    iso: f32,
+    edges: &[Edge],
+    refine: bool,
+) -> Result<(), LevelSetError> {
+    let mut cells = Vec::with_capacity(4 * edges.len());
+    for e in edges {
+        let (b, c) = ((e.axis + 1) % 3, (e.axis + 2) % 3);
+        for o in 0..4 {
+            let mut cell = e.lo;
+            cell[b] -= o & 1;
+            cell[c] -= o >> 1;
+            cells.push(cell);
+        }
+    }
+    cells.sort_unstable_by_key(|&c| node_order(c));
+    cells.dedup();
+
+    let mut tris: Vec<Tri> = Vec::new();
+    let mut cell_tris: BlockMap<(u32, u32)> = BlockMap::default();
+    cell_tris.reserve(cells.len());
+    // (node, frozen, inside)
+    let mut nodes: Vec<([i32; 3], bool, bool)> = Vec::with_capacity(2 * edges.len() + 8 * cells.len());
+    for &cell in &cells {
+        let mut f = [0.0f32; 8];
+        for (c, fc) in f.iter_mut().enumerate() {
+            let o = corner_offset(c);
+            let ijk = [cell[0] + o[0], cell[1] + o[1], cell[2] + o[2]];
+            *fc = grid.get(ijk) - iso;
+            nodes.push((ijk, false, *fc > 0.0));
+        }
+        let start = tris.len() as u32;
+        triangulate_cell(&f, &mut tris);
+        cell_tris.insert(BlockKey::new(cell), (start, tris.len() as u32));
+    }
+    for e in edges {
+        nodes.push((e.lo, true, e.lo_inside));
+        nodes.push((e.hi(), true, !e.lo_inside));
+    }
+    nodes.sort_unstable_by_key(|n| node_order(n.0));
+    let mut patch = Patch::new();
+    let mut i = 0;
+    while i < nodes.len() {
+        let (ijk, _, inside) = nodes[i];
+        let mut frozen = false;
+        while i < nodes.len() && nodes[i].0 == ijk {
+            frozen |= nodes[i].1;
+            i += 1;
+        }
+        // The node is corner `c` of the cell at `ijk - offset(c)`; in that
+        // cell's local frame it sits at `offset(c)`.
+        let mut best = (f32::INFINITY, Vec3::zeros());
+        for c in 0..8 {
+            let o = corner_offset(c);
+            let cell = [ijk[0] - o[0], ijk[1] - o[1], ijk[2] - o[2]];
+            if let Some(&(s, e)) = cell_tris.get(&BlockKey::new(cell)) {
+                let p = Vec3::new(o[0] as f32, o[1] as f32, o[2] as f32);
+                for t in &tris[s as usize..e as usize] {
+                    let q = closest_on_triangle(&p, t);
+                    let d2 = (p - q).norm_squared();
+                    if d2 < best.0 {
+                        let cw = Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32);
+                        best = (d2, q + cw);
+                    }
+                }
+            }
+        }
+        let mut dist = best.0.sqrt();
+        if refine && dist > 0.0 {
+            patch.load(grid, split(ijk).0, iso);
+            if let Some(d) = patch.refine(ijk, &best.1) {
+                dist = d;
+            }
+        }
+        let state = if frozen { KNOWN } else { TRIAL };
+        set_node(arena, ijk, dist, state, inside)?;
+    }
+    Ok(())
+}
+
+pub(crate) fn build(grid: &dyn Grid, iso: f32, options: &SdfOptions) -> Result<SdfGrid, LevelSetError> {
+    if !(iso >= 0.0 && iso.is_finite()) {
+        return Err(LevelSetError::InvalidIso { iso });
+    }
+    if grid.background() > iso || !grid.background().is_finite() {
+        return Err(LevelSetError::InsideBackground {
+            background: grid.background(),
+            iso,
+        });
+    }
+    if options.band_cells == 0 {
+        return Err(LevelSetError::ZeroBand { band_cells: 0 });
+    }
+    let geometry = *grid.geometry();
+    let Scan { edges, inside_blocks } = scan(grid, iso)?;
+
+    let mut arena = Arena::new();
+    match options.init {
+        Init::AxisCrossings => init_axes(&mut arena, &edges)?,
+        Init::Triangulated => init_triangulated(&mut arena, grid, iso, &edges, false)?,
+        Init::Refined => init_triangulated(&mut arena, grid, iso, &edges, true)?,
+    }
+    drop(edges);
+
+    let band = options.band_cells as f32;
+    march(&mut arena, band, options.order)?;
+
+    // Blocks without band nodes have one sign throughout: a block holding
+    // both signs has an adjacent pair of opposite sign, i.e. interface nodes.
+    let background = band * geometry.cell_size();
+    let mut values = Vec::with_capacity(arena.keys.len());
+    for (b, &key) in arena.keys.iter().enumerate() {
+        let mut v = [background; BLOCK_LEN];
+        for (l, out) in v.iter_mut().enumerate() {
+            let f = arena.flags[b][l];
+            let inside = if f & HAS_SIGN != 0 {
+                f & INSIDE != 0
+            } else {
+                grid.get(join(key, l)) > iso
+            };
+            let d = arena.dist[b][l];
+            let magnitude = if f & 3 == KNOWN && d < band {
+                d * geometry.cell_size()
+            } else {
+                background
+            };
+            *out = if inside { -magnitude } else { magnitude };
+        }
+        values.push(v);
+    }
+    let mut inside_tiles = BlockMap::default();
+    for k in inside_blocks.into_iter().filter(|k| !arena.contains(k)) {
+        inside_tiles.insert(BlockKey::new(k), ());
+    }
+    let source_bounds = active_bounds(grid);
+    Ok(SdfGrid::from_parts(
+        geometry,
+        options.band_cells,
+        iso,
+        options.order,
+        arena.keys,
+        values,
+        inside_tiles,
+        source_bounds,
+    ))
+}
+
+/// Inclusive node bounds of the active blocks of a grid.
+fn active_bounds(grid: &dyn Grid) -> Option<([i32; 3], [i32; 3])> {
+    let blocks = grid.active_blocks();
+    let first = *blocks.first()?;
+    let (lo, hi) = blocks.iter().fold((first, first), |(lo, hi), k| {
+        (
+            std::array::from_fn(|a| lo[a].min(k[a])),
+            std::array::from_fn(|a| hi[a].max(k[a])),
+        )
+    });
+    Some((join(lo, 0), join(hi, BLOCK_LEN - 1)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_combination_is_the_distance_to_the_plane_through_the_crossings() {
+        // The plane x/a + y/b + z/c = 1 is at distance 1/sqrt(1/a^2 + 1/b^2 + 1/c^2) from 0.
+        let d = combine_axes([0.5, 0.25, f32::INFINITY]);
+        assert!((d - 1.0 / (4.0f32 + 16.0).sqrt()).abs() < 1e-7);
+        assert_eq!(combine_axes([0.3, f32::INFINITY, f32::INFINITY]), 0.3);
+        assert_eq!(combine_axes([0.3, 0.0, 0.7]), 0.0);
+    }
+}

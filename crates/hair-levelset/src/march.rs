@@ -1,0 +1,410 @@
+//! Narrow-band fast marching on a block arena.
+//!
+//! The arena allocates 8^3 blocks on demand (only where the band goes) and
+//! links each block to its six face neighbours, so a stencil step is an index
+//! computation, never a hash lookup; hashing happens only when a block is
+//! created. Distances are unsigned and in cells while marching; the sign of
+//! every node is a flag. Both sides of the shell march together from the
+//! frozen interface nodes.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use hair_grid::hash::{BlockKey, BlockMap};
+
+use crate::LevelSetError;
+#[cfg(test)]
+use crate::blocks::join;
+use crate::blocks::{BLOCK_LEN, split, step};
+
+/// Marker for "no block" in the link table and "no node" for ids.
+pub(crate) const NONE: u32 = u32::MAX;
+/// At most 2^23 blocks, so a node id `block << 9 | local` fits in a `u32`.
+const MAX_BLOCKS: usize = 1 << 23;
+/// Block coordinates must fit hair-grid's packed keys (21 bits per axis).
+const MAX_BLOCK_COORD: i32 = 1 << 20;
+
+pub(crate) const FAR: u8 = 0;
+pub(crate) const TRIAL: u8 = 1;
+pub(crate) const KNOWN: u8 = 2;
+const STATE: u8 = 3;
+/// The node's sign is known (set for every node the march touched).
+pub(crate) const HAS_SIGN: u8 = 4;
+/// The node is inside the shell (density above the iso value).
+pub(crate) const INSIDE: u8 = 8;
+
+/// Accuracy of the upwind difference in the eikonal update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum Order {
+    /// First-order upwind differences.
+    First,
+    /// Second-order upwind differences where two upwind nodes are known
+    /// (Sethian's scheme), falling back to first order elsewhere.
+    #[default]
+    Second,
+}
+
+/// Blocks of marching state, linked to their face neighbours.
+pub(crate) struct Arena {
+    /// Block keys in allocation order.
+    pub keys: Vec<[i32; 3]>,
+    lookup: BlockMap<u32>,
+    /// Face neighbours of each block, in `blocks::DIRS` order.
+    links: Vec<[u32; 6]>,
+    /// Unsigned distance in cells; infinite where not yet reached.
+    pub dist: Vec<[f32; BLOCK_LEN]>,
+    pub flags: Vec<[u8; BLOCK_LEN]>,
+}
+
+/// Local-index stride and the local coordinate's shift for each axis.
+const STRIDE: [u32; 3] = [1, 8, 64];
+const SHIFT: [u32; 3] = [0, 3, 6];
+
+impl Arena {
+    pub(crate) fn new() -> Self {
+        Self {
+            keys: Vec::new(),
+            lookup: BlockMap::default(),
+            links: Vec::new(),
+            dist: Vec::new(),
+            flags: Vec::new(),
+        }
+    }
+
+    /// The block with this key, created (and linked) if absent.
+    pub(crate) fn block(&mut self, key: [i32; 3]) -> Result<u32, LevelSetError> {
+        if let Some(&b) = self.lookup.get(&BlockKey::new(key)) {
+            return Ok(b);
+        }
+        if self.keys.len() >= MAX_BLOCKS
+            || key
+                .iter()
+                .any(|c| !(-MAX_BLOCK_COORD..MAX_BLOCK_COORD).contains(c))
+        {
+            return Err(LevelSetError::BandTooLarge {
+                blocks: self.keys.len(),
+            });
+        }
+        let b = self.keys.len() as u32;
+        let mut links = [NONE; 6];
+        for (dir, link) in links.iter_mut().enumerate() {
+            if let Some(&nb) = self.lookup.get(&BlockKey::new(step(key, dir))) {
+                *link = nb;
+                // The neighbour sees this block in the opposite direction.
+                self.links[nb as usize][dir ^ 1] = b;
+            }
+        }
+        self.keys.push(key);
+        self.lookup.insert(BlockKey::new(key), b);
+        self.links.push(links);
+        self.dist.push([f32::INFINITY; BLOCK_LEN]);
+        self.flags.push([FAR; BLOCK_LEN]);
+        Ok(b)
+    }
+
+    /// The id of a node, creating its block if absent.
+    pub(crate) fn node(&mut self, ijk: [i32; 3]) -> Result<u32, LevelSetError> {
+        let (key, local) = split(ijk);
+        Ok(self.block(key)? << 9 | local as u32)
+    }
+
+    /// The grid index of a node id.
+    #[cfg(test)]
+    pub(crate) fn ijk(&self, id: u32) -> [i32; 3] {
+        join(self.keys[(id >> 9) as usize], (id & 511) as usize)
+    }
+
+    /// The face neighbour of `id` in direction `dir`, or `NONE` if its block does not exist.
+    #[inline]
+    fn neighbor(&self, id: u32, dir: usize) -> u32 {
+        let axis = dir >> 1;
+        let local = id & 511;
+        let c = (local >> SHIFT[axis]) & 7;
+        if dir & 1 == 0 {
+            if c > 0 {
+                id - STRIDE[axis]
+            } else {
+                let nb = self.links[(id >> 9) as usize][dir];
+                if nb == NONE {
+                    NONE
+                } else {
+                    nb << 9 | (local + 7 * STRIDE[axis])
+                }
+            }
+        } else if c < 7 {
+            id + STRIDE[axis]
+        } else {
+            let nb = self.links[(id >> 9) as usize][dir];
+            if nb == NONE {
+                NONE
+            } else {
+                nb << 9 | (local - 7 * STRIDE[axis])
+            }
+        }
+    }
+
+    /// Like `neighbor`, but creates the block when it is missing.
+    fn neighbor_or_create(&mut self, id: u32, dir: usize) -> Result<u32, LevelSetError> {
+        let n = self.neighbor(id, dir);
+        if n != NONE {
+            return Ok(n);
+        }
+        let key = step(self.keys[(id >> 9) as usize], dir);
+        self.block(key)?;
+        Ok(self.neighbor(id, dir))
+    }
+
+    #[inline]
+    pub(crate) fn flag(&self, id: u32) -> u8 {
+        self.flags[(id >> 9) as usize][(id & 511) as usize]
+    }
+
+    #[inline]
+    fn set_flag(&mut self, id: u32, f: u8) {
+        self.flags[(id >> 9) as usize][(id & 511) as usize] = f;
+    }
+
+    #[inline]
+    pub(crate) fn dist(&self, id: u32) -> f32 {
+        self.dist[(id >> 9) as usize][(id & 511) as usize]
+    }
+
+    #[inline]
+    pub(crate) fn set_dist(&mut self, id: u32, d: f32) {
+        self.dist[(id >> 9) as usize][(id & 511) as usize] = d;
+    }
+
+    /// The value of known node `m` as seen from a node whose `INSIDE` flag is
+    /// `inside`: the unsigned distance, negated across the shell, so that
+    /// second-order stencils reaching over the interface see a smooth signed
+    /// function rather than a kink.
+    #[inline]
+    fn known_value(&self, m: u32, inside: u8) -> Option<f32> {
+        if m == NONE {
+            return None;
+        }
+        let f = self.flag(m);
+        if f & STATE != KNOWN {
+            return None;
+        }
+        let d = self.dist(m);
+        Some(if f & INSIDE == inside { d } else { -d })
+    }
+
+    /// Whether a block with this key exists.
+    pub(crate) fn contains(&self, key: &[i32; 3]) -> bool {
+        self.lookup.contains_key(&BlockKey::new(*key))
+    }
+}
+
+/// Solves `sum_a c_a^2 (T - tau_a)^2 = 1` for the larger root, if real.
+#[inline]
+fn quadratic(terms: &[(f32, f32)]) -> Option<f32> {
+    let (mut a, mut b, mut c) = (0.0f32, 0.0f32, -1.0f32);
+    for &(c2, tau) in terms {
+        a += c2;
+        b += c2 * tau;
+        c += c2 * tau * tau;
+    }
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        None
+    } else {
+        Some((b + disc.sqrt()) / a)
+    }
+}
+
+/// The eikonal update of one node from its known neighbours (cells, h = 1).
+///
+/// Per axis the upwind neighbour is the known one with the smaller value
+/// `t1`. First order uses `(T - t1)`; second order, when the node beyond it is
+/// also known with `t2 <= t1`, uses `(3 T - 4 t1 + t2) / 2 = 1.5 (T - (4 t1 - t2) / 3)`.
+/// Axes join in increasing `t1` while the solution exceeds the next `t1`.
+fn update(arena: &Arena, id: u32, order: Order) -> f32 {
+    let inside = arena.flag(id) & INSIDE;
+    let mut axes = [(f32::INFINITY, f32::INFINITY); 3];
+    let mut count = 0;
+    for axis in 0..3 {
+        let mut best = (f32::INFINITY, f32::INFINITY);
+        for dir in [2 * axis, 2 * axis + 1] {
+            let m = arena.neighbor(id, dir);
+            let Some(t1) = arena.known_value(m, inside) else {
+                continue;
+            };
+            if t1 > best.0 {
+                continue;
+            }
+            let t2 = match order {
+                Order::First => f32::INFINITY,
+                Order::Second => match arena.known_value(arena.neighbor(m, dir), inside) {
+                    Some(t2) if t2 <= t1 => t2,
+                    _ => f32::INFINITY,
+                },
+            };
+            if t1 < best.0 || t2 < best.1 {
+                best = (t1, t2);
+            }
+        }
+        if best.0.is_finite() {
+            axes[count] = best;
+            count += 1;
+        }
+    }
+    let axes = &mut axes[..count];
+    axes.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    if order == Order::Second
+        && axes.iter().any(|a| a.1.is_finite())
+        && let Some(t) = solve_sorted_checked(axes)
+    {
+        return t;
+    }
+    solve_sorted(axes, false).unwrap_or(f32::INFINITY)
+}
+
+/// Adds axes in increasing `t1` until the root no longer exceeds the next one.
+fn solve_sorted(axes: &[(f32, f32)], second: bool) -> Option<f32> {
+    let mut terms = [(0.0f32, 0.0f32); 3];
+    let mut result = None;
+    for m in 0..axes.len() {
+        let (t1, t2) = axes[m];
+        terms[m] = if second && t2.is_finite() {
+            (2.25, (4.0 * t1 - t2) / 3.0)
+        } else {
+            (1.0, t1)
+        };
+        let t = quadratic(&terms[..=m])?;
+        result = Some(t);
+        if m + 1 == axes.len() || t <= axes[m + 1].0 {
+            break;
+        }
+    }
+    result
+}
+
+/// The second-order root, rejected if it is not upwind of every axis it used.
+fn solve_sorted_checked(axes: &[(f32, f32)]) -> Option<f32> {
+    let t = solve_sorted(axes, true)?;
+    let used_max = axes
+        .iter()
+        .map(|a| a.0)
+        .filter(|&t1| t1 < t)
+        .fold(f32::NEG_INFINITY, f32::max);
+    (t >= used_max && t >= axes[0].0).then_some(t)
+}
+
+/// Packs a heap entry: non-negative `f32` bit patterns order like the values,
+/// and the node id breaks ties deterministically.
+#[inline]
+fn entry(t: f32, id: u32) -> Reverse<u64> {
+    Reverse(((t.to_bits() as u64) << 32) | id as u64)
+}
+
+/// Marches outward from every `KNOWN` node (and from `TRIAL` nodes holding
+/// an initial guess) until the front passes `band`
+/// cells. Nodes never accepted keep `TRIAL`/`FAR` and are clamped by the caller.
+pub(crate) fn march(arena: &mut Arena, band: f32, order: Order) -> Result<(), LevelSetError> {
+    let mut heap = BinaryHeap::new();
+    let ids = |arena: &Arena| (0..arena.keys.len() as u32 * 512).collect::<Vec<u32>>();
+    for id in ids(arena) {
+        match arena.flag(id) & STATE {
+            KNOWN => relax_neighbors(arena, &mut heap, id, order)?,
+            TRIAL => heap.push(entry(arena.dist(id), id)),
+            _ => {}
+        }
+    }
+    while let Some(Reverse(e)) = heap.pop() {
+        let id = e as u32;
+        let t = f32::from_bits((e >> 32) as u32);
+        let f = arena.flag(id);
+        if f & STATE == KNOWN || t > arena.dist(id) {
+            continue;
+        }
+        if t >= band {
+            break;
+        }
+        arena.set_flag(id, (f & !STATE) | KNOWN);
+        relax_neighbors(arena, &mut heap, id, order)?;
+    }
+    Ok(())
+}
+
+fn relax_neighbors(
+    arena: &mut Arena,
+    heap: &mut BinaryHeap<Reverse<u64>>,
+    id: u32,
+    order: Order,
+) -> Result<(), LevelSetError> {
+    let sign = arena.flag(id) & (HAS_SIGN | INSIDE);
+    for dir in 0..6 {
+        let n = arena.neighbor_or_create(id, dir)?;
+        let f = arena.flag(n);
+        if f & STATE == KNOWN {
+            continue;
+        }
+        // A node that is not frozen has no neighbour across the shell (those
+        // are all interface nodes), so it takes the sign of whoever reaches it.
+        if f & HAS_SIGN == 0 {
+            arena.set_flag(n, f | sign);
+        }
+        let t = update(arena, n, order);
+        if t < arena.dist(n) {
+            arena.set_dist(n, t);
+            let f = arena.flag(n);
+            arena.set_flag(n, (f & !STATE) | TRIAL);
+            heap.push(entry(t, n));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbours_cross_block_faces_both_ways() {
+        let mut a = Arena::new();
+        let id = a.node([7, 0, 0]).unwrap();
+        assert_eq!(a.neighbor(id, 1), NONE);
+        let right = a.node([8, 0, 0]).unwrap();
+        assert_eq!(a.neighbor(id, 1), right);
+        assert_eq!(a.neighbor(right, 0), id);
+        let below = a.node([-1, -1, -1]).unwrap();
+        let origin = a.node([0, -1, -1]).unwrap();
+        assert_eq!(a.neighbor(origin, 0), below);
+        assert_eq!(a.ijk(below), [-1, -1, -1]);
+        for dir in 0..6 {
+            let n = a.neighbor_or_create(id, dir).unwrap();
+            assert_eq!(a.ijk(n), step([7, 0, 0], dir));
+            assert_eq!(a.neighbor(n, dir ^ 1), id);
+        }
+    }
+
+    #[test]
+    fn update_is_exact_for_a_plane_in_one_two_and_three_axes() {
+        // Known values of the plane distance n.x with n along 1, 2 and 3 axes.
+        for n in [[1.0f32, 0.0, 0.0], [0.6, 0.8, 0.0], [0.48, 0.6, 0.64]] {
+            let mut a = Arena::new();
+            let plane = |p: [i32; 3]| n[0] * p[0] as f32 + n[1] * p[1] as f32 + n[2] * p[2] as f32;
+            for z in -3..=0 {
+                for y in -3..=0 {
+                    for x in -3..=0 {
+                        if [x, y, z] != [0, 0, 0] {
+                            let id = a.node([x, y, z]).unwrap();
+                            a.set_dist(id, plane([x, y, z]) + 10.0);
+                            a.set_flag(id, KNOWN | HAS_SIGN);
+                        }
+                    }
+                }
+            }
+            let id = a.node([0, 0, 0]).unwrap();
+            a.set_flag(id, HAS_SIGN);
+            let exact = 10.0;
+            let first = update(&a, id, Order::First);
+            let second = update(&a, id, Order::Second);
+            // Upwind differences of either order are exact on linear functions.
+            assert!((second - exact).abs() < 1e-4, "{n:?}: second order {second}");
+            assert!((first - exact).abs() < 1e-4, "{n:?}: first order {first}");
+        }
+    }
+}
