@@ -12,6 +12,7 @@
 //! | OBJ polylines (`l` lines) | [`parse_obj_polylines`] | [`write_obj_polylines`] |
 //! | OBJ meshes (`f` lines) | [`parse_obj_mesh`] | |
 //! | TressFX `.tfxmesh` (text) | [`parse_tfxmesh`] | |
+//! | USD `.usda` `BasisCurves` | | [`write_usda`] |
 //! | MCAP frame log | [`log::FrameLogReader`] | [`log::FrameLogWriter`] |
 //!
 //! [`load_groom`] and [`load_mesh`] pick the reader by signature, then by
@@ -49,6 +50,7 @@ mod obj;
 mod text;
 mod tfx;
 mod tfxmesh;
+mod usd;
 
 use std::path::Path;
 
@@ -59,6 +61,7 @@ pub use error::{ErrorKind, IoError, Location};
 pub use obj::{parse_obj_mesh, parse_obj_polylines, write_obj_polylines};
 pub use tfx::{TfxVersion, detect_tfx, parse_tfx};
 pub use tfxmesh::parse_tfxmesh;
+pub use usd::{UsdCurveBasis, UsdOptions, write_usda};
 
 /// The segment tolerance readers validate with: 0, so only non-finite and
 /// structurally impossible geometry is refused at read time.
@@ -155,7 +158,8 @@ pub fn load_mesh(path: impl AsRef<Path>) -> Result<TriangleMesh, IoError> {
     parse_mesh(&read_file(path)?, path)
 }
 
-/// Writes a groom by extension: `.hair` (cyHair) or `.obj` (polylines).
+/// Writes a groom by extension: `.hair` (cyHair), `.obj` (polylines) or
+/// `.usda` (linear `BasisCurves`, [`UsdOptions::default`]).
 pub fn save_groom(groom: &Groom, path: impl AsRef<Path>) -> Result<(), IoError> {
     let path = path.as_ref();
     let fail = |kind: ErrorKind| IoError::new(path, Location::File, kind);
@@ -166,8 +170,9 @@ pub fn save_groom(groom: &Groom, path: impl AsRef<Path>) -> Result<(), IoError> 
     match extension(path).as_str() {
         "hair" => write(write_cyhair),
         "obj" => write(write_obj_polylines),
+        "usda" => write(|g, w| write_usda(g, &UsdOptions::default(), w)),
         other => Err(fail(ErrorKind::UnknownFormat(format!(
-            "cannot write a groom as {other:?}: use .hair or .obj"
+            "cannot write a groom as {other:?}: use .hair, .obj or .usda"
         )))),
     }
 }

@@ -198,3 +198,55 @@ fn obj_polylines_are_not_a_mesh_and_faces_are_not_a_groom() {
     let err = hair_io::parse_mesh(&bytes, Path::new("g.obj")).unwrap_err();
     assert!(err.to_string().contains("no faces"), "{err}");
 }
+
+/// The numbers of a `name = [ ... ]` array in a `.usda` text.
+fn usda_array(text: &str, name: &str) -> Vec<f64> {
+    let start = text.find(name).unwrap_or_else(|| panic!("no {name}")) + name.len();
+    let open = start + text[start..].find('[').unwrap();
+    let close = open + text[open..].find(']').unwrap();
+    text[open + 1..close]
+        .split(|c: char| c == ',' || c == '(' || c == ')' || c.is_whitespace())
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn usda_export_of_a_real_groom_reads_back_with_counts_and_bounds() {
+    let Some(d) = common::data_dir() else { return };
+    let g = load_groom(d.join("sintel/sintel_lite_emit001_hair.tfx")).unwrap();
+    for basis in [
+        hair_io::UsdCurveBasis::Linear,
+        hair_io::UsdCurveBasis::BsplinePinned,
+    ] {
+        let mut out = Vec::new();
+        let options = hair_io::UsdOptions {
+            basis,
+            ..Default::default()
+        };
+        hair_io::write_usda(&g, &options, &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert!(text.starts_with("#usda 1.0"));
+        assert!(text.contains("def BasisCurves \"hair\""));
+        assert_eq!(
+            text.contains("wrap = \"pinned\""),
+            basis == hair_io::UsdCurveBasis::BsplinePinned
+        );
+        let counts = usda_array(&text, "int[] curveVertexCounts");
+        assert_eq!(counts.len(), 228);
+        assert!(counts.iter().all(|&c| c == 32.0));
+        let points = usda_array(&text, "point3f[] points");
+        assert_eq!(points.len(), 3 * 228 * 32);
+        let back: Vec<Vec3> = points
+            .chunks(3)
+            .map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32))
+            .collect();
+        assert_eq!(back, g.positions(), "shortest round-trip printing is exact");
+        let b = Aabb::from_points(&back);
+        assert_bounds(&b, [-10.6, 20.7, -13.0], [9.8, 47.7, 11.7], 0.05, "usda");
+        let extent = usda_array(&text, "float3[] extent");
+        assert_eq!(extent.len(), 6);
+        assert_eq!(extent[4] as f32, b.max.y);
+        assert_eq!(usda_array(&text, "float[] widths"), vec![1e-4]);
+    }
+}
