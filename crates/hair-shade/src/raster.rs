@@ -168,9 +168,35 @@ pub(crate) fn raster_segment(
     let (x1, y1) = (x1 as u32, y1 as u32);
     let t_max = if b.last { 1.0 } else { 1.0 - f32::EPSILON };
     let tile_w = rect.width();
+    // Per row, only the pixel centres within `r` of the line and inside the
+    // segment's slab can pass the tests below; find that x range (widened by
+    // a pixel, so it only prunes pixels the exact tests would reject).
+    let len = len2.sqrt();
+    let (ux, uy) = (dx / len, dy / len);
+    let r = a.half_width.max(b.half_width) + 0.5;
     for py in y0..=y1 {
         let cy = py as f32 + 0.5 - a.y;
-        for px in x0..=x1 {
+        let (mut lo, mut hi) = (x0 as f32, x1 as f32);
+        if uy.abs() > 1e-6 {
+            // |(cx) uy - cy ux| <= r  (cx relative to a.x)
+            let (e0, e1) = ((cy * ux - r) / uy, (cy * ux + r) / uy);
+            lo = lo.max(e0.min(e1) + a.x - 1.5);
+            hi = hi.min(e0.max(e1) + a.x + 0.5);
+        } else if (cy * ux).abs() > r {
+            continue;
+        }
+        if dx.abs() > 1e-6 {
+            // 0 <= (cx dx + cy dy) / len2 <= 1
+            let (e0, e1) = (-cy * dy / dx, (len2 - cy * dy) / dx);
+            lo = lo.max(e0.min(e1) + a.x - 1.5);
+            hi = hi.min(e0.max(e1) + a.x + 0.5);
+        }
+        if hi < lo {
+            continue;
+        }
+        // Both bounds are >= x0 >= 0 here, so truncation is floor (and +1 covers ceil).
+        let (px0, px1) = ((lo as u32).max(x0), (hi as u32 + 1).min(x1));
+        for px in px0..=px1 {
             let cx = px as f32 + 0.5 - a.x;
             let t = (cx * dx + cy * dy) * inv_len2;
             if !(0.0..=t_max).contains(&t) {

@@ -105,7 +105,7 @@ impl DeepShadowMap {
             root_half_width: 0.5 * hair.root_width,
             tip_ratio: hair.tip_ratio,
             min_half_width_px: 0.0,
-            max_segment_px: 2.0,
+            max_segment_px: 3.0,
             max_subdivisions: 8,
         };
         let opacity = hair.opacity.clamp(0.0, 1.0);
