@@ -1,3 +1,55 @@
-//! The `hair` command-line tool (work in progress).
+//! The `hair` command-line tool: simulate, inspect, grid, render and compare
+//! hair, following the contract in DESIGN section 3.
+//!
+//! Errors go to stderr with the file, position and reason; the exit code is 2
+//! for an error, 1 when `hair diff` finds runs that differ, 0 otherwise.
 
-fn main() {}
+mod cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Volumetric hair simulation and shading (Petrovic, Henne, Anderson).
+#[derive(Parser)]
+#[command(name = "hair", version, about, long_about = None)]
+struct Cli {
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print counts, bounds and statistics of a groom, mesh, scene or MCAP log.
+    Inspect(cmd::inspect::Args),
+    /// Splat a groom into a density grid; optionally build the hair-shell SDF.
+    Grid(cmd::grid::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+            eprintln!("error: cannot start {n} threads: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let result = match cli.command {
+        Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Grid(a) => cmd::grid::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
