@@ -28,6 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let options = LogOptions {
                 compression,
                 frames_per_chunk,
+                ..Default::default()
             };
             let mut p = groom.positions().to_vec();
             let mut v = vec![Vec3::zeros(); n];

@@ -25,6 +25,7 @@ fn fixed_log(compression: LogCompression) -> Vec<u8> {
     let options = LogOptions {
         compression,
         frames_per_chunk: 2,
+        ..Default::default()
     };
     let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), &options, "[solver]\ndt = 0.125\n", &g).unwrap();
     let mut stages = BTreeMap::new();

@@ -13,6 +13,7 @@
 //! | channel [`TOPOLOGY_TOPIC`], one message at `log_time` 0 | strand offsets, pinned flags, thickness |
 //! | channel [`STATE_TOPIC`], one message per frame | the exact state (below) |
 //! | channel [`STATS_TOPIC`] (optional), one per frame | JSON `{"frame", "time_s", "values": {name: number}}` |
+//! | channel [`POINTS_TOPIC`] (optional), every k-th frame | `foxglove.PointCloud` JSON of the positions, for Foxglove's 3D panel |
 //!
 //! **Exact-state layout** (schema `hair.State`, encodings [`BINARY_ENCODING`];
 //! little-endian; the schema record carries this description as text):
@@ -78,6 +79,10 @@ pub const STATE_TOPIC: &str = "/hair/state";
 pub const TOPOLOGY_TOPIC: &str = "/hair/topology";
 /// Topic of the optional per-frame statistics (JSON).
 pub const STATS_TOPIC: &str = "/hair/stats";
+/// Topic of the optional Foxglove point cloud ([`LogOptions::foxglove_points_every`]).
+pub const POINTS_TOPIC: &str = "/hair/points";
+/// Schema name of [`POINTS_TOPIC`] messages (a Foxglove well-known schema).
+pub const POINTS_SCHEMA: &str = "foxglove.PointCloud";
 /// Schema name of [`STATE_TOPIC`] messages.
 pub const STATE_SCHEMA: &str = "hair.State";
 /// Schema name of [`TOPOLOGY_TOPIC`] messages.

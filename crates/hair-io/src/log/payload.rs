@@ -217,3 +217,55 @@ u32 reserved = 0; f32 positions[vertex_count][3]; f32 velocities[vertex_count][3
 pub(crate) const TOPOLOGY_LAYOUT_DOC: &str = "hair.Topology, little-endian: u32 layout = 1; u32 strand_count; \
 u32 vertex_count; u32 flags (bit 0: thickness); u32 strand_offsets[strand_count + 1]; u8 pinned[vertex_count]; \
 f32 thickness[strand_count] if flags & 1\n";
+
+/// A `foxglove.PointCloud` JSON Schema (the fields Foxglove's 3D panel reads),
+/// so that the point channel is recognised by schema name.
+pub(crate) const POINTCLOUD_JSON_SCHEMA: &str = r#"{"title":"foxglove.PointCloud","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"frame_id":{"type":"string"},"pose":{"type":"object","properties":{"position":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"orientation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}},"point_stride":{"type":"integer","minimum":0},"fields":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},"offset":{"type":"integer","minimum":0},"type":{"type":"integer"}}}},"data":{"type":"string","contentEncoding":"base64"}},"required":["timestamp","frame_id","pose","point_stride","fields","data"]}"#;
+
+/// A `foxglove.PointCloud` JSON message of `positions` (x, y, z as f32,
+/// stride 12) at `time_ns`, in frame `world`.
+pub(crate) fn encode_pointcloud(time_ns: u64, positions: &[Vec3]) -> Vec<u8> {
+    let mut raw = Vec::with_capacity(12 * positions.len());
+    for p in positions {
+        for c in p.iter() {
+            raw.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    let mut json = format!(
+        concat!(
+            r#"{{"timestamp":{{"sec":{},"nsec":{}}},"frame_id":"world","#,
+            r#""pose":{{"position":{{"x":0,"y":0,"z":0}},"orientation":{{"x":0,"y":0,"z":0,"w":1}}}},"#,
+            r#""point_stride":12,"fields":[{{"name":"x","offset":0,"type":7}},"#,
+            r#"{{"name":"y","offset":4,"type":7}},{{"name":"z","offset":8,"type":7}}],"data":""#
+        ),
+        time_ns / 1_000_000_000,
+        time_ns % 1_000_000_000
+    )
+    .into_bytes();
+    base64_into(&raw, &mut json);
+    json.extend_from_slice(b"\"}");
+    json
+}
+
+/// Standard base64 (RFC 4648, padded) of `bytes`, appended to `out`.
+pub(crate) fn base64_into(bytes: &[u8], out: &mut Vec<u8>) {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    out.reserve(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (u32::from(c[0]) << 16)
+            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
+            | u32::from(*c.get(2).unwrap_or(&0));
+        out.push(ALPHABET[(n >> 18) as usize & 63]);
+        out.push(ALPHABET[(n >> 12) as usize & 63]);
+        out.push(if c.len() > 1 {
+            ALPHABET[(n >> 6) as usize & 63]
+        } else {
+            b'='
+        });
+        out.push(if c.len() > 2 {
+            ALPHABET[n as usize & 63]
+        } else {
+            b'='
+        });
+    }
+}

@@ -11,12 +11,12 @@ use mcap::{Compression, WriteOptions, Writer};
 
 use super::FrameLogReader;
 use super::payload::{
-    Frame, STATE_LAYOUT_DOC, STATS_JSON_SCHEMA, StatsMessage, TOPOLOGY_LAYOUT_DOC, Topology, encode_state,
-    encode_topology,
+    Frame, POINTCLOUD_JSON_SCHEMA, STATE_LAYOUT_DOC, STATS_JSON_SCHEMA, StatsMessage, TOPOLOGY_LAYOUT_DOC,
+    Topology, encode_pointcloud, encode_state, encode_topology,
 };
 use super::{
-    BINARY_ENCODING, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC,
-    STATS_SCHEMA, STATS_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
+    BINARY_ENCODING, FRAMES_METADATA, POINTS_SCHEMA, POINTS_TOPIC, SCENE_METADATA, STAGES_METADATA,
+    STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
 };
 use crate::{ErrorKind, IoError, Location};
 
@@ -40,6 +40,11 @@ pub struct LogOptions {
     /// Frames per chunk; the file is flushed after each chunk, so a killed run
     /// loses at most this many frames. At least 1.
     pub frames_per_chunk: u32,
+    /// Also write every `k`-th frame's positions as a `foxglove.PointCloud`
+    /// (JSON, base64 points) on [`POINTS_TOPIC`](super::POINTS_TOPIC), so the
+    /// log opens in Foxglove's 3D panel; 0 writes none. The exact-state
+    /// channel stays the source of truth.
+    pub foxglove_points_every: u32,
 }
 
 impl Default for LogOptions {
@@ -48,6 +53,7 @@ impl Default for LogOptions {
         Self {
             compression: LogCompression::Lz4,
             frames_per_chunk: 1,
+            foxglove_points_every: 0,
         }
     }
 }
@@ -59,6 +65,8 @@ pub struct FrameLogWriter<W: Write + Seek = BufWriter<File>> {
     mcap: Writer<W>,
     state_channel: u16,
     stats_channel: Option<u16>,
+    points_channel: Option<u16>,
+    points_every: u64,
     vertex_count: usize,
     frames_per_chunk: u64,
     /// Frames written, and the number the next one must have.
@@ -191,6 +199,8 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             mcap,
             state_channel,
             stats_channel: None,
+            points_channel: None,
+            points_every: u64::from(options.foxglove_points_every),
             vertex_count: groom.vertex_count(),
             frames_per_chunk: u64::from(options.frames_per_chunk.max(1)),
             written: 0,
@@ -290,6 +300,9 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         if !stats.is_empty() {
             self.write_stats(frame, time_s, time_ns, stats)?;
         }
+        if self.points_every > 0 && self.written % self.points_every == 0 {
+            self.write_points(frame, time_ns, positions)?;
+        }
         self.written += 1;
         self.next_frame = Some(frame + 1);
         self.last_time_ns = time_ns;
@@ -298,6 +311,33 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             self.close_chunk()?;
         }
         Ok(())
+    }
+
+    fn write_points(&mut self, frame: u64, time_ns: u64, positions: &[Vec3]) -> Result<(), IoError> {
+        let channel = match self.points_channel {
+            Some(c) => c,
+            None => {
+                let schema = self
+                    .mcap
+                    .add_schema(POINTS_SCHEMA, "jsonschema", POINTCLOUD_JSON_SCHEMA.as_bytes())
+                    .map_err(|e| self.err(e.into()))?;
+                let c = self
+                    .mcap
+                    .add_channel(schema, POINTS_TOPIC, "json", &BTreeMap::new())
+                    .map_err(|e| self.err(e.into()))?;
+                self.points_channel = Some(c);
+                c
+            }
+        };
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: frame as u32,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.mcap
+            .write_to_known_channel(&header, &encode_pointcloud(time_ns, positions))
+            .map_err(|e| self.err(e.into()))
     }
 
     fn write_stats(
