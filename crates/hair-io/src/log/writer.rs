@@ -300,7 +300,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         if !stats.is_empty() {
             self.write_stats(frame, time_s, time_ns, stats)?;
         }
-        if self.points_every > 0 && self.written % self.points_every == 0 {
+        if self.points_every > 0 && self.written.is_multiple_of(self.points_every) {
             self.write_points(frame, time_ns, positions)?;
         }
         self.written += 1;
