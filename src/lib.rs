@@ -20,3 +20,5 @@ pub use hair_io as io;
 pub use hair_levelset as levelset;
 pub use hair_shade as shade;
 pub use hair_sim as sim;
+
+pub mod pipeline;

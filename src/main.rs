@@ -27,6 +27,8 @@ enum Command {
     Inspect(cmd::inspect::Args),
     /// Splat a groom into a density grid; optionally build the hair-shell SDF.
     Grid(cmd::grid::Args),
+    /// Simulate a scene file and log every frame to MCAP.
+    Simulate(cmd::simulate::Args),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +46,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Inspect(a) => cmd::inspect::run(a),
         Command::Grid(a) => cmd::grid::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
     };
     match result {
         Ok(code) => code,

@@ -34,7 +34,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     let groom = hair_io::load_groom(&args.groom)?;
     if groom.is_empty() {
-        bail!("{}: the groom has no strands, so there is no density", args.groom.display());
+        bail!(
+            "{}: the groom has no strands, so there is no density",
+            args.groom.display()
+        );
     }
     // World origin at 0 keeps grids of different frames and grooms aligned.
     let geometry = GridGeometry::new(Vec3::zeros(), args.cell)?;

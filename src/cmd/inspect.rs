@@ -66,7 +66,11 @@ pub fn print_text(v: &Value, indent: usize) {
 }
 
 fn is_mesh(path: &Path) -> Result<bool> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     Ok(match ext.as_str() {
         "tfxmesh" => true,
         // An OBJ is a mesh when it has faces, a groom when it has only polylines.
@@ -81,7 +85,11 @@ fn is_mesh(path: &Path) -> Result<bool> {
 /// Runs `hair inspect`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let path = &args.file;
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     let summary = if is_mesh(path)? {
         mesh_summary(&hair_io::load_mesh(path)?)
     } else {

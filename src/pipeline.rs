@@ -1,0 +1,181 @@
+//! Scene to log: load a scene file and what it names, simulate it frame by
+//! frame and record every frame in an MCAP log. Shared by `hair simulate`,
+//! `hair demo` and the integration tests.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use hair_core::{Groom, TriangleMesh};
+use hair_io::log::{FrameLogWriter, LogOptions};
+use hair_sim::{FrameStats, Scene, SimError, Simulation, StageTimes};
+
+/// A scene with the groom and meshes it names, loaded.
+pub struct LoadedScene {
+    /// The parsed scene.
+    pub scene: Scene,
+    /// The scene file's text, stored in the log.
+    pub text: String,
+    /// Where it came from (for messages), `None` for a built-in scene.
+    pub path: Option<PathBuf>,
+    /// The rest groom.
+    pub groom: Groom,
+    /// Collider meshes, in [`Scene::mesh_paths`] order.
+    pub meshes: Vec<TriangleMesh>,
+}
+
+/// Resolves a path from a scene file relative to the scene's directory.
+fn resolve(base: Option<&Path>, p: &str) -> PathBuf {
+    let p = Path::new(p);
+    match base.and_then(Path::parent) {
+        Some(dir) if p.is_relative() => dir.join(p),
+        _ => p.to_path_buf(),
+    }
+}
+
+impl LoadedScene {
+    /// Reads and parses a scene file, then loads its groom and meshes.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        Self::from_text(text, Some(path))
+    }
+
+    /// Parses scene text; relative paths are resolved against `path`'s directory.
+    pub fn from_text(text: String, path: Option<&Path>) -> Result<Self> {
+        let origin = path.map_or("<built-in scene>".to_string(), |p| p.display().to_string());
+        let scene = Scene::from_toml_str(&text, &origin)?;
+        let groom = match (&scene.groom.path, &scene.groom.procedural) {
+            (Some(p), None) => {
+                let p = resolve(path, p);
+                hair_io::load_groom(&p)?
+            }
+            (None, Some(spec)) => hair_sim::fixtures::procedural_groom(spec),
+            _ => bail!("{origin}: [groom] needs exactly one of `path` or `procedural`"),
+        };
+        let meshes = scene
+            .mesh_paths()
+            .into_iter()
+            .map(|p| hair_io::load_mesh(resolve(path, p)).map_err(anyhow::Error::from))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            scene,
+            text,
+            path: path.map(Path::to_path_buf),
+            groom,
+            meshes,
+        })
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// Frames simulated (the log holds one more: the rest pose as frame 0).
+    pub frames: u64,
+    /// Vertices stepped.
+    pub vertices: usize,
+    /// Steps per frame.
+    pub steps_per_frame: u32,
+    /// Stage times summed over the run.
+    pub times: StageTimes,
+    /// Wall-clock seconds spent writing the log.
+    pub logging_s: f64,
+    /// Wall-clock seconds of the whole run.
+    pub wall_s: f64,
+    /// Names of the stages that ran, in order.
+    pub stages: Vec<&'static str>,
+    /// Names of the effects in the scene.
+    pub effects: Vec<&'static str>,
+    /// Statistics of the last frame.
+    pub last: Option<FrameStats>,
+    /// The blow-up or other simulation error that stopped the run early; the
+    /// log holds every frame before it.
+    pub stopped_by: Option<SimError>,
+}
+
+fn add_times(a: &mut StageTimes, b: &StageTimes) {
+    a.forces_s += b.forces_s;
+    a.assembly_s += b.assembly_s;
+    a.factorisation_s += b.factorisation_s;
+    a.solve_s += b.solve_s;
+    a.collisions_s += b.collisions_s;
+    a.wall_s += b.wall_s;
+}
+
+/// Simulates `frames` frames of `loaded` and logs them to `out`; calls
+/// `progress(frame_done)` after each frame. A simulation that blows up stops
+/// the run: the log is finished with every good frame and the error is
+/// returned in the report, not as `Err`.
+pub fn simulate_to_log(
+    loaded: &LoadedScene,
+    frames: u64,
+    out: &Path,
+    options: &LogOptions,
+    mut progress: impl FnMut(u64),
+) -> Result<RunReport> {
+    let wall = Instant::now();
+    let mut sim = Simulation::new(&loaded.scene, &loaded.groom, &loaded.meshes)?;
+    let mut log = FrameLogWriter::create(out, options, &loaded.text, &loaded.groom)?;
+    let effects = sim.effect_names();
+    let mut stage_map = BTreeMap::new();
+    stage_map.insert("effects".to_string(), effects.join(","));
+    stage_map.insert("solver".to_string(), format!("{:?}", sim.solver_kind()));
+    log.write_stages(&stage_map)?;
+    let mut logging_s = 0.0;
+    let t = Instant::now();
+    log.write_frame(0, 0.0, sim.positions(), sim.velocities())?;
+    logging_s += t.elapsed().as_secs_f64();
+    let mut times = StageTimes::default();
+    let mut stages: Vec<&'static str> = Vec::new();
+    let mut last = None;
+    let mut stopped_by = None;
+    for _ in 0..frames {
+        let stats = match sim.step_frame() {
+            Ok(s) => s,
+            Err(e) => {
+                stopped_by = Some(e);
+                break;
+            }
+        };
+        add_times(&mut times, &stats.times);
+        for s in &stats.stages {
+            if !stages.contains(&s.name()) {
+                stages.push(s.name());
+            }
+        }
+        let t = Instant::now();
+        let values = [
+            ("kinetic_energy_j", stats.kinetic_energy_j),
+            ("potential_energy_j", stats.potential_energy_j),
+            ("max_speed_m_s", stats.max_speed_m_s),
+            ("max_strain", stats.max_strain),
+            ("contacts", stats.contacts as f64),
+            ("max_penetration_m", stats.max_penetration_m),
+        ];
+        log.write_frame_with_stats(
+            stats.frame + 1,
+            stats.time_s,
+            sim.positions(),
+            sim.velocities(),
+            &values,
+        )?;
+        logging_s += t.elapsed().as_secs_f64();
+        progress(stats.frame + 1);
+        last = Some(stats);
+    }
+    log.finish()?;
+    Ok(RunReport {
+        frames: last.as_ref().map_or(0, |s| s.frame + 1),
+        vertices: loaded.groom.vertex_count(),
+        steps_per_frame: last.as_ref().map_or(0, |s| s.steps),
+        times,
+        logging_s,
+        wall_s: wall.elapsed().as_secs_f64(),
+        stages,
+        effects,
+        last,
+        stopped_by,
+    })
+}
