@@ -187,6 +187,11 @@ impl Projection {
         }
     }
 
+    /// Unit direction of the perspective ray through raster point `(x, y)`.
+    pub(crate) fn ray_direction(&self, x: f32, y: f32) -> Vec3 {
+        (self.forward * self.scale + self.right * (x - self.cx) - self.up * (y - self.cy)).normalize()
+    }
+
     /// Pixels per world unit at `depth`.
     #[inline]
     pub(crate) fn pixels_per_unit(&self, depth: f32) -> f32 {

@@ -48,6 +48,12 @@ pub enum ShadeError {
     /// The groom itself is malformed.
     #[error(transparent)]
     Groom(#[from] hair_core::GroomError),
+    /// Building the hair shell (density grid or signed distance) failed.
+    #[error("hair shell: {0}")]
+    Shell(#[from] hair_levelset::LevelSetError),
+    /// The density grid rejected the hair.
+    #[error("density grid: {0}")]
+    Grid(#[from] hair_grid::GridError),
     /// Writing an image failed.
     #[error("cannot write {path}: {reason}")]
     Write {

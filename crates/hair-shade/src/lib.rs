@@ -43,12 +43,14 @@ mod render;
 pub mod shading;
 pub mod shadow;
 pub mod transport;
+pub mod volumetric;
 
 pub use camera::{Camera, DirectionalLight};
 pub use error::ShadeError;
 pub use image::Image;
 pub use interpolate::{InterpolationParams, RenderHairs, interpolate_render_hairs};
-pub use render::{RenderInput, RenderOptions, RenderStats, Rendered, render};
+pub use render::{RenderInput, RenderOptions, RenderStats, Rendered, render, render_shell};
 pub use shading::{HairMaterial, ShadingModel, ShadingTerms, kajiya_kay, shade_hair, volumetric_phong};
 pub use shadow::{DeepShadowMap, DeepShadowParams, DensityVolume, GridShadow, ShadowCaster, ShadowMode};
 pub use transport::TransportedNormals;
+pub use volumetric::{ShellNormals, ShellParams, angles_deg, shell_normals};

@@ -4,12 +4,13 @@
 use std::time::Instant;
 
 use hair_core::{Aabb, Groom, TriangleMesh, Vec3};
+use hair_levelset::SdfGrid;
 use rayon::prelude::*;
 
 use crate::camera::{Camera, DirectionalLight, Projection, normalize_or};
 use crate::curves::{StrandStyle, tessellate_groom};
 use crate::raster::{SurfaceHit, Tiling, bin_segments, project_triangles, raster_triangles, tile_fragments};
-use crate::shading::{HairMaterial, ShadingModel, shade_hair};
+use crate::shading::{HairMaterial, ShadingModel, shade_hair, volumetric_phong};
 use crate::shadow::{DeepShadowMap, DeepShadowParams, GridShadow, ShadowCaster, ShadowMode};
 use crate::{Image, ShadeError};
 
@@ -185,6 +186,26 @@ fn check_options(o: &RenderOptions) -> Result<(), ShadeError> {
 
 /// Renders hair (and a head) with shadows; see the crate docs for the method.
 pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Rendered, ShadeError> {
+    render_impl(input, options, None)
+}
+
+/// Renders the hair shell, the zero level set of `sdf`, as an opaque surface
+/// shaded Phong-like with its normal `grad S` in the hair's colour, over the
+/// head, shadowed by the hair of `input` (paper figure 3a). Rays are
+/// sphere-traced through the field and the crossing refined by bisection.
+pub fn render_shell(
+    sdf: &SdfGrid,
+    input: &RenderInput<'_>,
+    options: &RenderOptions,
+) -> Result<Rendered, ShadeError> {
+    render_impl(input, options, Some(sdf))
+}
+
+fn render_impl(
+    input: &RenderInput<'_>,
+    options: &RenderOptions,
+    shell: Option<&SdfGrid>,
+) -> Result<Rendered, ShadeError> {
     let t_start = Instant::now();
     check_options(options)?;
     let hair = input.hair;
@@ -337,7 +358,47 @@ pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Render
         }
         (rgb.into(), material.opacity)
     };
-    let samples = tessellate_groom(hair, input.normals, &proj, &style, &shade);
+    let samples = if shell.is_some() {
+        Vec::new()
+    } else {
+        tessellate_groom(hair, input.normals, &proj, &style, &shade)
+    };
+    let shell_rgb: Option<Vec<Vec<Option<[f32; 3]>>>> = shell.map(|sdf| {
+        (0..tiling.count())
+            .into_par_iter()
+            .map(|t| {
+                let rect = tiling.rect(t);
+                let mut out = Vec::with_capacity(rect.pixel_count());
+                for y in rect.y0..rect.y1 {
+                    for x in rect.x0..rect.x1 {
+                        let local = ((y - rect.y0) * rect.width() + (x - rect.x0)) as usize;
+                        let dir = proj.ray_direction(x as f32 + 0.5, y as f32 + 0.5);
+                        let max_t = gbuffer[t][local].depth / dir.dot(&proj.forward()).max(1e-6);
+                        out.push(trace_shell(sdf, eye, dir, max_t).map(|p| {
+                            let n = sdf.sample_normal(&p).unwrap_or(-dir);
+                            let mut rgb = ambient;
+                            for (li, l) in lights.iter().enumerate() {
+                                let tr = shadows.transmittance(li, l.direction, p);
+                                let k = volumetric_phong(
+                                    n,
+                                    l.direction,
+                                    dir,
+                                    material.kd,
+                                    material.ks,
+                                    material.shininess,
+                                );
+                                rgb += (material.color * k.diffuse + material.specular_color * k.specular)
+                                    .component_mul(&l.color)
+                                    * tr;
+                            }
+                            rgb.into()
+                        }));
+                    }
+                }
+                out
+            })
+            .collect()
+    });
     stats.shading_s = t2.elapsed().as_secs_f64();
 
     // Phase 2b: hair fragments, sorted per pixel and composited over the head.
@@ -363,7 +424,10 @@ pub fn render(input: &RenderInput<'_>, options: &RenderOptions) -> Result<Render
                             break;
                         }
                     }
-                    let behind = head_rgb[t][p];
+                    let behind = match shell_rgb.as_ref().and_then(|s| s[t][p]) {
+                        Some(rgb) => rgb,
+                        None => head_rgb[t][p],
+                    };
                     [
                         c[0] + tr * behind[0],
                         c[1] + tr * behind[1],
@@ -415,4 +479,54 @@ fn shade_head(
         rgb += (albedo * (0.85 * n_dot_l) + Vec3::repeat(spec)).component_mul(&l.color) * tr;
     }
     rgb
+}
+
+/// The first point where the ray `eye + t dir`, `t < max_t`, enters the
+/// shell (`S <= 0`), by sphere tracing then bisection.
+fn trace_shell(sdf: &SdfGrid, eye: Vec3, dir: Vec3, max_t: f32) -> Option<Vec3> {
+    let h = sdf.cell_size();
+    let (lo, hi) = sdf.stored_bounds()?;
+    let g = sdf.geometry();
+    let origin = g.origin();
+    let bmin = origin + Vec3::new(lo[0] as f32, lo[1] as f32, lo[2] as f32) * h;
+    let bmax = origin + Vec3::new(hi[0] as f32, hi[1] as f32, hi[2] as f32) * h;
+    let (mut t0, mut t1) = (0.0f32, max_t);
+    for a in 0..3 {
+        if dir[a].abs() < 1e-12 {
+            if eye[a] < bmin[a] || eye[a] > bmax[a] {
+                return None;
+            }
+            continue;
+        }
+        let (ta, tb) = ((bmin[a] - eye[a]) / dir[a], (bmax[a] - eye[a]) / dir[a]);
+        t0 = t0.max(ta.min(tb));
+        t1 = t1.min(ta.max(tb));
+    }
+    if !(t0 < t1) {
+        return None;
+    }
+    let min_step = 0.25 * h;
+    let mut t = t0;
+    let mut prev = (t, sdf.sample(&(eye + dir * t))?);
+    if prev.1 <= 0.0 {
+        return Some(eye + dir * t);
+    }
+    while t < t1 {
+        t += prev.1.max(min_step);
+        let s = sdf.sample(&(eye + dir * t.min(t1)))?;
+        if s <= 0.0 {
+            let (mut a, mut b) = (prev.0, t.min(t1));
+            for _ in 0..10 {
+                let m = 0.5 * (a + b);
+                if sdf.sample(&(eye + dir * m)).is_some_and(|v| v <= 0.0) {
+                    b = m;
+                } else {
+                    a = m;
+                }
+            }
+            return Some(eye + dir * b);
+        }
+        prev = (t, s);
+    }
+    None
 }
