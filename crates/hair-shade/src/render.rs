@@ -502,7 +502,7 @@ fn trace_shell(sdf: &SdfGrid, eye: Vec3, dir: Vec3, max_t: f32) -> Option<Vec3> 
         t0 = t0.max(ta.min(tb));
         t1 = t1.min(ta.max(tb));
     }
-    if !(t0 < t1) {
+    if t0.partial_cmp(&t1) != Some(std::cmp::Ordering::Less) {
         return None;
     }
     let min_step = 0.25 * h;
