@@ -1,7 +1,7 @@
 //! Measures frame-log cost on the Sintel groom (182,400 vertices): write time
 //! and size per frame for each compression and chunking, stream read, open
 //! and random access. Run with
-//! `cargo run -p hair-io --release --example log_speed [FRAMES]`.
+//! `cargo run -p hair-io --release --example log_speed [FRAMES [none|lz4|zstd FRAMES_PER_CHUNK]]`.
 
 use std::time::Instant;
 
@@ -19,11 +19,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (24 * n) as f64 / 1e6
     );
     println!(
-        "| compression | frames/chunk | write ms/frame | MB/frame | stream ms/frame | open ms | read_frame ms |"
+        "| compression | frames/chunk | write ms/frame | MB/frame | stream ms/frame | open ms | open + read_frame(90 %) ms |"
     );
     println!("|---|---|---|---|---|---|---|");
+    let only_compression = std::env::args().nth(2);
+    let only_chunking: Option<u32> = std::env::args().nth(3).and_then(|s| s.parse().ok());
     for compression in [LogCompression::None, LogCompression::Lz4, LogCompression::Zstd] {
+        if only_compression
+            .as_ref()
+            .is_some_and(|c| !format!("{compression:?}").eq_ignore_ascii_case(c))
+        {
+            continue;
+        }
         for frames_per_chunk in [1, 8] {
+            if only_chunking.is_some_and(|c| c != frames_per_chunk) {
+                continue;
+            }
             let path = dir.join(format!("hair-io-speed-{compression:?}-{frames_per_chunk}.mcap"));
             let options = LogOptions {
                 compression,
@@ -58,11 +69,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 count += 1;
             }
             let stream = t.elapsed().as_secs_f64() / count as f64;
+            // Open + seek to 90 % of the log: the best of 5 (page cache warm).
             let target = frames * 9 / 10;
-            let t = Instant::now();
-            let mut r = FrameLogReader::open(&path)?;
-            let frame = r.read_frame(target)?;
-            let seek = t.elapsed().as_secs_f64();
+            let mut seek = f64::INFINITY;
+            let mut frame = None;
+            for _ in 0..5 {
+                let t = Instant::now();
+                let mut r = FrameLogReader::open(&path)?;
+                frame = Some(r.read_frame(target)?);
+                seek = seek.min(t.elapsed().as_secs_f64());
+            }
+            let frame = frame.ok_or("no frame")?;
             assert_eq!(frame.frame, target);
             println!(
                 "| {compression:?} | {frames_per_chunk} | {:.1} | {:.2} | {:.1} | {:.2} | {:.1} |",

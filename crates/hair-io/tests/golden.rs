@@ -68,7 +68,7 @@ fn golden_log_size_and_channel_digests() {
     // the MCAP header, so a version bump updates this line). Compressed bytes
     // depend on the lz4 / zstd library build (bundled or system), so for
     // those only the decoded channels are pinned.
-    let expected_file = (4298usize, 0x8edc0a21a097ac0eu64);
+    let expected_file = (4380usize, 0x6597b99920ebb9b3u64);
     let mut changed = Vec::new();
     let channels = channel_digests(&fixed_log(LogCompression::None));
     for (topic, len, digest) in expected_channels {

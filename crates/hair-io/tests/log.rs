@@ -534,3 +534,54 @@ fn decode_base64(s: &str) -> Vec<u8> {
     }
     out
 }
+
+/// A writer dropped without `finish` (a run that stops on an error) still
+/// leaves a summary, without the `hair.chunks` record: the reader then
+/// counts frames from the message indexes, also for irregular chunks made
+/// by metadata written mid-run.
+#[test]
+fn dropped_writer_leaves_a_readable_log_with_irregular_chunks() {
+    let g = groom(5, 4);
+    let path = std::env::temp_dir().join(format!("hair-io-drop-{}.mcap", std::process::id()));
+    let options = LogOptions {
+        frames_per_chunk: 3,
+        ..Default::default()
+    };
+    for finish in [false, true] {
+        let mut w = FrameLogWriter::create(&path, &options, SCENE, &g).unwrap();
+        for f in 0..8 {
+            if f == 4 {
+                let mut stages = BTreeMap::new();
+                stages.insert("collisions".to_string(), "on since frame 4".to_string());
+                w.write_stages(&stages).unwrap(); // closes the chunk after frame 3
+            }
+            let (p, v) = state(&g, f);
+            w.write_frame(f, f as f64 * 0.1, &p, &v).unwrap();
+        }
+        if finish {
+            w.finish().unwrap();
+        } else {
+            drop(w);
+        }
+        let mut r = FrameLogReader::open(&path).unwrap();
+        assert_eq!(r.summary().recovered, None);
+        assert_eq!(r.summary().chunks, 4, "3 + 1 + 3 + 1 frames");
+        assert_eq!(
+            r.summary().metadata.contains_key(hair_io::log::CHUNKS_METADATA),
+            finish
+        );
+        assert_eq!(
+            r.summary().stages.get("collisions").map(String::as_str),
+            Some("on since frame 4")
+        );
+        for f in [7, 0, 3, 4, 6] {
+            assert_eq!(
+                bits(&r.read_frame(f).unwrap().positions),
+                bits(&state(&g, f).0),
+                "finish {finish}, frame {f}"
+            );
+        }
+        assert_eq!(r.frames().count(), 8);
+    }
+    std::fs::remove_file(&path).ok();
+}

@@ -10,6 +10,7 @@
 //! | Metadata `hair.version` | `{"library": "hair-io <version>", "layout": "1"}` |
 //! | Metadata `hair.stages` (optional, any time) | which simulation stages ran, a string map |
 //! | Metadata `hair.frames`, before the first frame | `{"first_frame": N}` |
+//! | Metadata `hair.chunks`, at the end | frames per chunk, run-length encoded: `{"frames": "count*frames,..."}` |
 //! | channel [`TOPOLOGY_TOPIC`], one message at `log_time` 0 | strand offsets, pinned flags, thickness |
 //! | channel [`STATE_TOPIC`], one message per frame | the exact state (below) |
 //! | channel [`STATS_TOPIC`] (optional), one per frame | JSON `{"frame", "time_s", "values": {name: number}}` |
@@ -98,5 +99,9 @@ pub const STAGES_METADATA: &str = "hair.stages";
 /// Metadata record holding the first frame's number (`first_frame`),
 /// written just before that frame.
 pub const FRAMES_METADATA: &str = "hair.frames";
+/// Metadata record holding the frame count of each chunk as run lengths
+/// (`frames`: `"count*frames,..."`), written by `finish` so that opening a
+/// log reads no per-chunk index.
+pub const CHUNKS_METADATA: &str = "hair.chunks";
 /// Metadata record holding the library version.
 pub const VERSION_METADATA: &str = "hair.version";

@@ -12,7 +12,10 @@ use mcap::sans_io::{
 };
 
 use super::payload::{Frame, StatsMessage, Topology, decode_state, decode_topology, state_frame};
-use super::{FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATE_TOPIC, STATS_TOPIC, TOPOLOGY_TOPIC};
+use super::{
+    CHUNKS_METADATA, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATE_TOPIC, STATS_TOPIC,
+    TOPOLOGY_TOPIC,
+};
 use crate::{ErrorKind, IoError, Location};
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
@@ -298,61 +301,6 @@ impl FrameLogReader {
         self.state_channel = state;
         self.stats_channel = reg.channel(STATS_TOPIC);
 
-        let mut indexes = summary.chunk_indexes.clone();
-        indexes.sort_by_key(|c| c.chunk_start_offset);
-        let mut total = 0u64;
-        let mut times = (None, None);
-        let mut topology = None;
-        let mut compression = Vec::new();
-        for ci in &indexes {
-            let at = Location::Byte(ci.chunk_start_offset);
-            if ci.chunk_start_offset < MAGIC.len() as u64
-                || ci.chunk_length < 9
-                || ci
-                    .chunk_start_offset
-                    .checked_add(ci.chunk_length)
-                    .is_none_or(|e| e > self.len)
-            {
-                return Err(self.log_err(at, "chunk index points outside the file"));
-            }
-            compression.push(compression_name(&ci.compression));
-            if topology.is_none() && ci.message_index_offsets.contains_key(&topo) {
-                let msgs = self.chunk_messages(ci.chunk_start_offset, ci.chunk_length, |ch, _| ch == topo)?;
-                if let Some(m) = msgs.iter().find(|m| m.channel == topo) {
-                    topology = Some(decode_topology(&m.data).map_err(|e| self.log_err(at, e))?);
-                }
-            }
-            let Some(&mi) = ci.message_index_offsets.get(&state) else {
-                continue;
-            };
-            let log_times = self.message_index_times(mi, state)?;
-            if log_times.is_empty() {
-                continue;
-            }
-            times.0.get_or_insert(log_times[0]);
-            times.1 = log_times.last().copied();
-            self.chunks.push(ChunkRef {
-                offset: ci.chunk_start_offset,
-                length: ci.chunk_length,
-                first: total,
-                count: log_times.len() as u64,
-            });
-            total += log_times.len() as u64;
-        }
-        let counts = summary
-            .stats
-            .as_ref()
-            .map(|s| s.channel_message_counts.clone())
-            .unwrap_or_default();
-        if let Some(&n) = counts.get(&state)
-            && n != total
-        {
-            return Err(self.log_err(
-                Location::File,
-                format!("statistics count {n} frames but the message indexes {total}"),
-            ));
-        }
-        self.topology = topology.ok_or_else(|| self.log_err(Location::File, "no topology message"))?;
         for mi in &summary.metadata_indexes {
             if mi.length < 9 {
                 return Err(self.log_err(Location::Byte(mi.offset), "metadata index too short"));
@@ -372,6 +320,104 @@ impl FrameLogReader {
                 Err(e) => return Err(self.err(Location::Byte(mi.offset), e.into())),
             }
         }
+        let counts = summary
+            .stats
+            .as_ref()
+            .map(|s| s.channel_message_counts.clone())
+            .unwrap_or_default();
+
+        let mut indexes = summary.chunk_indexes.clone();
+        indexes.sort_by_key(|c| c.chunk_start_offset);
+        for ci in &indexes {
+            if ci.chunk_start_offset < MAGIC.len() as u64
+                || ci.chunk_length < 9
+                || ci
+                    .chunk_start_offset
+                    .checked_add(ci.chunk_length)
+                    .is_none_or(|e| e > self.len)
+            {
+                return Err(self.log_err(
+                    Location::Byte(ci.chunk_start_offset),
+                    "chunk index points outside the file",
+                ));
+            }
+        }
+        let mut compression: Vec<String> = indexes
+            .iter()
+            .map(|ci| compression_name(&ci.compression))
+            .collect();
+        compression.sort();
+        compression.dedup();
+        let topology_chunk = indexes
+            .iter()
+            .find(|ci| ci.message_index_offsets.contains_key(&topo))
+            .ok_or_else(|| self.log_err(Location::File, "no topology message"))?;
+        let at = Location::Byte(topology_chunk.chunk_start_offset);
+        let msgs = self.chunk_messages(
+            topology_chunk.chunk_start_offset,
+            topology_chunk.chunk_length,
+            |ch, _| ch == topo,
+        )?;
+        let m = msgs
+            .first()
+            .ok_or_else(|| self.log_err(at, "no topology message"))?;
+        self.topology = decode_topology(&m.data).map_err(|e| self.log_err(at, e))?;
+
+        // Frames per chunk: from the writer's `hair.chunks` record when it
+        // agrees with the chunk index (no read per chunk), else from each
+        // chunk's message index.
+        let frame_chunks: Vec<&mcap::records::ChunkIndex> = indexes
+            .iter()
+            .filter(|ci| ci.message_index_offsets.contains_key(&state))
+            .collect();
+        let recorded = self
+            .summary
+            .metadata
+            .get(CHUNKS_METADATA)
+            .and_then(|m| m.get("frames"))
+            .and_then(|rle| parse_run_lengths(rle))
+            .filter(|c| {
+                c.len() == frame_chunks.len()
+                    && counts.get(&state).is_none_or(|&n| n == c.iter().sum::<u64>())
+            });
+        let per_chunk = match recorded {
+            Some(c) => c,
+            None => {
+                let mut c = Vec::with_capacity(frame_chunks.len());
+                for ci in &frame_chunks {
+                    let mi = ci.message_index_offsets[&state];
+                    c.push(self.message_index_len(mi, state)?);
+                }
+                c
+            }
+        };
+        let mut total = 0u64;
+        for (ci, &count) in frame_chunks.iter().zip(&per_chunk) {
+            if count == 0 {
+                continue;
+            }
+            self.chunks.push(ChunkRef {
+                offset: ci.chunk_start_offset,
+                length: ci.chunk_length,
+                first: total,
+                count,
+            });
+            total += count;
+        }
+        if let Some(&n) = counts.get(&state)
+            && n != total
+        {
+            return Err(self.log_err(
+                Location::File,
+                format!("statistics count {n} frames but the message indexes {total}"),
+            ));
+        }
+        // Chunks holding frames hold only that frame's messages, so their
+        // time bounds are the frames'.
+        let times = (
+            frame_chunks.first().map(|c| c.message_start_time),
+            frame_chunks.last().map(|c| c.message_end_time),
+        );
         self.summary.channels = reg
             .channels
             .iter()
@@ -414,23 +460,18 @@ impl FrameLogReader {
         Ok(r.finish())
     }
 
-    /// Log times of the entries of the message index at `offset`, which must
+    /// Number of entries of the message index at `offset`, which must
     /// belong to `channel`.
-    fn message_index_times(&mut self, offset: u64, channel: u16) -> Result<Vec<u64>, IoError> {
-        let at = Location::Byte(offset);
+    fn message_index_len(&mut self, offset: u64, channel: u16) -> Result<u64, IoError> {
         let head = self.read_exact_at(offset, 15)?;
         let record_len = u64::from_le_bytes(head[1..9].try_into().unwrap_or_default());
         let id = u16::from_le_bytes([head[9], head[10]]);
         let array_len = u64::from(u32::from_le_bytes([head[11], head[12], head[13], head[14]]));
         if head[0] != op::MESSAGE_INDEX || id != channel || array_len % 16 != 0 || array_len + 6 > record_len
         {
-            return Err(self.log_err(at, "bad message index"));
+            return Err(self.log_err(Location::Byte(offset), "bad message index"));
         }
-        let entries = self.read_exact_at(offset + 15, array_len)?;
-        Ok(entries
-            .chunks_exact(16)
-            .map(|e| u64::from_le_bytes(e[..8].try_into().unwrap_or_default()))
-            .collect())
+        Ok(array_len / 16)
     }
 
     /// Reads and decodes the chunk record at `offset` (whole record of
@@ -889,4 +930,19 @@ fn decode_chunk(
         }
     }
     Ok(out)
+}
+
+/// `"count*frames,count*frames"` run lengths (the `hair.chunks` record) as
+/// one frame count per chunk; `None` if malformed or implausibly long.
+fn parse_run_lengths(text: &str) -> Option<Vec<u64>> {
+    let mut out = Vec::new();
+    for run in text.split(',').filter(|r| !r.is_empty()) {
+        let (count, frames) = run.split_once('*')?;
+        let (count, frames): (usize, u64) = (count.parse().ok()?, frames.parse().ok()?);
+        if out.len() + count > 1 << 24 {
+            return None;
+        }
+        out.extend(std::iter::repeat_n(frames, count));
+    }
+    Some(out)
 }

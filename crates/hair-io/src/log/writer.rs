@@ -15,8 +15,9 @@ use super::payload::{
     Topology, encode_pointcloud, encode_state, encode_topology,
 };
 use super::{
-    BINARY_ENCODING, FRAMES_METADATA, POINTS_SCHEMA, POINTS_TOPIC, SCENE_METADATA, STAGES_METADATA,
-    STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
+    BINARY_ENCODING, CHUNKS_METADATA, FRAMES_METADATA, POINTS_SCHEMA, POINTS_TOPIC, SCENE_METADATA,
+    STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC,
+    VERSION_METADATA,
 };
 use crate::{ErrorKind, IoError, Location};
 
@@ -74,6 +75,8 @@ pub struct FrameLogWriter<W: Write + Seek = BufWriter<File>> {
     next_frame: Option<u64>,
     last_time_ns: u64,
     in_chunk: u64,
+    /// Frames of each closed chunk that holds frames, as (frames, run length).
+    chunk_runs: Vec<(u64, u64)>,
     buf: Vec<u8>,
 }
 
@@ -116,7 +119,8 @@ impl FrameLogWriter<BufWriter<File>> {
         let tmp = PathBuf::from(tmp);
         let mut writer = Self::create(&tmp, options, summary.scene_toml.as_deref().unwrap_or(""), &groom)?;
         for (name, map) in &summary.metadata {
-            if ![SCENE_METADATA, VERSION_METADATA, FRAMES_METADATA].contains(&name.as_str()) {
+            if ![SCENE_METADATA, VERSION_METADATA, FRAMES_METADATA, CHUNKS_METADATA].contains(&name.as_str())
+            {
                 writer.write_metadata(name, map)?;
             }
         }
@@ -207,6 +211,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             next_frame: None,
             last_time_ns: 0,
             in_chunk: 0,
+            chunk_runs: Vec::new(),
             buf: Vec::new(),
         })
     }
@@ -400,6 +405,16 @@ impl<W: Write + Seek> FrameLogWriter<W> {
     /// Writes the summary (statistics, indexes, CRCs) and footer; returns
     /// the underlying writer.
     pub fn finish(mut self) -> Result<W, IoError> {
+        self.close_chunk()?;
+        let runs: Vec<String> = self.chunk_runs.iter().map(|(f, n)| format!("{n}*{f}")).collect();
+        let mut m = BTreeMap::new();
+        m.insert("frames".to_string(), runs.join(","));
+        self.mcap
+            .write_metadata(&Metadata {
+                name: CHUNKS_METADATA.into(),
+                metadata: m,
+            })
+            .map_err(|e| self.err(e.into()))?;
         self.mcap.finish().map_err(|e| self.err(e.into()))?;
         let mut out = self.mcap.into_inner();
         out.flush()
