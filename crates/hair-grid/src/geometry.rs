@@ -110,8 +110,7 @@ impl GridGeometry {
         let mut lower = [0i32; 3];
         let mut frac = [0f32; 3];
         for k in 0..3 {
-            // NaN fails this comparison too.
-            if !(g[k].abs() < MAX_GRID_COORD) {
+            if !g[k].is_finite() || g[k].abs() >= MAX_GRID_COORD {
                 return None;
             }
             // `f64::floor` is a libm call without SSE4.1; |g| < 2^23 here,

@@ -68,18 +68,13 @@ fn check_density(geometry: GridGeometry, points: &[Vec3]) -> DensityOut {
     let mut want = [0f64; 3];
     for p in points {
         let g = geometry.to_grid(p);
-        for k in 0..3 {
-            want[k] += g[k] - f64::from(centre[k]);
+        for ((w, gk), ck) in want.iter_mut().zip(g).zip(centre) {
+            *w += gk - f64::from(ck);
         }
     }
-    for k in 0..3 {
-        let scale = want[k].abs().max(n);
-        assert!(
-            (out.moment[k] - want[k]).abs() / scale < 1e-6,
-            "moment {k}: {} vs {}",
-            out.moment[k],
-            want[k]
-        );
+    for (k, (got, want)) in out.moment.iter().zip(want).enumerate() {
+        let scale = want.abs().max(n);
+        assert!((got - want).abs() / scale < 1e-6, "moment {k}: {got} vs {want}");
     }
     assert!(
         out.max_diff_direct < 1e-5,
