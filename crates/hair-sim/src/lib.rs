@@ -1,1 +1,75 @@
-//! hair-sim (in progress)
+//! # hair-sim: keyhair dynamics
+//!
+//! Keyhairs (guide strands) as point masses joined by springs (Petrovic,
+//! Henne and Anderson, section 5; DESIGN 1.7), stepped implicitly, colliding
+//! with the head, driven by a scene.
+//!
+//! **Strand model** ([`StrandModel`]): edge `(i, i+1)`, bending `(i, i+2)` and
+//! torsion `(i, i+3)` springs with rest lengths from the rest pose (Selle,
+//! Lentine and Fedkiw 2008), stiffness `k = S / L` per spring so the response
+//! does not depend on the sampling; damping along each spring; vertex masses
+//! from density and thickness; the root and first segment kinematic,
+//! following the head's keyframed rigid motion ([`HeadMotion`]).
+//!
+//! **Backward Euler** (Baraff and Witkin), one linearised solve per step:
+//!
+//! ```text
+//! (M + h C + h² K) Δv = h (f(x, v) - h K v),   v⁺ = v + Δv,   x⁺ = x + h v⁺
+//! K = -∂f/∂x (spring Hessians projected to PSD),  C = -∂f/∂v
+//! ```
+//!
+//! solved per strand with a banded Cholesky (half-bandwidth 11; the default,
+//! fastest) or as one faer sparse Cholesky with the symbolic factorisation
+//! done once ([`SolverKind`]); explicit symplectic Euler is the baseline.
+//! **Forces** are [`effects`]: gravity, springs, drag, wind with seeded
+//! turbulence, each declaring its [`StepNeeds`]; **collisions** with spheres,
+//! capsules and meshes (a signed distance field baked once with parry3d, or
+//! exact parry queries) with static and kinetic friction, and gentle
+//! push-out of vertices that start inside. Every step is checked: a
+//! non-finite state, a speed or a strain past the [`Limits`] aborts with a
+//! [`SimError::BlowUp`] naming frame, step, strand and vertex.
+//!
+//! The state is `f64`; positions and velocities are also mirrored to `f32`
+//! ([`hair_core::Vec3`]) for output. Results are bit-identical for any number
+//! of rayon threads (strands are independent; reductions run in a fixed order).
+//!
+//! ```
+//! use hair_sim::{Scene, Simulation, fixtures};
+//! let text = r#"
+//!     frames = 2
+//!     [groom.procedural]
+//!     strands = 20
+//!     vertices = 8
+//!     [[colliders]]
+//!     kind = "sphere"
+//!     center = [0.0, 1.5, 0.0]
+//!     radius_m = 0.09
+//! "#;
+//! let scene = Scene::from_toml_str(text, "demo.toml").unwrap();
+//! let groom = fixtures::procedural_groom(scene.groom.procedural.as_ref().unwrap());
+//! let mut sim = Simulation::new(&scene, &groom, &[]).unwrap();
+//! let stats = sim.step_frame().unwrap();
+//! assert_eq!(stats.steps, 8);
+//! assert!(sim.positions().iter().all(|p| p.iter().all(|c| c.is_finite())));
+//! ```
+
+pub mod bench;
+pub mod collider;
+pub mod effects;
+mod error;
+pub mod fixtures;
+mod model;
+mod parry_glam;
+pub mod scene;
+mod simulation;
+pub mod solver;
+pub mod system;
+mod transform;
+
+pub use effects::{Effect, StepNeeds};
+pub use error::{BlowUpQuantity, SceneError, SimError};
+pub use model::{MAX_SPRING_REACH, StrandModel, StrandParams};
+pub use scene::{Limits, Scene};
+pub use simulation::{FrameStats, SimState, Simulation, Stage, StageTimes};
+pub use solver::SolverKind;
+pub use transform::{HeadMotion, Keyframe, RigidTransform, V3};

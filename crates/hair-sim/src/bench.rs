@@ -1,0 +1,99 @@
+//! Throughput measurement, callable from benches and the `hair bench` command.
+
+use hair_core::{Groom, TriangleMesh};
+
+use crate::scene::{ColliderSpec, Scene, SolverSettings};
+use crate::{SimError, Simulation, SolverKind, StageTimes};
+
+/// Result of [`measure_step_throughput`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Throughput {
+    /// Rayon threads used.
+    pub threads: usize,
+    /// Solver measured.
+    pub solver: SolverKind,
+    /// Vertices in the groom.
+    pub vertices: usize,
+    /// Steps measured.
+    pub steps: u64,
+    /// Vertex-steps per second of wall time.
+    pub vertex_steps_per_s: f64,
+    /// Stage times summed over the measured frames (CPU seconds per stage).
+    pub times: StageTimes,
+}
+
+/// Steps `frames` frames of `scene` on a pool of `threads` threads (after one
+/// warm-up frame) and reports vertex-steps per second and the stage split.
+pub fn measure_step_throughput(
+    scene: &Scene,
+    groom: &Groom,
+    meshes: &[TriangleMesh],
+    threads: usize,
+    frames: u64,
+) -> Result<Throughput, SimError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SimError::Parameter {
+            key: "threads".into(),
+            reason: e.to_string(),
+        })?;
+    pool.install(|| {
+        let mut sim = Simulation::new(scene, groom, meshes)?;
+        sim.step_frame()?;
+        let mut times = StageTimes::default();
+        let mut steps = 0u64;
+        for _ in 0..frames {
+            let s = sim.step_frame()?;
+            steps += u64::from(s.steps);
+            times.forces_s += s.times.forces_s;
+            times.assembly_s += s.times.assembly_s;
+            times.factorisation_s += s.times.factorisation_s;
+            times.solve_s += s.times.solve_s;
+            times.collisions_s += s.times.collisions_s;
+            times.wall_s += s.times.wall_s;
+        }
+        Ok(Throughput {
+            threads,
+            solver: sim.solver_kind(),
+            vertices: groom.vertex_count(),
+            steps,
+            vertex_steps_per_s: (steps as f64 * groom.vertex_count() as f64) / times.wall_s.max(1e-12),
+            times,
+        })
+    })
+}
+
+/// The benchmark scene: springs, gravity, drag and collisions against the
+/// given colliders, implicit with `solver`, `substeps` steps per 1/24 s frame.
+pub fn benchmark_scene(solver: SolverKind, substeps: u32, colliders: Vec<ColliderSpec>) -> Scene {
+    let mut scene = Scene::procedural(crate::scene::ProceduralGroom {
+        strands: 1,
+        vertices: 2,
+        length_m: 0.1,
+        center: [0.0; 3],
+        radius_m: 0.1,
+        curl_radius_m: 0.0,
+        curl_turns: 0.0,
+        seed: 0,
+    });
+    scene.solver = SolverSettings {
+        dt_s: 1.0 / 24.0,
+        substeps,
+        integrator: if solver == SolverKind::Explicit {
+            crate::scene::Integrator::Explicit
+        } else {
+            crate::scene::Integrator::Implicit
+        },
+        linear_solver: if solver == SolverKind::Sparse {
+            crate::scene::LinearSolver::Sparse
+        } else {
+            crate::scene::LinearSolver::Banded
+        },
+    };
+    scene.colliders = colliders;
+    scene
+        .effects
+        .push(crate::scene::EffectSpec::Drag(crate::scene::DragSpec::default()));
+    scene
+}

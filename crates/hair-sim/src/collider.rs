@@ -1,0 +1,255 @@
+//! Colliders in head-local coordinates: analytic spheres and capsules, and
+//! triangle meshes, sampled through a signed distance field baked once at rest
+//! (exact parry3d distances at the nodes, sign from parry's inside test) or
+//! queried exactly with parry3d.
+
+use hair_core::TriangleMesh;
+use parry3d::shape::TriMesh;
+use rayon::prelude::*;
+
+use crate::parry_glam;
+use crate::transform::V3;
+
+/// A signed distance on a dense node grid, sampled trilinearly.
+#[derive(Debug, Clone)]
+pub struct DenseSdf {
+    /// Position of node (0, 0, 0).
+    pub origin: V3,
+    /// Node spacing, metres.
+    pub cell_m: f64,
+    /// Nodes along x, y, z.
+    pub dims: [usize; 3],
+    /// Signed distances, x fastest.
+    pub values: Vec<f64>,
+}
+
+impl DenseSdf {
+    /// Bakes the signed distance of `mesh` on a grid with `resolution` cells
+    /// along the mesh's longest side, padded by 15% of that side.
+    pub fn bake(mesh: &TriMesh, bounds: (V3, V3), resolution: usize) -> Self {
+        let (lo, hi) = bounds;
+        let extent = (hi - lo).max().max(1e-9);
+        let pad = 0.15 * extent;
+        let cell_m = (extent + 2.0 * pad) / resolution.max(2) as f64;
+        let origin = lo - V3::repeat(pad);
+        let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a] + 2.0 * pad) / cell_m).ceil() as usize + 1).max(2));
+        let layer = dims[0] * dims[1];
+        let mut values = vec![0.0; layer * dims[2]];
+        values.par_chunks_mut(dims[0]).enumerate().for_each(|(row, out)| {
+            let (j, k) = (row % dims[1], row / dims[1]);
+            for (i, value) in out.iter_mut().enumerate() {
+                let p = origin + V3::new(i as f64, j as f64, k as f64) * cell_m;
+                *value = parry_glam::signed_distance(mesh, &p).0;
+            }
+        });
+        Self {
+            origin,
+            cell_m,
+            dims,
+            values,
+        }
+    }
+
+    /// Trilinear signed distance and its gradient at `p`, or `None` outside the grid.
+    pub fn sample(&self, p: &V3) -> Option<(f64, V3)> {
+        let g = (p - self.origin) / self.cell_m;
+        let mut base = [0usize; 3];
+        let mut t = [0.0; 3];
+        for a in 0..3 {
+            if !(g[a] >= 0.0 && g[a] <= (self.dims[a] - 1) as f64) {
+                return None;
+            }
+            let b = (g[a].floor() as usize).min(self.dims[a] - 2);
+            base[a] = b;
+            t[a] = g[a] - b as f64;
+        }
+        let [nx, ny, _] = self.dims;
+        let idx = |i: usize, j: usize, k: usize| (base[2] + k) * nx * ny + (base[1] + j) * nx + base[0] + i;
+        let c = |i, j, k| self.values[idx(i, j, k)];
+        let [tx, ty, tz] = t;
+        let lerp = |a: f64, b: f64, s: f64| a + (b - a) * s;
+        let c00 = lerp(c(0, 0, 0), c(1, 0, 0), tx);
+        let c10 = lerp(c(0, 1, 0), c(1, 1, 0), tx);
+        let c01 = lerp(c(0, 0, 1), c(1, 0, 1), tx);
+        let c11 = lerp(c(0, 1, 1), c(1, 1, 1), tx);
+        let c0 = lerp(c00, c10, ty);
+        let c1 = lerp(c01, c11, ty);
+        let d = lerp(c0, c1, tz);
+        let dx0 = lerp(c(1, 0, 0) - c(0, 0, 0), c(1, 1, 0) - c(0, 1, 0), ty);
+        let dx1 = lerp(c(1, 0, 1) - c(0, 0, 1), c(1, 1, 1) - c(0, 1, 1), ty);
+        let gx = lerp(dx0, dx1, tz);
+        let gy = lerp(c10 - c00, c11 - c01, tz);
+        let gz = c1 - c0;
+        Some((d, V3::new(gx, gy, gz) / self.cell_m))
+    }
+}
+
+/// One collider shape, in head-local coordinates.
+#[derive(Debug, Clone)]
+pub enum ColliderShape {
+    /// A ball.
+    Sphere {
+        /// Centre, metres.
+        center: V3,
+        /// Radius, metres.
+        radius: f64,
+    },
+    /// A segment swept by a ball.
+    Capsule {
+        /// First end of the axis.
+        a: V3,
+        /// Second end of the axis.
+        b: V3,
+        /// Radius, metres.
+        radius: f64,
+    },
+    /// A closed triangle mesh.
+    Mesh {
+        /// The baked field (fast path).
+        sdf: DenseSdf,
+        /// The parry mesh, for exact queries.
+        mesh: Box<TriMesh>,
+        /// Query parry exactly instead of sampling the field.
+        exact: bool,
+    },
+}
+
+impl ColliderShape {
+    /// Builds a mesh collider, baking its field at `resolution` cells.
+    pub fn mesh(mesh: &TriangleMesh, resolution: usize, exact: bool) -> Result<Self, String> {
+        if mesh.triangles.is_empty() {
+            return Err("the mesh has no triangle".into());
+        }
+        let tm = parry_glam::trimesh(mesh)?;
+        let b = mesh.bounds();
+        let sdf = DenseSdf::bake(&tm, (b.min.cast(), b.max.cast()), resolution);
+        Ok(Self::Mesh {
+            sdf,
+            mesh: Box::new(tm),
+            exact,
+        })
+    }
+
+    /// Signed distance (negative inside) and outward unit normal at `p`, or
+    /// `None` when `p` is certainly farther than `band` outside.
+    pub fn query(&self, p: &V3, band: f64) -> Option<(f64, V3)> {
+        match self {
+            Self::Sphere { center, radius } => {
+                let d = p - center;
+                let l = d.norm();
+                let n = if l > 1e-12 { d / l } else { V3::y() };
+                Some((l - radius, n))
+            }
+            Self::Capsule { a, b, radius } => {
+                let ab = b - a;
+                let len2 = ab.norm_squared();
+                let s = if len2 > 0.0 {
+                    ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let d = p - (a + ab * s);
+                let l = d.norm();
+                let n = if l > 1e-12 { d / l } else { V3::y() };
+                Some((l - radius, n))
+            }
+            Self::Mesh { sdf, mesh, exact } => {
+                let (d, g) = sdf.sample(p)?;
+                if d > band + sdf.cell_m * 2.0 {
+                    return None;
+                }
+                if *exact {
+                    let (d, closest) = parry_glam::signed_distance(mesh, p);
+                    let diff = p - closest;
+                    let l = diff.norm();
+                    let n = if l > 1e-9 {
+                        diff / l * d.signum()
+                    } else {
+                        g.try_normalize(1e-12)?
+                    };
+                    return Some((d, n));
+                }
+                Some((d, g.try_normalize(1e-12)?))
+            }
+        }
+    }
+}
+
+/// All colliders of a scene.
+#[derive(Debug, Clone, Default)]
+pub struct ColliderSet {
+    /// The shapes.
+    pub shapes: Vec<ColliderShape>,
+}
+
+impl ColliderSet {
+    /// The deepest contact at `p` (head-local): signed distance and normal of
+    /// the collider with the smallest distance, if any is within `band`.
+    pub fn query(&self, p: &V3, band: f64) -> Option<(f64, V3)> {
+        let mut best: Option<(f64, V3)> = None;
+        for s in &self.shapes {
+            if let Some((d, n)) = s.query(p, band)
+                && best.is_none_or(|(bd, _)| d < bd)
+            {
+                best = Some((d, n));
+            }
+        }
+        best
+    }
+
+    /// Whether there is no collider.
+    pub fn is_empty(&self) -> bool {
+        self.shapes.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures;
+
+    #[test]
+    fn baked_sdf_matches_exact_distances_near_a_sphere_mesh() {
+        let mesh = fixtures::sphere_mesh(V3::zeros(), 0.1, 24);
+        let shape = ColliderShape::mesh(&mesh, 48, false).unwrap();
+        let ColliderShape::Mesh { sdf, mesh: tm, .. } = &shape else {
+            unreachable!()
+        };
+        let mut worst: f64 = 0.0;
+        for k in 0..200 {
+            let t = k as f64 * 0.37;
+            let dir = V3::new(
+                t.sin() * (1.3 * t).cos(),
+                (1.3 * t).sin(),
+                t.cos() * (1.3 * t).cos(),
+            )
+            .normalize();
+            let p = dir * (0.08 + 0.04 * ((k % 7) as f64 / 6.0));
+            let (d_sdf, g) = sdf.sample(&p).unwrap();
+            let (d_exact, _) = parry_glam::signed_distance(tm, &p);
+            worst = worst.max((d_sdf - d_exact).abs());
+            assert!(g.normalize().dot(&dir) > 0.9);
+        }
+        // Trilinear interpolation of an exact distance: error well under a cell.
+        assert!(worst < 0.25 * sdf.cell_m, "worst {worst}, cell {}", sdf.cell_m);
+        assert!(sdf.sample(&V3::new(1.0, 0.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn capsule_and_sphere_distances_are_exact() {
+        let c = ColliderShape::Capsule {
+            a: V3::zeros(),
+            b: V3::new(0.0, 1.0, 0.0),
+            radius: 0.1,
+        };
+        let (d, n) = c.query(&V3::new(0.3, 0.5, 0.0), 1.0).unwrap();
+        assert!((d - 0.2).abs() < 1e-12 && (n - V3::x()).norm() < 1e-12);
+        let (d, _) = c.query(&V3::new(0.0, -0.5, 0.0), 1.0).unwrap();
+        assert!((d - 0.4).abs() < 1e-12);
+        let s = ColliderShape::Sphere {
+            center: V3::zeros(),
+            radius: 1.0,
+        };
+        assert!((s.query(&V3::new(0.0, 0.5, 0.0), 1.0).unwrap().0 + 0.5).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,117 @@
+//! Collisions of strand vertices with the colliders, after the solve.
+//!
+//! Each free vertex is tested in head-local coordinates at the end of the
+//! step; a vertex closer than `thickness_m` to a collider is pushed out along
+//! the collider normal and its velocity relative to the (rigidly moving)
+//! collider loses its inward normal part `Δv_n`. Coulomb friction on the
+//! tangential part `v_t`: if `|v_t| <= μ_s Δv_n` it sticks (`v_t = 0`),
+//! otherwise `v_t` shrinks by `μ_k Δv_n`.
+//!
+//! A vertex that starts a run inside a collider (Sintel's roots do) is not
+//! pushed out at once: the penetration it is allowed shrinks by
+//! `depenetration_speed_m_s · dt` per step, and the push moves the position
+//! only, adding no velocity, so the strand slides out over a few frames
+//! instead of exploding.
+
+use super::{Effect, Phase, ProjectionCounts, StepContext, StepNeeds, StrandProjection};
+
+/// Contact response against the scene's colliders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Collisions {
+    /// Static friction coefficient μ_s.
+    pub friction_static: f64,
+    /// Kinetic friction coefficient μ_k (at most μ_s).
+    pub friction_kinetic: f64,
+    /// Contact distance (strand radius plus margin), metres.
+    pub thickness_m: f64,
+    /// Speed at which vertices that start inside are pushed out, m/s.
+    pub depenetration_speed_m_s: f64,
+}
+
+impl Default for Collisions {
+    fn default() -> Self {
+        Self {
+            friction_static: 0.3,
+            friction_kinetic: 0.2,
+            thickness_m: 5e-4,
+            depenetration_speed_m_s: 0.05,
+        }
+    }
+}
+
+impl Effect for Collisions {
+    fn name(&self) -> &'static str {
+        "collisions"
+    }
+
+    fn phase(&self) -> Phase {
+        Phase::Projection
+    }
+
+    fn needs(&self) -> StepNeeds {
+        StepNeeds {
+            collider_sdf: true,
+            ..StepNeeds::NONE
+        }
+    }
+
+    fn contact_thickness_m(&self) -> Option<f64> {
+        Some(self.thickness_m)
+    }
+
+    fn project(&self, ctx: &StepContext<'_>, s: &mut StrandProjection<'_>) -> ProjectionCounts {
+        let mut counts = ProjectionCounts::default();
+        let Some(colliders) = ctx.colliders else {
+            return counts;
+        };
+        let to_local = ctx.head_end.inverse();
+        let head_start = ctx.head_start;
+        let head_end = ctx.head_end;
+        let shrink = self.depenetration_speed_m_s * ctx.dt_s;
+        for i in 0..s.x.len() {
+            if s.pinned[i] {
+                continue;
+            }
+            s.allowed_depth[i] = (s.allowed_depth[i] - shrink).max(0.0);
+            let p_local = to_local.apply(&s.x[i]);
+            let Some((d, n_local)) = colliders.query(&p_local, self.thickness_m) else {
+                s.allowed_depth[i] = 0.0;
+                continue;
+            };
+            let penetration = self.thickness_m - d;
+            if penetration <= 0.0 {
+                s.allowed_depth[i] = 0.0;
+                continue;
+            }
+            counts.contacts += 1;
+            let n = head_end.apply_vector(&n_local);
+            let push = penetration - s.allowed_depth[i];
+            if push > 0.0 {
+                s.x[i] += n * push;
+            }
+            let left = penetration - push.max(0.0);
+            s.allowed_depth[i] = s.allowed_depth[i].min(left);
+            if s.allowed_depth[i] > 0.0 {
+                counts.depenetrating += 1;
+            }
+            counts.max_penetration_m = counts.max_penetration_m.max(left.max(0.0));
+            // Collider velocity at the contact point (rigid head motion over the step).
+            let v_collider = (head_end.apply(&p_local) - head_start.apply(&p_local)) / ctx.dt_s;
+            let v_rel = s.v[i] - v_collider;
+            let vn = v_rel.dot(&n);
+            if vn >= 0.0 {
+                continue;
+            }
+            let dvn = -vn;
+            let vt = v_rel - n * vn;
+            let vt_len = vt.norm();
+            let vt_new = if vt_len <= self.friction_static * dvn {
+                vt * 0.0
+            } else {
+                vt * (1.0 - self.friction_kinetic * dvn / vt_len).max(0.0)
+            };
+            s.v[i] = v_collider + vt_new;
+        }
+        counts
+    }
+}

@@ -1,0 +1,111 @@
+//! Edge, bending and torsion springs `(i, i + o)`, `o = 1, 2, 3`.
+//!
+//! A spring of rest length `L` between `x_i` and `x_j` with `d = x_j - x_i`,
+//! `l = |d|`, `u = d / l` has stiffness `k = S / L` and damping `c = D / L`
+//! (`S` in newtons per unit strain, `D` in newton-seconds), so a strand's
+//! response does not depend on how finely it is sampled:
+//!
+//! ```text
+//! f_i = k (l - L) u + c (u · (v_j - v_i)) u = -f_j
+//! -∂f_i/∂x_j = -K,  K = k [u uᵀ + max(0, 1 - L / l) (I - u uᵀ)]
+//! -∂f_i/∂v_j = -C,  C = c u uᵀ
+//! ```
+//!
+//! The `max(0, ·)` drops the transverse term of a compressed spring, which
+//! would make `K` indefinite (Baraff and Witkin; Choi and Ko): the projected
+//! Hessian keeps the implicit system positive definite.
+
+use super::{Effect, StepContext, StrandView};
+use crate::system::{M3, StrandSystem};
+
+/// Spring stiffness and damping per spring kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Springs {
+    /// Stiffness `S` of the edge springs `(i, i+1)`, N per unit strain.
+    pub stretch: f64,
+    /// Stiffness of the bending springs `(i, i+2)`.
+    pub bend: f64,
+    /// Stiffness of the torsion springs `(i, i+3)`.
+    pub twist: f64,
+    /// Damping `D` of the edge springs, N·s.
+    pub stretch_damping: f64,
+    /// Damping of the bending springs.
+    pub bend_damping: f64,
+    /// Damping of the torsion springs.
+    pub twist_damping: f64,
+}
+
+impl Default for Springs {
+    fn default() -> Self {
+        Self {
+            stretch: 5.0,
+            bend: 0.05,
+            twist: 0.02,
+            stretch_damping: 1e-4,
+            bend_damping: 1e-6,
+            twist_damping: 1e-6,
+        }
+    }
+}
+
+impl Springs {
+    fn per_reach(&self) -> [(f64, f64); 3] {
+        [
+            (self.stretch, self.stretch_damping),
+            (self.bend, self.bend_damping),
+            (self.twist, self.twist_damping),
+        ]
+    }
+}
+
+impl Effect for Springs {
+    fn name(&self) -> &'static str {
+        "springs"
+    }
+
+    fn add_forces(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {
+        let n = s.x.len();
+        for (o0, (stiff, damp)) in self.per_reach().into_iter().enumerate() {
+            if stiff == 0.0 && damp == 0.0 {
+                continue;
+            }
+            let o = o0 + 1;
+            for i in 0..n.saturating_sub(o) {
+                let j = i + o;
+                let rest = s.rest_length[i][o0];
+                let d = s.x[j] - s.x[i];
+                let l = d.norm();
+                if l < 1e-12 || rest <= 0.0 {
+                    continue;
+                }
+                let u = d / l;
+                let (k, c) = (stiff / rest, damp / rest);
+                let f = u * (k * (l - rest) + c * u.dot(&(s.v[j] - s.v[i])));
+                sys.force[i] += f;
+                sys.force[j] -= f;
+                if sys.jacobians {
+                    let uu = u * u.transpose();
+                    let transverse = (1.0 - rest / l).max(0.0);
+                    let kb = uu * k + (M3::identity() - uu) * (k * transverse);
+                    sys.add_pair(i, j, &kb, &(uu * c));
+                }
+            }
+        }
+    }
+
+    fn potential_energy(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>) -> f64 {
+        let n = s.x.len();
+        let mut e = 0.0;
+        for (o0, (stiff, _)) in self.per_reach().into_iter().enumerate() {
+            let o = o0 + 1;
+            for i in 0..n.saturating_sub(o) {
+                let rest = s.rest_length[i][o0];
+                if rest > 0.0 {
+                    let dl = (s.x[i + o] - s.x[i]).norm() - rest;
+                    e += 0.5 * stiff / rest * dl * dl;
+                }
+            }
+        }
+        e
+    }
+}

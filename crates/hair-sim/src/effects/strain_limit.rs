@@ -1,0 +1,47 @@
+//! Strain limiting after the solve (Provot 1995, applied root to tip as in
+//! "follow the leader"): an edge longer than `(1 + max_strain) L` has its
+//! outer vertex pulled back along the edge, and the vertex velocity gets the
+//! same correction divided by the step, so no energy is added.
+//!
+//! One linearised backward-Euler step lets a fast-turning stiff strand
+//! stretch (a spring at rest has no transverse stiffness); this bounds it.
+
+use super::{Effect, Phase, ProjectionCounts, StepContext, StrandProjection};
+
+/// Edge strain limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StrainLimit {
+    /// Largest edge strain `(l - L) / L` left after the step.
+    pub max_strain: f64,
+}
+
+impl Effect for StrainLimit {
+    fn name(&self) -> &'static str {
+        "strain_limit"
+    }
+
+    fn phase(&self) -> Phase {
+        Phase::Projection
+    }
+
+    fn project(&self, ctx: &StepContext<'_>, s: &mut StrandProjection<'_>) -> ProjectionCounts {
+        let r = ctx.model.range(s.strand);
+        let h = ctx.dt_s;
+        for k in 1..s.x.len() {
+            if s.pinned[k] {
+                continue;
+            }
+            let rest = ctx.model.rest_length[r.start + k - 1][0];
+            let d = s.x[k] - s.x[k - 1];
+            let l = d.norm();
+            let max_l = rest * (1.0 + self.max_strain);
+            if l > max_l {
+                let target = s.x[k - 1] + d * (max_l / l);
+                let dx = target - s.x[k];
+                s.x[k] = target;
+                s.v[k] += dx / h;
+            }
+        }
+        ProjectionCounts::default()
+    }
+}

@@ -1,0 +1,120 @@
+//! Wind: drag toward a uniform air velocity with seeded, smooth turbulence,
+//! `f_i = γ m_i (w(x_i, t) - v_i)`, implicit in `v`.
+//!
+//! `w(x, t) = w0 + a |w0| Σ_k d_k sin(κ_k · x - ω_k t + φ_k) / √K` over `K`
+//! modes whose directions, wave vectors, frequencies and phases are drawn from
+//! the seed (splitmix64), so a run is reproducible bit for bit.
+
+use super::{Effect, StepContext, StrandView};
+use crate::system::{M3, StrandSystem};
+use crate::transform::V3;
+
+const MODES: usize = 6;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Mode {
+    direction: V3,
+    wave: V3,
+    omega: f64,
+    phase: f64,
+}
+
+/// Uniform wind with turbulence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Wind {
+    /// Mean air velocity, m/s.
+    pub velocity_m_s: V3,
+    /// Turbulence amplitude relative to the mean speed (0 = steady).
+    pub turbulence: f64,
+    /// Coupling rate γ, 1/s.
+    pub rate_per_s: f64,
+    modes: [Mode; MODES],
+}
+
+fn splitmix(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+impl Wind {
+    /// Wind with turbulence modes of length scale `scale_m` and time scale
+    /// `period_s`, drawn from `seed`.
+    pub fn new(
+        velocity_m_s: V3,
+        turbulence: f64,
+        rate_per_s: f64,
+        scale_m: f64,
+        period_s: f64,
+        seed: u64,
+    ) -> Self {
+        let mut st = seed;
+        let unit = |st: &mut u64| {
+            let z = 2.0 * splitmix(st) - 1.0;
+            let a = std::f64::consts::TAU * splitmix(st);
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            V3::new(r * a.cos(), r * a.sin(), z)
+        };
+        let modes = std::array::from_fn(|_| Mode {
+            direction: unit(&mut st),
+            wave: unit(&mut st) * (std::f64::consts::TAU / scale_m.max(1e-9) * (0.5 + splitmix(&mut st))),
+            omega: std::f64::consts::TAU / period_s.max(1e-9) * (0.5 + splitmix(&mut st)),
+            phase: std::f64::consts::TAU * splitmix(&mut st),
+        });
+        Self {
+            velocity_m_s,
+            turbulence,
+            rate_per_s,
+            modes,
+        }
+    }
+
+    /// Air velocity at `x` and time `t`.
+    pub fn air_velocity(&self, x: &V3, t: f64) -> V3 {
+        if self.turbulence == 0.0 {
+            return self.velocity_m_s;
+        }
+        let amp = self.turbulence * self.velocity_m_s.norm() / (MODES as f64).sqrt();
+        let gust: V3 = self
+            .modes
+            .iter()
+            .map(|m| m.direction * (m.wave.dot(x) - m.omega * t + m.phase).sin())
+            .sum();
+        self.velocity_m_s + gust * amp
+    }
+}
+
+impl Effect for Wind {
+    fn name(&self) -> &'static str {
+        "wind"
+    }
+
+    fn add_forces(&self, ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {
+        for i in 0..s.x.len() {
+            let c = self.rate_per_s * s.mass[i];
+            sys.force[i] += (self.air_velocity(&s.x[i], ctx.time_s) - s.v[i]) * c;
+            sys.add_diagonal(i, &M3::zeros(), &(M3::identity() * c));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn turbulence_is_seeded_and_averages_to_the_mean() {
+        let a = Wind::new(V3::new(2.0, 0.0, 0.0), 0.5, 1.0, 0.1, 0.5, 7);
+        let b = Wind::new(V3::new(2.0, 0.0, 0.0), 0.5, 1.0, 0.1, 0.5, 7);
+        let c = Wind::new(V3::new(2.0, 0.0, 0.0), 0.5, 1.0, 0.1, 0.5, 8);
+        let p = V3::new(0.03, 0.2, -0.1);
+        assert_eq!(a.air_velocity(&p, 0.3), b.air_velocity(&p, 0.3));
+        assert_ne!(a.air_velocity(&p, 0.3), c.air_velocity(&p, 0.3));
+        let n = 20000;
+        let mean: V3 = (0..n).map(|k| a.air_velocity(&p, k as f64 * 0.0137)).sum::<V3>() / n as f64;
+        assert!((mean - a.velocity_m_s).norm() < 0.05, "{mean}");
+    }
+}

@@ -1,0 +1,659 @@
+//! The stepper: owns the state, builds what the effects need, runs the
+//! solver and the projection effects, checks for blow-ups and reports stats.
+
+use std::time::Instant;
+
+use hair_core::{Groom, TriangleMesh, Vec3};
+use rayon::prelude::*;
+
+use crate::collider::{ColliderSet, ColliderShape};
+use crate::effects::{Effect, Phase, ProjectionCounts, StepContext, StepNeeds, StrandProjection, StrandView};
+use crate::scene::{ColliderSpec, EventSpec, Limits, Scene};
+use crate::solver::{Chunk, ChunkState, SolveInput, SolveTimes, Solver, SolverKind, chunks, make_solver};
+use crate::transform::{HeadMotion, RigidTransform, V3};
+use crate::{BlowUpQuantity, SimError, StrandModel};
+
+/// A stage of the step, as reported in [`FrameStats::stages`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// Force effects.
+    Forces,
+    /// Building the linear systems (implicit only).
+    Assembly,
+    /// Numeric factorisation (implicit only).
+    Factorisation,
+    /// Solve and state update.
+    Solve,
+    /// Projection effects (collisions against the built collider set, strain limiting).
+    Collisions,
+    /// Density grid splat (volumetric effects; not built by any effect yet).
+    DensityGrid,
+    /// Velocity grid splat (volumetric effects; not built by any effect yet).
+    VelocityGrid,
+}
+
+impl Stage {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Forces => "forces",
+            Self::Assembly => "assembly",
+            Self::Factorisation => "factorisation",
+            Self::Solve => "solve",
+            Self::Collisions => "collisions",
+            Self::DensityGrid => "density_grid",
+            Self::VelocityGrid => "velocity_grid",
+        }
+    }
+}
+
+/// Time spent per stage over one frame. Stage times are CPU seconds summed
+/// over worker threads; `wall_s` is the frame's elapsed time.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Force effects.
+    pub forces_s: f64,
+    /// System assembly.
+    pub assembly_s: f64,
+    /// Factorisation.
+    pub factorisation_s: f64,
+    /// Solve and update.
+    pub solve_s: f64,
+    /// Collisions and the blow-up checks.
+    pub collisions_s: f64,
+    /// Elapsed time of the whole frame.
+    pub wall_s: f64,
+}
+
+/// What one frame did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameStats {
+    /// Index of the frame just computed (0 for the first).
+    pub frame: u64,
+    /// Simulated time at the end of the frame, seconds.
+    pub time_s: f64,
+    /// Steps taken.
+    pub steps: u32,
+    /// Vertices stepped per step.
+    pub vertices: usize,
+    /// Time per stage.
+    pub times: StageTimes,
+    /// Kinetic energy at the end of the frame, J.
+    pub kinetic_energy_j: f64,
+    /// Potential energy of the force effects at the end of the frame, J.
+    pub potential_energy_j: f64,
+    /// Largest vertex speed at the end of the frame, m/s.
+    pub max_speed_m_s: f64,
+    /// Largest edge strain `|l - L| / L` at the end of the frame.
+    pub max_strain: f64,
+    /// Vertex contacts summed over the frame's steps.
+    pub contacts: u64,
+    /// Vertices still being pushed out gently at the end of the frame.
+    pub depenetrating: u64,
+    /// Deepest penetration left at the end of the frame (gentle push-out), m.
+    pub max_penetration_m: f64,
+    /// Stages that ran, in order.
+    pub stages: Vec<Stage>,
+}
+
+impl FrameStats {
+    /// Total energy, J.
+    pub fn total_energy_j(&self) -> f64 {
+        self.kinetic_energy_j + self.potential_energy_j
+    }
+}
+
+/// A snapshot for resume: restoring it continues bit-identically.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimState {
+    /// Frames completed.
+    pub frame: u64,
+    /// Simulated time, seconds.
+    pub time_s: f64,
+    /// Transform applied after the keyframed motion (set by teleports).
+    pub head_offset: RigidTransform,
+    /// Positions (`f64`), metres.
+    pub positions: Vec<V3>,
+    /// Velocities, m/s.
+    pub velocities: Vec<V3>,
+    /// Penetration still tolerated per vertex (gentle push-out), metres.
+    pub allowed_depth: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct PostStats {
+    counts: ProjectionCounts,
+    collisions_s: f64,
+    kinetic: f64,
+    potential: f64,
+    max_speed: f64,
+    max_strain: f64,
+}
+
+/// A running simulation. State is kept in `f64` (the solve needs it: a
+/// stiff `h² K` next to a tiny mass loses everything in `f32`); positions
+/// and velocities are mirrored to `f32` after every frame for output.
+#[derive(Debug)]
+pub struct Simulation {
+    model: StrandModel,
+    effects: Vec<Box<dyn Effect>>,
+    colliders: Option<ColliderSet>,
+    solver: Box<dyn Solver>,
+    motion: HeadMotion,
+    head_offset: RigidTransform,
+    chunks: Vec<Chunk>,
+    x: Vec<V3>,
+    v: Vec<V3>,
+    x32: Vec<Vec3>,
+    v32: Vec<Vec3>,
+    allowed_depth: Vec<f64>,
+    kinematic_target: Vec<V3>,
+    pinned_list: Vec<usize>,
+    frame_dt_s: f64,
+    substeps: u32,
+    frame: u64,
+    time_s: f64,
+    limits: Limits,
+    needs: StepNeeds,
+    events: Vec<EventSpec>,
+    contact_thickness_m: Option<f64>,
+}
+
+impl Simulation {
+    /// Builds a simulation from a validated scene, the loaded groom, and one
+    /// mesh per mesh collider of the scene (in [`Scene::mesh_paths`] order).
+    pub fn new(scene: &Scene, groom: &Groom, meshes: &[TriangleMesh]) -> Result<Self, SimError> {
+        scene.validate()?;
+        let model = StrandModel::new(groom, &scene.strand_params())?;
+        let effects = scene.build_effects();
+        let needs = effects.iter().fold(StepNeeds::NONE, |n, e| n.union(e.needs()));
+        let expected = scene.mesh_paths().len();
+        if meshes.len() != expected {
+            return Err(SimError::MeshCount {
+                expected,
+                got: meshes.len(),
+            });
+        }
+        // Build the colliders only when an effect needs them.
+        let colliders = if needs.collider_sdf {
+            let mut shapes = Vec::new();
+            let mut mesh_iter = meshes.iter();
+            for (i, c) in scene.colliders.iter().enumerate() {
+                shapes.push(match c {
+                    ColliderSpec::Sphere { center, radius_m } => ColliderShape::Sphere {
+                        center: V3::from(*center),
+                        radius: *radius_m,
+                    },
+                    ColliderSpec::Capsule { a, b, radius_m } => ColliderShape::Capsule {
+                        a: V3::from(*a),
+                        b: V3::from(*b),
+                        radius: *radius_m,
+                    },
+                    ColliderSpec::Mesh {
+                        sdf_resolution,
+                        exact,
+                        ..
+                    } => {
+                        let mesh = mesh_iter.next().ok_or(SimError::MeshCount {
+                            expected,
+                            got: meshes.len(),
+                        })?;
+                        ColliderShape::mesh(mesh, *sdf_resolution, *exact)
+                            .map_err(|reason| SimError::Collider { collider: i, reason })?
+                    }
+                });
+            }
+            Some(ColliderSet { shapes })
+        } else {
+            None
+        };
+        let solver = make_solver(scene.solver.kind(), &model)?;
+        let chunks = chunks(&model.offsets);
+        let n = model.vertex_count();
+        let pinned_list = (0..n).filter(|&i| model.pinned[i]).collect();
+        let contact_thickness_m = effects
+            .iter()
+            .filter_map(|e| e.contact_thickness_m())
+            .reduce(f64::max);
+        let mut sim = Self {
+            model,
+            effects,
+            colliders,
+            solver,
+            motion: scene.head_motion(),
+            head_offset: RigidTransform::IDENTITY,
+            chunks,
+            x: vec![V3::zeros(); n],
+            v: vec![V3::zeros(); n],
+            x32: vec![Vec3::zeros(); n],
+            v32: vec![Vec3::zeros(); n],
+            allowed_depth: vec![0.0; n],
+            kinematic_target: vec![V3::zeros(); n],
+            pinned_list,
+            frame_dt_s: scene.solver.dt_s,
+            substeps: scene.solver.substeps,
+            frame: 0,
+            time_s: 0.0,
+            limits: scene.limits,
+            needs,
+            events: scene.events.clone(),
+            contact_thickness_m,
+        };
+        sim.reset();
+        Ok(sim)
+    }
+
+    /// The head transform at time `t` (keyframes, then the teleport offset).
+    pub fn head_at(&self, time_s: f64) -> RigidTransform {
+        self.head_offset.compose(&self.motion.at(time_s))
+    }
+
+    /// Positions after the last frame, `f32`, strand after strand.
+    pub fn positions(&self) -> &[Vec3] {
+        &self.x32
+    }
+
+    /// Velocities after the last frame, `f32`.
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.v32
+    }
+
+    /// Positions in full precision.
+    pub fn positions_f64(&self) -> &[V3] {
+        &self.x
+    }
+
+    /// Velocities in full precision.
+    pub fn velocities_f64(&self) -> &[V3] {
+        &self.v
+    }
+
+    /// The strand model (masses, rest lengths, kinematic flags).
+    pub fn model(&self) -> &StrandModel {
+        &self.model
+    }
+
+    /// Frames completed.
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    /// Simulated time, seconds.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Step length, seconds.
+    pub fn step_s(&self) -> f64 {
+        self.frame_dt_s / f64::from(self.substeps)
+    }
+
+    /// The solver in use.
+    pub fn solver_kind(&self) -> SolverKind {
+        self.solver.kind()
+    }
+
+    /// Names of the effects, in scene order.
+    pub fn effect_names(&self) -> Vec<&'static str> {
+        self.effects.iter().map(|e| e.name()).collect()
+    }
+
+    /// What the effects asked the stepper to build.
+    pub fn needs(&self) -> StepNeeds {
+        self.needs
+    }
+
+    /// Whether the collider set was built.
+    pub fn has_colliders(&self) -> bool {
+        self.colliders.is_some()
+    }
+
+    /// The colliders, when built.
+    pub fn colliders(&self) -> Option<&ColliderSet> {
+        self.colliders.as_ref()
+    }
+
+    /// A snapshot of the state.
+    pub fn state(&self) -> SimState {
+        SimState {
+            frame: self.frame,
+            time_s: self.time_s,
+            head_offset: self.head_offset,
+            positions: self.x.clone(),
+            velocities: self.v.clone(),
+            allowed_depth: self.allowed_depth.clone(),
+        }
+    }
+
+    /// Restores a snapshot taken from a simulation of the same groom.
+    pub fn restore(&mut self, state: &SimState) -> Result<(), SimError> {
+        let n = self.model.vertex_count();
+        for (name, len) in [
+            ("positions", state.positions.len()),
+            ("velocities", state.velocities.len()),
+            ("allowed_depth", state.allowed_depth.len()),
+        ] {
+            if len != n {
+                return Err(SimError::StateMismatch {
+                    reason: format!("{name} has {len} entries, the groom has {n} vertices"),
+                });
+            }
+        }
+        self.frame = state.frame;
+        self.time_s = state.time_s;
+        self.head_offset = state.head_offset;
+        self.x.clone_from(&state.positions);
+        self.v.clone_from(&state.velocities);
+        self.allowed_depth.clone_from(&state.allowed_depth);
+        self.mirror();
+        Ok(())
+    }
+
+    /// Moves the head to `head` at once. Every strand keeps its shape relative
+    /// to the head, velocities are zeroed (no bounce), and the keyframed
+    /// motion continues relative to the new pose.
+    pub fn teleport(&mut self, head: RigidTransform) {
+        let keys = self.motion.at(self.time_s);
+        let map = head.compose(&self.head_at(self.time_s).inverse());
+        self.head_offset = head.compose(&keys.inverse());
+        self.x.par_iter_mut().for_each(|x| *x = map.apply(x));
+        self.v.fill(V3::zeros());
+        self.mirror();
+    }
+
+    /// Puts every strand back in its rest shape on the head (at its current
+    /// pose), at rest. Time and the frame count go on.
+    pub fn reset(&mut self) {
+        let head = self.head_at(self.time_s);
+        let rest = &self.model.rest;
+        self.x
+            .par_iter_mut()
+            .zip(rest.par_iter())
+            .for_each(|(x, r)| *x = head.apply(r));
+        self.v.fill(V3::zeros());
+        self.init_allowed_depth();
+        self.mirror();
+    }
+
+    fn init_allowed_depth(&mut self) {
+        self.allowed_depth.fill(0.0);
+        let (Some(colliders), Some(thickness)) = (&self.colliders, self.contact_thickness_m) else {
+            return;
+        };
+        let to_local = self.head_at(self.time_s).inverse();
+        let pinned = &self.model.pinned;
+        self.allowed_depth
+            .par_iter_mut()
+            .zip(self.x.par_iter())
+            .zip(pinned.par_iter())
+            .for_each(|((a, x), &p)| {
+                if !p && let Some((d, _)) = colliders.query(&to_local.apply(x), thickness) {
+                    *a = (thickness - d).max(0.0);
+                }
+            });
+    }
+
+    fn mirror(&mut self) {
+        let (x, v) = (&self.x, &self.v);
+        self.x32
+            .par_iter_mut()
+            .zip(x.par_iter())
+            .for_each(|(o, p)| *o = p.cast());
+        self.v32
+            .par_iter_mut()
+            .zip(v.par_iter())
+            .for_each(|(o, p)| *o = p.cast());
+    }
+
+    /// Simulates one frame (its substeps). On error the state is rolled back
+    /// to the start of the frame, the last good frame.
+    pub fn step_frame(&mut self) -> Result<FrameStats, SimError> {
+        let wall = Instant::now();
+        let frame = self.frame;
+        let events: Vec<EventSpec> = self
+            .events
+            .iter()
+            .filter(|e| e.frame() == frame)
+            .cloned()
+            .collect();
+        for e in &events {
+            match e.teleport_transform(self.motion.pivot) {
+                Some(t) => self.teleport(t),
+                None => self.reset(),
+            }
+        }
+        let backup = self.state();
+        let mut solve = SolveTimes::default();
+        let mut post = PostStats::default();
+        let mut contacts = 0;
+        for step in 0..self.substeps {
+            let last = step + 1 == self.substeps;
+            match self.step(frame, step, last) {
+                Ok((s, p)) => {
+                    solve = solve.add(s);
+                    contacts += p.counts.contacts;
+                    let collisions_s = post.collisions_s + p.collisions_s;
+                    post = p;
+                    post.collisions_s = collisions_s;
+                }
+                Err(e) => {
+                    self.restore(&backup)?;
+                    return Err(e);
+                }
+            }
+        }
+        self.frame += 1;
+        self.mirror();
+        let implicit = self.solver.kind() != SolverKind::Explicit;
+        let mut stages = vec![Stage::Forces];
+        if implicit {
+            stages.extend([Stage::Assembly, Stage::Factorisation]);
+        }
+        stages.push(Stage::Solve);
+        if self.effects.iter().any(|e| e.phase() == Phase::Projection) {
+            stages.push(Stage::Collisions);
+        }
+        Ok(FrameStats {
+            frame,
+            time_s: self.time_s,
+            steps: self.substeps,
+            vertices: self.model.vertex_count(),
+            times: StageTimes {
+                forces_s: solve.forces_s,
+                assembly_s: solve.assembly_s,
+                factorisation_s: solve.factorisation_s,
+                solve_s: solve.solve_s,
+                collisions_s: post.collisions_s,
+                wall_s: wall.elapsed().as_secs_f64(),
+            },
+            kinetic_energy_j: post.kinetic,
+            potential_energy_j: post.potential,
+            max_speed_m_s: post.max_speed,
+            max_strain: post.max_strain,
+            contacts,
+            depenetrating: post.counts.depenetrating,
+            max_penetration_m: post.counts.max_penetration_m,
+            stages,
+        })
+    }
+
+    fn step(&mut self, frame: u64, step: u32, energies: bool) -> Result<(SolveTimes, PostStats), SimError> {
+        let h = self.step_s();
+        let t = self.time_s;
+        let head_start = self.head_at(t);
+        let head_end = self.head_at(t + h);
+        for &i in &self.pinned_list {
+            self.kinematic_target[i] = head_end.apply(&self.model.rest[i]);
+        }
+        let ctx = StepContext {
+            time_s: t,
+            dt_s: h,
+            head_start,
+            head_end,
+            colliders: self.colliders.as_ref(),
+            model: &self.model,
+        };
+        let force_effects: Vec<&dyn Effect> = self
+            .effects
+            .iter()
+            .filter(|e| e.phase() == Phase::Force)
+            .map(|e| e.as_ref())
+            .collect();
+        let projections: Vec<&dyn Effect> = self
+            .effects
+            .iter()
+            .filter(|e| e.phase() == Phase::Projection)
+            .map(|e| e.as_ref())
+            .collect();
+        let mut parts = split_parts(&self.chunks, &mut self.x, &mut self.v, &mut self.allowed_depth);
+        let input = SolveInput {
+            ctx,
+            effects: &force_effects,
+            kinematic_target: &self.kinematic_target,
+            frame,
+            step,
+        };
+        let mut states: Vec<ChunkState<'_>> = parts
+            .iter_mut()
+            .map(|(c, x, v, _)| ChunkState {
+                chunk: c,
+                x: &mut **x,
+                v: &mut **v,
+            })
+            .collect();
+        let times = self.solver.advance(&input, &mut states)?;
+        drop(states);
+        let limits = self.limits;
+        let model = &self.model;
+        let results: Vec<Result<PostStats, SimError>> = parts
+            .par_iter_mut()
+            .map(|(chunk, x, v, depth)| {
+                let t0 = Instant::now();
+                let mut out = PostStats::default();
+                let base = chunk.vertices.start;
+                for s in chunk.strands.clone() {
+                    let r = model.range(s);
+                    let l = r.start - base..r.end - base;
+                    for e in &projections {
+                        let mut proj = StrandProjection {
+                            strand: s,
+                            x: &mut x[l.clone()],
+                            v: &mut v[l.clone()],
+                            pinned: &model.pinned[r.clone()],
+                            allowed_depth: &mut depth[l.clone()],
+                        };
+                        out.counts = out.counts.merge(e.project(&ctx, &mut proj));
+                    }
+                    check_strand(
+                        model,
+                        s,
+                        &x[l.clone()],
+                        &v[l.clone()],
+                        &limits,
+                        frame,
+                        step,
+                        &mut out,
+                    )?;
+                    if energies {
+                        let view = StrandView {
+                            strand: s,
+                            first_vertex: r.start,
+                            x: &x[l.clone()],
+                            v: &v[l.clone()],
+                            mass: &model.mass[r.clone()],
+                            pinned: &model.pinned[r.clone()],
+                            rest_length: &model.rest_length[r.clone()],
+                        };
+                        out.potential += force_effects
+                            .iter()
+                            .map(|e| e.potential_energy(&ctx, &view))
+                            .sum::<f64>();
+                        out.kinetic += x[l.clone()]
+                            .iter()
+                            .zip(&v[l.clone()])
+                            .zip(&model.mass[r.clone()])
+                            .map(|((_, v), m)| 0.5 * m * v.norm_squared())
+                            .sum::<f64>();
+                    }
+                }
+                out.collisions_s = t0.elapsed().as_secs_f64();
+                Ok(out)
+            })
+            .collect();
+        let mut post = PostStats::default();
+        for r in results {
+            let p = r?;
+            post.counts = post.counts.merge(p.counts);
+            post.collisions_s += p.collisions_s;
+            post.kinetic += p.kinetic;
+            post.potential += p.potential;
+            post.max_speed = post.max_speed.max(p.max_speed);
+            post.max_strain = post.max_strain.max(p.max_strain);
+        }
+        self.time_s = t + h;
+        Ok((times, post))
+    }
+}
+
+type Part<'a> = (&'a Chunk, &'a mut [V3], &'a mut [V3], &'a mut [f64]);
+
+fn split_parts<'a>(
+    chunks: &'a [Chunk],
+    x: &'a mut [V3],
+    v: &'a mut [V3],
+    depth: &'a mut [f64],
+) -> Vec<Part<'a>> {
+    let mut out = Vec::with_capacity(chunks.len());
+    let (mut x, mut v, mut d) = (x, v, depth);
+    for c in chunks {
+        let n = c.vertices.len();
+        let (xa, xr) = std::mem::take(&mut x).split_at_mut(n);
+        let (va, vr) = std::mem::take(&mut v).split_at_mut(n);
+        let (da, dr) = std::mem::take(&mut d).split_at_mut(n);
+        (x, v, d) = (xr, vr, dr);
+        out.push((c, xa, va, da));
+    }
+    out
+}
+
+#[allow(clippy::too_many_arguments)]
+fn check_strand(
+    model: &StrandModel,
+    s: usize,
+    x: &[V3],
+    v: &[V3],
+    limits: &Limits,
+    frame: u64,
+    step: u32,
+    out: &mut PostStats,
+) -> Result<(), SimError> {
+    let r = model.range(s);
+    let blow = |vertex, quantity, value, limit| SimError::BlowUp {
+        frame,
+        step,
+        strand: s,
+        vertex,
+        quantity,
+        value,
+        limit,
+    };
+    for k in 0..x.len() {
+        if !(x[k].iter().all(|c| c.is_finite()) && v[k].iter().all(|c| c.is_finite())) {
+            return Err(blow(k, BlowUpQuantity::NonFinite, f64::NAN, 0.0));
+        }
+        let speed = v[k].norm();
+        if speed > limits.max_speed_m_s {
+            return Err(blow(k, BlowUpQuantity::Speed, speed, limits.max_speed_m_s));
+        }
+        out.max_speed = out.max_speed.max(speed);
+        if k + 1 < x.len() {
+            let rest = model.rest_length[r.start + k][0];
+            let strain = ((x[k + 1] - x[k]).norm() - rest).abs() / rest;
+            if strain > limits.max_strain {
+                return Err(blow(k, BlowUpQuantity::Strain, strain, limits.max_strain));
+            }
+            out.max_strain = out.max_strain.max(strain);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,136 @@
+//! Backward Euler solved strand by strand: each strand's system is SPD and
+//! banded (half-bandwidth [`HALF_BANDWIDTH`](crate::system::HALF_BANDWIDTH)),
+//! factorised in place by a scalar banded Cholesky, `O(n b²)` per strand with
+//! no symbolic phase and no global assembly.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{
+    CHUNK_STRANDS, ChunkState, SolveInput, SolveTimes, Solver, SolverKind, accumulate, kinematic_dv,
+    strand_view, update_strand,
+};
+use crate::system::{Band, StrandSystem, assemble_band};
+use crate::transform::V3;
+use crate::{SimError, StrandModel};
+
+/// Per-thread scratch for one chunk.
+#[derive(Debug)]
+struct Scratch {
+    systems: Vec<StrandSystem>,
+    bands: Vec<Band>,
+    rhs: Vec<Vec<f64>>,
+    dv_kinematic: Vec<V3>,
+}
+
+impl Scratch {
+    fn new(max_len: usize) -> Self {
+        Self {
+            systems: (0..CHUNK_STRANDS)
+                .map(|_| StrandSystem::with_capacity(max_len))
+                .collect(),
+            bands: vec![Band::default(); CHUNK_STRANDS],
+            rhs: vec![vec![0.0; 3 * max_len]; CHUNK_STRANDS],
+            dv_kinematic: Vec::with_capacity(max_len),
+        }
+    }
+}
+
+/// The per-strand banded backward-Euler solver (the default).
+#[derive(Debug, Clone)]
+pub struct BandedImplicit {
+    max_len: usize,
+}
+
+impl BandedImplicit {
+    /// A solver for `model`'s strands.
+    pub fn new(model: &StrandModel) -> Self {
+        Self {
+            max_len: model.max_strand_len(),
+        }
+    }
+}
+
+impl Solver for BandedImplicit {
+    fn kind(&self) -> SolverKind {
+        SolverKind::Banded
+    }
+
+    fn advance(
+        &mut self,
+        input: &SolveInput<'_>,
+        parts: &mut [ChunkState<'_>],
+    ) -> Result<SolveTimes, SimError> {
+        let model = input.ctx.model;
+        let h = input.ctx.dt_s;
+        let max_len = self.max_len;
+        let results: Vec<Result<SolveTimes, SimError>> = parts
+            .par_iter_mut()
+            .map_init(
+                || Scratch::new(max_len),
+                |sc, part| {
+                    let base = part.chunk.vertices.start;
+                    let strands = part.chunk.strands.clone();
+                    let local = |s: usize| {
+                        let r = model.range(s);
+                        r.start - base..r.end - base
+                    };
+                    let t0 = Instant::now();
+                    for (k, s) in strands.clone().enumerate() {
+                        let view = strand_view(input, s, local(s), part.x, part.v);
+                        accumulate(input, &view, &mut sc.systems[k], true);
+                    }
+                    let t1 = Instant::now();
+                    for (k, s) in strands.clone().enumerate() {
+                        let l = local(s);
+                        let r = model.range(s);
+                        kinematic_dv(
+                            input,
+                            s,
+                            &part.x[l.clone()],
+                            &part.v[l.clone()],
+                            &mut sc.dv_kinematic,
+                        );
+                        assemble_band(
+                            &sc.systems[k],
+                            &model.mass[r.clone()],
+                            &model.pinned[r],
+                            &part.v[l],
+                            &sc.dv_kinematic,
+                            h,
+                            &mut sc.bands[k],
+                            &mut sc.rhs[k],
+                        );
+                    }
+                    let t2 = Instant::now();
+                    for (k, s) in strands.clone().enumerate() {
+                        if !sc.bands[k].factorize() {
+                            return Err(SimError::NotPositiveDefinite {
+                                frame: input.frame,
+                                step: input.step,
+                                strand: s,
+                            });
+                        }
+                    }
+                    let t3 = Instant::now();
+                    for (k, s) in strands.enumerate() {
+                        let l = local(s);
+                        sc.bands[k].solve_in_place(&mut sc.rhs[k]);
+                        update_strand(input, s, &mut part.x[l.clone()], &mut part.v[l], &sc.rhs[k]);
+                    }
+                    let t4 = Instant::now();
+                    Ok(SolveTimes {
+                        forces_s: (t1 - t0).as_secs_f64(),
+                        assembly_s: (t2 - t1).as_secs_f64(),
+                        factorisation_s: (t3 - t2).as_secs_f64(),
+                        solve_s: (t4 - t3).as_secs_f64(),
+                    })
+                },
+            )
+            .collect();
+        results
+            .into_iter()
+            .try_fold(SolveTimes::default(), |acc, r| r.map(|t| acc.add(t)))
+    }
+}

@@ -1,0 +1,214 @@
+//! Integrators behind one trait: backward Euler solved per strand with a
+//! banded Cholesky ([`BandedImplicit`], the default), backward Euler solved as
+//! one global faer sparse Cholesky ([`SparseImplicit`]: symbolic factorisation
+//! once per groom, numeric per step into preallocated storage), and explicit
+//! symplectic Euler ([`SymplecticEuler`], the baseline).
+//!
+//! Strands are processed in fixed chunks of [`CHUNK_STRANDS`] strands in
+//! rayon; every strand's arithmetic is independent of the others and of the
+//! thread count, so results are bit-identical on any number of threads.
+
+mod banded;
+mod explicit;
+mod sparse;
+
+pub use banded::BandedImplicit;
+pub use explicit::SymplecticEuler;
+pub use sparse::SparseImplicit;
+
+use std::ops::Range;
+
+use crate::SimError;
+use crate::effects::{Effect, StepContext, StrandView};
+use crate::system::StrandSystem;
+use crate::transform::V3;
+
+/// Strands per parallel work item (fixed, so reductions do not depend on threads).
+pub const CHUNK_STRANDS: usize = 16;
+
+/// Which integrator steps the simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolverKind {
+    /// Backward Euler, one banded Cholesky per strand (default: fastest, see the bench).
+    #[default]
+    Banded,
+    /// Backward Euler, one faer sparse Cholesky over all strands.
+    Sparse,
+    /// Explicit symplectic Euler (conditionally stable).
+    Explicit,
+}
+
+impl SolverKind {
+    /// The scene-file name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Banded => "banded",
+            Self::Sparse => "sparse",
+            Self::Explicit => "explicit",
+        }
+    }
+}
+
+/// A contiguous run of whole strands.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Chunk {
+    /// Strand indices.
+    pub strands: Range<usize>,
+    /// Global vertex indices of those strands.
+    pub vertices: Range<usize>,
+}
+
+/// Splits the strands into chunks of [`CHUNK_STRANDS`].
+pub fn chunks(offsets: &[usize]) -> Vec<Chunk> {
+    let strands = offsets.len().saturating_sub(1);
+    (0..strands)
+        .step_by(CHUNK_STRANDS)
+        .map(|a| {
+            let b = (a + CHUNK_STRANDS).min(strands);
+            Chunk {
+                strands: a..b,
+                vertices: offsets[a]..offsets[b],
+            }
+        })
+        .collect()
+}
+
+/// One chunk's state, advanced in place from the start to the end of the step.
+#[derive(Debug)]
+pub struct ChunkState<'a> {
+    /// The chunk.
+    pub chunk: &'a Chunk,
+    /// Positions of the chunk's vertices.
+    pub x: &'a mut [V3],
+    /// Velocities of the chunk's vertices.
+    pub v: &'a mut [V3],
+}
+
+/// CPU seconds spent in each solver stage (summed over threads).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolveTimes {
+    /// Force evaluation (all force effects, with their Jacobians).
+    pub forces_s: f64,
+    /// Building the linear systems.
+    pub assembly_s: f64,
+    /// Numeric factorisation.
+    pub factorisation_s: f64,
+    /// Triangular solves and the state update.
+    pub solve_s: f64,
+}
+
+impl SolveTimes {
+    /// Adds two timings.
+    pub fn add(self, o: Self) -> Self {
+        Self {
+            forces_s: self.forces_s + o.forces_s,
+            assembly_s: self.assembly_s + o.assembly_s,
+            factorisation_s: self.factorisation_s + o.factorisation_s,
+            solve_s: self.solve_s + o.solve_s,
+        }
+    }
+}
+
+/// Everything a solver needs besides the state.
+#[derive(Debug, Clone, Copy)]
+pub struct SolveInput<'a> {
+    /// The step.
+    pub ctx: StepContext<'a>,
+    /// Force-phase effects, in scene order.
+    pub effects: &'a [&'a dyn Effect],
+    /// End-of-step positions of the kinematic vertices (global, read where pinned).
+    pub kinematic_target: &'a [V3],
+    /// Frame and substep, for error messages.
+    pub frame: u64,
+    /// Substep within the frame.
+    pub step: u32,
+}
+
+/// An integrator.
+pub trait Solver: Send + Sync + std::fmt::Debug {
+    /// Which one it is.
+    fn kind(&self) -> SolverKind;
+
+    /// Advances every chunk by one step, in place.
+    fn advance(
+        &mut self,
+        input: &SolveInput<'_>,
+        parts: &mut [ChunkState<'_>],
+    ) -> Result<SolveTimes, SimError>;
+}
+
+/// Builds the solver of `kind` for a model (symbolic analysis happens here).
+pub fn make_solver(kind: SolverKind, model: &crate::StrandModel) -> Result<Box<dyn Solver>, SimError> {
+    Ok(match kind {
+        SolverKind::Banded => Box::new(BandedImplicit::new(model)),
+        SolverKind::Sparse => Box::new(SparseImplicit::new(model)?),
+        SolverKind::Explicit => Box::new(SymplecticEuler),
+    })
+}
+
+/// A view of strand `s`, whose vertices are `local` within the chunk's slices.
+pub(crate) fn strand_view<'a>(
+    input: &SolveInput<'a>,
+    s: usize,
+    local: Range<usize>,
+    x: &'a [V3],
+    v: &'a [V3],
+) -> StrandView<'a> {
+    let m = input.ctx.model;
+    let r = m.range(s);
+    StrandView {
+        strand: s,
+        first_vertex: r.start,
+        x: &x[local.clone()],
+        v: &v[local],
+        mass: &m.mass[r.clone()],
+        pinned: &m.pinned[r.clone()],
+        rest_length: &m.rest_length[r],
+    }
+}
+
+/// Evaluates every force effect on one strand into `sys`.
+pub(crate) fn accumulate(
+    input: &SolveInput<'_>,
+    view: &StrandView<'_>,
+    sys: &mut StrandSystem,
+    jacobians: bool,
+) {
+    sys.reset(view.x.len(), jacobians);
+    for e in input.effects {
+        e.add_forces(&input.ctx, view, sys);
+    }
+}
+
+/// Writes `v⁺ = v + Δv`, `x⁺ = x + h v⁺` for one strand, placing kinematic
+/// vertices exactly on their targets.
+pub(crate) fn update_strand(input: &SolveInput<'_>, s: usize, x: &mut [V3], v: &mut [V3], dv: &[f64]) {
+    let m = input.ctx.model;
+    let r = m.range(s);
+    let h = input.ctx.dt_s;
+    for (k, g) in r.enumerate() {
+        if m.pinned[g] {
+            let target = input.kinematic_target[g];
+            v[k] = (target - x[k]) / h;
+            x[k] = target;
+        } else {
+            v[k] += V3::new(dv[3 * k], dv[3 * k + 1], dv[3 * k + 2]);
+            x[k] += v[k] * h;
+        }
+    }
+}
+
+/// Prescribed `Δv` of the kinematic vertices of one strand (zero elsewhere).
+pub(crate) fn kinematic_dv(input: &SolveInput<'_>, s: usize, x: &[V3], v: &[V3], out: &mut Vec<V3>) {
+    let m = input.ctx.model;
+    let r = m.range(s);
+    let h = input.ctx.dt_s;
+    out.clear();
+    out.extend(r.enumerate().map(|(k, g)| {
+        if m.pinned[g] {
+            (input.kinematic_target[g] - x[k]) / h - v[k]
+        } else {
+            V3::zeros()
+        }
+    }));
+}

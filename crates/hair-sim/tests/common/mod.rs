@@ -1,0 +1,75 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use hair_sim::scene::{
+    CollisionsSpec, DragSpec, EffectSpec, GravitySpec, GroomSpec, Integrator, LinearSolver, SolverSettings,
+    SpringsSpec,
+};
+use hair_sim::{Scene, V3};
+
+/// A scene whose groom is supplied by the test, with the given effects.
+pub fn scene(effects: Vec<EffectSpec>, dt_s: f64, substeps: u32, integrator: Integrator) -> Scene {
+    let mut s = Scene::procedural(hair_sim::scene::ProceduralGroom {
+        strands: 1,
+        vertices: 2,
+        length_m: 0.1,
+        center: [0.0; 3],
+        radius_m: 0.1,
+        curl_radius_m: 0.0,
+        curl_turns: 0.0,
+        seed: 0,
+    });
+    s.groom = GroomSpec {
+        path: Some("supplied-by-test".into()),
+        procedural: None,
+    };
+    s.effects = effects;
+    s.solver = SolverSettings {
+        dt_s,
+        substeps,
+        integrator,
+        linear_solver: LinearSolver::Banded,
+    };
+    s
+}
+
+pub fn gravity() -> EffectSpec {
+    EffectSpec::Gravity(GravitySpec::default())
+}
+
+pub fn springs(stretch: f64, bend: f64, twist: f64, damping: f64) -> EffectSpec {
+    EffectSpec::Springs(SpringsSpec {
+        stretch,
+        bend,
+        twist,
+        stretch_damping: damping,
+        bend_damping: damping,
+        twist_damping: damping,
+    })
+}
+
+pub fn drag(rate_per_s: f64) -> EffectSpec {
+    EffectSpec::Drag(DragSpec { rate_per_s })
+}
+
+pub fn collisions() -> EffectSpec {
+    EffectSpec::Collisions(CollisionsSpec::default())
+}
+
+pub fn max_abs_diff(a: &[V3], b: &[V3]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| (p - q).amax()).fold(0.0, f64::max)
+}
+
+pub fn bits(a: &[V3]) -> Vec<u64> {
+    a.iter()
+        .flat_map(|p| p.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+        .collect()
+}
+
+pub fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
