@@ -260,54 +260,86 @@ fn truncated_logs_recover_every_complete_chunk() {
 #[test]
 fn damaged_logs_give_errors_or_correct_frames_never_panics() {
     let g = groom(8, 4);
-    let base = write_log(
-        &g,
-        6,
-        &LogOptions {
-            compression: LogCompression::Lz4,
-            frames_per_chunk: 2,
+    let n = common::mutation_count(10_000) / 3;
+    for (seed, compression, frames_per_chunk) in [
+        (42, LogCompression::Lz4, 2),
+        (43, LogCompression::None, 1),
+        (44, LogCompression::Zstd, 3),
+    ] {
+        let options = LogOptions {
+            compression,
+            frames_per_chunk,
             ..Default::default()
-        },
-        true,
-    );
-    let mut rng = Rng(42);
-    let n = common::mutation_count(10_000);
-    let (mut opened, mut refused) = (0, 0);
-    for i in 0..n {
-        // Half the field overwrites aim at the header, half anywhere (the
-        // summary and footer sit at the end).
-        let input = common::mutate(&base, &mut rng, if i % 2 == 0 { 64 } else { base.len() });
-        let result = std::panic::catch_unwind(|| {
-            let mut r = FrameLogReader::from_bytes(input, Path::new("bad.mcap"))?;
-            let mut good = Vec::new();
-            for f in r.frames() {
-                match f {
-                    Ok(f) => good.push(f),
-                    Err(_) => break,
+        };
+        let base = write_log(&g, 6, &options, true);
+        let mut rng = Rng(seed);
+        let (mut opened, mut refused) = (0, 0);
+        for i in 0..n {
+            // Half the field overwrites aim at the header, half anywhere (the
+            // summary and footer sit at the end).
+            let input = common::mutate(&base, &mut rng, if i % 2 == 0 { 64 } else { base.len() });
+            let result = std::panic::catch_unwind(|| {
+                let mut r = FrameLogReader::from_bytes(input, Path::new("bad.mcap"))?;
+                let mut good = Vec::new();
+                for f in r.frames() {
+                    match f {
+                        Ok(f) => good.push(f),
+                        Err(_) => break,
+                    }
                 }
-            }
-            let count = r.frame_count();
-            if count > 0 {
-                let _ = r.read_frame(r.summary().first_frame.unwrap_or(0) + count - 1);
-            }
-            Ok::<_, hair_io::IoError>(good)
-        });
-        match result {
-            Err(_) => panic!("mutation {i} panicked"),
-            Ok(Err(_)) => refused += 1,
-            Ok(Ok(frames)) => {
-                opened += 1;
-                // Chunk CRCs guard the state: whatever is read is what was written.
-                for f in frames {
-                    let (p, v) = state(&g, f.frame);
-                    assert_eq!(bits(&f.positions), bits(&p), "mutation {i}, frame {}", f.frame);
-                    assert_eq!(bits(&f.velocities), bits(&v), "mutation {i}");
+                let count = r.frame_count();
+                if count > 0 {
+                    let _ = r.read_frame(r.summary().first_frame.unwrap_or(0) + count - 1);
+                }
+                Ok::<_, hair_io::IoError>(good)
+            });
+            match result {
+                Err(_) => panic!("{compression:?}: mutation {i} panicked"),
+                Ok(Err(_)) => refused += 1,
+                Ok(Ok(frames)) => {
+                    opened += 1;
+                    // Chunk CRCs guard the state: whatever is read is what was written.
+                    for f in frames {
+                        let (p, v) = state(&g, f.frame);
+                        assert_eq!(
+                            bits(&f.positions),
+                            bits(&p),
+                            "{compression:?}: mutation {i}, frame {}",
+                            f.frame
+                        );
+                        assert_eq!(bits(&f.velocities), bits(&v), "{compression:?}: mutation {i}");
+                    }
                 }
             }
         }
+        println!("{compression:?}: {n} damaged logs, {opened} opened, {refused} refused");
+        assert!(refused > 0);
     }
-    println!("{n} damaged logs: {opened} opened, {refused} refused");
-    assert!(refused > 0);
+}
+
+/// A flipped bit in an uncompressed frame is caught by the chunk CRC.
+#[test]
+fn flipped_state_byte_fails_the_chunk_crc() {
+    let g = groom(8, 4);
+    let options = LogOptions {
+        compression: LogCompression::None,
+        ..Default::default()
+    };
+    let mut bytes = write_log(&g, 4, &options, false);
+    // Find frame 2's state header (frame number and time) in the file.
+    let mut header = 2u64.to_le_bytes().to_vec();
+    header.extend_from_slice(&(2.0f64 / 24.0).to_le_bytes());
+    let at = bytes.windows(16).position(|w| w == header.as_slice()).unwrap();
+    bytes[at + 24 + 5] ^= 0x10;
+    let mut r = FrameLogReader::from_bytes(bytes, Path::new("flip.mcap")).unwrap();
+    assert!(r.read_frame(1).is_ok());
+    let e = r.read_frame(2).unwrap_err();
+    assert!(e.to_string().contains("CRC"), "{e}");
+    assert_eq!(
+        r.frames().filter(Result::is_ok).count(),
+        2,
+        "the iterator stops at the damaged frame"
+    );
 }
 
 #[test]

@@ -19,10 +19,18 @@ use super::{
 use crate::{ErrorKind, IoError, Location};
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
-/// A chunk may decompress to at most this many times its compressed size
-/// (or 16 MiB), which bounds what a corrupt header can make us allocate.
+/// Before the vertex count is known (the topology chunk), a record inside a
+/// chunk may be at most this many times the compressed chunk, or 16 MiB.
 const MAX_CHUNK_RATIO: u64 = 1024;
 const MIN_CHUNK_BOUND: u64 = 16 << 20;
+
+/// The largest record inside a chunk of a log of `vertices` vertices: the
+/// state (24 bytes per vertex) or point cloud (16), plus room for stats.
+/// Chunks are decoded record by record under this limit, so a corrupt length
+/// cannot make the reader allocate far beyond what the log can hold.
+fn record_limit(vertices: usize) -> u64 {
+    (1 << 20) + 32 * vertices as u64
+}
 
 /// A channel of the log.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -489,7 +497,8 @@ impl FrameLogReader {
         if bytes[0] != op::CHUNK || record_len != length - 9 {
             return Err(self.log_err(Location::Byte(offset), "index does not point at a chunk"));
         }
-        decode_chunk(&bytes[9..], &mut Registry::default(), keep)
+        let limit = (!self.topology.pinned.is_empty()).then(|| record_limit(self.topology.vertex_count()));
+        decode_chunk(&bytes[9..], &mut Registry::default(), keep, limit)
             .map_err(|e| self.err(Location::Byte(offset), e))
     }
 
@@ -557,7 +566,10 @@ impl FrameLogReader {
                     }
                     // Decode chunks outside the borrow of `reader`.
                     for (at, body) in pending.drain(..) {
-                        let msgs = match decode_chunk(&body, &mut reg, |_, _| true) {
+                        let limit = topology
+                            .as_ref()
+                            .map(|t: &Topology| record_limit(t.vertex_count()));
+                        let msgs = match decode_chunk(&body, &mut reg, |_, _| true, limit) {
                             Ok(m) => m,
                             Err(e) => {
                                 stop = format!("chunk at byte {at}: {e}");
@@ -874,30 +886,37 @@ fn decode_time(state: &[u8]) -> f64 {
         .map_or(f64::NAN, |b| f64::from_bits(u64::from_le_bytes(b)))
 }
 
-/// Decompresses a chunk (its record body) and returns its messages, after
-/// checking its CRC; schema and channel records inside are added to `reg`.
+/// Decompresses a chunk (its record body) and returns the messages `keep`
+/// selects, after checking its CRC; schema and channel records inside are
+/// added to `reg`. Records inside are limited to `record_limit` bytes (or a
+/// bound from the compressed size when `None`).
 fn decode_chunk(
     body: &[u8],
     reg: &mut Registry,
     mut keep: impl FnMut(u16, u64) -> bool,
+    record_limit: Option<u64>,
 ) -> Result<Vec<Msg>, ErrorKind> {
     let header = match mcap::parse_record(op::CHUNK, body)? {
         Record::Chunk { header, .. } => header,
         _ => return Err(ErrorKind::Log("not a chunk".into())),
     };
-    let bound = MIN_CHUNK_BOUND.max(header.compressed_size.saturating_mul(MAX_CHUNK_RATIO));
-    if header.uncompressed_size > bound || header.compressed_size > body.len() as u64 {
+    if header.compressed_size > body.len() as u64 {
         return Err(ErrorKind::Log(format!(
-            "chunk claims {} bytes uncompressed from {} compressed",
-            header.uncompressed_size, header.compressed_size
+            "chunk claims {} compressed bytes in a record of {}",
+            header.compressed_size,
+            body.len()
         )));
     }
+    let bound = record_limit
+        .unwrap_or_else(|| MIN_CHUNK_BOUND.max((body.len() as u64).saturating_mul(MAX_CHUNK_RATIO)))
+        .min(usize::MAX as u64);
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_start_magic(true)
             .with_skip_end_magic(true)
+            // The CRC is checked at the end of the chunk; nothing is returned
+            // before that, and records are loaded one at a time.
             .with_validate_chunk_crcs(true)
-            .with_prevalidate_chunk_crcs(true)
             .with_record_length_limit(bound as usize),
     );
     let mut prefix = vec![op::CHUNK];
