@@ -5,7 +5,8 @@
 //! the collider normal and its velocity relative to the (rigidly moving)
 //! collider loses its inward normal part `Δv_n`. Coulomb friction on the
 //! tangential part `v_t`: if `|v_t| <= μ_s Δv_n` it sticks (`v_t = 0`),
-//! otherwise `v_t` shrinks by `μ_k Δv_n`.
+//! otherwise `v_t` shrinks by `μ_k Δv_n`; the tangential displacement of the
+//! step is corrected to match, so a sticking vertex does not creep.
 //!
 //! A vertex that starts a run inside a collider (Sintel's roots do) is not
 //! pushed out at once: the penetration it is allowed shrinks by
@@ -110,7 +111,12 @@ impl Effect for Collisions {
             } else {
                 vt * (1.0 - self.friction_kinetic * dvn / vt_len).max(0.0)
             };
-            s.v[i] = v_collider + vt_new;
+            let v_new = v_collider + vt_new;
+            // The solve already moved the vertex by h·v; friction takes back the
+            // tangential part it removed (the normal part is the push above).
+            let dv = v_new - s.v[i];
+            s.x[i] += (dv - n * dv.dot(&n)) * ctx.dt_s;
+            s.v[i] = v_new;
         }
         counts
     }

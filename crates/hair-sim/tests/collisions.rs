@@ -1,0 +1,207 @@
+//! Collisions: no vertex ends a step inside a collider; strands that start
+//! inside leave gently; teleport and reset.
+
+mod common;
+
+use common::*;
+use hair_core::Groom;
+use hair_sim::collider::ColliderShape;
+use hair_sim::scene::{ColliderSpec, Integrator};
+use hair_sim::{RigidTransform, Simulation, V3, fixtures};
+use nalgebra::UnitQuaternion;
+
+/// Strands that start above a ball and fall onto it.
+fn rain(n: usize) -> Groom {
+    let strands: Vec<Vec<_>> = (0..n)
+        .map(|k| {
+            let a = k as f64 * 2.399;
+            let r = 0.06 * ((k as f64 + 0.5) / n as f64).sqrt();
+            let top = V3::new(r * a.cos(), 0.2 + 0.002 * k as f64, r * a.sin());
+            (0..20).map(|i| (top + V3::new(0.01 * i as f64, 0.0, 0.0)).cast::<f32>()).collect()
+        })
+        .collect();
+    Groom::from_strands(strands).unwrap()
+}
+
+#[test]
+fn no_vertex_ends_a_step_inside_a_sphere_or_a_mesh() {
+    let ball = ColliderSpec::Sphere {
+        center: [0.0, 0.0, 0.0],
+        radius_m: 0.1,
+    };
+    let mesh = ColliderSpec::Mesh {
+        path: "ball.obj".into(),
+        sdf_resolution: 48,
+        exact: false,
+    };
+    let ball_mesh = fixtures::sphere_mesh(V3::new(0.0, 0.0, 0.0), 0.1, 24);
+    let exact = ColliderShape::mesh(&ball_mesh, 8, true).unwrap();
+    for (collider, meshes) in [(ball, vec![]), (mesh, vec![ball_mesh.clone()])] {
+        let mut s = scene(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()], 1.0 / 24.0, 8, Integrator::Implicit);
+        s.colliders = vec![collider.clone()];
+        // Only the roots are kinematic, above the ball: the strands swing down and drape over it.
+        s.strands.kinematic_vertices = 1;
+        s.strands.vertex_mass_kg = Some(1e-5);
+        let groom = rain(40);
+        let mut sim = Simulation::new(&s, &groom, &meshes).unwrap();
+        let mut contacts = 0;
+        for frame in 0..24 {
+            let st = sim.step_frame().unwrap();
+            contacts += st.contacts;
+            for (i, p) in sim.positions_f64().iter().enumerate() {
+                if sim.model().pinned[i] {
+                    continue;
+                }
+                let d = match &collider {
+                    ColliderSpec::Sphere { .. } => p.norm() - 0.1,
+                    _ => exact.query(p, 1.0).map_or(1.0, |(d, _)| d),
+                };
+                assert!(d > -1e-4, "{collider:?} frame {frame}: vertex {i} is {d} inside");
+            }
+        }
+        assert!(contacts > 0, "the strands must touch the ball");
+    }
+}
+
+/// A strand on top of a ball of radius 0.09, its free part 5 mm inside.
+fn buried_strand() -> Groom {
+    let r = 0.09 - 0.005;
+    let mut pts = vec![V3::new(0.0, 0.095, 0.0)];
+    pts.extend((1..12).map(|i| {
+        let a = 0.03 * i as f64;
+        V3::new(r * a.sin(), r * a.cos(), 0.0)
+    }));
+    Groom::from_strands([pts.iter().map(|p| p.cast::<f32>()).collect::<Vec<_>>()]).unwrap()
+}
+
+#[test]
+fn strand_started_5mm_inside_leaves_within_10_frames_with_bounded_speed() {
+    let mut s = scene(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()], 1.0 / 24.0, 8, Integrator::Implicit);
+    s.colliders = vec![ColliderSpec::Sphere {
+        center: [0.0, 0.0, 0.0],
+        radius_m: 0.09,
+    }];
+    s.strands.kinematic_vertices = 1;
+    s.strands.vertex_mass_kg = Some(1e-5);
+    let mut sim = Simulation::new(&s, &buried_strand(), &[]).unwrap();
+    let first = sim.step_frame().unwrap();
+    assert!(first.depenetrating > 0, "the push-out must be gradual, not one step");
+    let mut max_speed = first.max_speed_m_s;
+    let mut out_at = None;
+    for frame in 1..10 {
+        let st = sim.step_frame().unwrap();
+        max_speed = max_speed.max(st.max_speed_m_s);
+        if st.depenetrating == 0 && out_at.is_none() {
+            out_at = Some(frame);
+        }
+    }
+    assert!(out_at.is_some(), "still inside after 10 frames");
+    assert!(max_speed < 0.5, "push-out too violent: {max_speed} m/s");
+    let thickness = hair_sim::scene::CollisionsSpec::default().thickness_m;
+    for p in &sim.positions_f64()[1..] {
+        assert!(p.norm() - 0.09 > thickness - 1e-6, "{}", p.norm());
+    }
+}
+
+#[test]
+fn static_friction_holds_a_particle_on_a_slope_and_kinetic_friction_slows_it() {
+    // A particle (the free end of a strand with a negligible spring) resting
+    // on a 1 m ball, 30 degrees from its top: tan 30° = 0.577.
+    let r = 1.0 + 5e-4;
+    let a = 30f64.to_radians();
+    let tip = V3::new(r * a.sin(), r * a.cos(), 0.0);
+    let root = V3::new(0.0, 1.5, 0.0);
+    let groom = Groom::from_strands([vec![root.cast::<f32>(), tip.cast::<f32>()]]).unwrap();
+    let slide = |mu_s: f64, mu_k: f64| {
+        let mut s = scene(vec![gravity(), springs(1e-12, 0.0, 0.0, 0.0)], 1.0 / 24.0, 8, Integrator::Implicit);
+        s.effects.push(hair_sim::scene::EffectSpec::Collisions(hair_sim::scene::CollisionsSpec {
+            friction_static: mu_s,
+            friction_kinetic: mu_k,
+            ..Default::default()
+        }));
+        s.colliders = vec![ColliderSpec::Sphere {
+            center: [0.0, 0.0, 0.0],
+            radius_m: 1.0,
+        }];
+        s.strands.kinematic_vertices = 1;
+        s.strands.vertex_mass_kg = Some(1e-5);
+        let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
+        for _ in 0..12 {
+            sim.step_frame().unwrap();
+        }
+        (sim.positions_f64()[1] - tip).norm()
+    };
+    let stuck = slide(0.8, 0.6);
+    let kinetic = slide(0.3, 0.3);
+    let free = slide(0.0, 0.0);
+    assert!(stuck < 1e-3, "static friction let it slide {stuck} m");
+    assert!(free > 0.1, "frictionless slide only {free} m");
+    assert!(kinetic > 2.0 * stuck && kinetic < 0.9 * free, "kinetic {kinetic}, free {free}");
+}
+
+#[test]
+fn teleport_10_m_keeps_shape_relative_to_head_and_has_no_bounce() {
+    let text = r#"
+        [groom.procedural]
+        strands = 60
+        vertices = 12
+        [[colliders]]
+        kind = "sphere"
+        center = [0.0, 1.5, 0.0]
+        radius_m = 0.09
+    "#;
+    let s = hair_sim::Scene::from_toml_str(text, "teleport.toml").unwrap();
+    let g = fixtures::procedural_groom(s.groom.procedural.as_ref().unwrap());
+    let mut sim = Simulation::new(&s, &g, &[]).unwrap();
+    for _ in 0..6 {
+        sim.step_frame().unwrap();
+    }
+    let before = sim.positions_f64().to_vec();
+    let head_before = sim.head_at(sim.time_s());
+    let jump = RigidTransform {
+        rotation: UnitQuaternion::from_euler_angles(0.3, 1.2, -0.4),
+        translation: V3::new(10.0, -3.0, 4.0),
+    };
+    sim.teleport(jump);
+    let map = jump.compose(&head_before.inverse());
+    let moved = before.iter().map(|p| map.apply(p)).collect::<Vec<_>>();
+    assert!(max_abs_diff(sim.positions_f64(), &moved) < 1e-12);
+    assert!(sim.velocities_f64().iter().all(|v| v.norm() == 0.0));
+    // Shape relative to the head is kept: the next frame moves no faster
+    // than the settled hair did before the jump (no bounce).
+    let st = sim.step_frame().unwrap();
+    assert!(st.max_speed_m_s < 0.5, "bounce after teleport: {} m/s", st.max_speed_m_s);
+    assert!(st.max_strain < 0.2);
+    // Reset returns to the rest shape on the (teleported) head.
+    sim.reset();
+    let head = sim.head_at(sim.time_s());
+    let rest: Vec<V3> = sim.model().rest.iter().map(|p| head.apply(p)).collect();
+    assert!(max_abs_diff(sim.positions_f64(), &rest) < 1e-12);
+}
+
+#[test]
+fn teleport_and_reset_events_in_a_scene() {
+    let text = r#"
+        frames = 4
+        [groom.procedural]
+        strands = 10
+        vertices = 8
+        [[events]]
+        action = "teleport"
+        frame = 2
+        translation = [10.0, 0.0, 0.0]
+        [[events]]
+        action = "reset"
+        frame = 3
+    "#;
+    let s = hair_sim::Scene::from_toml_str(text, "events.toml").unwrap();
+    let g = fixtures::procedural_groom(s.groom.procedural.as_ref().unwrap());
+    let mut sim = Simulation::new(&s, &g, &[]).unwrap();
+    sim.step_frame().unwrap();
+    sim.step_frame().unwrap();
+    assert!(sim.positions_f64()[0].x < 1.0);
+    sim.step_frame().unwrap();
+    assert!((sim.positions_f64()[0].x - 10.0).abs() < 0.2, "{}", sim.positions_f64()[0]);
+    let st = sim.step_frame().unwrap();
+    assert!(st.max_speed_m_s < 0.5);
+}
