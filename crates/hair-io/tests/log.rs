@@ -153,6 +153,10 @@ fn round_trip_is_bit_exact_and_random_access_equals_stream() {
             };
             assert_eq!(stat_bits(&frame.stats), stat_bits(&stream[f as usize].stats));
         }
+        let g5 = r.groom_at(5).unwrap();
+        assert_eq!(bits(g5.positions()), bits(&stream[5].positions));
+        assert_eq!(g5.strand_offsets(), g.strand_offsets());
+        assert_eq!(g5.thickness(), g.thickness());
         let e = r.read_frame(10).unwrap_err();
         assert!(e.to_string().contains("not in the log"), "{e}");
     }

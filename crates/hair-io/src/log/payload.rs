@@ -269,3 +269,65 @@ pub(crate) fn base64_into(bytes: &[u8], out: &mut Vec<u8>) {
         });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        for (raw, enc) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            let mut out = Vec::new();
+            base64_into(raw.as_bytes(), &mut out);
+            assert_eq!(out, enc.as_bytes(), "{raw}");
+        }
+    }
+
+    #[test]
+    fn topology_round_trip_and_inconsistent_sizes() {
+        let t = Topology {
+            strand_offsets: vec![0, 2, 5],
+            pinned: vec![true, false, true, false, false],
+            thickness: Some(vec![0.5, 0.25]),
+        };
+        let b = encode_topology(&t);
+        assert_eq!(decode_topology(&b).unwrap(), t);
+        assert_eq!(t.strand_of(0), 0);
+        assert_eq!(t.strand_of(1), 0);
+        assert_eq!(t.strand_of(2), 1);
+        assert_eq!(t.strand_of(4), 1);
+        assert!(decode_topology(&b[..b.len() - 1]).is_err());
+        let mut bad = b.clone();
+        bad[16 + 4] = 9; // offset 1 = 9 > 5 vertices
+        assert!(decode_topology(&bad).is_err());
+    }
+
+    #[test]
+    fn state_round_trip_and_length_check() {
+        let p = [
+            Vec3::new(1.0, -0.0, f32::NAN),
+            Vec3::new(f32::MIN_POSITIVE, 2.0, 3.0),
+        ];
+        let v = [Vec3::zeros(), Vec3::new(-1.0, 1e30, 0.5)];
+        let mut b = Vec::new();
+        encode_state(&mut b, 7, 0.25, &p, &v);
+        assert_eq!(b.len(), STATE_HEADER_LEN + 48);
+        let f = decode_state(&b).unwrap();
+        assert_eq!((f.frame, f.time_s), (7, 0.25));
+        let bits = |v: &[Vec3]| {
+            v.iter()
+                .flat_map(|p| p.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&f.positions), bits(&p));
+        assert_eq!(bits(&f.velocities), bits(&v));
+        assert!(decode_state(&b[..b.len() - 12]).is_err());
+        assert!(decode_state(&b[..10]).is_err());
+    }
+}

@@ -798,6 +798,15 @@ impl FrameLogReader {
         Ok(frames)
     }
 
+    /// The groom at frame `frame`: the log's topology with that frame's
+    /// positions (for export and rendering).
+    pub fn groom_at(&mut self, frame: u64) -> Result<hair_core::Groom, IoError> {
+        let f = self.read_frame(frame)?;
+        self.topology
+            .to_groom(f.positions)
+            .map_err(|e| self.err(Location::File, e.into()))
+    }
+
     /// Iterates over every frame in order, one chunk in memory at a time.
     pub fn frames(&mut self) -> FrameIter<'_> {
         FrameIter {
@@ -964,4 +973,22 @@ fn parse_run_lengths(text: &str) -> Option<Vec<u64>> {
         out.extend(std::iter::repeat_n(frames, count));
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_run_lengths;
+
+    #[test]
+    fn run_lengths_parse_and_refuse_nonsense() {
+        assert_eq!(parse_run_lengths("2*3,1*1"), Some(vec![3, 3, 1]));
+        assert_eq!(parse_run_lengths(""), Some(vec![]));
+        assert_eq!(parse_run_lengths("2*x"), None);
+        assert_eq!(parse_run_lengths("3"), None);
+        assert_eq!(
+            parse_run_lengths("99999999999*1"),
+            None,
+            "implausible chunk counts are refused"
+        );
+    }
 }
