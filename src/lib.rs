@@ -21,4 +21,5 @@ pub use hair_levelset as levelset;
 pub use hair_shade as shade;
 pub use hair_sim as sim;
 
+pub mod picture;
 pub mod pipeline;

@@ -29,6 +29,8 @@ enum Command {
     Grid(cmd::grid::Args),
     /// Simulate a scene file and log every frame to MCAP.
     Simulate(cmd::simulate::Args),
+    /// Render a groom or a frame of a log to PNG.
+    Render(cmd::render::Args),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +49,7 @@ fn main() -> ExitCode {
         Command::Inspect(a) => cmd::inspect::run(a),
         Command::Grid(a) => cmd::grid::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Render(a) => cmd::render::run(a),
     };
     match result {
         Ok(code) => code,

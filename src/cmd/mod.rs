@@ -2,4 +2,5 @@
 
 pub mod grid;
 pub mod inspect;
+pub mod render;
 pub mod simulate;

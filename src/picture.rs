@@ -1,0 +1,79 @@
+//! From keyhairs to a picture: volumetric normals at rest carried to the
+//! pose by parallel transport (paper section 4.1), render hairs interpolated
+//! from keyhairs, then the hair-shade renderer. Shared by `hair render` and
+//! `hair demo`.
+
+use anyhow::Result;
+use hair_core::{Groom, TriangleMesh, Vec3};
+use hair_shade::{
+    InterpolationParams, RenderInput, RenderOptions, Rendered, ShadingModel, ShellParams, TransportedNormals,
+    interpolate_render_hairs, render, shell_normals,
+};
+use nalgebra::Rotation3;
+
+/// A pose to draw.
+pub struct Pose<'a> {
+    /// The keyhairs at this pose.
+    pub keyhairs: &'a Groom,
+    /// The same keyhairs at rest, where the volumetric normals are computed;
+    /// `None` when `keyhairs` is the rest pose.
+    pub rest: Option<&'a Groom>,
+    /// Rotation of the head since the rest pose (the root frames turn with it).
+    pub head_rotation: Rotation3<f32>,
+    /// The head or body, already posed.
+    pub head: Option<&'a TriangleMesh>,
+}
+
+/// How to draw it.
+pub struct PictureOptions {
+    /// Renderer settings (size, shading model, shadows, lights...).
+    pub render: RenderOptions,
+    /// Render hairs per keyhair (1 draws the keyhairs themselves).
+    pub render_hairs: usize,
+    /// How the hair shell for volumetric normals is built.
+    pub shell: ShellParams,
+}
+
+/// Volumetric normals of the rest pose re-posed on `pose.keyhairs`, or
+/// `None` when the shading model does not use them.
+pub fn posed_normals(
+    pose: &Pose<'_>,
+    shading: ShadingModel,
+    shell: &ShellParams,
+) -> Result<Option<Vec<Vec3>>> {
+    if shading.volumetric_weight() == 0.0 {
+        return Ok(None);
+    }
+    let rest = pose.rest.unwrap_or(pose.keyhairs);
+    let rest_normals = shell_normals(rest, shell)?.normals;
+    if pose.rest.is_none() {
+        return Ok(Some(rest_normals));
+    }
+    let transported = TransportedNormals::at_rest(rest, &rest_normals)?;
+    Ok(Some(
+        transported.pose_with_head_rotation(pose.keyhairs, &pose.head_rotation)?,
+    ))
+}
+
+/// Renders one pose.
+pub fn render_pose(pose: &Pose<'_>, options: &PictureOptions) -> Result<Rendered> {
+    let normals = posed_normals(pose, options.render.shading, &options.shell)?;
+    let hairs;
+    let (hair, normals) = if options.render_hairs > 1 {
+        let params = InterpolationParams {
+            per_keyhair: options.render_hairs,
+            ..InterpolationParams::default()
+        };
+        hairs = interpolate_render_hairs(pose.keyhairs, normals.as_deref(), &params)?;
+        (&hairs.groom, hairs.normals.as_deref())
+    } else {
+        (pose.keyhairs, normals.as_deref())
+    };
+    let input = RenderInput {
+        hair,
+        normals,
+        head: pose.head,
+        grid_shadow: None,
+    };
+    Ok(render(&input, &options.render)?)
+}
