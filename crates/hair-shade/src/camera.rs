@@ -29,20 +29,36 @@ impl Camera {
     }
 
     /// A camera looking at the centre of `bounds` from direction `from`
-    /// (pointing from the box toward the eye), far enough that the box's
-    /// bounding sphere fits in a `width x height` image with a small margin.
+    /// (pointing from the box toward the eye), just far enough that all eight
+    /// corners of the box fall inside a `width x height` image with a 4%
+    /// margin on each side.
     pub fn framing(bounds: &Aabb, from: Vec3, width: u32, height: u32) -> Self {
         let fov_y_deg = 30.0f32;
         let center = bounds.center();
-        let radius = (0.5 * bounds.extent().norm()).max(1e-6);
-        let aspect = width.max(1) as f32 / height.max(1) as f32;
-        let half_y = (0.5 * fov_y_deg).to_radians();
-        let half_x = (half_y.tan() * aspect).atan();
-        let half = half_x.min(half_y);
-        // 5% margin around the bounding sphere.
-        let distance = 1.05 * radius / half.sin();
         let dir = normalize_or(from, Vec3::z());
         let up = if dir.y.abs() > 0.95 { Vec3::z() } else { Vec3::y() };
+        let aspect = width.max(1) as f32 / height.max(1) as f32;
+        let tan_y = 0.92 * (0.5 * fov_y_deg).to_radians().tan();
+        let tan_x = tan_y * aspect;
+        let probe = Self::look_at(center + dir, center, up, fov_y_deg);
+        let (right, cam_up, forward) = probe.basis();
+        // A corner at offset c from the centre is inside when, at distance d,
+        // |c.right| <= tan_x (d + c.forward) and likewise vertically.
+        let ext = bounds.extent();
+        let mut distance = 1e-6f32.max(0.5 * ext.norm() * 1e-3);
+        for i in 0..8 {
+            let c = Vec3::new(
+                if i & 1 == 0 { -0.5 } else { 0.5 } * ext.x,
+                if i & 2 == 0 { -0.5 } else { 0.5 } * ext.y,
+                if i & 4 == 0 { -0.5 } else { 0.5 } * ext.z,
+            );
+            let along = c.dot(&forward);
+            distance = distance
+                .max(c.dot(&right).abs() / tan_x - along)
+                .max(c.dot(&cam_up).abs() / tan_y - along);
+        }
+        // Keep the eye outside the box's bounding sphere.
+        distance = distance.max(0.5 * ext.norm() * 1.05);
         Self::look_at(center + dir * distance, center, up, fov_y_deg)
     }
 
@@ -231,6 +247,27 @@ mod tests {
             let q = proj.project(p).unwrap();
             assert!(q[0] > 0.0 && q[0] < 640.0 && q[1] > 0.0 && q[1] < 480.0, "{q:?}");
         }
+        // And fills most of the image in at least one direction.
+        let px: Vec<[f32; 3]> = (0..8)
+            .map(|i| {
+                let p = Vec3::new(
+                    if i & 1 == 0 { b.min.x } else { b.max.x },
+                    if i & 2 == 0 { b.min.y } else { b.max.y },
+                    if i & 4 == 0 { b.min.z } else { b.max.z },
+                );
+                proj.project(p).unwrap()
+            })
+            .collect();
+        let span = |k: usize| {
+            px.iter().map(|q| q[k]).fold(f32::NEG_INFINITY, f32::max)
+                - px.iter().map(|q| q[k]).fold(f32::INFINITY, f32::min)
+        };
+        assert!(
+            span(0) > 0.8 * 640.0 || span(1) > 0.8 * 480.0,
+            "{} x {}",
+            span(0),
+            span(1)
+        );
         // Up in the world is up in the image.
         let top = proj.project(b.center() + Vec3::y() * 0.1).unwrap();
         assert!(top[1] < c[1]);
