@@ -582,9 +582,12 @@ impl Scene {
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SceneError> {
         let scene: Scene = toml::from_str(text).map_err(|e| {
             let message = e.message().trim().to_string();
-            let (line, column) = match e.span() {
-                Some(span) => line_column(text, span.start),
-                None => locate_quoted_key(text, &message),
+            // Inside tagged tables (effects, colliders, events) toml's span
+            // covers the whole table: narrow it to the named key's line.
+            let from = e.span().map_or(0, |s| s.start);
+            let (line, column) = match locate_quoted_key(text, from, &message) {
+                Some(lc) if message.starts_with("unknown field") || e.span().is_none() => lc,
+                _ => e.span().map_or((0, 0), |s| line_column(text, s.start)),
             };
             SceneError::Invalid {
                 origin: origin.to_string(),
@@ -889,26 +892,21 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
-/// When toml gives no span (errors inside tagged tables), find the first line
-/// that defines the key named in backquotes in the message.
-fn locate_quoted_key(text: &str, message: &str) -> (usize, usize) {
-    let key = message.split('`').nth(1).unwrap_or("");
-    if key.is_empty() {
-        return (0, 0);
-    }
-    for (i, line) in text.lines().enumerate() {
+/// The first line at or after byte `from` that defines the key named in
+/// backquotes in `message` (or holds it as a quoted tag value).
+fn locate_quoted_key(text: &str, from: usize, message: &str) -> Option<(usize, usize)> {
+    let key = message.split('`').nth(1).filter(|k| !k.is_empty())?;
+    let first_line = line_column(text, from).0;
+    for (i, line) in text.lines().enumerate().skip(first_line.saturating_sub(1)) {
         let t = line.trim_start();
-        if let Some(rest) = t.strip_prefix(key)
-            && rest.trim_start().starts_with('=')
-        {
-            return (i + 1, line.len() - t.len() + 1);
-        }
-        // A bad tag value, `kind = "key"`.
-        if t.contains(&format!("\"{key}\"")) {
-            return (i + 1, line.len() - t.len() + 1);
+        let defines = t
+            .strip_prefix(key)
+            .is_some_and(|rest| rest.trim_start().starts_with('='));
+        if defines || t.contains(&format!("\"{key}\"")) {
+            return Some((i + 1, line.len() - t.len() + 1));
         }
     }
-    (0, 0)
+    None
 }
 
 /// Line and column of the value at a key path.

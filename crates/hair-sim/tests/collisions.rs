@@ -17,7 +17,9 @@ fn rain(n: usize) -> Groom {
             let a = k as f64 * 2.399;
             let r = 0.06 * ((k as f64 + 0.5) / n as f64).sqrt();
             let top = V3::new(r * a.cos(), 0.2 + 0.002 * k as f64, r * a.sin());
-            (0..20).map(|i| (top + V3::new(0.01 * i as f64, 0.0, 0.0)).cast::<f32>()).collect()
+            (0..20)
+                .map(|i| (top + V3::new(0.01 * i as f64, 0.0, 0.0)).cast::<f32>())
+                .collect()
         })
         .collect();
     Groom::from_strands(strands).unwrap()
@@ -37,7 +39,12 @@ fn no_vertex_ends_a_step_inside_a_sphere_or_a_mesh() {
     let ball_mesh = fixtures::sphere_mesh(V3::new(0.0, 0.0, 0.0), 0.1, 24);
     let exact = ColliderShape::mesh(&ball_mesh, 8, true).unwrap();
     for (collider, meshes) in [(ball, vec![]), (mesh, vec![ball_mesh.clone()])] {
-        let mut s = scene(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()], 1.0 / 24.0, 8, Integrator::Implicit);
+        let mut s = scene(
+            vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()],
+            1.0 / 24.0,
+            8,
+            Integrator::Implicit,
+        );
         s.colliders = vec![collider.clone()];
         // Only the roots are kinematic, above the ball: the strands swing down and drape over it.
         s.strands.kinematic_vertices = 1;
@@ -76,7 +83,12 @@ fn buried_strand() -> Groom {
 
 #[test]
 fn strand_started_5mm_inside_leaves_within_10_frames_with_bounded_speed() {
-    let mut s = scene(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()], 1.0 / 24.0, 8, Integrator::Implicit);
+    let mut s = scene(
+        vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()],
+        1.0 / 24.0,
+        8,
+        Integrator::Implicit,
+    );
     s.colliders = vec![ColliderSpec::Sphere {
         center: [0.0, 0.0, 0.0],
         radius_m: 0.09,
@@ -85,7 +97,10 @@ fn strand_started_5mm_inside_leaves_within_10_frames_with_bounded_speed() {
     s.strands.vertex_mass_kg = Some(1e-5);
     let mut sim = Simulation::new(&s, &buried_strand(), &[]).unwrap();
     let first = sim.step_frame().unwrap();
-    assert!(first.depenetrating > 0, "the push-out must be gradual, not one step");
+    assert!(
+        first.depenetrating > 0,
+        "the push-out must be gradual, not one step"
+    );
     let mut max_speed = first.max_speed_m_s;
     let mut out_at = None;
     for frame in 1..10 {
@@ -113,12 +128,19 @@ fn static_friction_holds_a_particle_on_a_slope_and_kinetic_friction_slows_it() {
     let root = V3::new(0.0, 1.5, 0.0);
     let groom = Groom::from_strands([vec![root.cast::<f32>(), tip.cast::<f32>()]]).unwrap();
     let slide = |mu_s: f64, mu_k: f64| {
-        let mut s = scene(vec![gravity(), springs(1e-12, 0.0, 0.0, 0.0)], 1.0 / 24.0, 8, Integrator::Implicit);
-        s.effects.push(hair_sim::scene::EffectSpec::Collisions(hair_sim::scene::CollisionsSpec {
-            friction_static: mu_s,
-            friction_kinetic: mu_k,
-            ..Default::default()
-        }));
+        let mut s = scene(
+            vec![gravity(), springs(1e-12, 0.0, 0.0, 0.0)],
+            1.0 / 24.0,
+            8,
+            Integrator::Implicit,
+        );
+        s.effects.push(hair_sim::scene::EffectSpec::Collisions(
+            hair_sim::scene::CollisionsSpec {
+                friction_static: mu_s,
+                friction_kinetic: mu_k,
+                ..Default::default()
+            },
+        ));
         s.colliders = vec![ColliderSpec::Sphere {
             center: [0.0, 0.0, 0.0],
             radius_m: 1.0,
@@ -136,7 +158,10 @@ fn static_friction_holds_a_particle_on_a_slope_and_kinetic_friction_slows_it() {
     let free = slide(0.0, 0.0);
     assert!(stuck < 1e-3, "static friction let it slide {stuck} m");
     assert!(free > 0.1, "frictionless slide only {free} m");
-    assert!(kinetic > 2.0 * stuck && kinetic < 0.9 * free, "kinetic {kinetic}, free {free}");
+    assert!(
+        kinetic > 2.0 * stuck && kinetic < 0.9 * free,
+        "kinetic {kinetic}, free {free}"
+    );
 }
 
 #[test]
@@ -170,7 +195,11 @@ fn teleport_10_m_keeps_shape_relative_to_head_and_has_no_bounce() {
     // Shape relative to the head is kept: the next frame moves no faster
     // than the settled hair did before the jump (no bounce).
     let st = sim.step_frame().unwrap();
-    assert!(st.max_speed_m_s < 0.5, "bounce after teleport: {} m/s", st.max_speed_m_s);
+    assert!(
+        st.max_speed_m_s < 0.5,
+        "bounce after teleport: {} m/s",
+        st.max_speed_m_s
+    );
     assert!(st.max_strain < 0.2);
     // Reset returns to the rest shape on the (teleported) head.
     sim.reset();
@@ -201,7 +230,11 @@ fn teleport_and_reset_events_in_a_scene() {
     sim.step_frame().unwrap();
     assert!(sim.positions_f64()[0].x < 1.0);
     sim.step_frame().unwrap();
-    assert!((sim.positions_f64()[0].x - 10.0).abs() < 0.2, "{}", sim.positions_f64()[0]);
+    assert!(
+        (sim.positions_f64()[0].x - 10.0).abs() < 0.2,
+        "{}",
+        sim.positions_f64()[0]
+    );
     let st = sim.step_frame().unwrap();
     assert!(st.max_speed_m_s < 0.5);
 }

@@ -1,7 +1,8 @@
 //! Strain limiting after the solve (Provot 1995, applied root to tip as in
 //! "follow the leader"): an edge longer than `(1 + max_strain) L` has its
-//! outer vertex pulled back along the edge, and the vertex velocity gets the
-//! same correction divided by the step, so no energy is added.
+//! outer vertex pulled back along the edge, and the part of its velocity
+//! that still separates it from its parent along the edge is removed (an
+//! inelastic constraint), so the limiter only ever takes energy out.
 //!
 //! One linearised backward-Euler step lets a fast-turning stiff strand
 //! stretch (a spring at rest has no transverse stiffness); this bounds it.
@@ -26,7 +27,6 @@ impl Effect for StrainLimit {
 
     fn project(&self, ctx: &StepContext<'_>, s: &mut StrandProjection<'_>) -> ProjectionCounts {
         let r = ctx.model.range(s.strand);
-        let h = ctx.dt_s;
         for k in 1..s.x.len() {
             if s.pinned[k] {
                 continue;
@@ -36,10 +36,12 @@ impl Effect for StrainLimit {
             let l = d.norm();
             let max_l = rest * (1.0 + self.max_strain);
             if l > max_l {
-                let target = s.x[k - 1] + d * (max_l / l);
-                let dx = target - s.x[k];
-                s.x[k] = target;
-                s.v[k] += dx / h;
+                let u = d / l;
+                s.x[k] = s.x[k - 1] + u * max_l;
+                let separating = (s.v[k] - s.v[k - 1]).dot(&u);
+                if separating > 0.0 {
+                    s.v[k] -= u * separating;
+                }
             }
         }
         ProjectionCounts::default()
