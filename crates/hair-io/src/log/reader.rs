@@ -482,24 +482,38 @@ impl FrameLogReader {
         Ok(array_len / 16)
     }
 
-    /// Reads and decodes the chunk record at `offset` (whole record of
-    /// `length` bytes) into its messages, checking the CRC.
-    /// `keep(channel, k)` selects the `k`-th message of `channel` in the chunk;
-    /// the others are decompressed and checked but not copied.
+    /// The bytes of the chunk record at `offset` (whole record of `length`
+    /// bytes), checked to be a chunk of that length.
+    fn read_chunk(&mut self, offset: u64, length: u64) -> Result<Vec<u8>, IoError> {
+        let bytes = self.read_exact_at(offset, length)?;
+        let record_len = u64::from_le_bytes(bytes[1..9].try_into().unwrap_or_default());
+        if bytes[0] != op::CHUNK || record_len != length - 9 {
+            return Err(self.log_err(Location::Byte(offset), "index does not point at a chunk"));
+        }
+        Ok(bytes)
+    }
+
+    /// The record size limit inside chunks, once the vertex count is known.
+    fn chunk_record_limit(&self) -> Option<u64> {
+        (!self.topology.pinned.is_empty()).then(|| record_limit(self.topology.vertex_count()))
+    }
+
+    /// Reads and decodes the chunk record at `offset` into the messages
+    /// `keep(channel, k)` selects (the `k`-th of `channel`), checking the CRC.
     fn chunk_messages(
         &mut self,
         offset: u64,
         length: u64,
         keep: impl FnMut(u16, u64) -> bool,
     ) -> Result<Vec<Msg>, IoError> {
-        let bytes = self.read_exact_at(offset, length)?;
-        let record_len = u64::from_le_bytes(bytes[1..9].try_into().unwrap_or_default());
-        if bytes[0] != op::CHUNK || record_len != length - 9 {
-            return Err(self.log_err(Location::Byte(offset), "index does not point at a chunk"));
-        }
-        let limit = (!self.topology.pinned.is_empty()).then(|| record_limit(self.topology.vertex_count()));
-        decode_chunk(&bytes[9..], &mut Registry::default(), keep, limit)
-            .map_err(|e| self.err(Location::Byte(offset), e))
+        let bytes = self.read_chunk(offset, length)?;
+        decode_chunk(
+            &bytes[9..],
+            &mut Registry::default(),
+            keep,
+            self.chunk_record_limit(),
+        )
+        .map_err(|e| self.err(Location::Byte(offset), e))
     }
 
     /// Walks the file record by record, keeping every complete chunk.
@@ -750,44 +764,47 @@ impl FrameLogReader {
     }
 
     /// The frames of chunk `ci` (only its `only`-th when given), with their
-    /// stats, checked against the frame numbers the index implies.
+    /// stats, checked against the frame numbers the index implies. States
+    /// are decoded straight from the decompressed chunk, without a copy.
     fn decode_frames(&mut self, ci: usize, only: Option<u64>) -> Result<Vec<Frame>, IoError> {
         let c = self.chunks[ci];
         let at = Location::Byte(c.offset);
         let (state, stats) = (self.state_channel, self.stats_channel);
-        let msgs = self.chunk_messages(c.offset, c.length, |ch, k| {
-            (ch == state && only.is_none_or(|o| o == k)) || Some(ch) == stats
-        })?;
+        let vertices = self.topology.vertex_count();
+        let bytes = self.read_chunk(c.offset, c.length)?;
         let first = self.summary.first_frame.unwrap_or(0) + c.first + only.unwrap_or(0);
         let mut frames: Vec<Frame> = Vec::with_capacity(if only.is_some() { 1 } else { c.count as usize });
-        for m in &msgs {
-            if m.channel == state {
-                let f = decode_state(&m.data).map_err(|e| self.log_err(at, e))?;
-                let expected = first + frames.len() as u64;
-                if f.frame != expected || f.positions.len() != self.topology.vertex_count() {
-                    return Err(self.log_err(
-                        at,
-                        format!(
-                            "frame {} with {} vertices where frame {expected} with {} was expected",
+        walk_chunk(
+            &bytes[9..],
+            &mut Registry::default(),
+            self.chunk_record_limit(),
+            |ch, k, data| {
+                if ch == state && only.is_none_or(|o| o == k) {
+                    let f = decode_state(data).map_err(ErrorKind::Log)?;
+                    let expected = first + frames.len() as u64;
+                    if f.frame != expected || f.positions.len() != vertices {
+                        return Err(ErrorKind::Log(format!(
+                            "frame {} with {} vertices where frame {expected} with {vertices} was expected",
                             f.frame,
                             f.positions.len(),
-                            self.topology.vertex_count()
-                        ),
-                    ));
+                        )));
+                    }
+                    frames.push(f);
+                } else if Some(ch) == stats {
+                    let s: StatsMessage =
+                        serde_json::from_slice(data).map_err(|e| ErrorKind::Log(format!("stats: {e}")))?;
+                    if let Some(f) = frames.iter_mut().rev().find(|f| f.frame == s.frame) {
+                        f.stats = s
+                            .values
+                            .into_iter()
+                            .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+                            .collect();
+                    }
                 }
-                frames.push(f);
-            } else if Some(m.channel) == stats {
-                let s: StatsMessage =
-                    serde_json::from_slice(&m.data).map_err(|e| self.log_err(at, format!("stats: {e}")))?;
-                if let Some(f) = frames.iter_mut().rev().find(|f| f.frame == s.frame) {
-                    f.stats = s
-                        .values
-                        .into_iter()
-                        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
-                        .collect();
-                }
-            }
-        }
+                Ok(())
+            },
+        )
+        .map_err(|e| self.err(at, e))?;
         let wanted = if only.is_some() { 1 } else { c.count };
         if frames.len() as u64 != wanted {
             return Err(self.log_err(
@@ -896,15 +913,38 @@ fn decode_time(state: &[u8]) -> f64 {
 }
 
 /// Decompresses a chunk (its record body) and returns the messages `keep`
-/// selects, after checking its CRC; schema and channel records inside are
-/// added to `reg`. Records inside are limited to `record_limit` bytes (or a
-/// bound from the compressed size when `None`).
+/// selects, after checking its CRC (see [`walk_chunk`]).
 fn decode_chunk(
     body: &[u8],
     reg: &mut Registry,
     mut keep: impl FnMut(u16, u64) -> bool,
     record_limit: Option<u64>,
 ) -> Result<Vec<Msg>, ErrorKind> {
+    let mut out = Vec::new();
+    walk_chunk(body, reg, record_limit, |channel, k, data| {
+        if keep(channel, k) {
+            out.push(Msg {
+                channel,
+                data: data.to_vec(),
+            });
+        }
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// Decompresses a chunk (its record body), calling `on_message(channel, k,
+/// data)` for the `k`-th message of each channel; schema and channel records
+/// inside are added to `reg`. Records are limited to `record_limit` bytes
+/// (or a bound from the compressed size when `None`). The chunk CRC is
+/// checked at its end, so a caller must discard what it gathered when this
+/// returns an error.
+fn walk_chunk(
+    body: &[u8],
+    reg: &mut Registry,
+    record_limit: Option<u64>,
+    mut on_message: impl FnMut(u16, u64, &[u8]) -> Result<(), ErrorKind>,
+) -> Result<(), ErrorKind> {
     let header = match mcap::parse_record(op::CHUNK, body)? {
         Record::Chunk { header, .. } => header,
         _ => return Err(ErrorKind::Log("not a chunk".into())),
@@ -923,15 +963,12 @@ fn decode_chunk(
         LinearReaderOptions::default()
             .with_skip_start_magic(true)
             .with_skip_end_magic(true)
-            // The CRC is checked at the end of the chunk; nothing is returned
-            // before that, and records are loaded one at a time.
             .with_validate_chunk_crcs(true)
             .with_record_length_limit(bound as usize),
     );
     let mut prefix = vec![op::CHUNK];
     prefix.extend_from_slice(&(body.len() as u64).to_le_bytes());
     let mut input: [&[u8]; 2] = [&prefix, body];
-    let mut out = Vec::new();
     let mut seen: HashMap<u16, u64> = HashMap::new();
     while let Some(event) = reader.next_event() {
         match event? {
@@ -945,19 +982,14 @@ fn decode_chunk(
             LinearReadEvent::Record { data, opcode } => match mcap::parse_record(opcode, data)? {
                 Record::Message { header, data } => {
                     let k = seen.entry(header.channel_id).or_default();
-                    if keep(header.channel_id, *k) {
-                        out.push(Msg {
-                            channel: header.channel_id,
-                            data: data.into_owned(),
-                        });
-                    }
+                    on_message(header.channel_id, *k, &data)?;
                     *k += 1;
                 }
                 r => reg.add(&r),
             },
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// `"count*frames,count*frames"` run lengths (the `hair.chunks` record) as
