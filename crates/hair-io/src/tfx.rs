@@ -6,7 +6,8 @@
 //! those byte offsets (0 = absent). Positions are `4 x f32` per vertex, `w = 0`
 //! marking an immovable (pinned) vertex. Strand UVs are `2 x f32` per strand,
 //! vertex UVs `2 x f32` and colours `4 x f32` per vertex; they are bounds-checked
-//! but not kept. The thickness array is read as one `f32` per strand.
+//! but not kept. The thickness array is one `f32` per strand (as AMD's
+//! `TressFXFileFormat.h` documents it).
 //!
 //! **Version 3**: a 296-byte header `f32 version; u32 numGuideHairStrands,
 //! numVerticesPerStrand, numFollowHairsPerGuideHair, bothEndsImmovable; u32

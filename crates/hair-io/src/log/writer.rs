@@ -90,9 +90,7 @@ impl FrameLogWriter<BufWriter<File>> {
     ) -> Result<Self, IoError> {
         let path = path.as_ref();
         let file = File::create(path).map_err(|e| IoError::new(path, Location::File, e.into()))?;
-        let mut w = Self::new(BufWriter::new(file), options, scene_toml, groom)?;
-        w.path = path.to_path_buf();
-        Ok(w)
+        Self::with_name(BufWriter::new(file), path, options, scene_toml, groom)
     }
 }
 
@@ -143,7 +141,18 @@ impl<W: Write + Seek> FrameLogWriter<W> {
     /// the topology of `groom` (its positions are not written: log them as a
     /// frame), flushed as the first chunk.
     pub fn new(out: W, options: &LogOptions, scene_toml: &str, groom: &Groom) -> Result<Self, IoError> {
-        let path = PathBuf::from("<log>");
+        Self::with_name(out, Path::new("<log>"), options, scene_toml, groom)
+    }
+
+    /// [`new`](Self::new), naming the output `path` in errors.
+    fn with_name(
+        out: W,
+        path: &Path,
+        options: &LogOptions,
+        scene_toml: &str,
+        groom: &Groom,
+    ) -> Result<Self, IoError> {
+        let path = path.to_path_buf();
         let fail = |e: mcap::McapError| IoError::new(&path, Location::File, e.into());
         let compression = match options.compression {
             LogCompression::None => None,
