@@ -2,7 +2,8 @@
 //! `splat_report` example and the criterion bench.
 //!
 //! Measures density and density+momentum splats on both backends at 1 and
-//! 2 threads, and the sparse memory when the same points sit in a 10x larger
+//! 2 threads, one smoothing pass and the density-target energy and forces
+//! (sparse), and the sparse memory when the same points sit in a 10x larger
 //! bounding box. Timings are medians over repetitions; on a shared 2-core
 //! machine read them as ranges and compare ratios.
 
@@ -11,7 +12,8 @@ use std::time::Instant;
 use hair_core::Vec3;
 
 use crate::{
-    DenseGrid, Grid, GridError, GridGeometry, SparseGrid, Splatter, splat_density, splat_density_direct,
+    DenseGrid, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
+    density_target_forces, splat_density, splat_density_direct,
 };
 
 /// A deterministic, strand-ordered, Sintel-like groom: `strands` strands of
@@ -53,6 +55,9 @@ pub fn shell_cloud(strands: usize, per_strand: usize, seed: u64) -> Vec<Vec3> {
 /// One timed configuration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SplatBenchRow {
+    /// `"splat"`, `"smooth"` (one pass of the filter on density and
+    /// momentum) or `"target"` (density-target energy and forces).
+    pub op: &'static str,
     /// `"dense"`, `"sparse"` or `"dense-direct"` (8 adds per point, 1 thread).
     pub backend: &'static str,
     /// 1 (density) or 4 (density + momentum).
@@ -110,12 +115,13 @@ impl SplatBenchReport {
     /// A markdown table of the rows, the target ratios and the memory figures.
     pub fn to_markdown(&self) -> String {
         let mut s = format!(
-            "Splat, {} points, cell {} m, {} active blocks\n\n| backend | channels | threads | median ms | M points/s |\n|---|---|---|---|---|\n",
+            "Splat, {} points, cell {} m, {} active blocks\n\n| op | backend | channels | threads | median ms | M points/s |\n|---|---|---|---|---|---|\n",
             self.points, self.cell_size, self.active_blocks
         );
         for r in &self.rows {
             s += &format!(
-                "| {} | {} | {} | {:.2} | {:.1} |\n",
+                "| {} | {} | {} | {} | {:.2} | {:.1} |\n",
+                r.op,
                 r.backend,
                 r.channels,
                 r.threads,
@@ -156,7 +162,10 @@ fn median_ms(mut samples: Vec<f64>) -> f64 {
     samples[samples.len() / 2]
 }
 
-/// Times `splat` on freshly cleared grids, `reps` times (plus one warm-up).
+/// Times clearing the grids and then `splat`, `reps` times (plus one
+/// warm-up). Clearing is timed because a simulation pays it every step, and
+/// the backends split the cost of zeroing differently (dense in `clear`,
+/// sparse when blocks are re-activated).
 fn time_reps<G: Grid>(
     grids: &mut [G],
     reps: usize,
@@ -164,9 +173,22 @@ fn time_reps<G: Grid>(
 ) -> Result<f64, GridError> {
     let mut samples = Vec::with_capacity(reps);
     for rep in 0..=reps {
-        grids.iter_mut().for_each(Grid::clear);
         let t = Instant::now();
+        grids.iter_mut().for_each(Grid::clear);
         splat(grids)?;
+        if rep > 0 {
+            samples.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(median_ms(samples))
+}
+
+/// Times `op` `reps` times (plus one warm-up).
+fn time_op(reps: usize, mut op: impl FnMut() -> Result<(), GridError>) -> Result<f64, GridError> {
+    let mut samples = Vec::with_capacity(reps);
+    for rep in 0..=reps {
+        let t = Instant::now();
+        op()?;
         if rep > 0 {
             samples.push(t.elapsed().as_secs_f64() * 1e3);
         }
@@ -186,6 +208,7 @@ fn bench_backend<G: Grid>(
     let n = points.len() as f64;
     let mut push = |channels, threads, ms: f64| {
         rows.push(SplatBenchRow {
+            op: "splat",
             backend: name,
             channels,
             threads,
@@ -259,12 +282,48 @@ pub fn run_splat_bench(points: &[Vec3], cell_size: f32, reps: usize) -> Result<S
     let mut direct = [proto.empty_like()];
     let ms = time_reps(&mut direct, reps, |g| splat_density_direct(&mut g[0], points))?;
     rows.push(SplatBenchRow {
+        op: "splat",
         backend: "dense-direct",
         channels: 1,
         threads: 1,
         median_ms: ms,
         points_per_s: points.len() as f64 / (ms * 1e-3),
     });
+
+    // The volumetric effects that consume the grids (issue 5), sparse.
+    let mut vg = VelocityGrid::new(SparseGrid::new(geometry));
+    vg.splat(points, &velocities)?;
+    let shifted: Vec<Vec3> = points
+        .iter()
+        .map(|p| p + Vec3::new(0.003, -0.002, 0.001))
+        .collect();
+    let mut target = SparseGrid::new(geometry);
+    splat_density(&mut target, &shifted)?;
+    for (threads, pool) in &pools {
+        let ms = pool.install(|| time_op(reps, || vg.smoothed(1).map(|_| ())))?;
+        rows.push(SplatBenchRow {
+            op: "smooth",
+            backend: "sparse",
+            channels: 4,
+            threads: *threads,
+            median_ms: ms,
+            points_per_s: points.len() as f64 / (ms * 1e-3),
+        });
+        let ms = pool.install(|| {
+            time_op(reps, || {
+                density_target_energy(&vg.density, &target)?;
+                density_target_forces(&vg.density, &target, points).map(|_| ())
+            })
+        })?;
+        rows.push(SplatBenchRow {
+            op: "target",
+            backend: "sparse",
+            channels: 1,
+            threads: *threads,
+            median_ms: ms,
+            points_per_s: points.len() as f64 / (ms * 1e-3),
+        });
+    }
 
     let mut sparse = SparseGrid::new(geometry);
     splat_density(&mut sparse, points)?;

@@ -116,31 +116,52 @@ pub trait Grid: Send + Sync {
 
     /// The values at the 8 corners of the cell with lower corner `lower`, in
     /// the corner order of [`crate::CellPoint::weights`]. One block lookup
-    /// when the cell lies inside one block (343 of 512 cells).
+    /// when the cell lies inside one block (343 of 512 cells), otherwise one
+    /// per distinct block the cell touches (2, 4 or 8).
     #[inline]
     fn cell_values(&self, lower: Vertex) -> [f32; 8] {
-        if lower.iter().all(|&c| c & 7 != 7) {
-            let bg = self.background();
-            return match self.block(block_of(lower)) {
+        let bg = self.background();
+        let b0 = block_of(lower);
+        let i = local_index(lower);
+        // Which axes cross into the next block.
+        let cross = [lower[0] & 7 == 7, lower[1] & 7 == 7, lower[2] & 7 == 7];
+        if !(cross[0] || cross[1] || cross[2]) {
+            return match self.block(b0) {
                 None => [bg; 8],
-                Some(b) => {
-                    let i = local_index(lower);
-                    [
-                        b[i],
-                        b[i + 1],
-                        b[i + 8],
-                        b[i + 9],
-                        b[i + 64],
-                        b[i + 65],
-                        b[i + 72],
-                        b[i + 73],
-                    ]
-                }
+                Some(b) => [
+                    b[i],
+                    b[i + 1],
+                    b[i + 8],
+                    b[i + 9],
+                    b[i + 64],
+                    b[i + 65],
+                    b[i + 72],
+                    b[i + 73],
+                ],
             };
         }
+        // The (up to 8) blocks touched, indexed by block offset bits.
+        let mut blocks: [Option<&Block>; 8] = [None; 8];
+        for (k, slot) in blocks.iter_mut().enumerate() {
+            let d = [k & 1, (k >> 1) & 1, k >> 2];
+            if (0..3).all(|a| d[a] == 0 || cross[a]) {
+                *slot = self.block([b0[0] + d[0] as i32, b0[1] + d[1] as i32, b0[2] + d[2] as i32]);
+            }
+        }
+        let l = [lower[0] & 7, lower[1] & 7, lower[2] & 7];
         std::array::from_fn(|c| {
-            let d = [c as i32 & 1, (c as i32 >> 1) & 1, c as i32 >> 2];
-            self.get([lower[0] + d[0], lower[1] + d[1], lower[2] + d[2]])
+            let d = [c & 1, (c >> 1) & 1, c >> 2];
+            let mut bk = 0;
+            let mut local = 0;
+            for a in 0..3 {
+                let x = l[a] as usize + d[a];
+                if x == 8 {
+                    bk |= 1 << a;
+                } else {
+                    local += x << (3 * a);
+                }
+            }
+            blocks[bk].map_or(bg, |b| b[local])
         })
     }
 

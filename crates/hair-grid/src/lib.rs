@@ -57,6 +57,7 @@
 
 pub mod bench;
 mod dense;
+mod diagnose;
 mod error;
 mod export;
 mod geometry;
@@ -70,6 +71,7 @@ mod target;
 mod velocity;
 
 pub use dense::DenseGrid;
+pub use diagnose::{GridDiagnosis, diagnose};
 pub use error::GridError;
 pub use export::{DenseArray, to_dense, to_dense_box};
 pub use geometry::{CellPoint, GridGeometry, MAX_GRID_COORD, Vertex};

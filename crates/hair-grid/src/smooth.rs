@@ -15,35 +15,43 @@ use crate::{Block, BlockCoord, Grid, GridError, VelocityGrid, block_order};
 /// Stride of one step along each axis inside a block.
 const STRIDE: [usize; 3] = [1, 8, 64];
 
-fn coord(i: usize, axis: usize) -> usize {
-    (i / STRIDE[axis]) & 7
+/// Local indices of the 64 starts of the lines along `axis` (the face at
+/// layer 0 normal to `axis`).
+fn line_starts(axis: usize) -> [usize; 64] {
+    // The two axes other than `axis`, as strides.
+    let (u, v) = match axis {
+        0 => (8, 64),
+        1 => (1, 64),
+        _ => (1, 8),
+    };
+    std::array::from_fn(|k| (k & 7) * u + (k >> 3) * v)
 }
 
 /// Whether the face `layer` (0 or 7) normal to `axis` holds a value other
 /// than `bg`.
-fn face_differs(blk: &Block, axis: usize, layer: usize, bg: f32) -> bool {
-    (0..512)
-        .filter(|&i| coord(i, axis) == layer)
-        .any(|i| blk[i] != bg)
+fn face_differs(blk: &Block, starts: &[usize; 64], stride: usize, layer: usize, bg: f32) -> bool {
+    starts.iter().any(|&i| blk[i + layer * stride] != bg)
 }
 
 /// One pass of `[1, 2, 1] / 4` along `axis` (0, 1 or 2), into a new grid.
 pub fn filter_121<G: Grid>(input: &G, axis: usize) -> Result<G, GridError> {
     let axis = axis.min(2);
     let bg = input.background();
-    let step = |b: BlockCoord, s: i32| {
+    let s = STRIDE[axis];
+    let starts = line_starts(axis);
+    let step = |b: BlockCoord, d: i32| {
         let mut n = b;
-        n[axis] += s;
+        n[axis] += d;
         n
     };
     let active = input.active_blocks();
     let mut dest = active.clone();
     for &b in &active {
         if let Some(blk) = input.block(b) {
-            if face_differs(blk, axis, 0, bg) {
+            if face_differs(blk, &starts, s, 0, bg) {
                 dest.push(step(b, -1));
             }
-            if face_differs(blk, axis, 7, bg) {
+            if face_differs(blk, &starts, s, 7, bg) {
                 dest.push(step(b, 1));
             }
         }
@@ -52,25 +60,21 @@ pub fn filter_121<G: Grid>(input: &G, axis: usize) -> Result<G, GridError> {
     dest.dedup();
     let mut out = input.empty_like();
     let blocks = out.blocks_mut(&dest)?;
-    let s = STRIDE[axis];
+    let background: Block = [bg; 512];
     blocks.into_par_iter().zip(dest.par_iter()).for_each(|(o, &b)| {
-        let cur = input.block(b);
-        let prev = input.block(step(b, -1));
-        let next = input.block(step(b, 1));
-        let at = |blk: Option<&Block>, i: usize| blk.map_or(bg, |x| x[i]);
-        for (i, oi) in o.iter_mut().enumerate() {
-            let c = coord(i, axis);
-            let left = if c > 0 {
-                at(cur, i - s)
-            } else {
-                at(prev, i + 7 * s)
-            };
-            let right = if c < 7 {
-                at(cur, i + s)
-            } else {
-                at(next, i - 7 * s)
-            };
-            *oi = (0.25 * left + 0.5 * at(cur, i)) + 0.25 * right;
+        let cur = input.block(b).unwrap_or(&background);
+        let prev = input.block(step(b, -1)).unwrap_or(&background);
+        let next = input.block(step(b, 1)).unwrap_or(&background);
+        for &l in &starts {
+            let mut line = [0f32; 10];
+            line[0] = prev[l + 7 * s];
+            for k in 0..8 {
+                line[k + 1] = cur[l + k * s];
+            }
+            line[9] = next[l];
+            for k in 0..8 {
+                o[l + k * s] = (0.25 * line[k] + 0.5 * line[k + 1]) + 0.25 * line[k + 2];
+            }
         }
     });
     Ok(out)

@@ -83,6 +83,8 @@ impl Grid for SparseGrid {
     fn blocks_mut(&mut self, keys: &[BlockCoord]) -> Result<Vec<&mut Block>, GridError> {
         keys.iter().try_for_each(|&b| Self::check(b))?;
         self.index.reserve(keys.len());
+        self.blocks.reserve(keys.len());
+        self.coords.reserve(keys.len());
         let indices: Vec<usize> = keys.iter().map(|&b| self.slot(b)).collect();
         disjoint_mut(&mut self.blocks, &indices, keys)
     }
