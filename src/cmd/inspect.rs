@@ -5,6 +5,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use hair_core::{Aabb, Groom, TriangleMesh};
+use hair_io::log::FrameLogReader;
+use hair_sim::Scene;
 use serde_json::{Value, json};
 
 /// Arguments of `hair inspect`.
@@ -51,9 +53,16 @@ pub fn print_text(v: &Value, indent: usize) {
     if let Value::Object(map) = v {
         for (k, v) in map {
             match v {
-                Value::Object(_) => {
+                Value::Object(_) if !v.as_object().is_some_and(|m| m.is_empty()) => {
                     println!("{:indent$}{k}:", "");
                     print_text(v, indent + 2);
+                }
+                Value::Array(a) if a.iter().all(|x| x.is_object()) && !a.is_empty() => {
+                    println!("{:indent$}{k}:", "");
+                    for x in a {
+                        println!("{:indent$}  -", "");
+                        print_text(x, indent + 4);
+                    }
                 }
                 Value::Array(a) if a.iter().all(|x| x.is_number()) => {
                     let parts: Vec<String> = a.iter().map(|x| x.to_string()).collect();
@@ -63,6 +72,63 @@ pub fn print_text(v: &Value, indent: usize) {
             }
         }
     }
+}
+
+/// Channels, frames, time range, compression, stages and recovery of a log.
+pub fn log_summary(path: &Path) -> Result<Value> {
+    let log = FrameLogReader::open(path)?;
+    let s = log.summary();
+    let channels: Vec<Value> = s
+        .channels
+        .iter()
+        .map(|c| {
+            json!({ "topic": c.topic, "schema": c.schema, "encoding": c.message_encoding,
+                    "messages": c.message_count })
+        })
+        .collect();
+    let scene = s
+        .scene_toml
+        .as_deref()
+        .map(|t| match Scene::from_toml_str(t, "scene in log") {
+            Ok(sc) => json!({ "frames": sc.frames, "dt_s": sc.solver.dt_s, "substeps": sc.solver.substeps,
+                           "effects": sc.build_effects().iter().map(|e| e.name()).collect::<Vec<_>>() }),
+            Err(e) => json!({ "unparsed": e.to_string() }),
+        });
+    Ok(json!({
+        "kind": "log",
+        "frames": s.frames,
+        "first_frame": s.first_frame,
+        "time_range_s": s.time_range_s.map(|(a, b)| [a, b]),
+        "strands": s.strand_count,
+        "vertices": s.vertex_count,
+        "chunks": s.chunks,
+        "compression": s.compression,
+        "file_bytes": s.file_len,
+        "channels": channels,
+        "stages": s.stages,
+        "scene": scene,
+        "recovered": s.recovered.as_ref().map(|r| json!({
+            "frames_recovered": r.frames_recovered, "valid_bytes": r.valid_bytes, "reason": r.reason })),
+    }))
+}
+
+/// What a scene file asks for (it is parsed and validated, files are not loaded).
+pub fn scene_summary(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let scene = Scene::from_toml_str(&text, &path.display().to_string())?;
+    Ok(json!({
+        "kind": "scene",
+        "frames": scene.frames,
+        "dt_s": scene.solver.dt_s,
+        "substeps": scene.solver.substeps,
+        "integrator": format!("{:?}", scene.solver.integrator),
+        "linear_solver": format!("{:?}", scene.solver.linear_solver),
+        "groom": scene.groom.path.clone().unwrap_or_else(|| "procedural".into()),
+        "colliders": scene.colliders.len(),
+        "effects": scene.build_effects().iter().map(|e| e.name()).collect::<Vec<_>>(),
+        "head_keyframes": scene.head.keyframes.len(),
+        "events": scene.events.len(),
+    }))
 }
 
 fn is_mesh(path: &Path) -> Result<bool> {
@@ -90,14 +156,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
-    let summary = if is_mesh(path)? {
-        mesh_summary(&hair_io::load_mesh(path)?)
-    } else {
-        match ext.as_str() {
-            _ => groom_summary(&hair_io::load_groom(path)?),
-        }
+    let mut summary = match ext.as_str() {
+        "mcap" => log_summary(path)?,
+        "toml" => scene_summary(path)?,
+        _ if is_mesh(path)? => mesh_summary(&hair_io::load_mesh(path)?),
+        _ => groom_summary(&hair_io::load_groom(path)?),
     };
-    let mut summary = summary;
     summary["file"] = json!(path.display().to_string());
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
