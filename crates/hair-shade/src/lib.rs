@@ -15,9 +15,26 @@
 //!   grid ([`ShadowMode`]).
 //! - **Renderer** ([`render()`]): a tile rasteriser (rayon, deterministic for
 //!   any thread count) for a z-buffered head mesh and hair drawn as tapering
-//!   ribbons along each strand's uniform cubic B-spline, with coverage
-//!   antialiasing and per-pixel depth-sorted compositing of every fragment.
-//!   [`Image::write_png`] writes 8-bit sRGB.
+//!   ribbons along each strand's uniform cubic B-spline (hair-core
+//!   [`hair_core::BSplineCurve`]), with coverage antialiasing and per-pixel
+//!   depth-sorted compositing of every fragment over the head.
+//!   [`render_shell`] draws the hair shell itself as a surface (paper fig. 3a).
+//!   [`Image::write_png`] writes 8-bit sRGB. Per-phase timings come back in
+//!   [`RenderStats`]; [`bench::time_render`] times the whole pipeline.
+//! - **Volumetric normals** ([`volumetric`]): density splat (hair-grid) ->
+//!   signed distance to the iso surface (hair-levelset) -> `N = grad S` at
+//!   each keyhair vertex ([`shell_normals`]).
+//! - **Transport** ([`transport`]): rest normals stored in the vertices'
+//!   parallel-transport frames (hair-core [`hair_core::GroomFrames`]) and
+//!   re-posed on a deformed groom ([`TransportedNormals`]); the rest path is
+//!   bit-exact.
+//! - **Render hairs** ([`interpolate`]): `K` per keyhair, roots jittered over
+//!   the local root spacing, shapes and normals blended from the three
+//!   nearest keyhairs ([`interpolate_render_hairs`]).
+//!
+//! Pipeline: `shell_normals(keyhairs)` once at rest ->
+//! `TransportedNormals::at_rest` -> per frame `pose(frame)` ->
+//! `interpolate_render_hairs(frame, normals)` -> `render`.
 //!
 //! ```
 //! use hair_shade::{fixtures, render, RenderInput, RenderOptions, ShadowMode};

@@ -232,7 +232,8 @@ pub(crate) fn raster_segment(
 
 /// Rasterises the binned segments of one tile and orders the fragments by
 /// pixel then depth (ties keep insertion order). Returns per-pixel offsets
-/// (`pixel_count + 1`) into the returned fragments.
+/// (`pixel_count + 1`) into the returned fragments, whose `pixel` field then
+/// holds the insertion rank.
 pub(crate) fn tile_fragments(
     samples: &[Sample],
     bin: &[u32],
@@ -262,15 +263,21 @@ pub(crate) fn tile_fragments(
         };
         frags.len()
     ];
-    for f in &frags {
+    // Once bucketed, a fragment's pixel is implied by its bucket: the field
+    // then holds its insertion rank, the tie-break that makes the (unstable,
+    // allocation-free) depth sort deterministic.
+    for (rank, f) in frags.iter().enumerate() {
         let c = &mut cursor[f.pixel as usize];
-        sorted[*c as usize] = *f;
+        sorted[*c as usize] = Fragment {
+            pixel: rank as u32,
+            ..*f
+        };
         *c += 1;
     }
     for p in 0..n {
         let s = &mut sorted[offsets[p] as usize..offsets[p + 1] as usize];
         if s.len() > 1 {
-            s.sort_by(|x, y| x.depth.total_cmp(&y.depth));
+            s.sort_unstable_by(|x, y| x.depth.total_cmp(&y.depth).then(x.pixel.cmp(&y.pixel)));
         }
     }
     (offsets, sorted)
@@ -456,6 +463,32 @@ mod tests {
         assert!(f.is_empty());
         raster_segment(&s[0], &s[1], &rect, &vec![2.0; 1024], &mut f);
         assert!(!f.is_empty());
+    }
+
+    #[test]
+    fn tile_fragments_come_out_per_pixel_in_depth_order() {
+        // Three overlapping horizontal segments at depths 3, 1, 2 (in that order).
+        let mut s = Vec::new();
+        for depth in [3.0, 1.0, 2.0] {
+            let mut a = sample(1.0, 5.5, 2.0, true, true);
+            let mut b = sample(30.0, 5.5, 2.0, false, false);
+            a.depth = depth;
+            b.depth = depth;
+            b.last = true;
+            s.extend([a, b]);
+        }
+        let rect = Rect {
+            x0: 0,
+            y0: 0,
+            x1: 32,
+            y1: 32,
+        };
+        let (offs, frags) = tile_fragments(&s, &[0, 2, 4], &rect, &[f32::INFINITY; 1024]);
+        let px = 5 * 32 + 10;
+        let here = &frags[offs[px] as usize..offs[px + 1] as usize];
+        let depths: Vec<f32> = here.iter().map(|f| f.depth).collect();
+        assert_eq!(depths, vec![1.0, 2.0, 3.0]);
+        assert_eq!(offs[1024] as usize, frags.len());
     }
 
     #[test]
