@@ -31,6 +31,8 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Render a groom or a frame of a log to PNG.
     Render(cmd::render::Args),
+    /// Compare two logs frame by frame (exit 0 match, 1 differ, 2 error).
+    Diff(cmd::diff::Args),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +52,7 @@ fn main() -> ExitCode {
         Command::Grid(a) => cmd::grid::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Render(a) => cmd::render::run(a),
+        Command::Diff(a) => cmd::diff::run(a),
     };
     match result {
         Ok(code) => code,

@@ -4,3 +4,4 @@ pub mod grid;
 pub mod inspect;
 pub mod render;
 pub mod simulate;
+pub mod diff;

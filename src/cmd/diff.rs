@@ -1,0 +1,97 @@
+//! `hair diff A.mcap B.mcap [--tol T] [--json]`: exit 0 when the runs match
+//! within T, 1 when they differ, 2 on error.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Result, bail};
+use hair_io::log::diff_logs;
+use serde_json::json;
+
+/// Arguments of `hair diff`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// First log.
+    a: PathBuf,
+    /// Second log.
+    b: PathBuf,
+    /// Largest position deviation (in the groom's length unit) still a match.
+    #[arg(long, default_value_t = 0.0)]
+    tol: f64,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Also list every frame's deviation in the text output.
+    #[arg(long)]
+    per_frame: bool,
+}
+
+/// Runs `hair diff`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    if !(args.tol.is_finite() && args.tol >= 0.0) {
+        bail!("--tol {}: must be finite and non-negative", args.tol);
+    }
+    let d = diff_logs(&args.a, &args.b, args.tol)?;
+    let verdict = if d.matches() { ExitCode::SUCCESS } else { ExitCode::from(1) };
+    if args.json {
+        let frames: Vec<_> = d
+            .per_frame
+            .iter()
+            .map(|f| {
+                json!({ "frame": f.frame, "max": f.max, "mean": f.mean, "rms": f.rms,
+                        "max_velocity": f.max_velocity, "max_at": { "strand": f.max_at.0, "vertex": f.max_at.1 } })
+            })
+            .collect();
+        let scene: Vec<_> = d.scene.iter().map(|p| json!({ "key": p.key, "a": p.a, "b": p.b })).collect();
+        let report = json!({
+            "a": args.a.display().to_string(),
+            "b": args.b.display().to_string(),
+            "tol": d.tol,
+            "matches": d.matches(),
+            "identical": d.identical,
+            "same_topology": d.same_topology,
+            "frames": [d.frames.0, d.frames.1],
+            "max": d.max,
+            "first_exceeding": d.first_exceeding.map(|(f, s, v, dev)| json!({
+                "frame": f, "strand": s, "vertex": v, "deviation": dev })),
+            "scene_differences": scene,
+            "per_frame": frames,
+        });
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(verdict);
+    }
+    println!("frames: {} vs {}", d.frames.0, d.frames.1);
+    if !d.same_topology {
+        println!("the grooms differ in topology; no frame compared");
+    }
+    println!("largest position deviation: {:e} (tolerance {:e})", d.max, d.tol);
+    if d.identical {
+        println!("every compared frame is bit-for-bit identical");
+    }
+    if let (Some(first), Some(last)) = (d.per_frame.first(), d.per_frame.last()) {
+        let worst = d.per_frame.iter().max_by(|a, b| a.max.total_cmp(&b.max)).unwrap_or(last);
+        println!(
+            "frames {}..={}: worst frame {} (max {:e}, mean {:e}, rms {:e})",
+            first.frame, last.frame, worst.frame, worst.max, worst.mean, worst.rms
+        );
+    }
+    if args.per_frame {
+        println!("{:>7} {:>12} {:>12} {:>12}", "frame", "max", "mean", "rms");
+        for f in &d.per_frame {
+            println!("{:>7} {:>12.4e} {:>12.4e} {:>12.4e}", f.frame, f.max, f.mean, f.rms);
+        }
+    }
+    if let Some((f, s, v, dev)) = d.first_exceeding {
+        println!("first beyond tolerance: frame {f}, strand {s}, vertex {v} ({dev:e})");
+    }
+    for p in &d.scene {
+        println!(
+            "scene differs: {} = {} vs {}",
+            p.key,
+            p.a.as_deref().unwrap_or("(absent)"),
+            p.b.as_deref().unwrap_or("(absent)")
+        );
+    }
+    println!("{}", if d.matches() { "match" } else { "differ" });
+    Ok(verdict)
+}
