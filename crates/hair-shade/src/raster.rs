@@ -336,14 +336,24 @@ impl SurfaceHit {
     };
 }
 
-/// Z-buffers the triangles into a tile (pixel centres; nearest wins, the
-/// earlier triangle on exact ties).
+/// One sample at the pixel centre.
+pub(crate) const CENTRE_SAMPLE: [(f32, f32); 1] = [(0.5, 0.5)];
+
+/// Four rotated-grid samples per pixel, for antialiased surface edges.
+pub(crate) const ROTATED_GRID_4: [(f32, f32); 4] =
+    [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)];
+
+/// Z-buffers the triangles into a tile at `samples` positions within each
+/// pixel (nearest wins, the earlier triangle on exact ties). The result holds
+/// `samples.len()` hits per pixel, pixel-major.
 pub(crate) fn raster_triangles(
     tris: &[Option<ScreenTriangle>],
     rect: &Rect,
     perspective: bool,
+    samples: &[(f32, f32)],
 ) -> Vec<SurfaceHit> {
-    let mut hits = vec![SurfaceHit::EMPTY; rect.pixel_count()];
+    let ns = samples.len();
+    let mut hits = vec![SurfaceHit::EMPTY; rect.pixel_count() * ns];
     let (rx0, ry0, rx1, ry1) = (rect.x0 as f32, rect.y0 as f32, rect.x1 as f32, rect.y1 as f32);
     for (ti, tri) in tris.iter().enumerate() {
         let Some(tri) = tri else { continue };
@@ -362,37 +372,39 @@ pub(crate) fn raster_triangles(
         } else {
             [a[2], b[2], c[2]]
         };
-        let x0 = (bx0 - 0.5).ceil().max(rx0) as u32;
-        let y0 = (by0 - 0.5).ceil().max(ry0) as u32;
-        let x1 = ((bx1 - 0.5).floor() as i64).min(i64::from(rect.x1) - 1);
-        let y1 = ((by1 - 0.5).floor() as i64).min(i64::from(rect.y1) - 1);
+        let x0 = (bx0 - 1.0).floor().max(rx0) as u32;
+        let y0 = (by0 - 1.0).floor().max(ry0) as u32;
+        let x1 = (bx1.ceil() as i64).min(i64::from(rect.x1) - 1);
+        let y1 = (by1.ceil() as i64).min(i64::from(rect.y1) - 1);
         if x1 < i64::from(x0) || y1 < i64::from(y0) {
             continue;
         }
         for py in y0..=y1 as u32 {
-            let cy = py as f32 + 0.5;
             for px in x0..=x1 as u32 {
-                let cx = px as f32 + 0.5;
-                let l0 = ((b[0] - cx) * (c[1] - cy) - (b[1] - cy) * (c[0] - cx)) * inv_area;
-                let l1 = ((c[0] - cx) * (a[1] - cy) - (c[1] - cy) * (a[0] - cx)) * inv_area;
-                let l2 = 1.0 - l0 - l1;
-                if l0 < 0.0 || l1 < 0.0 || l2 < 0.0 {
-                    continue;
-                }
-                let (depth, b1, b2) = if perspective {
-                    let s = l0 * iz[0] + l1 * iz[1] + l2 * iz[2];
-                    (1.0 / s, l1 * iz[1] / s, l2 * iz[2] / s)
-                } else {
-                    (l0 * iz[0] + l1 * iz[1] + l2 * iz[2], l1, l2)
-                };
-                let h = &mut hits[((py - rect.y0) * rect.width() + (px - rect.x0)) as usize];
-                if depth < h.depth {
-                    *h = SurfaceHit {
-                        depth,
-                        triangle: ti as u32,
-                        b1,
-                        b2,
+                let pixel = ((py - rect.y0) * rect.width() + (px - rect.x0)) as usize;
+                for (si, &(ox, oy)) in samples.iter().enumerate() {
+                    let (cx, cy) = (px as f32 + ox, py as f32 + oy);
+                    let l0 = ((b[0] - cx) * (c[1] - cy) - (b[1] - cy) * (c[0] - cx)) * inv_area;
+                    let l1 = ((c[0] - cx) * (a[1] - cy) - (c[1] - cy) * (a[0] - cx)) * inv_area;
+                    let l2 = 1.0 - l0 - l1;
+                    if l0 < 0.0 || l1 < 0.0 || l2 < 0.0 {
+                        continue;
+                    }
+                    let (depth, b1, b2) = if perspective {
+                        let s = l0 * iz[0] + l1 * iz[1] + l2 * iz[2];
+                        (1.0 / s, l1 * iz[1] / s, l2 * iz[2] / s)
+                    } else {
+                        (l0 * iz[0] + l1 * iz[1] + l2 * iz[2], l1, l2)
                     };
+                    let h = &mut hits[pixel * ns + si];
+                    if depth < h.depth {
+                        *h = SurfaceHit {
+                            depth,
+                            triangle: ti as u32,
+                            b1,
+                            b2,
+                        };
+                    }
                 }
             }
         }

@@ -9,7 +9,9 @@ use rayon::prelude::*;
 
 use crate::camera::{Camera, DirectionalLight, Projection, normalize_or};
 use crate::curves::{StrandStyle, tessellate_groom};
-use crate::raster::{SurfaceHit, Tiling, bin_segments, project_triangles, raster_triangles, tile_fragments};
+use crate::raster::{
+    ROTATED_GRID_4, SurfaceHit, Tiling, bin_segments, project_triangles, raster_triangles, tile_fragments,
+};
 use crate::shading::{HairMaterial, ShadingModel, shade_hair, volumetric_phong};
 use crate::shadow::{DeepShadowMap, DeepShadowParams, GridShadow, ShadowCaster, ShadowMode};
 use crate::{Image, ShadeError};
@@ -296,9 +298,20 @@ fn render_impl(
     let tris = head
         .map(|m| project_triangles(&m.vertices, &m.triangles, &proj))
         .unwrap_or_default();
+    // Four samples per pixel antialias the head's edges; hair is hidden only
+    // behind all four (`opaque` is their farthest depth).
+    const SS: usize = ROTATED_GRID_4.len();
     let gbuffer: Vec<Vec<SurfaceHit>> = (0..tiling.count())
         .into_par_iter()
-        .map(|t| raster_triangles(&tris, &tiling.rect(t), true))
+        .map(|t| raster_triangles(&tris, &tiling.rect(t), true, &ROTATED_GRID_4))
+        .collect();
+    let opaque: Vec<Vec<f32>> = gbuffer
+        .par_iter()
+        .map(|hits| {
+            hits.chunks(SS)
+                .map(|s| s.iter().map(|h| h.depth).fold(f32::NEG_INFINITY, f32::max))
+                .collect()
+        })
         .collect();
     let mut raster_s = t1.elapsed().as_secs_f64();
 
@@ -313,7 +326,8 @@ fn render_impl(
     let head_rgb: Vec<Vec<[f32; 3]>> = gbuffer
         .par_iter()
         .map(|hits| {
-            hits.iter()
+            let per_sample: Vec<[f32; 3]> = hits
+                .iter()
                 .map(|hit| match (head, &head_normals) {
                     (Some(m), Some(normals)) if hit.triangle != u32::MAX => {
                         let t = m.triangles[hit.triangle as usize].map(|i| i as usize);
@@ -328,6 +342,18 @@ fn render_impl(
                         shade_head(&lights, &shadows, options.head_color, p, n, ray, hair_width).into()
                     }
                     _ => background,
+                })
+                .collect();
+            per_sample
+                .chunks(SS)
+                .map(|s| {
+                    let mut c = [0.0f32; 3];
+                    for v in s {
+                        for k in 0..3 {
+                            c[k] += v[k] / SS as f32;
+                        }
+                    }
+                    c
                 })
                 .collect()
         })
@@ -373,7 +399,7 @@ fn render_impl(
                     for x in rect.x0..rect.x1 {
                         let local = ((y - rect.y0) * rect.width() + (x - rect.x0)) as usize;
                         let dir = proj.ray_direction(x as f32 + 0.5, y as f32 + 0.5);
-                        let max_t = gbuffer[t][local].depth / dir.dot(&proj.forward()).max(1e-6);
+                        let max_t = opaque[t][local] / dir.dot(&proj.forward()).max(1e-6);
                         out.push(trace_shell(sdf, eye, dir, max_t).map(|p| {
                             let n = sdf.sample_normal(&p).unwrap_or(-dir);
                             let mut rgb = ambient;
@@ -408,8 +434,7 @@ fn render_impl(
         .into_par_iter()
         .map(|t| {
             let rect = tiling.rect(t);
-            let opaque: Vec<f32> = gbuffer[t].iter().map(|h| h.depth).collect();
-            let (offs, frags) = tile_fragments(&samples, &bins[t], &rect, &opaque);
+            let (offs, frags) = tile_fragments(&samples, &bins[t], &rect, &opaque[t]);
             let out = (0..rect.pixel_count())
                 .map(|p| {
                     let mut c = [0.0f32; 3];

@@ -25,7 +25,9 @@ use rayon::prelude::*;
 
 use crate::camera::{Projection, normalize_or};
 use crate::curves::{StrandStyle, tessellate_groom};
-use crate::raster::{Tiling, bin_segments, project_triangles, raster_triangles, tile_fragments};
+use crate::raster::{
+    CENTRE_SAMPLE, Tiling, bin_segments, project_triangles, raster_triangles, tile_fragments,
+};
 
 /// Which shadowing the renderer computes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -122,7 +124,7 @@ impl DeepShadowMap {
             .into_par_iter()
             .map(|t| {
                 let rect = tiling.rect(t);
-                let hits = raster_triangles(&tris, &rect, false);
+                let hits = raster_triangles(&tris, &rect, false, &CENTRE_SAMPLE);
                 let opaque: Vec<f32> = hits.iter().map(|h| h.depth).collect();
                 let (offs, frags) = tile_fragments(&samples, &bins[t], &rect, &opaque);
                 let mut counts = Vec::with_capacity(rect.pixel_count() + 1);
