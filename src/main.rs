@@ -23,6 +23,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the built-in scene end to end: simulate, log, render, summarise.
+    Demo(cmd::demo::Args),
     /// Print counts, bounds and statistics of a groom, mesh, scene or MCAP log.
     Inspect(cmd::inspect::Args),
     /// Splat a groom into a density grid; optionally build the hair-shell SDF.
@@ -48,6 +50,7 @@ fn main() -> ExitCode {
         }
     }
     let result = match cli.command {
+        Command::Demo(a) => cmd::demo::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
         Command::Grid(a) => cmd::grid::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),

@@ -77,3 +77,46 @@ pub fn render_pose(pose: &Pose<'_>, options: &PictureOptions) -> Result<Rendered
     };
     Ok(render(&input, &options.render)?)
 }
+
+/// Paper figure 3 as one image: the hair shell (the density isosurface,
+/// shaded with its own normal), the hair with volumetric normals, and the
+/// hair with Kajiya-Kay, side by side. All three share one camera.
+pub fn figure3(pose: &Pose<'_>, options: &PictureOptions) -> Result<hair_shade::Image> {
+    let rest = pose.rest.unwrap_or(pose.keyhairs);
+    let shell = shell_normals(rest, &options.shell)?;
+    let mut kajiya = PictureOptions {
+        render: RenderOptions {
+            shading: ShadingModel::KajiyaKay,
+            ..options.render.clone()
+        },
+        render_hairs: options.render_hairs,
+        shell: options.shell,
+    };
+    let kk = render_pose(pose, &kajiya)?;
+    // One camera for all three panels: the framing chosen for the hair.
+    kajiya.render.camera = Some(kk.camera);
+    let mut volumetric = RenderOptions {
+        shading: ShadingModel::Volumetric,
+        ..kajiya.render.clone()
+    };
+    volumetric.camera = Some(kk.camera);
+    let vol = render_pose(
+        pose,
+        &PictureOptions {
+            render: volumetric,
+            render_hairs: options.render_hairs,
+            shell: options.shell,
+        },
+    )?;
+    let input = RenderInput {
+        hair: pose.keyhairs,
+        normals: None,
+        head: pose.head,
+        grid_shadow: None,
+    };
+    let shell_img = hair_shade::render_shell(&shell.sdf, &input, &kajiya.render)?;
+    Ok(hair_shade::Image::side_by_side(
+        &[shell_img.image, vol.image, kk.image],
+        [0.0, 0.0, 0.0],
+    ))
+}

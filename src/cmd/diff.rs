@@ -32,7 +32,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         bail!("--tol {}: must be finite and non-negative", args.tol);
     }
     let d = diff_logs(&args.a, &args.b, args.tol)?;
-    let verdict = if d.matches() { ExitCode::SUCCESS } else { ExitCode::from(1) };
+    let verdict = if d.matches() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    };
     if args.json {
         let frames: Vec<_> = d
             .per_frame
@@ -42,7 +46,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
                         "max_velocity": f.max_velocity, "max_at": { "strand": f.max_at.0, "vertex": f.max_at.1 } })
             })
             .collect();
-        let scene: Vec<_> = d.scene.iter().map(|p| json!({ "key": p.key, "a": p.a, "b": p.b })).collect();
+        let scene: Vec<_> = d
+            .scene
+            .iter()
+            .map(|p| json!({ "key": p.key, "a": p.a, "b": p.b }))
+            .collect();
         let report = json!({
             "a": args.a.display().to_string(),
             "b": args.b.display().to_string(),
@@ -69,7 +77,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         println!("every compared frame is bit-for-bit identical");
     }
     if let (Some(first), Some(last)) = (d.per_frame.first(), d.per_frame.last()) {
-        let worst = d.per_frame.iter().max_by(|a, b| a.max.total_cmp(&b.max)).unwrap_or(last);
+        let worst = d
+            .per_frame
+            .iter()
+            .max_by(|a, b| a.max.total_cmp(&b.max))
+            .unwrap_or(last);
         println!(
             "frames {}..={}: worst frame {} (max {:e}, mean {:e}, rms {:e})",
             first.frame, last.frame, worst.frame, worst.max, worst.mean, worst.rms
@@ -78,7 +90,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.per_frame {
         println!("{:>7} {:>12} {:>12} {:>12}", "frame", "max", "mean", "rms");
         for f in &d.per_frame {
-            println!("{:>7} {:>12.4e} {:>12.4e} {:>12.4e}", f.frame, f.max, f.mean, f.rms);
+            println!(
+                "{:>7} {:>12.4e} {:>12.4e} {:>12.4e}",
+                f.frame, f.max, f.mean, f.rms
+            );
         }
     }
     if let Some((f, s, v, dev)) = d.first_exceeding {

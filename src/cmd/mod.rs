@@ -1,7 +1,8 @@
 //! One module per subcommand.
 
+pub mod demo;
+pub mod diff;
 pub mod grid;
 pub mod inspect;
 pub mod render;
 pub mod simulate;
-pub mod diff;

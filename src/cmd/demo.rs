@@ -1,0 +1,137 @@
+//! `hair demo [--out DIR]`: the built-in scene end to end. Simulate with a
+//! progress bar, log every frame to `DIR/run.mcap`, render a few frames and
+//! the paper's figure 3 comparison, and print what ran and what it cost.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use hair::picture::{PictureOptions, Pose, figure3, render_pose};
+use hair::pipeline::{LoadedScene, simulate_to_log};
+use hair_io::log::{FrameLogReader, LogOptions};
+use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams};
+use nalgebra::Rotation3;
+
+use super::render::{collider_meshes, merged_posed, parse_size};
+use super::simulate::{print_report, progress_bar};
+
+/// The built-in scene (also in `scenes/demo.toml`).
+pub const DEMO_SCENE: &str = include_str!("../../scenes/demo.toml");
+
+/// Arguments of `hair demo`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output folder (created if needed).
+    #[arg(long, default_value = "out/demo")]
+    out: PathBuf,
+    /// Frames to simulate (default: the scene's 48).
+    #[arg(long)]
+    frames: Option<u64>,
+    /// Size of the rendered images, WxH.
+    #[arg(long, default_value = "640x480")]
+    size: String,
+    /// Render hairs per keyhair.
+    #[arg(long, default_value_t = 6)]
+    render_hairs: usize,
+}
+
+/// Runs `hair demo`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    let wall = Instant::now();
+    let (width, height) = parse_size(&args.size)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    let loaded = LoadedScene::from_text(DEMO_SCENE.to_string(), None)?;
+    let frames = args.frames.unwrap_or(loaded.scene.frames);
+    println!(
+        "hair demo: {} keyhairs x {} vertices on a spherical head, {} frames at {} steps per frame",
+        loaded.groom.strand_count(),
+        loaded.groom.vertex_count() / loaded.groom.strand_count().max(1),
+        frames,
+        loaded.scene.solver.substeps
+    );
+    let log_path = args.out.join("run.mcap");
+    let bar = progress_bar(frames);
+    let report = simulate_to_log(&loaded, frames, &log_path, &LogOptions::default(), |f| {
+        bar.set_position(f)
+    })?;
+    bar.finish_and_clear();
+    print_report(&report, &log_path);
+    if let Some(e) = &report.stopped_by {
+        bail!("the demo simulation stopped: {e}");
+    }
+
+    let render_start = Instant::now();
+    let mut log = FrameLogReader::open(&log_path)?;
+    let last = log.summary().frames.saturating_sub(1);
+    let rest_positions = log.read_frame(0)?.positions;
+    let rest = log.topology().to_groom(rest_positions)?;
+    let colliders = collider_meshes(&loaded.scene, &log_path);
+    let motion = loaded.scene.head_motion();
+    let options = PictureOptions {
+        render: RenderOptions {
+            width,
+            height,
+            shading: ShadingModel::Blend(0.5),
+            shadows: ShadowMode::Deep,
+            ..RenderOptions::default()
+        },
+        render_hairs: args.render_hairs,
+        shell: ShellParams::default(),
+    };
+    let mut written: Vec<PathBuf> = vec![log_path.clone()];
+    let picks: Vec<u64> = {
+        let mut p = vec![0, last / 2, last];
+        p.dedup();
+        p
+    };
+    let mut figure_pose_frame = None;
+    for &f in &picks {
+        let frame = log.read_frame(f)?;
+        let keyhairs = log.topology().to_groom(frame.positions)?;
+        let t = motion.at(frame.time_s);
+        let head = merged_posed(
+            &colliders,
+            &t.rotation,
+            [t.translation.x, t.translation.y, t.translation.z],
+        );
+        let pose = Pose {
+            keyhairs: &keyhairs,
+            rest: Some(&rest),
+            head_rotation: Rotation3::from(t.rotation.cast::<f32>()),
+            head: Some(&head),
+        };
+        let out = args.out.join(format!("frame_{f:04}.png"));
+        render_pose(&pose, &options)?.image.write_png(&out)?;
+        written.push(out);
+        if f == last {
+            let out = args.out.join("figure3.png");
+            figure3(&pose, &options)?.write_png(&out)?;
+            written.push(out);
+            figure_pose_frame = Some(f);
+        }
+    }
+    let render_s = render_start.elapsed().as_secs_f64();
+    println!(
+        "rendered {} frames and the figure-3 comparison (frame {}) in {:.1} s",
+        picks.len(),
+        figure_pose_frame.unwrap_or(last),
+        render_s
+    );
+    println!("files written:");
+    for w in &written {
+        println!("  {}", w.display());
+    }
+    let log_s = display(&log_path);
+    println!("total {:.1} s. Next, try:", wall.elapsed().as_secs_f64());
+    println!("  hair inspect {log_s}");
+    println!("  hair render {log_s} --frame 24 --shading volumetric --out frame24.png");
+    println!("  hair replay {log_s} --frame {last} --export frame.obj");
+    println!("  hair simulate scenes/demo.toml --out my-run.mcap   # the same scene, from its file");
+    println!("  hair diff {log_s} my-run.mcap");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn display(p: &Path) -> String {
+    p.display().to_string()
+}
