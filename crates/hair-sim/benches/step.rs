@@ -1,1 +1,110 @@
-fn main() {}
+//! Sintel-sized implicit step: 11,400 strands x 16 vertices (synthetic, on a
+//! 9 cm scalp) with springs, gravity, drag, strain limit and collisions
+//! against a mesh head (the real Sintel collider when ../shared/data is
+//! present, else a sphere mesh), banded vs faer sparse, on 1 and 2 threads.
+//!
+//! `cargo bench -p hair-sim --bench step` prints vertex-steps per second and
+//! the split by stage, then runs the criterion timings of one step.
+
+use criterion::Criterion;
+use hair_core::{TriangleMesh, Vec3};
+use hair_sim::bench::{benchmark_scene, measure_step_throughput};
+use hair_sim::scene::ColliderSpec;
+use hair_sim::{Simulation, SolverKind, V3, fixtures};
+
+/// Reads the vertices and triangles of a plain OBJ (enough for the Sintel collider).
+fn read_obj(path: &std::path::Path) -> Option<TriangleMesh> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut mesh = TriangleMesh::default();
+    for line in text.lines() {
+        let mut it = line.split_whitespace();
+        match it.next() {
+            Some("v") => {
+                let c: Vec<f32> = it.take(3).filter_map(|s| s.parse().ok()).collect();
+                mesh.vertices.push(Vec3::new(*c.first()?, *c.get(1)?, *c.get(2)?));
+            }
+            Some("f") => {
+                let idx: Vec<u32> = it
+                    .filter_map(|s| s.split('/').next()?.parse::<u32>().ok().map(|i| i - 1))
+                    .collect();
+                for k in 1..idx.len().saturating_sub(1) {
+                    mesh.triangles.push([idx[0], idx[k], idx[k + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    Some(mesh)
+}
+
+fn head_mesh() -> (TriangleMesh, &'static str) {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/sintel/sintel-collider.obj");
+    match read_obj(&p) {
+        Some(m) if !m.triangles.is_empty() => (m, "sintel-collider.obj"),
+        _ => (
+            fixtures::sphere_mesh(V3::new(0.0, 1.5, 0.0), 0.09, 24),
+            "sphere mesh",
+        ),
+    }
+}
+
+fn main() {
+    let groom = fixtures::sintel_like(11_400, 16);
+    let (mesh, mesh_name) = head_mesh();
+    let colliders = vec![ColliderSpec::Mesh {
+        path: mesh_name.into(),
+        sdf_resolution: 64,
+        exact: false,
+    }];
+    let meshes = vec![mesh];
+    println!(
+        "Sintel-sized step: {} strands x 16 = {} vertices, collider: {mesh_name}",
+        groom.strand_count(),
+        groom.vertex_count()
+    );
+    println!(
+        "| solver | threads | M vertex-steps/s | forces | assembly | factorisation | solve | collisions | (ms per step, CPU) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for solver in [SolverKind::Banded, SolverKind::Sparse] {
+        for threads in [1, 2] {
+            let scene = benchmark_scene(solver, 4, colliders.clone());
+            match measure_step_throughput(&scene, &groom, &meshes, threads, 3) {
+                Ok(t) => {
+                    let per = |s: f64| 1e3 * s / t.steps as f64;
+                    println!(
+                        "| {} | {} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | |",
+                        solver.name(),
+                        threads,
+                        t.vertex_steps_per_s / 1e6,
+                        per(t.times.forces_s),
+                        per(t.times.assembly_s),
+                        per(t.times.factorisation_s),
+                        per(t.times.solve_s),
+                        per(t.times.collisions_s),
+                    );
+                }
+                Err(e) => println!("| {} | {threads} | error: {e} |", solver.name()),
+            }
+        }
+    }
+
+    let mut c = Criterion::default().sample_size(10).configure_from_args();
+    let mut group = c.benchmark_group("sintel_step");
+    for solver in [SolverKind::Banded, SolverKind::Sparse] {
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let scene = benchmark_scene(solver, 1, colliders.clone());
+            let mut sim = pool.install(|| Simulation::new(&scene, &groom, &meshes).unwrap());
+            group.bench_function(format!("{}_{}t", solver.name(), threads), |b| {
+                b.iter(|| pool.install(|| sim.step_frame().unwrap()))
+            });
+        }
+    }
+    group.finish();
+    c.final_summary();
+}

@@ -430,7 +430,7 @@ impl Simulation {
             let last = step + 1 == self.substeps;
             match self.step(frame, step, last) {
                 Ok((s, p)) => {
-                    solve = solve.add(s);
+                    solve = solve.plus(s);
                     contacts += p.counts.contacts;
                     let collisions_s = post.collisions_s + p.collisions_s;
                     post = p;
@@ -515,11 +515,7 @@ impl Simulation {
         };
         let mut states: Vec<ChunkState<'_>> = parts
             .iter_mut()
-            .map(|(c, x, v, _)| ChunkState {
-                chunk: c,
-                x: &mut **x,
-                v: &mut **v,
-            })
+            .map(|(c, x, v, _)| ChunkState { chunk: c, x, v })
             .collect();
         let times = self.solver.advance(&input, &mut states)?;
         drop(states);

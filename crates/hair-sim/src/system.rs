@@ -133,6 +133,12 @@ impl Band {
         self.data[r * BAND_WIDTH + (r - c)]
     }
 
+    /// Sets entry `(r, c)` with `c <= r <= c + HALF_BANDWIDTH`.
+    #[inline]
+    pub fn set(&mut self, r: usize, c: usize, value: f64) {
+        *self.at(r, c) = value;
+    }
+
     #[inline]
     fn at(&mut self, r: usize, c: usize) -> &mut f64 {
         &mut self.data[r * BAND_WIDTH + (r - c)]
@@ -153,30 +159,35 @@ impl Band {
     }
 
     /// In-place Cholesky `A = L Lᵀ`. Returns false on a non-positive pivot.
+    ///
+    /// Row `r` of the band holds `L[r][r - d]` at offset `d`, so the inner
+    /// sums `Σ_k L[i][k] L[j][k]` are dot products of two contiguous slices
+    /// (they vectorise and need no per-element bounds checks).
     pub fn factorize(&mut self) -> bool {
         let n = self.dof;
         let w = BAND_WIDTH;
         for j in 0..n {
             let lo = j.saturating_sub(HALF_BANDWIDTH);
-            let row_j = j * w;
-            let mut d = self.data[row_j];
-            for k in lo..j {
-                let l = self.data[row_j + (j - k)];
-                d -= l * l;
-            }
+            let (head, tail) = self.data.split_at_mut((j + 1) * w);
+            let row_j = &mut head[j * w..];
+            // Offsets 1..=j-lo of row j hold L[j][j-1], ..., L[j][lo].
+            let m = j - lo;
+            let d = row_j[0] - dot(&row_j[1..=m], &row_j[1..=m]);
             if !(d > 0.0 && d.is_finite()) {
                 return false;
             }
             let d = d.sqrt();
-            self.data[row_j] = d;
+            row_j[0] = d;
             let inv = 1.0 / d;
+            let row_j = &head[j * w..];
             for i in j + 1..n.min(j + BAND_WIDTH) {
-                let row_i = i * w;
-                let mut s = self.data[row_i + (i - j)];
-                for k in i.saturating_sub(HALF_BANDWIDTH)..j {
-                    s -= self.data[row_i + (i - k)] * self.data[row_j + (j - k)];
-                }
-                self.data[row_i + (i - j)] = s * inv;
+                let row_i = &mut tail[(i - j - 1) * w..(i - j) * w];
+                // L[i][k] for k = j-1 down to max(lo, i - HB): offsets i-j+1 ..
+                let o = i - j;
+                let kmin = lo.max(i.saturating_sub(HALF_BANDWIDTH));
+                let cnt = j - kmin;
+                let s = row_i[o] - dot(&row_i[o + 1..o + 1 + cnt], &row_j[1..1 + cnt]);
+                row_i[o] = s * inv;
             }
         }
         true
@@ -187,69 +198,216 @@ impl Band {
         let n = self.dof;
         let w = BAND_WIDTH;
         for i in 0..n {
-            let row = i * w;
+            let row = &self.data[i * w..(i + 1) * w];
+            let lo = i.saturating_sub(HALF_BANDWIDTH);
             let mut s = b[i];
-            for k in i.saturating_sub(HALF_BANDWIDTH)..i {
-                s -= self.data[row + (i - k)] * b[k];
+            for (d, l) in row.iter().enumerate().take(i - lo + 1).skip(1) {
+                s -= l * b[i - d];
             }
-            b[i] = s / self.data[row];
+            b[i] = s / row[0];
         }
         for i in (0..n).rev() {
             let mut s = b[i];
-            for k in i + 1..n.min(i + BAND_WIDTH) {
-                s -= self.data[k * w + (k - i)] * b[k];
+            for (k, bk) in b.iter().enumerate().take(n.min(i + BAND_WIDTH)).skip(i + 1) {
+                s -= self.data[k * w + (k - i)] * bk;
             }
             b[i] = s / self.data[i * w];
         }
     }
 }
 
-/// Builds `A = M + h C + h² K` and `b = h (f - h K v)` for one strand, with
-/// the kinematic vertices' `Δv` (`dv_kinematic`, read only where `pinned`)
-/// eliminated: their rows become identity rows whose solution is the
-/// prescribed `Δv`.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The block lower band of a strand system: `blocks[i][o]` is the 3x3 block
+/// `(i + o, i)`. After [`BlockBand::factorize`] it holds the block Cholesky
+/// factor `L` in the same layout.
+#[derive(Debug, Clone, Default)]
+pub struct BlockBand {
+    n: usize,
+    blocks: Vec<[M3; BLOCKS]>,
+    /// Inverses of the diagonal factor blocks (after factorisation).
+    inv_diag: Vec<M3>,
+}
+
+/// Lower Cholesky factor of an SPD 3x3 block, or `None` if it is not positive definite.
+#[inline]
+fn chol3(a: &M3) -> Option<M3> {
+    let l00 = a[(0, 0)];
+    if l00.is_nan() || l00 <= 0.0 {
+        return None;
+    }
+    let l00 = l00.sqrt();
+    let l10 = a[(1, 0)] / l00;
+    let l20 = a[(2, 0)] / l00;
+    let d1 = a[(1, 1)] - l10 * l10;
+    if d1.is_nan() || d1 <= 0.0 {
+        return None;
+    }
+    let l11 = d1.sqrt();
+    let l21 = (a[(2, 1)] - l20 * l10) / l11;
+    let d2 = a[(2, 2)] - l20 * l20 - l21 * l21;
+    if !(d2 > 0.0 && d2.is_finite()) {
+        return None;
+    }
+    let l22 = d2.sqrt();
+    Some(M3::new(l00, 0.0, 0.0, l10, l11, 0.0, l20, l21, l22))
+}
+
+/// Inverse of a lower-triangular 3x3 block with a positive diagonal.
+#[inline]
+fn inv_lower3(l: &M3) -> M3 {
+    let (a, b, c) = (l[(0, 0)], l[(1, 1)], l[(2, 2)]);
+    let (d, e, f) = (l[(1, 0)], l[(2, 0)], l[(2, 1)]);
+    let i00 = 1.0 / a;
+    let i11 = 1.0 / b;
+    let i22 = 1.0 / c;
+    let i10 = -d * i00 * i11;
+    let i21 = -f * i11 * i22;
+    let i20 = -(e * i00 + f * i10) * i22;
+    M3::new(i00, 0.0, 0.0, i10, i11, 0.0, i20, i21, i22)
+}
+
+impl BlockBand {
+    /// Vertices (block rows).
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether there is no block.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Block `(i + o, i)`.
+    pub fn block(&self, i: usize, o: usize) -> &M3 {
+        &self.blocks[i][o]
+    }
+
+    fn reset(&mut self, n: usize) {
+        self.n = n;
+        if self.blocks.len() < n {
+            self.blocks.resize(n, [M3::zeros(); BLOCKS]);
+            self.inv_diag.resize(n, M3::zeros());
+        }
+    }
+
+    /// In-place block Cholesky `A = L Lᵀ`; false if `A` is not positive definite.
+    ///
+    /// `L_jj = chol(A_jj - Σ_k L_jk L_jkᵀ)`, `L_ij = (A_ij - Σ_k L_ik L_jkᵀ) L_jj⁻ᵀ`
+    /// over the at most three blocks `k < j` in the band: fixed-size 3x3
+    /// products, unrolled by the compiler.
+    pub fn factorize(&mut self) -> bool {
+        let n = self.n;
+        for j in 0..n {
+            let mut s = self.blocks[j][0];
+            for o in 1..BLOCKS.min(j + 1) {
+                let l = &self.blocks[j - o][o];
+                s -= l * l.transpose();
+            }
+            let Some(ljj) = chol3(&s) else {
+                return false;
+            };
+            let inv = inv_lower3(&ljj);
+            self.blocks[j][0] = ljj;
+            self.inv_diag[j] = inv;
+            let inv_t = inv.transpose();
+            for o in 1..BLOCKS.min(n - j) {
+                let i = j + o;
+                let mut t = self.blocks[j][o];
+                // k runs over the blocks left of j that both rows i and j reach.
+                for p in 1..BLOCKS - o {
+                    if p > j {
+                        break;
+                    }
+                    let k = j - p;
+                    t -= self.blocks[k][i - k] * self.blocks[k][j - k].transpose();
+                }
+                self.blocks[j][o] = t * inv_t;
+            }
+        }
+        true
+    }
+
+    /// Solves `L Lᵀ x = b` in place after [`BlockBand::factorize`].
+    pub fn solve_in_place(&self, b: &mut [V3]) {
+        let n = self.n;
+        for i in 0..n {
+            let mut s = b[i];
+            for o in 1..BLOCKS.min(i + 1) {
+                s -= self.blocks[i - o][o] * b[i - o];
+            }
+            b[i] = self.inv_diag[i] * s;
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for o in 1..BLOCKS.min(n - i) {
+                s -= self.blocks[i][o].transpose() * b[i + o];
+            }
+            b[i] = self.inv_diag[i].transpose() * s;
+        }
+    }
+
+    /// Scatters the (unfactored) blocks into a scalar lower band.
+    pub fn to_band(&self, band: &mut Band) {
+        let n = self.n;
+        band.reset(3 * n);
+        for i in 0..n {
+            for o in 0..BLOCKS.min(n - i) {
+                let a = &self.blocks[i][o];
+                let j = i + o;
+                for ra in 0..3 {
+                    for cb in 0..3 {
+                        let (r, c) = (3 * j + ra, 3 * i + cb);
+                        if r >= c {
+                            band.set(r, c, a[(ra, cb)]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Builds `A = M + h C + h² K` (blocks) and `b = h (f - h K v)` for one
+/// strand, with the kinematic vertices' `Δv` (`dv_kinematic`, read only where
+/// `pinned`) eliminated: their rows become identity rows whose solution is
+/// the prescribed `Δv`.
 #[allow(clippy::too_many_arguments)]
-pub fn assemble_band(
+pub fn assemble_blocks(
     sys: &StrandSystem,
     mass: &[f64],
     pinned: &[bool],
     v: &[V3],
     dv_kinematic: &[V3],
     h: f64,
-    band: &mut Band,
-    rhs: &mut [f64],
+    a: &mut BlockBand,
+    rhs: &mut [V3],
 ) {
     let n = sys.len();
-    band.reset(3 * n);
+    a.reset(n);
     let h2 = h * h;
-    let block = |i: usize, o: usize| -> M3 {
-        let mut a = sys.damping[i][o] * h + sys.stiffness[i][o] * h2;
-        if o == 0 {
-            a += M3::identity() * mass[i];
-        }
-        a
-    };
-    // rhs = h (f - h K v)
-    for i in 0..n {
-        let r = sys.force[i] * h;
-        rhs[3 * i] = r.x;
-        rhs[3 * i + 1] = r.y;
-        rhs[3 * i + 2] = r.z;
+    for (r, f) in rhs.iter_mut().zip(&sys.force[..n]) {
+        *r = f * h;
     }
     for i in 0..n {
         for o in 0..BLOCKS.min(n - i) {
             let k = &sys.stiffness[i][o];
             let j = i + o;
-            let kvi = k * v[i] * h2;
-            rhs[3 * j] -= kvi.x;
-            rhs[3 * j + 1] -= kvi.y;
-            rhs[3 * j + 2] -= kvi.z;
+            rhs[j] -= k * v[i] * h2;
             if o > 0 {
-                let kvj = k.transpose() * v[j] * h2;
-                rhs[3 * i] -= kvj.x;
-                rhs[3 * i + 1] -= kvj.y;
-                rhs[3 * i + 2] -= kvj.z;
+                rhs[i] -= k.transpose() * v[j] * h2;
             }
+            let mut b = sys.damping[i][o] * h + k * h2;
+            if o == 0 {
+                b += M3::identity() * mass[i];
+            }
+            a.blocks[i][o] = b;
+        }
+        for o in BLOCKS.min(n - i)..BLOCKS {
+            a.blocks[i][o] = M3::zeros();
         }
     }
     // Move the known Δv of kinematic vertices to the right-hand side.
@@ -259,43 +417,22 @@ pub fn assemble_band(
             if pinned[i] == pinned[j] {
                 continue;
             }
-            let a = block(i, o);
+            let b = a.blocks[i][o];
             if pinned[i] {
-                let t = a * dv_kinematic[i];
-                rhs[3 * j] -= t.x;
-                rhs[3 * j + 1] -= t.y;
-                rhs[3 * j + 2] -= t.z;
+                rhs[j] -= b * dv_kinematic[i];
             } else {
-                let t = a.transpose() * dv_kinematic[j];
-                rhs[3 * i] -= t.x;
-                rhs[3 * i + 1] -= t.y;
-                rhs[3 * i + 2] -= t.z;
+                rhs[i] -= b.transpose() * dv_kinematic[j];
             }
         }
     }
     for i in 0..n {
         if pinned[i] {
-            *band.at(3 * i, 3 * i) = 1.0;
-            *band.at(3 * i + 1, 3 * i + 1) = 1.0;
-            *band.at(3 * i + 2, 3 * i + 2) = 1.0;
-            let d = dv_kinematic[i];
-            rhs[3 * i] = d.x;
-            rhs[3 * i + 1] = d.y;
-            rhs[3 * i + 2] = d.z;
-            continue;
-        }
-        for o in 0..BLOCKS.min(n - i) {
-            let j = i + o;
-            if pinned[j] {
-                continue;
-            }
-            let a = block(i, o);
-            for ra in 0..3 {
-                for cb in 0..3 {
-                    let (r, c) = (3 * j + ra, 3 * i + cb);
-                    if r >= c {
-                        *band.at(r, c) = a[(ra, cb)];
-                    }
+            a.blocks[i] = [M3::zeros(); BLOCKS];
+            a.blocks[i][0] = M3::identity();
+            rhs[i] = dv_kinematic[i];
+            if i > 0 {
+                for o in 1..BLOCKS.min(i + 1) {
+                    a.blocks[i - o][o] = M3::zeros();
                 }
             }
         }
@@ -354,6 +491,58 @@ mod tests {
         for (a, b) in rhs.iter().zip(&x_true) {
             assert!((a - b).abs() < 1e-12, "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn block_and_scalar_cholesky_agree_on_a_strand_system() {
+        let n = 9;
+        let mut sys = StrandSystem::with_capacity(n);
+        sys.reset(n, true);
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for i in 0..n {
+            sys.force[i] = V3::new(rnd(), rnd(), rnd());
+            for j in i + 1..(i + 4).min(n) {
+                let u = V3::new(rnd(), rnd(), rnd()).normalize();
+                let k = u * u.transpose() * (1.0 + rnd()) * 50.0;
+                sys.add_pair(i, j, &k, &(k * 0.01));
+            }
+        }
+        let pinned: Vec<bool> = (0..n).map(|i| i < 2).collect();
+        let v: Vec<V3> = (0..n).map(|_| V3::new(rnd(), rnd(), rnd())).collect();
+        let dvk: Vec<V3> = (0..n)
+            .map(|i| {
+                if i < 2 {
+                    V3::new(0.1, 0.2, 0.3)
+                } else {
+                    V3::zeros()
+                }
+            })
+            .collect();
+        let mass = vec![1e-3; n];
+        let mut blocks = BlockBand::default();
+        let mut rhs = vec![V3::zeros(); n];
+        assemble_blocks(&sys, &mass, &pinned, &v, &dvk, 0.01, &mut blocks, &mut rhs);
+        let mut band = Band::default();
+        blocks.to_band(&mut band);
+        let mut flat: Vec<f64> = rhs.iter().flat_map(|r| [r.x, r.y, r.z]).collect();
+        let orig = flat.clone();
+        assert!(band.factorize() && blocks.factorize());
+        band.solve_in_place(&mut flat);
+        blocks.solve_in_place(&mut rhs);
+        for i in 0..n {
+            for c in 0..3 {
+                let (a, b) = (rhs[i][c], flat[3 * i + c]);
+                assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{i},{c}: {a} vs {b}");
+            }
+        }
+        assert_eq!(rhs[0], dvk[0]);
+        assert!(orig.iter().any(|x| *x != 0.0));
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! Backward Euler solved strand by strand: each strand's system is SPD and
-//! banded (half-bandwidth [`HALF_BANDWIDTH`](crate::system::HALF_BANDWIDTH)),
-//! factorised in place by a scalar banded Cholesky, `O(n b²)` per strand with
-//! no symbolic phase and no global assembly.
+//! block-banded (3x3 blocks, vertex `i` coupled to `i + 3`; scalar
+//! half-bandwidth [`HALF_BANDWIDTH`](crate::system::HALF_BANDWIDTH)),
+//! factorised in place by a block banded Cholesky, `O(n)` fixed-size 3x3
+//! products per strand, with no symbolic phase and no global assembly.
 
 use std::time::Instant;
 
@@ -11,7 +12,7 @@ use super::{
     CHUNK_STRANDS, ChunkState, SolveInput, SolveTimes, Solver, SolverKind, accumulate, kinematic_dv,
     strand_view, update_strand,
 };
-use crate::system::{Band, StrandSystem, assemble_band};
+use crate::system::{BlockBand, StrandSystem, assemble_blocks};
 use crate::transform::V3;
 use crate::{SimError, StrandModel};
 
@@ -19,8 +20,8 @@ use crate::{SimError, StrandModel};
 #[derive(Debug)]
 struct Scratch {
     systems: Vec<StrandSystem>,
-    bands: Vec<Band>,
-    rhs: Vec<Vec<f64>>,
+    bands: Vec<BlockBand>,
+    rhs: Vec<Vec<V3>>,
     dv_kinematic: Vec<V3>,
 }
 
@@ -30,8 +31,8 @@ impl Scratch {
             systems: (0..CHUNK_STRANDS)
                 .map(|_| StrandSystem::with_capacity(max_len))
                 .collect(),
-            bands: vec![Band::default(); CHUNK_STRANDS],
-            rhs: vec![vec![0.0; 3 * max_len]; CHUNK_STRANDS],
+            bands: vec![BlockBand::default(); CHUNK_STRANDS],
+            rhs: vec![vec![V3::zeros(); max_len]; CHUNK_STRANDS],
             dv_kinematic: Vec::with_capacity(max_len),
         }
     }
@@ -92,7 +93,7 @@ impl Solver for BandedImplicit {
                             &part.v[l.clone()],
                             &mut sc.dv_kinematic,
                         );
-                        assemble_band(
+                        assemble_blocks(
                             &sc.systems[k],
                             &model.mass[r.clone()],
                             &model.pinned[r],
@@ -131,6 +132,6 @@ impl Solver for BandedImplicit {
             .collect();
         results
             .into_iter()
-            .try_fold(SolveTimes::default(), |acc, r| r.map(|t| acc.add(t)))
+            .try_fold(SolveTimes::default(), |acc, r| r.map(|t| acc.plus(t)))
     }
 }

@@ -67,6 +67,6 @@ impl Solver for SymplecticEuler {
                 },
             )
             .collect();
-        Ok(times.into_iter().fold(SolveTimes::default(), SolveTimes::add))
+        Ok(times.into_iter().fold(SolveTimes::default(), SolveTimes::plus))
     }
 }

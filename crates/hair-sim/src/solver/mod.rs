@@ -99,7 +99,7 @@ pub struct SolveTimes {
 
 impl SolveTimes {
     /// Adds two timings.
-    pub fn add(self, o: Self) -> Self {
+    pub fn plus(self, o: Self) -> Self {
         Self {
             forces_s: self.forces_s + o.forces_s,
             assembly_s: self.assembly_s + o.assembly_s,
@@ -182,7 +182,7 @@ pub(crate) fn accumulate(
 
 /// Writes `v⁺ = v + Δv`, `x⁺ = x + h v⁺` for one strand, placing kinematic
 /// vertices exactly on their targets.
-pub(crate) fn update_strand(input: &SolveInput<'_>, s: usize, x: &mut [V3], v: &mut [V3], dv: &[f64]) {
+pub(crate) fn update_strand(input: &SolveInput<'_>, s: usize, x: &mut [V3], v: &mut [V3], dv: &[V3]) {
     let m = input.ctx.model;
     let r = m.range(s);
     let h = input.ctx.dt_s;
@@ -192,7 +192,7 @@ pub(crate) fn update_strand(input: &SolveInput<'_>, s: usize, x: &mut [V3], v: &
             v[k] = (target - x[k]) / h;
             x[k] = target;
         } else {
-            v[k] += V3::new(dv[3 * k], dv[3 * k + 1], dv[3 * k + 2]);
+            v[k] += dv[k];
             x[k] += v[k] * h;
         }
     }

@@ -26,7 +26,8 @@ use super::{
     ChunkState, SolveInput, SolveTimes, Solver, SolverKind, accumulate, kinematic_dv, strand_view,
     update_strand,
 };
-use crate::system::{Band, HALF_BANDWIDTH, StrandSystem, assemble_band};
+use crate::system::{Band, BlockBand, HALF_BANDWIDTH, StrandSystem, assemble_blocks};
+use crate::transform::V3;
 use crate::{SimError, StrandModel};
 
 /// The global sparse backward-Euler solver.
@@ -150,8 +151,15 @@ impl Solver for SparseImplicit {
             .zip(value_parts.par_iter_mut())
             .zip(rhs_parts.par_iter_mut())
             .map_init(
-                || (StrandSystem::with_capacity(max_len), Band::default(), Vec::new()),
-                |(sys, band, dvk), ((part, vals), rhs)| {
+                || {
+                    let scratch = (
+                        StrandSystem::with_capacity(max_len),
+                        BlockBand::default(),
+                        Band::default(),
+                    );
+                    (scratch, Vec::new(), vec![V3::zeros(); max_len])
+                },
+                |((sys, blocks, band), dvk, rhs_v), ((part, vals), rhs)| {
                     let base = part.chunk.vertices.start;
                     let vbase = offsets[part.chunk.strands.start];
                     let mut times = SolveTimes::default();
@@ -167,17 +175,21 @@ impl Solver for SparseImplicit {
                         );
                         let t1 = Instant::now();
                         kinematic_dv(input, s, &part.x[l.clone()], &part.v[l.clone()], dvk);
-                        let rhs_s = &mut rhs[3 * l.start..3 * l.end];
-                        assemble_band(
+                        assemble_blocks(
                             sys,
                             &model.mass[r.clone()],
                             &model.pinned[r],
-                            &part.v[l],
+                            &part.v[l.clone()],
                             dvk,
                             h,
-                            band,
-                            rhs_s,
+                            blocks,
+                            rhs_v,
                         );
+                        blocks.to_band(band);
+                        for (k, b) in rhs_v[..l.len()].iter().enumerate() {
+                            let o = 3 * (l.start + k);
+                            rhs[o..o + 3].copy_from_slice(b.as_slice());
+                        }
                         band_to_csc(band, &mut vals[offsets[s] - vbase..offsets[s + 1] - vbase]);
                         times.forces_s += (t1 - t0).as_secs_f64();
                         times.assembly_s += t1.elapsed().as_secs_f64();
@@ -186,7 +198,9 @@ impl Solver for SparseImplicit {
                 },
             )
             .collect();
-        let mut times = assembled.into_iter().fold(SolveTimes::default(), SolveTimes::add);
+        let mut times = assembled
+            .into_iter()
+            .fold(SolveTimes::default(), SolveTimes::plus);
         drop(value_parts);
         drop(rhs_parts);
 
@@ -218,12 +232,17 @@ impl Solver for SparseImplicit {
             MemStack::new(&mut self.scratch),
         );
         let rhs = &self.rhs;
-        parts.par_iter_mut().for_each(|part| {
+        parts.par_iter_mut().for_each_init(Vec::new, |dv, part| {
             let base = part.chunk.vertices.start;
             for s in part.chunk.strands.clone() {
                 let r = model.range(s);
                 let l = r.start - base..r.end - base;
-                let dv = &rhs[3 * r.start..3 * r.end];
+                dv.clear();
+                dv.extend(
+                    rhs[3 * r.start..3 * r.end]
+                        .chunks_exact(3)
+                        .map(|c| V3::new(c[0], c[1], c[2])),
+                );
                 update_strand(input, s, &mut part.x[l.clone()], &mut part.v[l], dv);
             }
         });
