@@ -170,7 +170,9 @@ pub(crate) fn raster_segment(
     let tile_w = rect.width();
     // Per row, only the pixel centres within `r` of the line and inside the
     // segment's slab can pass the tests below; find that x range (widened by
-    // a pixel, so it only prunes pixels the exact tests would reject).
+    // `SLACK` pixels against rounding, so it only prunes pixels the exact
+    // tests would reject).
+    const SLACK: f32 = 1e-3;
     let len = len2.sqrt();
     let (ux, uy) = (dx / len, dy / len);
     let r = a.half_width.max(b.half_width) + 0.5;
@@ -180,22 +182,25 @@ pub(crate) fn raster_segment(
         if uy.abs() > 1e-6 {
             // |(cx) uy - cy ux| <= r  (cx relative to a.x)
             let (e0, e1) = ((cy * ux - r) / uy, (cy * ux + r) / uy);
-            lo = lo.max(e0.min(e1) + a.x - 1.5);
-            hi = hi.min(e0.max(e1) + a.x + 0.5);
+            lo = lo.max(e0.min(e1) + a.x - 0.5 - SLACK);
+            hi = hi.min(e0.max(e1) + a.x - 0.5 + SLACK);
         } else if (cy * ux).abs() > r {
             continue;
         }
         if dx.abs() > 1e-6 {
             // 0 <= (cx dx + cy dy) / len2 <= 1
             let (e0, e1) = (-cy * dy / dx, (len2 - cy * dy) / dx);
-            lo = lo.max(e0.min(e1) + a.x - 1.5);
-            hi = hi.min(e0.max(e1) + a.x + 0.5);
+            lo = lo.max(e0.min(e1) + a.x - 0.5 - SLACK);
+            hi = hi.min(e0.max(e1) + a.x - 0.5 + SLACK);
         }
         if hi < lo {
             continue;
         }
-        // Both bounds are >= x0 >= 0 here, so truncation is floor (and +1 covers ceil).
-        let (px0, px1) = ((lo as u32).max(x0), (hi as u32 + 1).min(x1));
+        // Both bounds are >= x0 >= 0 here, so truncation is floor.
+        let (px0, px1) = (lo.ceil() as u32, (hi as u32).min(x1));
+        if px1 < px0 {
+            continue;
+        }
         for px in px0..=px1 {
             let cx = px as f32 + 0.5 - a.x;
             let t = (cx * dx + cy * dy) * inv_len2;

@@ -326,9 +326,8 @@ fn render_impl(
     let head_rgb: Vec<Vec<[f32; 3]>> = gbuffer
         .par_iter()
         .map(|hits| {
-            let per_sample: Vec<[f32; 3]> = hits
-                .iter()
-                .map(|hit| match (head, &head_normals) {
+            let shade_hit = |hit: &SurfaceHit| -> [f32; 3] {
+                match (head, &head_normals) {
                     (Some(m), Some(normals)) if hit.triangle != u32::MAX => {
                         let t = m.triangles[hit.triangle as usize].map(|i| i as usize);
                         let b0 = 1.0 - hit.b1 - hit.b2;
@@ -342,13 +341,22 @@ fn render_impl(
                         shade_head(&lights, &shadows, options.head_color, p, n, ray, hair_width).into()
                     }
                     _ => background,
-                })
-                .collect();
-            per_sample
-                .chunks(SS)
+                }
+            };
+            hits.chunks(SS)
                 .map(|s| {
+                    // Inside one triangle, shade once at the mean sample position.
+                    if s.iter().all(|h| h.triangle == s[0].triangle) {
+                        let mean = SurfaceHit {
+                            b1: s.iter().map(|h| h.b1).sum::<f32>() / SS as f32,
+                            b2: s.iter().map(|h| h.b2).sum::<f32>() / SS as f32,
+                            ..s[0]
+                        };
+                        return shade_hit(&mean);
+                    }
                     let mut c = [0.0f32; 3];
-                    for v in s {
+                    for h in s {
+                        let v = shade_hit(h);
                         for k in 0..3 {
                             c[k] += v[k] / SS as f32;
                         }

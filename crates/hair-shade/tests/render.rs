@@ -226,3 +226,36 @@ fn shading_models_give_different_images() {
             .all(|p| p.iter().all(|c| c.is_finite()))
     );
 }
+
+#[test]
+fn a_second_light_adds_light_everywhere_it_reaches() {
+    let (hair, head, _) = scene();
+    let input = RenderInput {
+        head: Some(&head),
+        ..RenderInput::hair(&hair)
+    };
+    let one = RenderOptions {
+        width: 120,
+        height: 90,
+        shadows: ShadowMode::Deep,
+        ..Default::default()
+    };
+    let mut two = one.clone();
+    two.lights.push(hair_shade::DirectionalLight::new(
+        Vec3::new(-0.7, 0.2, 0.5),
+        Vec3::new(0.4, 0.45, 0.6),
+    ));
+    let a = render(&input, &one).unwrap().image;
+    let b = render(&input, &two).unwrap().image;
+    let mut brighter = 0;
+    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+        assert!(
+            q.iter().zip(p).all(|(y, x)| *y >= *x - 1e-6),
+            "a light removed light: {p:?} -> {q:?}"
+        );
+        if q.iter().sum::<f32>() > p.iter().sum::<f32>() + 1e-3 {
+            brighter += 1;
+        }
+    }
+    assert!(brighter > a.pixels.len() / 10, "{brighter} pixels got brighter");
+}
