@@ -8,11 +8,13 @@ use crate::GridError;
 /// `origin + v * h` in world space.
 pub type Vertex = [i32; 3];
 
-/// Largest absolute grid coordinate (in cells) a point may have: `2^23`.
+/// Largest absolute grid coordinate (in cells) a point may have: `2^22`
+/// (8 km at 2 mm cells).
 ///
-/// This keeps every vertex, block coordinate and packed block key inside its
-/// integer type with room to spare (16 km at 2 mm cells).
-pub const MAX_GRID_COORD: f64 = (1u32 << 23) as f64;
+/// Packed block keys address vertices in `[-2^23, 2^23)`, so grids built
+/// from such points can still grow (stencils, smoothing) by `2^22` cells
+/// before a block is refused.
+pub const MAX_GRID_COORD: f64 = (1u32 << 22) as f64;
 
 /// Placement of a Cartesian grid in world space.
 ///
@@ -113,7 +115,7 @@ impl GridGeometry {
             if !g[k].is_finite() || g[k].abs() >= MAX_GRID_COORD {
                 return None;
             }
-            // `f64::floor` is a libm call without SSE4.1; |g| < 2^23 here,
+            // `f64::floor` is a libm call without SSE4.1; |g| < 2^22 here,
             // so truncation through i64 is exact.
             let t = g[k] as i64 as f64;
             let fl = if t > g[k] { t - 1.0 } else { t };

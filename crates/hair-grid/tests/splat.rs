@@ -388,3 +388,20 @@ fn empty_input_leaves_the_grid_empty() {
     let a = to_dense(&s).unwrap();
     assert_eq!(a.shape, [0, 0, 0]);
 }
+
+#[test]
+fn points_at_the_edge_of_the_addressable_range() {
+    let g = GridGeometry::new(Vec3::zeros(), 1.0).unwrap();
+    let edge = (MAX_GRID_COORD - 0.5) as f32;
+    let inside = [Vec3::new(edge, -edge, 0.25), Vec3::new(-edge, edge, edge)];
+    let mut s = SparseGrid::new(g);
+    splat_density(&mut s, &inside).unwrap();
+    assert!((s.total() - 2.0).abs() < 1e-6);
+    // The grid can still grow past the points (stencils, smoothing).
+    assert!(smooth(&s, 1).is_ok());
+    let outside = [Vec3::new((MAX_GRID_COORD + 1.0) as f32, 0.0, 0.0)];
+    assert!(matches!(
+        splat_density(&mut s, &outside),
+        Err(GridError::OutOfRange { index: 0, .. })
+    ));
+}
