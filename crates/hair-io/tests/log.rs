@@ -621,3 +621,39 @@ fn dropped_writer_leaves_a_readable_log_with_irregular_chunks() {
     }
     std::fs::remove_file(&path).ok();
 }
+
+/// When the summary is readable but an index it points to is damaged, the
+/// reader starts over with a linear walk and still returns every frame.
+#[test]
+fn damaged_message_index_falls_back_to_recovery() {
+    let g = groom(5, 4);
+    let path = std::env::temp_dir().join(format!("hair-io-mi-{}.mcap", std::process::id()));
+    let mut w = FrameLogWriter::create(&path, &LogOptions::default(), SCENE, &g).unwrap();
+    for f in 0..5 {
+        let (p, v) = state(&g, f);
+        w.write_frame(f, f as f64 * 0.1, &p, &v).unwrap();
+    }
+    drop(w); // no hair.chunks record: opening reads the message indexes
+    let mut bytes = std::fs::read(&path).unwrap();
+    std::fs::remove_file(&path).ok();
+    // Walk the records and spoil the opcode of the last message index.
+    let (mut at, mut last_index) = (8usize, None);
+    while at + 9 <= bytes.len() && bytes[at] != 0x0f {
+        if bytes[at] == 0x07 {
+            last_index = Some(at);
+        }
+        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+    }
+    bytes[last_index.unwrap()] = 0x7f;
+    let mut r = FrameLogReader::from_bytes(bytes, Path::new("mi.mcap")).unwrap();
+    let rec = r.summary().recovered.clone().unwrap();
+    assert!(rec.reason.contains("summary unreadable"), "{}", rec.reason);
+    assert_eq!(rec.frames_recovered, 5);
+    assert_eq!(r.frame_count(), 5);
+    let frames: Vec<_> = r.frames().map(Result::unwrap).collect();
+    assert_eq!(
+        frames.iter().map(|f| f.frame).collect::<Vec<_>>(),
+        [0, 1, 2, 3, 4]
+    );
+    assert_eq!(bits(&frames[4].positions), bits(&state(&g, 4).0));
+}

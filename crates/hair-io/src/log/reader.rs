@@ -250,6 +250,11 @@ impl FrameLogReader {
                 Ok(reader)
             }
             Err(e) => {
+                // Forget whatever the indexed path gathered before it failed.
+                reader.chunks.clear();
+                reader.summary.metadata.clear();
+                reader.summary.channels.clear();
+                reader.stats_channel = None;
                 reader.recover(format!("summary unreadable ({e})"))?;
                 Ok(reader)
             }
