@@ -405,3 +405,75 @@ fn points_at_the_edge_of_the_addressable_range() {
         Err(GridError::OutOfRange { index: 0, .. })
     ));
 }
+
+#[test]
+fn one_splatter_reused_for_growing_and_shrinking_inputs_matches_fresh_splats() {
+    let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
+    let sets = [
+        strands(300, 16, 0.002, 40),
+        strands(20, 8, 0.004, 41),
+        strands(900, 16, 0.002, 42),
+        vec![],
+    ];
+    let mut splatter = Splatter::new();
+    for pts in &sets {
+        let vel = random_points(pts.len(), -1.0, 1.0, 43);
+        let mut reused = SparseGrid::new(g);
+        let mut fresh = SparseGrid::new(g);
+        splatter.density(&mut reused, pts).unwrap();
+        splat_density(&mut fresh, pts).unwrap();
+        assert_eq!(bits(&reused), bits(&fresh));
+        let mut vr = VelocityGrid::new(SparseGrid::new(g));
+        let mut vf = VelocityGrid::new(SparseGrid::new(g));
+        vr.splat_with(&mut splatter, pts, &vel).unwrap();
+        vf.splat(pts, &vel).unwrap();
+        for k in 0..3 {
+            assert_eq!(bits(&vr.momentum[k]), bits(&vf.momentum[k]));
+        }
+        assert_eq!(bits(&vr.density), bits(&fresh));
+    }
+    assert!(splatter.memory_bytes() > 0);
+}
+
+#[test]
+fn a_failed_splat_leaves_the_splatter_usable() {
+    let g = GridGeometry::new(Vec3::zeros(), 0.01).unwrap();
+    let mut splatter = Splatter::new();
+    let mut s = SparseGrid::new(g);
+    let mut bad = random_points(100, -0.1, 0.1, 44);
+    bad[50] = Vec3::new(f32::NAN, 0.0, 0.0);
+    assert!(splatter.density(&mut s, &bad).is_err());
+    let good = random_points(100, -0.1, 0.1, 45);
+    let mut a = SparseGrid::new(g);
+    splatter.density(&mut a, &good).unwrap();
+    let mut b = SparseGrid::new(g);
+    splat_density(&mut b, &good).unwrap();
+    assert_eq!(bits(&a), bits(&b));
+}
+
+#[test]
+fn bench_report_covers_every_configuration() {
+    let points = bench::shell_cloud(200, 16, 7);
+    assert_eq!(points.len(), 3200);
+    assert_eq!(
+        points,
+        bench::shell_cloud(200, 16, 7),
+        "synthetic groom must be deterministic"
+    );
+    let r = bench::run_splat_bench(&points, 0.004, 1).unwrap();
+    for backend in ["dense", "sparse"] {
+        for channels in [1, 4] {
+            for threads in [1, 2] {
+                let row = r.row(backend, channels, threads).expect("row");
+                assert!(row.median_ms > 0.0 && row.points_per_s.is_finite());
+            }
+        }
+    }
+    assert!(r.row("dense-direct", 1, 1).is_some());
+    assert!(r.rows.iter().any(|row| row.op == "smooth") && r.rows.iter().any(|row| row.op == "target"));
+    // Sparse memory follows occupied blocks: the 10x box adds only the markers' blocks.
+    assert!(r.memory.sparse_wide_bytes < r.memory.sparse_bytes * 12 / 10);
+    assert!(r.memory.dense_wide_bytes > 100 * r.memory.dense_bytes);
+    let md = r.to_markdown();
+    assert!(md.contains("| splat | sparse | 4 | 2 |"), "{md}");
+}
