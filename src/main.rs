@@ -35,6 +35,8 @@ enum Command {
     Render(cmd::render::Args),
     /// Compare two logs frame by frame (exit 0 match, 1 differ, 2 error).
     Diff(cmd::diff::Args),
+    /// Summarise a log, report one frame, export frames (USD, OBJ, cyHair).
+    Replay(cmd::replay::Args),
 }
 
 fn main() -> ExitCode {
@@ -56,6 +58,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Render(a) => cmd::render::run(a),
         Command::Diff(a) => cmd::diff::run(a),
+        Command::Replay(a) => cmd::replay::run(a),
     };
     match result {
         Ok(code) => code,

@@ -5,4 +5,5 @@ pub mod diff;
 pub mod grid;
 pub mod inspect;
 pub mod render;
+pub mod replay;
 pub mod simulate;

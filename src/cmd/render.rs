@@ -92,7 +92,7 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
     Ok((w, h))
 }
 
-fn parse_range(s: &str) -> Result<(u64, u64)> {
+pub fn parse_range(s: &str) -> Result<(u64, u64)> {
     let (a, b) = s
         .split_once("..")
         .with_context(|| format!("--frames {s}: expected A..B"))?;
