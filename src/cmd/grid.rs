@@ -1,5 +1,7 @@
-//! `hair grid GROOM --cell H [--density D.npy] [--json]`: splat a groom's
-//! vertices into a sparse density grid (paper eq. 1) and report it.
+//! `hair grid GROOM --cell H [--density D.npy] [--sdf S.npy (--iso X |
+//! --iso-rel F) [--band K] [--normals N.npy] [--order 1|2]] [--json]`: splat a
+//! groom's vertices into a sparse density grid (paper eq. 1), optionally build
+//! the hair shell's narrow-band signed distance (DESIGN 1.4), and report both.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,6 +9,7 @@ use std::process::ExitCode;
 use anyhow::{Result, bail};
 use hair_core::Vec3;
 use hair_grid::{Grid, GridGeometry, SparseGrid, splat_density, to_dense};
+use hair_levelset::{Order, SdfOptions, density_to_sdf, diagnose, mean_positive_density};
 use serde_json::json;
 
 use super::inspect::print_text;
@@ -22,6 +25,24 @@ pub struct Args {
     /// Write the density as a dense `.npy` array (f32, shape [nz, ny, nx]).
     #[arg(long)]
     density: Option<PathBuf>,
+    /// Write the hair shell's signed distance as `.npy` (same box as the density).
+    #[arg(long)]
+    sdf: Option<PathBuf>,
+    /// Iso density of the shell (absolute; depends on the cell size).
+    #[arg(long, conflicts_with = "iso_rel")]
+    iso: Option<f32>,
+    /// Iso density as a fraction of the mean nonzero density.
+    #[arg(long)]
+    iso_rel: Option<f32>,
+    /// Narrow band half-width in cells.
+    #[arg(long, default_value_t = 3)]
+    band: u32,
+    /// Write the shell normals grad S / |grad S| as `.npy` (shape [nz, ny, nx, 3]).
+    #[arg(long)]
+    normals: Option<PathBuf>,
+    /// Upwind order of the fast-marching update.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(1..=2))]
+    order: u8,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -60,6 +81,58 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if let Some(path) = &args.density {
         dense.save_npy(path)?;
         report["density_npy"] = json!(path.display().to_string());
+    }
+    let wants_shell =
+        args.sdf.is_some() || args.normals.is_some() || args.iso.is_some() || args.iso_rel.is_some();
+    if wants_shell {
+        let iso = match (args.iso, args.iso_rel) {
+            (Some(x), None) => x,
+            (None, Some(f)) => {
+                if !(f.is_finite() && f > 0.0) {
+                    bail!("--iso-rel {f}: must be finite and positive");
+                }
+                (mean_positive_density(&density) * f64::from(f)) as f32
+            }
+            _ => bail!("the shell needs an iso value: --iso X or --iso-rel F"),
+        };
+        if args.band == 0 {
+            bail!("--band 0: the narrow band needs at least one cell");
+        }
+        let options = SdfOptions {
+            band_cells: args.band,
+            order: if args.order == 1 {
+                Order::First
+            } else {
+                Order::Second
+            },
+            ..SdfOptions::default()
+        };
+        let start = std::time::Instant::now();
+        let sdf = density_to_sdf(&density, iso, &options)?;
+        let seconds = start.elapsed().as_secs_f64();
+        let d = diagnose(&sdf);
+        // Export over the density's box grown by the band, so the whole band fits.
+        let k = args.band as i32;
+        let vmin = dense.vertex_min.map(|c| c - k);
+        let vmax: [i32; 3] = std::array::from_fn(|a| dense.vertex_min[a] + dense.shape[2 - a] as i32 - 1 + k);
+        if let Some(path) = &args.sdf {
+            sdf.save_sdf_npy(path, vmin, vmax)?;
+            report["sdf_npy"] = json!(path.display().to_string());
+        }
+        if let Some(path) = &args.normals {
+            sdf.save_normals_npy(path, vmin, vmax)?;
+            report["normals_npy"] = json!(path.display().to_string());
+        }
+        report["shell"] = json!({
+            "iso": iso,
+            "band_cells": args.band,
+            "order": args.order,
+            "export_vertex_min": vmin,
+            "export_vertex_max": vmax,
+            "seconds": seconds,
+            "us_per_band_voxel": seconds * 1e6 / (d.band_voxels.max(1) as f64),
+            "diagnose": serde_json::to_value(&d)?,
+        });
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
