@@ -1,7 +1,7 @@
 //! The hash of packed block keys used by every block table in the crate.
 //!
 //! Block coordinates are packed into one `u64` (21 bits per axis) and mixed
-//! with one folded 64x64->128-bit multiply. hashbrown takes the bucket index
+//! with the splitmix64 finalizer. hashbrown takes the bucket index
 //! from the low bits of the hash and a 7-bit tag from the top bits, so both
 //! ends must depend on every key bit: an identity or plain multiplicative
 //! hash leaves the tags constant on packed keys, and lookups then degrade to
@@ -24,13 +24,16 @@ pub fn pack_block_key(b: BlockCoord) -> u64 {
         | ((b[2] as u64 & AXIS_MASK) << (2 * AXIS_BITS))
 }
 
-/// Mixes a packed key: folded multiply (low xor high half of the 128-bit
-/// product) with a fixed odd constant, after xoring in a second constant so
-/// key 0 does not hash to 0.
+/// Mixes a packed key with the splitmix64 finalizer (xor-shift, multiply,
+/// twice): every output bit depends on every key bit. One folded multiply
+/// was tried first and clumped the low bits of the ~350 blocks of Sintel at
+/// 4 mm cells (chi-square 6 per degree of freedom; see the tests).
 #[inline]
 pub fn mix_block_key(k: u64) -> u64 {
-    let m = u128::from(k ^ 0x243F_6A88_85A3_08D3) * 0x9E37_79B9_7F4A_7C15_u128;
-    (m as u64) ^ ((m >> 64) as u64)
+    let mut z = k ^ 0x243F_6A88_85A3_08D3;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 /// A block coordinate as a hash-table key (stored packed).
@@ -92,6 +95,44 @@ impl Hasher for BlockHasher {
 /// A hash map from block keys, hashed with [`BlockHashBuilder`].
 pub type BlockMap<V> = hashbrown::HashMap<BlockKey, V, BlockHashBuilder>;
 
+/// How evenly a hash spreads a key set over what hashbrown uses: chi-square
+/// per degree of freedom (about 1 for a uniform spread, much larger for a
+/// clumped one).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HashSpread {
+    /// Over 16-bucket probe groups of a table sized as hashbrown sizes it
+    /// (low hash bits).
+    pub groups: f64,
+    /// Over the 128 values of the 7-bit tag (top hash bits).
+    pub tags: f64,
+}
+
+fn chi2_per_dof(counts: &[u32]) -> f64 {
+    let n: u64 = counts.iter().map(|&c| u64::from(c)).sum();
+    let e = n as f64 / counts.len() as f64;
+    let chi: f64 = counts.iter().map(|&c| (f64::from(c) - e).powi(2) / e).sum();
+    chi / (counts.len() - 1) as f64
+}
+
+/// Measures how `hash` (applied to packed keys) spreads `keys`, for tests
+/// with real key patterns and for diagnosing a slow table.
+pub fn hash_spread(keys: &[BlockCoord], hash: impl Fn(u64) -> u64) -> HashSpread {
+    // hashbrown sizes its table to the next power of two >= 8/7 * n.
+    let buckets = (keys.len() * 8 / 7).next_power_of_two().max(32);
+    let groups = buckets / 16;
+    let mut per_group = vec![0u32; groups];
+    let mut per_tag = vec![0u32; 128];
+    for b in keys {
+        let h = hash(pack_block_key(*b));
+        per_group[(h as usize & (buckets - 1)) / 16] += 1;
+        per_tag[(h >> 57) as usize] += 1;
+    }
+    HashSpread {
+        groups: chi2_per_dof(&per_group),
+        tags: chi2_per_dof(&per_tag),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -111,30 +152,6 @@ mod tests {
             }
         }
         out
-    }
-
-    /// Chi-square statistic of `n` samples over `bins` bins, divided by the
-    /// degrees of freedom: about 1 for a uniform spread.
-    fn chi2_per_dof(counts: &[u32]) -> f64 {
-        let n: u64 = counts.iter().map(|&c| u64::from(c)).sum();
-        let e = n as f64 / counts.len() as f64;
-        let chi: f64 = counts.iter().map(|&c| (f64::from(c) - e).powi(2) / e).sum();
-        chi / (counts.len() - 1) as f64
-    }
-
-    fn spread(keys: &[BlockCoord], hash: impl Fn(u64) -> u64) -> (f64, f64) {
-        // hashbrown sizes its table to the next power of two >= 8/7 * n.
-        let buckets = (keys.len() * 8 / 7).next_power_of_two();
-        // Bucket groups of 16 are what a probe scans at once.
-        let groups = (buckets / 16).max(2);
-        let mut per_group = vec![0u32; groups];
-        let mut per_tag = vec![0u32; 128];
-        for b in keys {
-            let h = hash(pack_block_key(*b));
-            per_group[(h as usize & (buckets - 1)) / 16 % groups] += 1;
-            per_tag[(h >> 57) as usize] += 1;
-        }
-        (chi2_per_dof(&per_group), chi2_per_dof(&per_tag))
     }
 
     #[test]
@@ -161,7 +178,7 @@ mod tests {
         ];
         cases.push((0..64).flat_map(|y| (0..64).map(move |x| [x, y, 3])).collect());
         for keys in &cases {
-            let (groups, tags) = spread(keys, mix_block_key);
+            let HashSpread { groups, tags } = hash_spread(keys, mix_block_key);
             // A uniform hash gives about 1; allow a wide margin for noise.
             assert!(
                 groups < 3.0,
@@ -177,7 +194,7 @@ mod tests {
         // The check above must be able to fail: the identity on packed keys
         // puts every tag in bin 0 (the failure mode measured as 5x slower).
         let keys = shell_blocks(14.0, 2.0, [0, 0, 0]);
-        let (_, tags) = spread(&keys, |k| k);
+        let tags = hash_spread(&keys, |k| k).tags;
         assert!(tags > 50.0, "identity tags chi2/dof {tags}");
     }
 

@@ -1,0 +1,61 @@
+//! Checks on the real Sintel groom (../shared/data): the block hash on its
+//! real key patterns, and splat invariants at the benchmark's cell size.
+
+#[path = "../benches/support/tfx4.rs"]
+mod tfx4;
+
+use hair_core::Vec3;
+use hair_grid::hash::{HashSpread, hash_spread, mix_block_key};
+use hair_grid::*;
+
+fn sintel() -> Option<Vec<Vec3>> {
+    let points = tfx4::sintel_path().and_then(|p| tfx4::read_positions(&p));
+    if points.is_none() {
+        println!("skipped: no real data");
+    }
+    points
+}
+
+#[test]
+fn block_hash_spreads_real_sintel_block_keys() {
+    let Some(points) = sintel() else { return };
+    assert_eq!(points.len(), 182_400);
+    for cell in [0.0005f32, 0.001, 0.002, 0.004] {
+        let g = GridGeometry::new(Vec3::zeros(), cell).unwrap();
+        let mut s = SparseGrid::new(g);
+        splat_density(&mut s, &points).unwrap();
+        let keys = s.active_blocks();
+        let HashSpread { groups, tags } = hash_spread(&keys, mix_block_key);
+        assert!(
+            groups < 3.0 && tags < 3.0,
+            "cell {cell}: {} keys, groups {groups}, tags {tags}",
+            keys.len()
+        );
+        // The identity on packed keys clumps every tag: the failure the check guards against.
+        assert!(hash_spread(&keys, |k| k).tags > 50.0);
+    }
+}
+
+#[test]
+fn sintel_density_at_2mm_sums_to_the_vertex_count_on_both_backends() {
+    let Some(points) = sintel() else { return };
+    let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
+    let mut s = SparseGrid::new(g);
+    let mut d = DenseGrid::covering(g, &points, 1).unwrap();
+    splat_density(&mut s, &points).unwrap();
+    splat_density(&mut d, &points).unwrap();
+    assert_eq!(s.active_blocks(), d.active_blocks());
+    for b in s.active_blocks() {
+        assert_eq!(
+            s.block(b).map(|x| x.map(f32::to_bits)),
+            d.block(b).map(|x| x.map(f32::to_bits))
+        );
+    }
+    let n = points.len() as f64;
+    assert!((s.total() - n).abs() / n < 1e-6);
+    let diag = diagnose(&s);
+    assert_eq!(diag.non_finite, 0);
+    assert!(diag.min >= 0.0);
+    // Sparse memory is a fraction of the dense box.
+    assert!(s.memory_bytes() < d.memory_bytes());
+}
