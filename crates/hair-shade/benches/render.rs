@@ -16,7 +16,8 @@ fn scene() -> (hair_core::Groom, hair_core::TriangleMesh, &'static str) {
     match sintel::sintel() {
         Some((g, m)) => (g, m, "sintel"),
         None => (
-            fixtures::falling_groom(Vec3::zeros(), 0.1, 11_400, 16, 1),
+            fixtures::falling_groom(Vec3::zeros(), 0.1, 11_400, 16, 1)
+                .expect("the procedural groom fits u32 indices"),
             fixtures::sphere_mesh(Vec3::zeros(), 0.1, 48, 64),
             "procedural",
         ),

@@ -18,7 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         _ => ShadowMode::Deep,
     };
     let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 48, 64);
-    let hair = fixtures::falling_groom(Vec3::zeros(), 0.1, 20_000, 16, 7);
+    let hair = fixtures::falling_groom(Vec3::zeros(), 0.1, 20_000, 16, 7)?;
     // Stand-in volumetric normals: radial from the head centre.
     let normals: Vec<Vec3> = hair.positions().iter().map(|p| p.normalize()).collect();
     let input = RenderInput {

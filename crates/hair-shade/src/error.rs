@@ -37,6 +37,14 @@ pub enum ShadeError {
         /// Which quantity.
         what: &'static str,
     },
+    /// A triangle of the head mesh indexes past its vertices.
+    #[error("head mesh triangle {triangle} indexes past its {vertices} vertices")]
+    BadMesh {
+        /// Triangle index.
+        triangle: usize,
+        /// Vertex count of the mesh.
+        vertices: usize,
+    },
     /// A render option is out of range.
     #[error("invalid render option {option}: {reason}")]
     BadOption {

@@ -1,7 +1,7 @@
 //! Procedural scenes for tests, examples and benchmarks: a sphere head and a
 //! groom of strands falling over it.
 
-use hair_core::{Groom, TriangleMesh, Vec3};
+use hair_core::{Groom, GroomError, TriangleMesh, Vec3};
 
 /// A UV sphere with outward normals.
 pub fn sphere_mesh(center: Vec3, radius: f32, rings: u32, segments: u32) -> TriangleMesh {
@@ -48,8 +48,15 @@ pub(crate) fn hash01(seed: u64, a: u64, b: u64) -> f32 {
 
 /// `strands` strands of `vertices` vertices rooted on the upper back of a
 /// sphere (`center`, `radius`) and falling under a bending "gravity", kept
-/// outside the sphere; lengths vary with `seed`. Deterministic.
-pub fn falling_groom(center: Vec3, radius: f32, strands: usize, vertices: usize, seed: u64) -> Groom {
+/// outside the sphere; lengths vary with `seed`. Deterministic. Fails only
+/// when the vertex count exceeds the groom's `u32` index range.
+pub fn falling_groom(
+    center: Vec3,
+    radius: f32,
+    strands: usize,
+    vertices: usize,
+    seed: u64,
+) -> Result<Groom, GroomError> {
     let vertices = vertices.max(2);
     let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
     let mut all = Vec::with_capacity(strands);
@@ -97,10 +104,5 @@ pub fn falling_groom(center: Vec3, radius: f32, strands: usize, vertices: usize,
         }
         all.push(strand);
     }
-    // The strands are built by construction with positive segments; an empty groom is valid too.
-    Groom::from_strands(all).unwrap_or_else(|_| unreachable_groom())
-}
-
-fn unreachable_groom() -> Groom {
-    Groom::from_strands(Vec::<Vec<Vec3>>::new()).expect("an empty groom is always valid")
+    Groom::from_strands(all)
 }

@@ -40,7 +40,7 @@
 //! use hair_shade::{fixtures, render, RenderInput, RenderOptions, ShadowMode};
 //! use hair_core::Vec3;
 //! let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 16, 24);
-//! let hair = fixtures::falling_groom(Vec3::zeros(), 0.1, 300, 12, 1);
+//! let hair = fixtures::falling_groom(Vec3::zeros(), 0.1, 300, 12, 1).unwrap();
 //! let input = RenderInput { head: Some(&head), ..RenderInput::hair(&hair) };
 //! let options = RenderOptions { width: 96, height: 72, shadows: ShadowMode::Deep, ..Default::default() };
 //! let out = render(&input, &options).unwrap();

@@ -233,9 +233,15 @@ fn render_impl(
         });
     }
     let (w, h) = (options.width, options.height);
-    let head = input
-        .head
-        .filter(|m| m.first_bad_triangle().is_none() && !m.triangles.is_empty());
+    if let Some(m) = input.head
+        && let Some(triangle) = m.first_bad_triangle()
+    {
+        return Err(ShadeError::BadMesh {
+            triangle,
+            vertices: m.vertices.len(),
+        });
+    }
+    let head = input.head.filter(|m| !m.triangles.is_empty());
     let mut bounds = hair.bounds();
     if let Some(m) = head {
         bounds = bounds.union(&m.bounds());

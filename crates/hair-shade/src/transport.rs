@@ -141,7 +141,7 @@ mod tests {
 
     #[test]
     fn rest_pose_transport_is_the_identity_bit_for_bit() {
-        let g = falling_groom(Vec3::zeros(), 0.1, 500, 16, 3);
+        let g = falling_groom(Vec3::zeros(), 0.1, 500, 16, 3).unwrap();
         let n = some_normals(&g);
         let t = TransportedNormals::at_rest(&g, &n).unwrap();
         let posed = t.pose(&g).unwrap();
@@ -150,7 +150,7 @@ mod tests {
 
     #[test]
     fn rigid_turn_of_head_and_hair_turns_the_normals() {
-        let g = falling_groom(Vec3::zeros(), 0.1, 200, 12, 4);
+        let g = falling_groom(Vec3::zeros(), 0.1, 200, 12, 4).unwrap();
         let n = some_normals(&g);
         let t = TransportedNormals::at_rest(&g, &n).unwrap();
         let rot = Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(Vec3::new(0.3, 1.0, -0.2)), 0.8);
@@ -190,13 +190,13 @@ mod tests {
 
     #[test]
     fn topology_and_length_mismatches_are_rejected() {
-        let g = falling_groom(Vec3::zeros(), 0.1, 5, 6, 1);
+        let g = falling_groom(Vec3::zeros(), 0.1, 5, 6, 1).unwrap();
         assert!(matches!(
             TransportedNormals::at_rest(&g, &[Vec3::x()]),
             Err(ShadeError::LengthMismatch { .. })
         ));
         let t = TransportedNormals::at_rest(&g, &vec![Vec3::x(); g.vertex_count()]).unwrap();
-        let other = falling_groom(Vec3::zeros(), 0.1, 5, 7, 1);
+        let other = falling_groom(Vec3::zeros(), 0.1, 5, 7, 1).unwrap();
         assert!(matches!(
             t.pose(&other),
             Err(ShadeError::TopologyMismatch {

@@ -10,7 +10,7 @@ use hair_shade::{
 
 fn scene() -> (Groom, hair_core::TriangleMesh, Vec<Vec3>) {
     let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 24, 32);
-    let keys = fixtures::falling_groom(Vec3::zeros(), 0.1, 400, 12, 5);
+    let keys = fixtures::falling_groom(Vec3::zeros(), 0.1, 400, 12, 5).unwrap();
     let normals: Vec<Vec3> = keys.positions().iter().map(|p| p.normalize()).collect();
     let r = interpolate_render_hairs(
         &keys,
@@ -192,6 +192,17 @@ fn bad_inputs_are_rejected_with_reasons() {
         ),
         "{e}"
     );
+    let mut head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 8, 8);
+    head.triangles[5][1] = 10_000;
+    let e = render(
+        &RenderInput {
+            head: Some(&head),
+            ..RenderInput::hair(&hair)
+        },
+        &RenderOptions::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, ShadeError::BadMesh { triangle: 5, .. }), "{e}");
 }
 
 #[test]

@@ -97,7 +97,7 @@ fn deep_shadow_of_a_hair_slab_follows_beer_lambert_within_5_percent() {
 #[test]
 fn compression_shrinks_a_groom_map_and_stays_within_its_tolerance() {
     let head = hair_shade::fixtures::sphere_mesh(Vec3::zeros(), 0.1, 24, 32);
-    let g = hair_shade::fixtures::falling_groom(Vec3::zeros(), 0.1, 6000, 16, 2);
+    let g = hair_shade::fixtures::falling_groom(Vec3::zeros(), 0.1, 6000, 16, 2).unwrap();
     let hair = ShadowCaster {
         groom: &g,
         root_width: 0.0004,

@@ -72,7 +72,7 @@ fn turned(g: &Groom, rot: &Rotation3<f32>) -> Groom {
 
 #[test]
 fn transported_normals_follow_a_rigid_turn_to_the_discretisation_floor() {
-    let rest = fixtures::falling_groom(Vec3::zeros(), 0.1, 3000, 16, 11);
+    let rest = fixtures::falling_groom(Vec3::zeros(), 0.1, 3000, 16, 11).unwrap();
     let params = ShellParams {
         cell_size: Some(0.006),
         ..Default::default()
@@ -89,7 +89,7 @@ fn transported_normals_follow_a_rigid_turn_to_the_discretisation_floor() {
 
 #[test]
 fn transported_normals_follow_a_moderate_swing_within_20_degrees_median() {
-    let rest = fixtures::falling_groom(Vec3::zeros(), 0.1, 3000, 16, 11);
+    let rest = fixtures::falling_groom(Vec3::zeros(), 0.1, 3000, 16, 11).unwrap();
     let params = ShellParams {
         cell_size: Some(0.006),
         ..Default::default()
