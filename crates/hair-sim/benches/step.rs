@@ -37,6 +37,16 @@ fn read_obj(path: &std::path::Path) -> Option<TriangleMesh> {
     Some(mesh)
 }
 
+/// User + system CPU seconds of this process, from /proc (Linux), if readable.
+fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are 14 and 15.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn head_mesh() -> (TriangleMesh, &'static str) {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/data/sintel/sintel-collider.obj");
@@ -58,26 +68,37 @@ fn main() {
         exact: false,
     }];
     let meshes = vec![mesh];
+    let frames: u64 = std::env::var("HAIR_BENCH_FRAMES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(6);
     println!(
-        "Sintel-sized step: {} strands x 16 = {} vertices, collider: {mesh_name}",
+        "Sintel-sized step: {} strands x 16 = {} vertices, collider: {mesh_name}; stage columns: CPU ms per step",
         groom.strand_count(),
         groom.vertex_count()
     );
     println!(
-        "| solver | threads | M vertex-steps/s | forces | assembly | factorisation | solve | collisions | (ms per step, CPU) |"
+        "| solver | threads | M vertex-steps/s wall | best frame | per CPU-second | forces | assembly | factorisation | solve | collisions |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for solver in [SolverKind::Banded, SolverKind::Sparse] {
         for threads in [1, 2] {
             let scene = benchmark_scene(solver, 4, colliders.clone());
-            match measure_step_throughput(&scene, &groom, &meshes, threads, 3) {
+            let cpu0 = process_cpu_s();
+            match measure_step_throughput(&scene, &groom, &meshes, threads, frames) {
                 Ok(t) => {
+                    // Process CPU time (includes set-up and the warm-up frame): on a
+                    // shared, loaded machine this is the time the run actually got.
+                    let cpu = process_cpu_s().zip(cpu0).map(|(b, a)| b - a);
+                    let per_cpu = cpu.map_or(f64::NAN, |c| t.steps as f64 * t.vertices as f64 / c / 1e6);
                     let per = |s: f64| 1e3 * s / t.steps as f64;
                     println!(
-                        "| {} | {} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | |",
+                        "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
                         solver.name(),
                         threads,
                         t.vertex_steps_per_s / 1e6,
+                        t.best_vertex_steps_per_s / 1e6,
+                        per_cpu,
                         per(t.times.forces_s),
                         per(t.times.assembly_s),
                         per(t.times.factorisation_s),

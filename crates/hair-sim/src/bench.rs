@@ -16,8 +16,10 @@ pub struct Throughput {
     pub vertices: usize,
     /// Steps measured.
     pub steps: u64,
-    /// Vertex-steps per second of wall time.
+    /// Vertex-steps per second of wall time, over all measured frames.
     pub vertex_steps_per_s: f64,
+    /// Vertex-steps per second of the fastest frame (robust to a shared, loaded machine).
+    pub best_vertex_steps_per_s: f64,
     /// Stage times summed over the measured frames (CPU seconds per stage).
     pub times: StageTimes,
 }
@@ -43,9 +45,11 @@ pub fn measure_step_throughput(
         sim.step_frame()?;
         let mut times = StageTimes::default();
         let mut steps = 0u64;
+        let mut best: f64 = 0.0;
         for _ in 0..frames {
             let s = sim.step_frame()?;
             steps += u64::from(s.steps);
+            best = best.max(f64::from(s.steps) * groom.vertex_count() as f64 / s.times.wall_s.max(1e-12));
             times.forces_s += s.times.forces_s;
             times.assembly_s += s.times.assembly_s;
             times.factorisation_s += s.times.factorisation_s;
@@ -59,6 +63,7 @@ pub fn measure_step_throughput(
             vertices: groom.vertex_count(),
             steps,
             vertex_steps_per_s: (steps as f64 * groom.vertex_count() as f64) / times.wall_s.max(1e-12),
+            best_vertex_steps_per_s: best,
             times,
         })
     })
@@ -67,16 +72,7 @@ pub fn measure_step_throughput(
 /// The benchmark scene: springs, gravity, drag and collisions against the
 /// given colliders, implicit with `solver`, `substeps` steps per 1/24 s frame.
 pub fn benchmark_scene(solver: SolverKind, substeps: u32, colliders: Vec<ColliderSpec>) -> Scene {
-    let mut scene = Scene::procedural(crate::scene::ProceduralGroom {
-        strands: 1,
-        vertices: 2,
-        length_m: 0.1,
-        center: [0.0; 3],
-        radius_m: 0.1,
-        curl_radius_m: 0.0,
-        curl_turns: 0.0,
-        seed: 0,
-    });
+    let mut scene = Scene::procedural(hair_core::GroomParams::default());
     scene.solver = SolverSettings {
         dt_s: 1.0 / 24.0,
         substeps,

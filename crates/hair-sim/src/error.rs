@@ -53,6 +53,9 @@ pub enum SimError {
     /// vertices, non-finite coordinates...).
     #[error("invalid groom: {0}")]
     Groom(#[from] hair_core::GroomError),
+    /// The procedural groom parameters are out of range.
+    #[error("invalid procedural groom: {0}")]
+    GroomParams(#[from] hair_core::ParamsError),
     /// The linear system of a strand was not positive definite.
     #[error("frame {frame}, step {step}, strand {strand}: the implicit system is not positive definite")]
     NotPositiveDefinite {

@@ -34,19 +34,19 @@
 //! of rayon threads (strands are independent; reductions run in a fixed order).
 //!
 //! ```
-//! use hair_sim::{Scene, Simulation, fixtures};
+//! use hair_sim::{Scene, Simulation};
 //! let text = r#"
 //!     frames = 2
-//!     [groom.procedural]
-//!     strands = 20
-//!     vertices = 8
+//!     [groom.procedural]          # hair-core's generator
+//!     strand_count = 20
+//!     vertices_per_strand = 8
 //!     [[colliders]]
 //!     kind = "sphere"
-//!     center = [0.0, 1.5, 0.0]
-//!     radius_m = 0.09
+//!     center = [0.0, 0.0, 0.0]
+//!     radius_m = 0.085
 //! "#;
 //! let scene = Scene::from_toml_str(text, "demo.toml").unwrap();
-//! let groom = fixtures::procedural_groom(scene.groom.procedural.as_ref().unwrap());
+//! let groom = scene.generate_groom().unwrap().unwrap();
 //! let mut sim = Simulation::new(&scene, &groom, &[]).unwrap();
 //! let stats = sim.step_frame().unwrap();
 //! assert_eq!(stats.steps, 8);

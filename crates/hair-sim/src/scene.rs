@@ -1,6 +1,9 @@
 //! Scene files (TOML): groom, colliders, head motion, effects, solver,
 //! frames, output, events.
 //!
+//! A procedural groom is hair-core's [`hair_core::GroomParams`] under
+//! `[groom.procedural]` (see [`Scene::generate_groom`]).
+//!
 //! Parsing is strict: unknown keys, wrong types and out-of-range values are
 //! errors naming the key and its line. The scene never reads other files:
 //! the groom path and mesh paths are handed to the caller (hair-io loads
@@ -102,50 +105,8 @@ fn default_effects() -> Vec<EffectSpec> {
 pub struct GroomSpec {
     /// Path of a groom file (TressFX, cyHair...), relative to the scene file.
     pub path: Option<String>,
-    /// A procedural groom (used when `path` is absent).
-    pub procedural: Option<ProceduralGroom>,
-}
-
-/// Strands grown from a spherical scalp: the minimal procedural spec.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ProceduralGroom {
-    /// Number of strands.
-    pub strands: usize,
-    /// Vertices per strand (at least 2).
-    #[serde(default = "default_vertices")]
-    pub vertices: usize,
-    /// Strand length, metres.
-    #[serde(default = "default_length")]
-    pub length_m: f64,
-    /// Scalp sphere centre, metres.
-    #[serde(default = "default_center")]
-    pub center: [f64; 3],
-    /// Scalp sphere radius, metres.
-    #[serde(default = "default_radius")]
-    pub radius_m: f64,
-    /// Curl radius, metres (0 = straight strands).
-    #[serde(default)]
-    pub curl_radius_m: f64,
-    /// Curl turns along the strand.
-    #[serde(default)]
-    pub curl_turns: f64,
-    /// Seed of the root placement.
-    #[serde(default)]
-    pub seed: u64,
-}
-
-fn default_vertices() -> usize {
-    16
-}
-fn default_length() -> f64 {
-    0.25
-}
-fn default_center() -> [f64; 3] {
-    [0.0, 1.5, 0.0]
-}
-fn default_radius() -> f64 {
-    0.09
+    /// A procedural groom from hair-core's generator (used when `path` is absent).
+    pub procedural: Option<hair_core::GroomParams>,
 }
 
 /// Masses and kinematic vertices.
@@ -636,23 +597,13 @@ impl Scene {
             (Some(p), None) => check(!p.trim().is_empty(), vec![K("groom"), K("path")], || {
                 "is empty".into()
             })?,
-            (None, Some(p)) => {
-                let base = || vec![K("groom"), K("procedural")];
-                let at = |k| {
-                    let mut b = base();
-                    b.push(K(k));
-                    b
-                };
-                check(p.strands >= 1, at("strands"), || "must be at least 1".into())?;
-                check(p.vertices >= 2, at("vertices"), || {
-                    format!("must be at least 2, got {}", p.vertices)
-                })?;
-                positive(p.length_m, at("length_m"))?;
-                positive(p.radius_m, at("radius_m"))?;
-                non_negative(p.curl_radius_m, at("curl_radius_m"))?;
-                non_negative(p.curl_turns, at("curl_turns"))?;
-                finite3(&p.center, at("center"))?;
-            }
+            (None, Some(p)) => p.check().map_err(|e| Invalid {
+                path: [K("groom"), K("procedural")]
+                    .into_iter()
+                    .chain(e.field.split('.').map(K))
+                    .collect(),
+                reason: format!("{} ({})", e.reason, e.value),
+            })?,
         }
         let st = &self.strands;
         positive(st.density_kg_m3, vec![K("strands"), K("density_kg_m3")])?;
@@ -766,8 +717,15 @@ impl Scene {
         Ok(())
     }
 
+    /// Generates the procedural groom, when the scene has one (`None` for a
+    /// groom file, which the caller loads).
+    pub fn generate_groom(&self) -> Option<Result<hair_core::Groom, SimError>> {
+        let p = self.groom.procedural.as_ref()?;
+        Some(hair_core::generate_groom(p).map_err(SimError::from))
+    }
+
     /// A scene with a procedural groom and the default everything else.
-    pub fn procedural(groom: ProceduralGroom) -> Self {
+    pub fn procedural(groom: hair_core::GroomParams) -> Self {
         Self {
             groom: GroomSpec {
                 path: None,

@@ -168,15 +168,18 @@ fn static_friction_holds_a_particle_on_a_slope_and_kinetic_friction_slows_it() {
 fn teleport_10_m_keeps_shape_relative_to_head_and_has_no_bounce() {
     let text = r#"
         [groom.procedural]
-        strands = 60
-        vertices = 12
+        strand_count = 60
+        vertices_per_strand = 12
+        [groom.procedural.scalp]
+        center_m = [0.0, 1.5, 0.0]
+        radii_m = [0.09, 0.09, 0.09]
         [[colliders]]
         kind = "sphere"
         center = [0.0, 1.5, 0.0]
         radius_m = 0.09
     "#;
     let s = hair_sim::Scene::from_toml_str(text, "teleport.toml").unwrap();
-    let g = fixtures::procedural_groom(s.groom.procedural.as_ref().unwrap());
+    let g = s.generate_groom().unwrap().unwrap();
     let mut sim = Simulation::new(&s, &g, &[]).unwrap();
     for _ in 0..6 {
         sim.step_frame().unwrap();
@@ -213,8 +216,11 @@ fn teleport_and_reset_events_in_a_scene() {
     let text = r#"
         frames = 4
         [groom.procedural]
-        strands = 10
-        vertices = 8
+        strand_count = 10
+        vertices_per_strand = 8
+        [groom.procedural.scalp]
+        center_m = [0.0, 1.5, 0.0]
+        radii_m = [0.09, 0.09, 0.09]
         [[events]]
         action = "teleport"
         frame = 2
@@ -224,7 +230,7 @@ fn teleport_and_reset_events_in_a_scene() {
         frame = 3
     "#;
     let s = hair_sim::Scene::from_toml_str(text, "events.toml").unwrap();
-    let g = fixtures::procedural_groom(s.groom.procedural.as_ref().unwrap());
+    let g = s.generate_groom().unwrap().unwrap();
     let mut sim = Simulation::new(&s, &g, &[]).unwrap();
     sim.step_frame().unwrap();
     sim.step_frame().unwrap();

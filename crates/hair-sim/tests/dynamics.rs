@@ -238,10 +238,14 @@ fn busy_scene(linear_solver: LinearSolver) -> (hair_sim::Scene, Groom) {
     let text = r#"
         frames = 3
         [groom.procedural]
-        strands = 120
-        vertices = 12
-        curl_radius_m = 0.004
-        curl_turns = 2.0
+        strand_count = 120
+        vertices_per_strand = 12
+        style = "curly"
+        amplitude_m = 0.004
+        frequency_per_m = 10.0
+        [groom.procedural.scalp]
+        center_m = [0.0, 1.5, 0.0]
+        radii_m = [0.09, 0.09, 0.09]
         [solver]
         substeps = 4
         [[colliders]]
@@ -276,7 +280,7 @@ fn busy_scene(linear_solver: LinearSolver) -> (hair_sim::Scene, Groom) {
     "#;
     let mut s = hair_sim::Scene::from_toml_str(text, "busy.toml").unwrap();
     s.solver.linear_solver = linear_solver;
-    let g = fixtures::procedural_groom(s.groom.procedural.as_ref().unwrap());
+    let g = s.generate_groom().unwrap().unwrap();
     (s, g)
 }
 

@@ -144,8 +144,11 @@ fn groom_far_from_the_origin_moves_like_one_at_the_origin() {
 fn fast_spinning_head_stays_stable() {
     let text = r#"
         [groom.procedural]
-        strands = 40
-        vertices = 16
+        strand_count = 40
+        vertices_per_strand = 16
+        [groom.procedural.scalp]
+        center_m = [0.0, 1.5, 0.0]
+        radii_m = [0.09, 0.09, 0.09]
         [head]
         pivot = [0.0, 1.5, 0.0]
         [[head.keyframes]]
@@ -162,6 +165,6 @@ fn fast_spinning_head_stays_stable() {
         radius_m = 0.09
     "#;
     let s = Scene::from_toml_str(text, "spin.toml").unwrap();
-    let g = fixtures::procedural_groom(s.groom.procedural.as_ref().unwrap());
+    let g = s.generate_groom().unwrap().unwrap();
     run_bounded(&s, &g, 24, false);
 }

@@ -150,9 +150,19 @@ fn missing_groom_and_conflicting_groom_sources_are_refused() {
     assert!(e.to_string().contains("groom"), "{e}");
     let text = GOOD.replace(
         "path = \"hair.tfx\"",
-        "path = \"hair.tfx\"\n[groom.procedural]\nstrands = 3",
+        "path = \"hair.tfx\"\n[groom.procedural]\nstrand_count = 3",
     );
     assert!(err(&text).to_string().contains("not both"));
+    let text = GOOD.replace(
+        "path = \"hair.tfx\"",
+        "[groom.procedural]\nvertices_per_strand = 1",
+    );
+    let e = err(&text);
+    assert!(
+        e.to_string().contains("groom.procedural.vertices_per_strand"),
+        "{e}"
+    );
+    assert!(e.line() > 0, "{e}");
     let text = GOOD.replace("path = \"hair.tfx\"", "path = \"\"");
     assert!(err(&text).to_string().contains("groom.path"));
 }

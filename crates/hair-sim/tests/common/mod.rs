@@ -9,16 +9,7 @@ use hair_sim::{Scene, V3};
 
 /// A scene whose groom is supplied by the test, with the given effects.
 pub fn scene(effects: Vec<EffectSpec>, dt_s: f64, substeps: u32, integrator: Integrator) -> Scene {
-    let mut s = Scene::procedural(hair_sim::scene::ProceduralGroom {
-        strands: 1,
-        vertices: 2,
-        length_m: 0.1,
-        center: [0.0; 3],
-        radius_m: 0.1,
-        curl_radius_m: 0.0,
-        curl_turns: 0.0,
-        seed: 0,
-    });
+    let mut s = Scene::procedural(hair_core::GroomParams::default());
     s.groom = GroomSpec {
         path: Some("supplied-by-test".into()),
         procedural: None,
