@@ -11,6 +11,9 @@ use hair_core::{Groom, TriangleMesh};
 use hair_io::log::{FrameLogWriter, LogOptions};
 use hair_sim::{FrameStats, Scene, SimError, Simulation, StageTimes};
 
+/// Log metadata record naming the directory the scene file was read from.
+pub const SOURCE_METADATA: &str = "hair.source";
+
 /// A scene with the groom and meshes it names, loaded.
 pub struct LoadedScene {
     /// The parsed scene.
@@ -123,6 +126,17 @@ pub fn simulate_to_log(
     stage_map.insert("effects".to_string(), effects.join(","));
     stage_map.insert("solver".to_string(), format!("{:?}", sim.solver_kind()));
     log.write_stages(&stage_map)?;
+    if let Some(dir) = loaded.path.as_deref().and_then(Path::parent) {
+        // Where the scene's relative paths (meshes for drawing) resolve from.
+        let dir = std::fs::canonicalize(if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        })
+        .unwrap_or_else(|_| dir.to_path_buf());
+        let source = BTreeMap::from([("scene_dir".to_string(), dir.display().to_string())]);
+        log.write_metadata(SOURCE_METADATA, &source)?;
+    }
     let mut logging_s = 0.0;
     let t = Instant::now();
     log.write_frame(0, 0.0, sim.positions(), sim.velocities())?;

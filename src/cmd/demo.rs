@@ -66,7 +66,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let last = log.summary().frames.saturating_sub(1);
     let rest_positions = log.read_frame(0)?.positions;
     let rest = log.topology().to_groom(rest_positions)?;
-    let colliders = collider_meshes(&loaded.scene, &log_path);
+    let colliders = collider_meshes(&loaded.scene, None, &log_path);
     let motion = loaded.scene.head_motion();
     let options = PictureOptions {
         render: RenderOptions {

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use hair::picture::{PictureOptions, Pose, render_pose};
+use hair::pipeline::SOURCE_METADATA;
 use hair_core::{Groom, TriangleMesh, Vec3};
 use hair_io::log::FrameLogReader;
 use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams};
@@ -150,9 +151,10 @@ pub fn picture_options(args: &Args) -> Result<PictureOptions> {
 }
 
 /// Head meshes of a scene's colliders, in head-local coordinates: spheres
-/// and capsules tessellated, meshes loaded when their file is found next to
-/// the log or relative to the working directory.
-pub fn collider_meshes(scene: &Scene, log_path: &Path) -> Vec<TriangleMesh> {
+/// and capsules tessellated, meshes loaded when their file is found relative
+/// to `scene_dir` (where the scene file was), next to the log, or relative to
+/// the working directory.
+pub fn collider_meshes(scene: &Scene, scene_dir: Option<&Path>, log_path: &Path) -> Vec<TriangleMesh> {
     let mut out = Vec::new();
     for c in &scene.colliders {
         match c {
@@ -166,11 +168,11 @@ pub fn collider_meshes(scene: &Scene, log_path: &Path) -> Vec<TriangleMesh> {
                 ));
             }
             ColliderSpec::Mesh { path, .. } => {
-                let near_log = log_path.parent().map(|d| d.join(path));
-                let found = near_log
+                let candidates = [scene_dir, log_path.parent()]
                     .into_iter()
-                    .chain([PathBuf::from(path)])
-                    .find(|p| p.is_file());
+                    .flatten()
+                    .map(|d| d.join(path));
+                let found = candidates.chain([PathBuf::from(path)]).find(|p| p.is_file());
                 match found.map(hair_io::load_mesh) {
                     Some(Ok(m)) => out.push(m),
                     Some(Err(e)) => eprintln!("note: collider mesh not drawn: {e}"),
@@ -275,7 +277,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .transpose()?;
     let colliders = match (&extra_head, &scene) {
         (Some(h), _) => vec![h.clone()],
-        (None, Some(s)) => collider_meshes(s, &args.input),
+        (None, Some(s)) => {
+            let dir = summary
+                .metadata
+                .get(SOURCE_METADATA)
+                .and_then(|m| m.get("scene_dir"))
+                .map(PathBuf::from);
+            collider_meshes(s, dir.as_deref(), &args.input)
+        }
         (None, None) => Vec::new(),
     };
     let rest_frame = log.read_frame(first)?;
