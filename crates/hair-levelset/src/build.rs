@@ -6,7 +6,7 @@ use hair_grid::Grid;
 use hair_grid::hash::{BlockKey, BlockMap};
 
 use crate::blocks::{BLOCK_LEN, join, split, step};
-use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, TRIAL, march};
+use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, PENDING, TRIAL, march};
 use crate::refine::Patch;
 use crate::sdf::SdfGrid;
 use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell};
@@ -156,6 +156,10 @@ fn init_axes(arena: &mut Arena, edges: &[Edge]) -> Result<(), LevelSetError> {
 /// triangulated; the ends of crossing edges are frozen at their distance to
 /// those triangles, and the other corners of those cells start as trial
 /// nodes with theirs, so the march can still lower them.
+///
+/// Edges arrive in the grid's canonical block order, the same on every
+/// backend, so cells and nodes are numbered in first-seen order without
+/// sorting; the arena's flags deduplicate nodes.
 fn init_triangulated(
     arena: &mut Arena,
     grid: &dyn Grid,
@@ -163,77 +167,80 @@ fn init_triangulated(
     edges: &[Edge],
     refine: bool,
 ) -> Result<(), LevelSetError> {
-    let mut cells = Vec::with_capacity(4 * edges.len());
+    for e in edges {
+        mark(arena, e.lo, KNOWN, e.lo_inside)?;
+        mark(arena, e.hi(), KNOWN, !e.lo_inside)?;
+    }
+    let mut tris: Vec<Tri> = Vec::new();
+    let mut cell_tris: BlockMap<(u32, u32)> = BlockMap::default();
     for e in edges {
         let (b, c) = ((e.axis + 1) % 3, (e.axis + 2) % 3);
         for o in 0..4 {
             let mut cell = e.lo;
             cell[b] -= o & 1;
             cell[c] -= o >> 1;
-            cells.push(cell);
+            let hashbrown::hash_map::Entry::Vacant(slot) = cell_tris.entry(BlockKey::new(cell)) else {
+                continue;
+            };
+            let mut f = [0.0f32; 8];
+            for (k, fk) in f.iter_mut().enumerate() {
+                let d = corner_offset(k);
+                let ijk = [cell[0] + d[0], cell[1] + d[1], cell[2] + d[2]];
+                *fk = grid.get(ijk) - iso;
+                mark(arena, ijk, TRIAL, *fk > 0.0)?;
+            }
+            let start = tris.len() as u32;
+            triangulate_cell(&f, &mut tris);
+            slot.insert((start, tris.len() as u32));
         }
     }
-    cells.sort_unstable_by_key(|&c| node_order(c));
-    cells.dedup();
-
-    let mut tris: Vec<Tri> = Vec::new();
-    let mut cell_tris: BlockMap<(u32, u32)> = BlockMap::default();
-    cell_tris.reserve(cells.len());
-    // (node, frozen, inside)
-    let mut nodes: Vec<([i32; 3], bool, bool)> = Vec::with_capacity(2 * edges.len() + 8 * cells.len());
-    for &cell in &cells {
-        let mut f = [0.0f32; 8];
-        for (c, fc) in f.iter_mut().enumerate() {
-            let o = corner_offset(c);
-            let ijk = [cell[0] + o[0], cell[1] + o[1], cell[2] + o[2]];
-            *fc = grid.get(ijk) - iso;
-            nodes.push((ijk, false, *fc > 0.0));
-        }
-        let start = tris.len() as u32;
-        triangulate_cell(&f, &mut tris);
-        cell_tris.insert(BlockKey::new(cell), (start, tris.len() as u32));
-    }
-    for e in edges {
-        nodes.push((e.lo, true, e.lo_inside));
-        nodes.push((e.hi(), true, !e.lo_inside));
-    }
-    nodes.sort_unstable_by_key(|n| node_order(n.0));
     let mut patch = Patch::new();
-    let mut i = 0;
-    while i < nodes.len() {
-        let (ijk, _, inside) = nodes[i];
-        let mut frozen = false;
-        while i < nodes.len() && nodes[i].0 == ijk {
-            frozen |= nodes[i].1;
-            i += 1;
-        }
-        // The node is corner `c` of the cell at `ijk - offset(c)`; in that
-        // cell's local frame it sits at `offset(c)`.
-        let mut best = (f32::INFINITY, Vec3::zeros());
-        for c in 0..8 {
-            let o = corner_offset(c);
-            let cell = [ijk[0] - o[0], ijk[1] - o[1], ijk[2] - o[2]];
-            if let Some(&(s, e)) = cell_tris.get(&BlockKey::new(cell)) {
+    for b in 0..arena.keys.len() {
+        let key = arena.keys[b];
+        for l in 0..BLOCK_LEN {
+            if arena.flags[b][l] & PENDING == 0 {
+                continue;
+            }
+            arena.flags[b][l] &= !PENDING;
+            let ijk = join(key, l);
+            // The node is corner `c` of the cell at `ijk - offset(c)`; in that
+            // cell's local frame it sits at `offset(c)`.
+            let mut best = (f32::INFINITY, Vec3::zeros());
+            for c in 0..8 {
+                let o = corner_offset(c);
+                let cell = [ijk[0] - o[0], ijk[1] - o[1], ijk[2] - o[2]];
+                let Some(&(s, e)) = cell_tris.get(&BlockKey::new(cell)) else {
+                    continue;
+                };
                 let p = Vec3::new(o[0] as f32, o[1] as f32, o[2] as f32);
                 for t in &tris[s as usize..e as usize] {
                     let q = closest_on_triangle(&p, t);
                     let d2 = (p - q).norm_squared();
                     if d2 < best.0 {
-                        let cw = Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32);
-                        best = (d2, q + cw);
+                        best = (d2, q + Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32));
                     }
                 }
             }
-        }
-        let mut dist = best.0.sqrt();
-        if refine && dist > 0.0 {
-            patch.load(grid, split(ijk).0, iso);
-            if let Some(d) = patch.refine(ijk, &best.1) {
-                dist = d;
+            let mut dist = best.0.sqrt();
+            if refine && dist > 0.0 {
+                patch.load(grid, key, iso);
+                if let Some(d) = patch.refine(ijk, &best.1) {
+                    dist = d;
+                }
             }
+            arena.dist[b][l] = dist;
         }
-        let state = if frozen { KNOWN } else { TRIAL };
-        set_node(arena, ijk, dist, state, inside)?;
+    }
+    Ok(())
+}
+
+/// Flags a node for initialisation (`PENDING`) with the given state and
+/// sign, unless it is already flagged.
+fn mark(arena: &mut Arena, ijk: [i32; 3], state: u8, inside: bool) -> Result<(), LevelSetError> {
+    let id = arena.node(ijk)?;
+    let f = &mut arena.flags[(id >> 9) as usize][(id & 511) as usize];
+    if *f & HAS_SIGN == 0 {
+        *f = state | PENDING | HAS_SIGN | if inside { INSIDE } else { 0 };
     }
     Ok(())
 }

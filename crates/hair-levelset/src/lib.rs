@@ -25,7 +25,8 @@
 //!    onto the iso surface of a tricubic interpolant of `D` by Chopp's
 //!    Newton iteration, removing the chord error of flat triangles.
 //! 2. **Fast marching** (Sethian) from those frozen nodes, both sides at
-//!    once, with a binary heap. Per axis the upwind difference is first order,
+//!    once; the queue is exact (same pop order as one binary heap) but keeps
+//!    only the current 1/16-cell bucket as a heap, so it stays in cache. Per axis the upwind difference is first order,
 //!    `T - t1`, or second order, `(3T - 4 t1 + t2) / 2`, when two upwind nodes
 //!    are known ([`Order`]); the update solves `sum_a (D_a T)^2 = 1`. Stencils
 //!    reaching across the shell read the far node's value with its sign, so
@@ -37,8 +38,17 @@
 //!    share of band voxels with `|grad S|` outside `[0.99, 1.01]`.
 //!
 //! On an analytic sphere of radius 20 cells the default settings reach a
-//! maximum error of about 0.004 cell (scikit-fmm: 0.4 cell); see
-//! [`accuracy_rows`] for the full table against order and band width.
+//! maximum error of about 0.004 cell and a mean of 0.001 (scikit-fmm: 0.4
+//! cell maximum), with every band voxel passing the eikonal check; see
+//! [`accuracy_rows`] for the table against order, band width and
+//! initialisation. On a box the error stays under 0.001 cell away from its
+//! edges, but reaches about 0.6 cell next to convex edges and corners: a
+//! reconstruction from node samples cuts sharp corners, and the fast march
+//! spreads that error outward. Hair shells have no sharp edges.
+//!
+//! The march is sequential, and so deterministic; because every grid
+//! backend walks its blocks in the same canonical order, dense and sparse
+//! densities give bit-identical fields.
 //!
 //! ```
 //! use hair_core::Vec3;
@@ -128,6 +138,16 @@ pub enum Init {
 /// backend.
 pub fn density_to_sdf(density: &impl Grid, iso: f32, options: &SdfOptions) -> Result<SdfGrid, LevelSetError> {
     build::build(density, iso, options)
+}
+
+/// [`density_to_sdf`] followed by [`diagnose`]: the eikonal check of the
+/// shell of a density grid in one call (what the real-groom tests assert on).
+pub fn diagnose_density(
+    density: &impl Grid,
+    iso: f32,
+    options: &SdfOptions,
+) -> Result<SdfDiagnostics, LevelSetError> {
+    Ok(diagnose(&density_to_sdf(density, iso, options)?))
 }
 
 /// Mean of the positive densities of a grid (0 if there are none): the

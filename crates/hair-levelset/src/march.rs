@@ -32,6 +32,8 @@ const STATE: u8 = 3;
 pub(crate) const HAS_SIGN: u8 = 4;
 /// The node is inside the shell (density above the iso value).
 pub(crate) const INSIDE: u8 = 8;
+/// The node awaits its initial distance (used only while initialising).
+pub(crate) const PENDING: u8 = 16;
 
 /// Accuracy of the upwind difference in the eikonal update.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
@@ -54,6 +56,8 @@ pub(crate) struct Arena {
     /// Unsigned distance in cells; infinite where not yet reached.
     pub dist: Vec<[f32; BLOCK_LEN]>,
     pub flags: Vec<[u8; BLOCK_LEN]>,
+    /// The block of the last `node` call.
+    last: Option<([i32; 3], u32)>,
 }
 
 /// Local-index stride and the local coordinate's shift for each axis.
@@ -68,6 +72,7 @@ impl Arena {
             links: Vec::new(),
             dist: Vec::new(),
             flags: Vec::new(),
+            last: None,
         }
     }
 
@@ -105,7 +110,16 @@ impl Arena {
     /// The id of a node, creating its block if absent.
     pub(crate) fn node(&mut self, ijk: [i32; 3]) -> Result<u32, LevelSetError> {
         let (key, local) = split(ijk);
-        Ok(self.block(key)? << 9 | local as u32)
+        // Consecutive requests mostly hit the same block: skip the hash then.
+        let b = match self.last {
+            Some((k, b)) if k == key => b,
+            _ => {
+                let b = self.block(key)?;
+                self.last = Some((key, b));
+                b
+            }
+        };
+        Ok(b << 9 | local as u32)
     }
 
     /// The grid index of a node id.
@@ -292,47 +306,93 @@ fn solve_sorted_checked(axes: &[(f32, f32)]) -> Option<f32> {
     (t >= used_max && t >= axes[0].0).then_some(t)
 }
 
-/// Packs a heap entry: non-negative `f32` bit patterns order like the values,
-/// and the node id breaks ties deterministically.
+/// Packs a queue entry: non-negative `f32` bit patterns order like the
+/// values, and the node id breaks ties deterministically.
 #[inline]
 fn entry(t: f32, id: u32) -> Reverse<u64> {
     Reverse(((t.to_bits() as u64) << 32) | id as u64)
 }
 
+/// Buckets per cell of distance in [`Queue`].
+const BUCKETS_PER_CELL: f32 = 16.0;
+
+/// An exact min-queue for values in `[0, band)`: entries wait in buckets
+/// 1/16 cell wide, and only the current bucket is a binary heap. Pops come
+/// out in the same order as from one global heap (every later bucket holds
+/// larger values), but the heap stays small enough for the cache; a global
+/// heap of a million entries spent most of the march in cache misses.
+struct Queue {
+    buckets: Vec<Vec<Reverse<u64>>>,
+    current: usize,
+    heap: BinaryHeap<Reverse<u64>>,
+}
+
+impl Queue {
+    fn new(band: f32) -> Self {
+        let n = (band * BUCKETS_PER_CELL).ceil() as usize + 1;
+        Self {
+            buckets: vec![Vec::new(); n],
+            current: 0,
+            heap: BinaryHeap::new(),
+        }
+    }
+
+    /// Queues `id` at value `t`; values at or beyond the band are dropped,
+    /// since they would never be accepted.
+    #[inline]
+    fn push(&mut self, t: f32, id: u32, band: f32) {
+        if t.is_nan() || t >= band {
+            return;
+        }
+        let b = ((t * BUCKETS_PER_CELL) as usize).min(self.buckets.len() - 1);
+        if b <= self.current {
+            self.heap.push(entry(t, id));
+        } else {
+            self.buckets[b].push(entry(t, id));
+        }
+    }
+
+    fn pop(&mut self) -> Option<(f32, u32)> {
+        loop {
+            if let Some(Reverse(e)) = self.heap.pop() {
+                return Some((f32::from_bits((e >> 32) as u32), e as u32));
+            }
+            self.current += 1;
+            let next = std::mem::take(self.buckets.get_mut(self.current)?);
+            self.heap = BinaryHeap::from(next);
+        }
+    }
+}
+
 /// Marches outward from every `KNOWN` node (and from `TRIAL` nodes holding
-/// an initial guess) until the front passes `band`
-/// cells. Nodes never accepted keep `TRIAL`/`FAR` and are clamped by the caller.
+/// an initial guess) until the front passes `band` cells. Nodes never
+/// accepted keep `TRIAL`/`FAR` and are clamped by the caller.
 pub(crate) fn march(arena: &mut Arena, band: f32, order: Order) -> Result<(), LevelSetError> {
-    let mut heap = BinaryHeap::new();
-    let ids = |arena: &Arena| (0..arena.keys.len() as u32 * 512).collect::<Vec<u32>>();
-    for id in ids(arena) {
+    let mut queue = Queue::new(band);
+    for id in 0..arena.keys.len() as u32 * 512 {
         match arena.flag(id) & STATE {
-            KNOWN => relax_neighbors(arena, &mut heap, id, order)?,
-            TRIAL => heap.push(entry(arena.dist(id), id)),
+            KNOWN => relax_neighbors(arena, &mut queue, id, order, band)?,
+            TRIAL => queue.push(arena.dist(id), id, band),
             _ => {}
         }
     }
-    while let Some(Reverse(e)) = heap.pop() {
-        let id = e as u32;
-        let t = f32::from_bits((e >> 32) as u32);
+    while let Some((t, id)) = queue.pop() {
         let f = arena.flag(id);
         if f & STATE == KNOWN || t > arena.dist(id) {
             continue;
         }
-        if t >= band {
-            break;
-        }
         arena.set_flag(id, (f & !STATE) | KNOWN);
-        relax_neighbors(arena, &mut heap, id, order)?;
+        relax_neighbors(arena, &mut queue, id, order, band)?;
     }
     Ok(())
 }
 
 fn relax_neighbors(
     arena: &mut Arena,
-    heap: &mut BinaryHeap<Reverse<u64>>,
+    queue: &mut Queue,
     id: u32,
     order: Order,
+    band: f32,
 ) -> Result<(), LevelSetError> {
     let sign = arena.flag(id) & (HAS_SIGN | INSIDE);
     for dir in 0..6 {
@@ -351,7 +411,7 @@ fn relax_neighbors(
             arena.set_dist(n, t);
             let f = arena.flag(n);
             arena.set_flag(n, (f & !STATE) | TRIAL);
-            heap.push(entry(t, n));
+            queue.push(t, n, band);
         }
     }
     Ok(())
@@ -378,6 +438,42 @@ mod tests {
             assert_eq!(a.ijk(n), step([7, 0, 0], dir));
             assert_eq!(a.neighbor(n, dir ^ 1), id);
         }
+    }
+
+    #[test]
+    fn bucket_queue_pops_in_global_heap_order_and_drops_values_past_the_band() {
+        let band = 3.0;
+        let mut q = Queue::new(band);
+        let mut reference = Vec::new();
+        let mut x = 0x9e37_79b9u32;
+        let push = |q: &mut Queue, reference: &mut Vec<(u32, u32)>, t: f32, id: u32| {
+            q.push(t, id, band);
+            if t < band {
+                reference.push((t.to_bits(), id));
+            }
+        };
+        for id in 0..2000u32 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            let t = (x % 4000) as f32 / 1000.0;
+            push(&mut q, &mut reference, t, id);
+        }
+        // Ties between ids, and pushes into the current bucket while popping.
+        push(&mut q, &mut reference, 0.5, 5000);
+        push(&mut q, &mut reference, 0.5, 4999);
+        reference.sort_unstable();
+        let mut popped = Vec::new();
+        while let Some((t, id)) = q.pop() {
+            popped.push((t.to_bits(), id));
+            if id == 7 {
+                q.push(t + 0.01, 9000, band);
+                reference.push(((t + 0.01).to_bits(), 9000));
+                reference.sort_unstable();
+            }
+        }
+        assert_eq!(popped, reference);
+        assert!(popped.iter().all(|&(t, _)| f32::from_bits(t) < band));
     }
 
     #[test]
