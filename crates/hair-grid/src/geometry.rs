@@ -74,6 +74,11 @@ impl GridGeometry {
         })
     }
 
+    /// The same origin with another cell size (coarse-to-fine schedules).
+    pub fn with_cell_size(&self, cell_size_m: f32) -> Result<Self, GridError> {
+        Self::new(self.origin_world, cell_size_m)
+    }
+
     /// World position of vertex `(0, 0, 0)`.
     pub fn origin(&self) -> Vec3 {
         self.origin_world

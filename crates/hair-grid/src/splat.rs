@@ -257,10 +257,24 @@ impl Splatter {
         // then chunk order, and hand each chunk its pieces: the chunks then
         // fill disjoint pieces in parallel, in the order a sequential
         // counting sort would.
-        let mut pairs: Vec<Vec<(u32, u32)>> = vec![Vec::new(); self.keys.len()];
+        // (chunk, local bucket) pairs grouped by global bucket, chunks in
+        // order within a bucket: a counting sort over the pairs.
+        let nb = self.keys.len();
+        let mut pair_start = vec![0u32; nb + 1];
+        for glob in &chunk_global {
+            for &g in glob {
+                pair_start[g as usize + 1] += 1;
+            }
+        }
+        for g in 0..nb {
+            pair_start[g + 1] += pair_start[g];
+        }
+        let mut fill = pair_start.clone();
+        let mut pairs = vec![(0u32, 0u32); pair_start[nb] as usize];
         for (ci, glob) in chunk_global.iter().enumerate() {
             for (l, &g) in glob.iter().enumerate() {
-                pairs[g as usize].push((ci as u32, l as u32));
+                pairs[fill[g as usize] as usize] = (ci as u32, l as u32);
+                fill[g as usize] += 1;
             }
         }
         sorted.resize(n, Rec::default());
@@ -272,13 +286,11 @@ impl Splatter {
             p.resize_with(c.keys.len(), || [].iter_mut());
         }
         let mut rest: &mut [Rec<P>] = &mut sorted[..n];
-        for bucket_pairs in &pairs {
-            for &(ci, l) in bucket_pairs {
-                let count = chunks[ci as usize].counts[l as usize] as usize;
-                let (head, tail) = std::mem::take(&mut rest).split_at_mut(count);
-                pieces[ci as usize][l as usize] = head.iter_mut();
-                rest = tail;
-            }
+        for &(ci, l) in &pairs {
+            let count = chunks[ci as usize].counts[l as usize] as usize;
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(count);
+            pieces[ci as usize][l as usize] = head.iter_mut();
+            rest = tail;
         }
         let located = &self.located;
         self.local_bucket

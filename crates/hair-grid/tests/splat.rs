@@ -217,6 +217,17 @@ fn dense_grid_refuses_points_outside_its_box() {
 }
 
 #[test]
+fn coarser_geometry_keeps_the_origin() {
+    let g = GridGeometry::new(Vec3::new(0.5, -1.0, 2.0), 0.001).unwrap();
+    let c = g.with_cell_size(0.004).unwrap();
+    assert_eq!(c.origin(), g.origin());
+    assert_eq!(c.cell_size(), 0.004);
+    assert!(g.with_cell_size(-1.0).is_err());
+    // Vertex 4k of the fine grid is vertex k of the coarse one.
+    assert_eq!(g.vertex_to_world([8, -4, 12]), c.vertex_to_world([2, -1, 3]));
+}
+
+#[test]
 fn bad_geometry_is_refused() {
     assert!(matches!(
         GridGeometry::new(Vec3::zeros(), 0.0),
