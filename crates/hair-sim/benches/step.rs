@@ -111,6 +111,19 @@ fn main() {
         }
     }
 
+    // Best frame of many short frames on a smaller groom: an estimate of the
+    // uncontended per-vertex cost when the shared machine is loaded.
+    let small = fixtures::sintel_like(1_000, 16);
+    for threads in [1, 2] {
+        let scene = benchmark_scene(SolverKind::Banded, 1, colliders.clone());
+        if let Ok(t) = measure_step_throughput(&scene, &small, &meshes, threads, 200) {
+            println!(
+                "best of 200 one-step frames, 1,000 x 16 groom, banded, {threads} thread(s): {:.2} M vertex-steps/s",
+                t.best_vertex_steps_per_s / 1e6
+            );
+        }
+    }
+
     let mut c = Criterion::default().sample_size(10).configure_from_args();
     let mut group = c.benchmark_group("sintel_step");
     for solver in [SolverKind::Banded, SolverKind::Sparse] {

@@ -21,13 +21,13 @@ fn min_time(mut f: impl FnMut()) -> f64 {
 fn main() {
     let n = 16;
     let mut sys = StrandSystem::with_capacity(n);
-    sys.reset(n, true);
+    sys.reset(n, 1e-2, true);
     for i in 0..n {
         sys.force[i] = V3::new(0.1, -1.0, 0.2);
         for j in i + 1..(i + 4).min(n) {
             let u = V3::new(1.0, 0.1 * j as f64, 0.3).normalize();
             let k = u * u.transpose() * 50.0 + Matrix3::identity() * 0.5;
-            sys.add_pair(i, j, &k, &(k * 0.01));
+            sys.add_pair(i, j, &k, &(k * 0.01), &V3::zeros());
         }
     }
     let pinned: Vec<bool> = (0..n).map(|i| i < 2).collect();

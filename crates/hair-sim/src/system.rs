@@ -30,16 +30,22 @@ pub const HALF_BANDWIDTH: usize = 3 * MAX_SPRING_REACH + 2;
 
 const BAND_WIDTH: usize = HALF_BANDWIDTH + 1;
 
-/// Forces and Jacobian bands of one strand, filled by the effects.
+/// Forces and Jacobians of one strand, filled by the effects.
+///
+/// Rather than `K` and `C` themselves, the system keeps what the step needs:
+/// the blocks of `h C + h² K` (`jacobian[i][o]` is block `(i + o, i)`) and
+/// the vector `K v` (for the right-hand side `h f - h² K v`), so each
+/// two-vertex term costs three block additions.
 #[derive(Debug, Clone)]
 pub struct StrandSystem {
     n: usize,
+    h: f64,
     /// Force on each vertex, N.
     pub force: Vec<V3>,
-    /// `stiffness[i][o]`: block `(i + o, i)` of `K = -∂f/∂x`.
-    pub stiffness: Vec<[M3; BLOCKS]>,
-    /// `damping[i][o]`: block `(i + o, i)` of `C = -∂f/∂v`.
-    pub damping: Vec<[M3; BLOCKS]>,
+    /// `jacobian[i][o]`: block `(i + o, i)` of `h C + h² K`.
+    pub jacobian: Vec<[M3; BLOCKS]>,
+    /// `K v` per vertex.
+    pub kv: Vec<V3>,
     /// Whether Jacobians are wanted (false for explicit integration).
     pub jacobians: bool,
 }
@@ -49,24 +55,27 @@ impl StrandSystem {
     pub fn with_capacity(capacity: usize) -> Self {
         Self {
             n: 0,
+            h: 0.0,
             force: vec![V3::zeros(); capacity],
-            stiffness: vec![[M3::zeros(); BLOCKS]; capacity],
-            damping: vec![[M3::zeros(); BLOCKS]; capacity],
+            jacobian: vec![[M3::zeros(); BLOCKS]; capacity],
+            kv: vec![V3::zeros(); capacity],
             jacobians: true,
         }
     }
 
-    /// Clears the first `n` vertices for a new strand (growing if needed).
-    pub fn reset(&mut self, n: usize, jacobians: bool) {
+    /// Clears the first `n` vertices for a new strand of a step of length
+    /// `h` seconds (growing if needed).
+    pub fn reset(&mut self, n: usize, h: f64, jacobians: bool) {
         if self.force.len() < n {
             *self = Self::with_capacity(n);
         }
         self.n = n;
+        self.h = h;
         self.jacobians = jacobians;
         self.force[..n].fill(V3::zeros());
         if jacobians {
-            self.stiffness[..n].fill([M3::zeros(); BLOCKS]);
-            self.damping[..n].fill([M3::zeros(); BLOCKS]);
+            self.jacobian[..n].fill([M3::zeros(); BLOCKS]);
+            self.kv[..n].fill(V3::zeros());
         }
     }
 
@@ -80,29 +89,49 @@ impl StrandSystem {
         self.n == 0
     }
 
-    /// Adds a per-vertex term with stiffness `k` and damping `c` blocks.
+    /// Step length, seconds.
+    pub fn step_s(&self) -> f64 {
+        self.h
+    }
+
+    /// Adds a per-vertex term with stiffness `k = -∂f_i/∂x_i` and damping
+    /// `c = -∂f_i/∂v_i`, at velocity `v_i`.
     #[inline]
-    pub fn add_diagonal(&mut self, i: usize, k: &M3, c: &M3) {
+    pub fn add_diagonal(&mut self, i: usize, k: &M3, c: &M3, v_i: &V3) {
         if self.jacobians {
-            self.stiffness[i][0] += k;
-            self.damping[i][0] += c;
+            let h = self.h;
+            self.jacobian[i][0] += c * h + k * (h * h);
+            self.kv[i] += k * v_i;
         }
     }
 
-    /// Adds a two-vertex term (a spring) between `i` and `j > i`: force
-    /// `f_i = -K (x_i - x_j) - C (v_i - v_j)` linearised, so the blocks are
-    /// `[K, -K; -K, K]` (and the same for `C`).
+    /// Adds a per-vertex damping `c I` (drag): the cheap common case.
     #[inline]
-    pub fn add_pair(&mut self, i: usize, j: usize, k: &M3, c: &M3) {
+    pub fn add_diagonal_damping(&mut self, i: usize, c: f64) {
+        if self.jacobians {
+            let d = c * self.h;
+            let b = &mut self.jacobian[i][0];
+            b[(0, 0)] += d;
+            b[(1, 1)] += d;
+            b[(2, 2)] += d;
+        }
+    }
+
+    /// Adds a two-vertex term (a spring) between `i` and `j > i` with blocks
+    /// `[K, -K; -K, K]` and `[C, -C; -C, C]`; `dv = v_i - v_j`.
+    #[inline]
+    pub fn add_pair(&mut self, i: usize, j: usize, k: &M3, c: &M3, dv: &V3) {
         debug_assert!(j > i && j - i <= MAX_SPRING_REACH);
         if self.jacobians {
+            let h = self.h;
+            let a = c * h + k * (h * h);
             let o = j - i;
-            self.stiffness[i][0] += k;
-            self.stiffness[j][0] += k;
-            self.stiffness[i][o] -= k;
-            self.damping[i][0] += c;
-            self.damping[j][0] += c;
-            self.damping[i][o] -= c;
+            self.jacobian[i][0] += a;
+            self.jacobian[j][0] += a;
+            self.jacobian[i][o] -= a;
+            let kdv = k * dv;
+            self.kv[i] += kdv;
+            self.kv[j] -= kdv;
         }
     }
 }
@@ -371,8 +400,9 @@ impl BlockBand {
     }
 }
 
-/// Builds `A = M + h C + h² K` (blocks) and `b = h (f - h K v)` for one
-/// strand, with the kinematic vertices' `Δv` (`dv_kinematic`, read only where
+/// Builds `A = M + h C + h² K` (blocks) and `b = h f - h² K v` for one
+/// strand (`sys` must have been filled for the same `h`; `v` is unused now
+/// that the effects accumulate `K v`, and kept for the signature), with the kinematic vertices' `Δv` (`dv_kinematic`, read only where
 /// `pinned`) eliminated: their rows become identity rows whose solution is
 /// the prescribed `Δv`.
 #[allow(clippy::too_many_arguments)]
@@ -389,27 +419,18 @@ pub fn assemble_blocks(
     let n = sys.len();
     a.reset(n);
     let h2 = h * h;
-    for (r, f) in rhs.iter_mut().zip(&sys.force[..n]) {
-        *r = f * h;
-    }
     for i in 0..n {
-        for o in 0..BLOCKS.min(n - i) {
-            let k = &sys.stiffness[i][o];
-            let j = i + o;
-            rhs[j] -= k * v[i] * h2;
-            if o > 0 {
-                rhs[i] -= k.transpose() * v[j] * h2;
-            }
-            let mut b = sys.damping[i][o] * h + k * h2;
-            if o == 0 {
-                b += M3::identity() * mass[i];
-            }
-            a.blocks[i][o] = b;
-        }
+        rhs[i] = sys.force[i] * h - sys.kv[i] * h2;
+        a.blocks[i] = sys.jacobian[i];
+        let d = &mut a.blocks[i][0];
+        d[(0, 0)] += mass[i];
+        d[(1, 1)] += mass[i];
+        d[(2, 2)] += mass[i];
         for o in BLOCKS.min(n - i)..BLOCKS {
             a.blocks[i][o] = M3::zeros();
         }
     }
+    let _ = v;
     // Move the known Δv of kinematic vertices to the right-hand side.
     for i in 0..n {
         for o in 1..BLOCKS.min(n - i) {
@@ -497,7 +518,7 @@ mod tests {
     fn block_and_scalar_cholesky_agree_on_a_strand_system() {
         let n = 9;
         let mut sys = StrandSystem::with_capacity(n);
-        sys.reset(n, true);
+        sys.reset(n, 0.01, true);
         let mut seed = 99u64;
         let mut rnd = || {
             seed = seed
@@ -505,16 +526,16 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
+        let v: Vec<V3> = (0..n).map(|_| V3::new(rnd(), rnd(), rnd())).collect();
         for i in 0..n {
             sys.force[i] = V3::new(rnd(), rnd(), rnd());
             for j in i + 1..(i + 4).min(n) {
                 let u = V3::new(rnd(), rnd(), rnd()).normalize();
                 let k = u * u.transpose() * (1.0 + rnd()) * 50.0;
-                sys.add_pair(i, j, &k, &(k * 0.01));
+                sys.add_pair(i, j, &k, &(k * 0.01), &(v[i] - v[j]));
             }
         }
         let pinned: Vec<bool> = (0..n).map(|i| i < 2).collect();
-        let v: Vec<V3> = (0..n).map(|_| V3::new(rnd(), rnd(), rnd())).collect();
         let dvk: Vec<V3> = (0..n)
             .map(|i| {
                 if i < 2 {

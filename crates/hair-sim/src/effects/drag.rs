@@ -2,7 +2,7 @@
 //! rate is stable.
 
 use super::{Effect, StepContext, StrandView};
-use crate::system::{M3, StrandSystem};
+use crate::system::StrandSystem;
 
 /// Linear air drag, per unit mass.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,7 +20,7 @@ impl Effect for Drag {
         for i in 0..s.x.len() {
             let c = self.rate_per_s * s.mass[i];
             sys.force[i] -= s.v[i] * c;
-            sys.add_diagonal(i, &M3::zeros(), &(M3::identity() * c));
+            sys.add_diagonal_damping(i, c);
         }
     }
 }

@@ -87,7 +87,7 @@ impl Effect for Springs {
                     let uu = u * u.transpose();
                     let transverse = (1.0 - rest / l).max(0.0);
                     let kb = uu * k + (M3::identity() - uu) * (k * transverse);
-                    sys.add_pair(i, j, &kb, &(uu * c));
+                    sys.add_pair(i, j, &kb, &(uu * c), &(s.v[i] - s.v[j]));
                 }
             }
         }

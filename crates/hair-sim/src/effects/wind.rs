@@ -6,7 +6,7 @@
 //! the seed (splitmix64), so a run is reproducible bit for bit.
 
 use super::{Effect, StepContext, StrandView};
-use crate::system::{M3, StrandSystem};
+use crate::system::StrandSystem;
 use crate::transform::V3;
 
 const MODES: usize = 6;
@@ -96,7 +96,7 @@ impl Effect for Wind {
         for i in 0..s.x.len() {
             let c = self.rate_per_s * s.mass[i];
             sys.force[i] += (self.air_velocity(&s.x[i], ctx.time_s) - s.v[i]) * c;
-            sys.add_diagonal(i, &M3::zeros(), &(M3::identity() * c));
+            sys.add_diagonal_damping(i, c);
         }
     }
 }

@@ -174,7 +174,7 @@ pub(crate) fn accumulate(
     sys: &mut StrandSystem,
     jacobians: bool,
 ) {
-    sys.reset(view.x.len(), jacobians);
+    sys.reset(view.x.len(), input.ctx.dt_s, jacobians);
     for e in input.effects {
         e.add_forces(&input.ctx, view, sys);
     }
