@@ -85,7 +85,7 @@ fn sintel_on_its_collider_stays_stable_and_outside() {
     "#;
     let scene = Scene::from_toml_str(text, "sintel.toml").unwrap();
     assert_eq!(scene.mesh_paths(), vec!["sintel-collider.obj"]);
-    let mut sim = Simulation::new(&scene, &groom, &[mesh.clone()]).unwrap();
+    let mut sim = Simulation::new(&scene, &groom, std::slice::from_ref(&mesh)).unwrap();
     let exact = hair_sim::collider::ColliderShape::mesh(&mesh, 8, true).unwrap();
     let first = sim.step_frame().unwrap();
     println!(
