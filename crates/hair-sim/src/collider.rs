@@ -50,6 +50,29 @@ impl DenseSdf {
         }
     }
 
+    /// Trilinear signed distance at `p`, or `None` outside the grid.
+    pub fn sample_distance(&self, p: &V3) -> Option<f64> {
+        let g = (p - self.origin) / self.cell_m;
+        let mut base = [0usize; 3];
+        let mut t = [0.0; 3];
+        for a in 0..3 {
+            if !(g[a] >= 0.0 && g[a] <= (self.dims[a] - 1) as f64) {
+                return None;
+            }
+            let b = (g[a].floor() as usize).min(self.dims[a] - 2);
+            base[a] = b;
+            t[a] = g[a] - b as f64;
+        }
+        let [nx, ny, _] = self.dims;
+        let i0 = base[2] * nx * ny + base[1] * nx + base[0];
+        let v = &self.values;
+        let lerp = |a: f64, b: f64, s: f64| a + (b - a) * s;
+        let row = |o: usize| lerp(v[o], v[o + 1], t[0]);
+        let c0 = lerp(row(i0), row(i0 + nx), t[1]);
+        let c1 = lerp(row(i0 + nx * ny), row(i0 + nx * ny + nx), t[1]);
+        Some(lerp(c0, c1, t[2]))
+    }
+
     /// Trilinear signed distance and its gradient at `p`, or `None` outside the grid.
     pub fn sample(&self, p: &V3) -> Option<(f64, V3)> {
         let g = (p - self.origin) / self.cell_m;
@@ -154,10 +177,11 @@ impl ColliderShape {
                 Some((l - radius, n))
             }
             Self::Mesh { sdf, mesh, exact } => {
-                let (d, g) = sdf.sample(p)?;
-                if d > band + sdf.cell_m * 2.0 {
+                // Cheap reject first: most vertices are far from the surface.
+                if sdf.sample_distance(p)? > band + sdf.cell_m * 2.0 {
                     return None;
                 }
+                let (d, g) = sdf.sample(p)?;
                 if *exact {
                     let (d, closest) = parry_glam::signed_distance(mesh, p);
                     let diff = p - closest;
@@ -226,6 +250,7 @@ mod tests {
             .normalize();
             let p = dir * (0.08 + 0.04 * ((k % 7) as f64 / 6.0));
             let (d_sdf, g) = sdf.sample(&p).unwrap();
+            assert!((sdf.sample_distance(&p).unwrap() - d_sdf).abs() < 1e-12);
             let (d_exact, _) = parry_glam::signed_distance(tm, &p);
             worst = worst.max((d_sdf - d_exact).abs());
             assert!(g.normalize().dot(&dir) > 0.9);
