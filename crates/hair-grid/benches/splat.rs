@@ -134,7 +134,7 @@ fn lookups<S: BuildHasher + Default>(c: &mut Criterion, name: &str, keys: &[Bloc
 }
 
 fn hashes(c: &mut Criterion) {
-    let keys = shell_keys(40);
+    let keys = shell_keys(24);
     lookups::<BlockHashBuilder>(c, "block_hash", &keys);
     lookups::<hashbrown::DefaultHashBuilder>(c, "foldhash", &keys);
     lookups::<IdentityBuilder>(c, "identity", &keys);
