@@ -80,7 +80,7 @@ pub use grid::{
     local_index,
 };
 pub use sample::{sample, sample_gradient, sample_gradient_many, sample_many};
-pub use smooth::{filter_121, passes_for_radius, smooth};
+pub use smooth::{filter_121, filter_121_into, passes_for_radius, smooth};
 pub use sparse::SparseGrid;
 pub use splat::{Splatter, splat_density, splat_density_direct, splat_momentum};
 pub use target::{density_target_energy, density_target_forces};

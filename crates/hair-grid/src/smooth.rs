@@ -35,6 +35,15 @@ fn face_differs(blk: &Block, starts: &[usize; 64], stride: usize, layer: usize, 
 
 /// One pass of `[1, 2, 1] / 4` along `axis` (0, 1 or 2), into a new grid.
 pub fn filter_121<G: Grid>(input: &G, axis: usize) -> Result<G, GridError> {
+    let mut out = input.empty_like();
+    filter_121_into(input, axis, &mut out)?;
+    Ok(out)
+}
+
+/// One pass of `[1, 2, 1] / 4` along `axis` into `out`, which is cleared
+/// first (reusing its memory: no allocation once it has grown).
+pub fn filter_121_into<G: Grid>(input: &G, axis: usize, out: &mut G) -> Result<(), GridError> {
+    out.clear();
     let axis = axis.min(2);
     let bg = input.background();
     let s = STRIDE[axis];
@@ -58,7 +67,6 @@ pub fn filter_121<G: Grid>(input: &G, axis: usize) -> Result<G, GridError> {
     }
     dest.sort_unstable_by_key(block_order);
     dest.dedup();
-    let mut out = input.empty_like();
     let blocks = out.blocks_mut(&dest)?;
     let background: Block = [bg; 512];
     blocks.into_par_iter().zip(dest.par_iter()).for_each(|(o, &b)| {
@@ -77,32 +85,36 @@ pub fn filter_121<G: Grid>(input: &G, axis: usize) -> Result<G, GridError> {
             }
         }
     });
-    Ok(out)
+    Ok(())
 }
 
 /// `passes` rounds of the separable `[1, 2, 1] / 4` filter (x, y, z) on one grid.
 pub fn smooth<G: Grid>(input: &G, passes: usize) -> Result<G, GridError> {
-    let mut g: Option<G> = None;
-    for _ in 0..passes {
-        for axis in 0..3 {
-            g = Some(filter_121(g.as_ref().unwrap_or(input), axis)?);
-        }
-    }
-    match g {
-        Some(g) => Ok(g),
-        None => {
-            // Zero passes: a copy, built through the trait.
-            let mut out = input.empty_like();
-            let keys = input.active_blocks();
-            let blocks = out.blocks_mut(&keys)?;
-            for (o, b) in blocks.into_iter().zip(&keys) {
-                if let Some(src) = input.block(*b) {
-                    o.copy_from_slice(src);
-                }
+    let mut a = input.empty_like();
+    if passes == 0 {
+        // A copy, built through the trait.
+        let keys = input.active_blocks();
+        let blocks = a.blocks_mut(&keys)?;
+        for (o, b) in blocks.into_iter().zip(&keys) {
+            if let Some(src) = input.block(*b) {
+                o.copy_from_slice(src);
             }
-            Ok(out)
         }
+        return Ok(a);
     }
+    // Ping-pong between two grids: input -> a, then a <-> b.
+    let mut b = input.empty_like();
+    filter_121_into(input, 0, &mut a)?;
+    let mut in_a = true;
+    for step in 1..3 * passes {
+        if in_a {
+            filter_121_into(&a, step % 3, &mut b)?;
+        } else {
+            filter_121_into(&b, step % 3, &mut a)?;
+        }
+        in_a = !in_a;
+    }
+    Ok(if in_a { a } else { b })
 }
 
 /// Filter passes of `[1, 2, 1] / 4` whose combined kernel has standard
