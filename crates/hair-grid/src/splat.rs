@@ -479,7 +479,9 @@ pub fn splat_density<G: Grid>(density: &mut G, points_world: &[Vec3]) -> Result<
 }
 
 /// Adds density and momentum `w(p_i, v) * v_i` (DESIGN 1.2) of points with
-/// velocities to four grids in one pass. Velocity is then `momentum /
+/// velocities to four grids in one pass. Points are checked before any grid
+/// is written; a dense grid whose box is too small for the stencils fails
+/// with [`GridError::OutOfBounds`] and may then hold partial results. Velocity is then `momentum /
 /// density` where the density is positive ([`crate::VelocityGrid`]).
 pub fn splat_momentum<G: Grid>(
     density: &mut G,
