@@ -117,6 +117,40 @@ impl StrandSystem {
         }
     }
 
+    /// Adds a spring between `i` and `j > i` along the unit vector `u` with
+    /// stiffness `k`, damping `c` and clamped transverse factor `t`:
+    /// `K = k [u uᵀ + t (I - u uᵀ)]`, `C = c u uᵀ` (see [`crate::effects::Springs`]),
+    /// written out so it costs no 3x3 products; `dv = v_i - v_j`.
+    #[inline]
+    pub fn add_spring(&mut self, i: usize, j: usize, u: &V3, k: f64, c: f64, t: f64, dv: &V3) {
+        debug_assert!(j > i && j - i <= MAX_SPRING_REACH);
+        if !self.jacobians {
+            return;
+        }
+        let h = self.h;
+        let h2 = h * h;
+        let along = c * h + k * h2 * (1.0 - t);
+        let iso = k * h2 * t;
+        let a = M3::new(
+            along * u.x * u.x + iso,
+            along * u.x * u.y,
+            along * u.x * u.z,
+            along * u.y * u.x,
+            along * u.y * u.y + iso,
+            along * u.y * u.z,
+            along * u.z * u.x,
+            along * u.z * u.y,
+            along * u.z * u.z + iso,
+        );
+        let o = j - i;
+        self.jacobian[i][0] += a;
+        self.jacobian[j][0] += a;
+        self.jacobian[i][o] -= a;
+        let kdv = (u * ((1.0 - t) * u.dot(dv)) + dv * t) * k;
+        self.kv[i] += kdv;
+        self.kv[j] -= kdv;
+    }
+
     /// Adds a two-vertex term (a spring) between `i` and `j > i` with blocks
     /// `[K, -K; -K, K]` and `[C, -C; -C, C]`; `dv = v_i - v_j`.
     #[inline]
@@ -333,8 +367,13 @@ impl BlockBand {
         for j in 0..n {
             let mut s = self.blocks[j][0];
             for o in 1..BLOCKS.min(j + 1) {
+                // Only the lower triangle of L Lᵀ: chol3 reads no more.
                 let l = &self.blocks[j - o][o];
-                s -= l * l.transpose();
+                for r in 0..3 {
+                    for c in 0..=r {
+                        s[(r, c)] -= l[(r, 0)] * l[(c, 0)] + l[(r, 1)] * l[(c, 1)] + l[(r, 2)] * l[(c, 2)];
+                    }
+                }
             }
             let Some(ljj) = chol3(&s) else {
                 return false;
@@ -564,6 +603,27 @@ mod tests {
         }
         assert_eq!(rhs[0], dvk[0]);
         assert!(orig.iter().any(|x| *x != 0.0));
+    }
+
+    #[test]
+    fn add_spring_matches_the_matrix_form() {
+        let u = V3::new(0.3, -0.5, 0.8).normalize();
+        let (k, c, t, h) = (40.0, 0.3, 0.25, 0.01);
+        let dv = V3::new(0.2, 0.1, -0.4);
+        let mut a = StrandSystem::with_capacity(4);
+        let mut b = StrandSystem::with_capacity(4);
+        a.reset(4, h, true);
+        b.reset(4, h, true);
+        a.add_spring(0, 3, &u, k, c, t, &dv);
+        let uu = u * u.transpose();
+        let kb = uu * k + (M3::identity() - uu) * (k * t);
+        b.add_pair(0, 3, &kb, &(uu * c), &dv);
+        for i in 0..4 {
+            assert!((a.kv[i] - b.kv[i]).norm() < 1e-12);
+            for o in 0..BLOCKS {
+                assert!((a.jacobian[i][o] - b.jacobian[i][o]).norm() < 1e-12);
+            }
+        }
     }
 
     #[test]

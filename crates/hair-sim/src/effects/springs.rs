@@ -16,7 +16,7 @@
 //! Hessian keeps the implicit system positive definite.
 
 use super::{Effect, StepContext, StrandView};
-use crate::system::{M3, StrandSystem};
+use crate::system::StrandSystem;
 
 /// Spring stiffness and damping per spring kind.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,12 +83,8 @@ impl Effect for Springs {
                 let f = u * (k * (l - rest) + c * u.dot(&(s.v[j] - s.v[i])));
                 sys.force[i] += f;
                 sys.force[j] -= f;
-                if sys.jacobians {
-                    let uu = u * u.transpose();
-                    let transverse = (1.0 - rest / l).max(0.0);
-                    let kb = uu * k + (M3::identity() - uu) * (k * transverse);
-                    sys.add_pair(i, j, &kb, &(uu * c), &(s.v[i] - s.v[j]));
-                }
+                let transverse = (1.0 - rest / l).max(0.0);
+                sys.add_spring(i, j, &u, k, c, transverse, &(s.v[i] - s.v[j]));
             }
         }
     }
