@@ -122,6 +122,7 @@ impl StrandSystem {
     /// `K = k [u uᵀ + t (I - u uᵀ)]`, `C = c u uᵀ` (see [`crate::effects::Springs`]),
     /// written out so it costs no 3x3 products; `dv = v_i - v_j`.
     #[inline]
+    #[allow(clippy::too_many_arguments)] // hot path: scalars, not a struct built per spring
     pub fn add_spring(&mut self, i: usize, j: usize, u: &V3, k: f64, c: f64, t: f64, dv: &V3) {
         debug_assert!(j > i && j - i <= MAX_SPRING_REACH);
         if !self.jacobians {
