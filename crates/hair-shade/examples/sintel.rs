@@ -4,9 +4,8 @@
 #[path = "../benches/support/sintel.rs"]
 mod sintel;
 
-use hair_core::Vec3;
 use hair_shade::bench::time_render;
-use hair_shade::{RenderOptions, ShadingModel, ShadowMode};
+use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams, shell_normals};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -26,9 +25,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("skipped: no real data");
         return Ok(());
     };
-    // Stand-in normals (the level set provides the real ones): away from the bust's axis.
-    let c = groom.bounds().center();
-    let normals: Vec<Vec3> = groom.positions().iter().map(|p| (p - c).normalize()).collect();
+    // Volumetric normals from the hair shell of the keyhairs (paper eq. 2).
+    let normals = shell_normals(&groom, &ShellParams::default())?.normals;
     let options = RenderOptions {
         width: 1280,
         height: 720,

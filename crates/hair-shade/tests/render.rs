@@ -1,6 +1,9 @@
 //! End-to-end rendering: determinism across thread counts, visible hair,
 //! occlusion by the head, and option validation.
 
+#[path = "../benches/support/sintel.rs"]
+mod sintel;
+
 use hair_core::{Groom, Vec3};
 use hair_shade::bench::with_threads;
 use hair_shade::{
@@ -269,4 +272,101 @@ fn a_second_light_adds_light_everywhere_it_reaches() {
         }
     }
     assert!(brighter > a.pixels.len() / 10, "{brighter} pixels got brighter");
+}
+
+#[test]
+fn shell_rendering_is_deterministic_and_covers_the_hair() {
+    let (hair, head, _) = scene();
+    let shell = hair_shade::shell_normals(&hair, &hair_shade::ShellParams::default()).unwrap();
+    let input = RenderInput {
+        head: Some(&head),
+        ..RenderInput::hair(&hair)
+    };
+    let options = RenderOptions {
+        width: 120,
+        height: 90,
+        ..Default::default()
+    };
+    let one = with_threads(1, || {
+        hair_shade::render_shell(&shell.sdf, &input, &options).unwrap()
+    })
+    .unwrap();
+    let two = with_threads(2, || {
+        hair_shade::render_shell(&shell.sdf, &input, &options).unwrap()
+    })
+    .unwrap();
+    assert!(one.image.pixels == two.image.pixels);
+    let head_only = render(
+        &RenderInput {
+            head: Some(&head),
+            ..RenderInput::hair(&Groom::from_strands(Vec::<Vec<Vec3>>::new()).unwrap())
+        },
+        &RenderOptions {
+            camera: Some(one.camera),
+            shadows: ShadowMode::None,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    let changed = one
+        .image
+        .pixels
+        .iter()
+        .zip(&head_only.image.pixels)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        changed > one.image.pixels.len() / 10,
+        "the shell covers only {changed} pixels"
+    );
+}
+
+#[test]
+fn sintel_hair_shows_where_its_strands_project() {
+    let Some((groom, bust)) = sintel::sintel() else {
+        println!("skipped: no real data");
+        return;
+    };
+    let options = RenderOptions {
+        width: 320,
+        height: 180,
+        shadows: ShadowMode::None,
+        ..Default::default()
+    };
+    let input = RenderInput {
+        head: Some(&bust),
+        ..RenderInput::hair(&groom)
+    };
+    let r = render(&input, &options).unwrap();
+    let bust_only = render(
+        &RenderInput {
+            head: Some(&bust),
+            ..RenderInput::hair(&Groom::from_strands(Vec::<Vec<Vec3>>::new()).unwrap())
+        },
+        &RenderOptions {
+            camera: Some(r.camera),
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    // Tips of strands in front of the bust (nearer than it, or over the background)
+    // change their pixel; count over every 10th strand.
+    let (mut changed, mut total) = (0, 0);
+    for s in groom.strands().step_by(10) {
+        let tip = s.positions[s.len() - 2];
+        let Some([x, y, _]) = r.camera.project(tip, 320, 180) else {
+            continue;
+        };
+        if !(0.0..320.0).contains(&x) || !(0.0..180.0).contains(&y) {
+            continue;
+        }
+        total += 1;
+        if r.image.pixel(x as u32, y as u32) != bust_only.image.pixel(x as u32, y as u32) {
+            changed += 1;
+        }
+    }
+    println!("{changed} of {total} sampled strand tips change their pixel");
+    // Strands hidden behind the bust or head (the back of the hair) do not.
+    assert!(changed as f32 > 0.4 * total as f32, "{changed} of {total}");
+    assert!(r.stats.fragments > 100_000);
 }
