@@ -58,7 +58,9 @@ pub struct SplatBenchRow {
     /// `"splat"`, `"smooth"` (one pass of the filter on density and
     /// momentum) or `"target"` (density-target energy and forces).
     pub op: &'static str,
-    /// `"dense"`, `"sparse"` or `"dense-direct"` (8 adds per point, 1 thread).
+    /// `"dense"`, `"sparse"`, `"dense-direct"` ([`crate::splat_density_direct`]
+    /// on a [`DenseGrid`], 1 thread) or `"flat-direct"`
+    /// ([`splat_flat_baseline`], including allocating and zeroing the array).
     pub backend: &'static str,
     /// 1 (density) or 4 (density + momentum).
     pub channels: usize,
@@ -183,6 +185,37 @@ fn time_reps<G: Grid>(
     Ok(median_ms(samples))
 }
 
+/// The textbook dense splat, as a baseline: one flat C-order `[z][y][x]`
+/// array over the points' box, 8 adds per point, one thread. Returns the
+/// array's total (so the work cannot be optimised away).
+pub fn splat_flat_baseline(geometry: &GridGeometry, points: &[Vec3]) -> Result<f64, GridError> {
+    let Some((lo, hi)) = geometry.vertex_bounds(points, 0)? else {
+        return Ok(0.0);
+    };
+    let n: [usize; 3] = std::array::from_fn(|k| (hi[k] - lo[k] + 1) as usize);
+    let count = n[0] * n[1] * n[2];
+    if count > 1 << 28 {
+        return Err(GridError::TooLarge {
+            blocks: count.div_ceil(512) as u64,
+            bytes: count as u64 * 4,
+        });
+    }
+    let mut data = vec![0f32; count];
+    let (sx, sy, sz) = (1, n[0], n[0] * n[1]);
+    let offsets = [0, sx, sy, sx + sy, sz, sz + sx, sz + sy, sz + sy + sx];
+    for (i, p) in points.iter().enumerate() {
+        let c = geometry.try_locate(i, p)?;
+        let base = (c.lower[0] - lo[0]) as usize * sx
+            + (c.lower[1] - lo[1]) as usize * sy
+            + (c.lower[2] - lo[2]) as usize * sz;
+        let w = c.weights();
+        for k in 0..8 {
+            data[base + offsets[k]] += w[k];
+        }
+    }
+    Ok(data.iter().map(|&x| f64::from(x)).sum())
+}
+
 /// Times `op` `reps` times (plus one warm-up).
 fn time_op(reps: usize, mut op: impl FnMut() -> Result<(), GridError>) -> Result<f64, GridError> {
     let mut samples = Vec::with_capacity(reps);
@@ -279,6 +312,15 @@ pub fn run_splat_bench(points: &[Vec3], cell_size: f32, reps: usize) -> Result<S
         &pools,
         &mut rows,
     )?;
+    let ms = time_op(reps, || splat_flat_baseline(&geometry, points).map(|_| ()))?;
+    rows.push(SplatBenchRow {
+        op: "splat",
+        backend: "flat-direct",
+        channels: 1,
+        threads: 1,
+        median_ms: ms,
+        points_per_s: points.len() as f64 / (ms * 1e-3),
+    });
     let mut direct = [proto.empty_like()];
     let ms = time_reps(&mut direct, reps, |g| splat_density_direct(&mut g[0], points))?;
     rows.push(SplatBenchRow {

@@ -481,6 +481,10 @@ fn bench_report_covers_every_configuration() {
         }
     }
     assert!(r.row("dense-direct", 1, 1).is_some());
+    assert!(r.row("flat-direct", 1, 1).is_some());
+    let g = GridGeometry::new(Vec3::zeros(), 0.004).unwrap();
+    let flat_total = bench::splat_flat_baseline(&g, &points).unwrap();
+    assert!((flat_total - points.len() as f64).abs() < 1e-3, "{flat_total}");
     assert!(r.rows.iter().any(|row| row.op == "smooth") && r.rows.iter().any(|row| row.op == "target"));
     // Sparse memory follows occupied blocks: the 10x box adds only the markers' blocks.
     assert!(r.memory.sparse_wide_bytes < r.memory.sparse_bytes * 12 / 10);
