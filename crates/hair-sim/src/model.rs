@@ -52,6 +52,8 @@ pub struct StrandModel {
     /// `rest_length[i][o - 1]`: rest length of the spring `(i, i + o)`, or 0
     /// when `i + o` is past the strand's tip.
     pub rest_length: Vec<[f64; MAX_SPRING_REACH]>,
+    /// `1 / rest_length` (0 where there is no spring).
+    pub inv_rest_length: Vec<[f64; MAX_SPRING_REACH]>,
     /// Arc length of each strand at rest.
     pub strand_length: Vec<f64>,
 }
@@ -90,12 +92,17 @@ impl StrandModel {
             }
             strand_length.push(length);
         }
+        let inv_rest_length = rest_length
+            .iter()
+            .map(|r| r.map(|l| if l > 0.0 { 1.0 / l } else { 0.0 }))
+            .collect();
         Ok(Self {
             offsets,
             rest,
             mass,
             pinned,
             rest_length,
+            inv_rest_length,
             strand_length,
         })
     }

@@ -559,6 +559,7 @@ impl Simulation {
                             mass: &model.mass[r.clone()],
                             pinned: &model.pinned[r.clone()],
                             rest_length: &model.rest_length[r.clone()],
+                            inv_rest_length: &model.inv_rest_length[r.clone()],
                         };
                         out.potential += force_effects
                             .iter()

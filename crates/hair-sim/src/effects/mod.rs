@@ -99,6 +99,8 @@ pub struct StrandView<'a> {
     pub pinned: &'a [bool],
     /// Spring rest lengths (see [`StrandModel::rest_length`]).
     pub rest_length: &'a [[f64; 3]],
+    /// Their inverses (0 where there is no spring).
+    pub inv_rest_length: &'a [[f64; 3]],
 }
 
 /// One strand's end-of-step state, corrected by projection effects.

@@ -78,12 +78,15 @@ impl Effect for Springs {
                 if l < 1e-12 || rest <= 0.0 {
                     continue;
                 }
-                let u = d / l;
-                let (k, c) = (stiff / rest, damp / rest);
+                // One division per spring: divisions dominated the profile.
+                let inv_l = 1.0 / l;
+                let inv_rest = s.inv_rest_length[i][o0];
+                let u = d * inv_l;
+                let (k, c) = (stiff * inv_rest, damp * inv_rest);
                 let f = u * (k * (l - rest) + c * u.dot(&(s.v[j] - s.v[i])));
                 sys.force[i] += f;
                 sys.force[j] -= f;
-                let transverse = (1.0 - rest / l).max(0.0);
+                let transverse = (1.0 - rest * inv_l).max(0.0);
                 sys.add_spring(i, j, &u, k, c, transverse, &(s.v[i] - s.v[j]));
             }
         }

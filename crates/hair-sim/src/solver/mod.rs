@@ -163,7 +163,8 @@ pub(crate) fn strand_view<'a>(
         v: &v[local],
         mass: &m.mass[r.clone()],
         pinned: &m.pinned[r.clone()],
-        rest_length: &m.rest_length[r],
+        rest_length: &m.rest_length[r.clone()],
+        inv_rest_length: &m.inv_rest_length[r],
     }
 }
 
