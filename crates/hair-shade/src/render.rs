@@ -95,7 +95,7 @@ impl Default for RenderOptions {
             grid_cell: None,
             hair_width: None,
             tip_ratio: 0.25,
-            max_segment_px: 3.0,
+            max_segment_px: 4.0,
             background: Vec3::new(0.06, 0.065, 0.08),
         }
     }

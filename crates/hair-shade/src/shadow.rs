@@ -54,7 +54,7 @@ pub struct DeepShadowParams {
 impl Default for DeepShadowParams {
     fn default() -> Self {
         Self {
-            resolution: 768,
+            resolution: 512,
             error_tolerance: 0.01,
             bias: None,
         }
