@@ -12,6 +12,9 @@ use crate::sdf::SdfGrid;
 use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell};
 use crate::{Init, LevelSetError, SdfOptions};
 
+/// Largest node coordinate whose packed cell key is unique.
+const MAX_NODE_COORD: i32 = 1 << 20;
+
 /// A grid edge whose two nodes lie on opposite sides of the shell.
 struct Edge {
     /// The lower node; the other is `lo + e_axis`.
@@ -259,6 +262,15 @@ pub(crate) fn build(grid: &dyn Grid, iso: f32, options: &SdfOptions) -> Result<S
         return Err(LevelSetError::ZeroBand { band_cells: 0 });
     }
     let geometry = *grid.geometry();
+    // Cells are hashed by their lowest node through hair-grid's packed keys
+    // (21 bits per axis); cells lie within one node of the active blocks.
+    let source_bounds = active_bounds(grid);
+    let reach = MAX_NODE_COORD - 16;
+    if let Some((min, max)) = source_bounds
+        && (min.iter().any(|&c| c < -reach) || max.iter().any(|&c| c > reach))
+    {
+        return Err(LevelSetError::GridTooFar { min, max });
+    }
     let Scan { edges, inside_blocks } = scan(grid, iso)?;
 
     let mut arena = Arena::new();
@@ -299,7 +311,6 @@ pub(crate) fn build(grid: &dyn Grid, iso: f32, options: &SdfOptions) -> Result<S
     for k in inside_blocks.into_iter().filter(|k| !arena.contains(k)) {
         inside_tiles.insert(BlockKey::new(k), ());
     }
-    let source_bounds = active_bounds(grid);
     Ok(SdfGrid::from_parts(
         geometry,
         options.band_cells,

@@ -57,6 +57,15 @@ pub enum LevelSetError {
         /// Blocks allocated when the limit was hit.
         blocks: usize,
     },
+    /// The density's active blocks reach beyond `+-2^20` nodes from the grid
+    /// origin, past what the packed cell keys can tell apart (1 km at 1 mm).
+    #[error("the density grid's active nodes {min:?}..={max:?} reach beyond +-2^20 from the origin")]
+    GridTooFar {
+        /// Lowest active node.
+        min: [i32; 3],
+        /// Highest active node.
+        max: [i32; 3],
+    },
     /// An export region is too large to hold in memory (more than 2^31 values).
     #[error("export region {min:?}..={max:?} is too large")]
     BadRegion {
