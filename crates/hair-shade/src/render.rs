@@ -13,7 +13,7 @@ use crate::raster::{
     ROTATED_GRID_4, SurfaceHit, Tiling, bin_segments, project_triangles, raster_triangles, tile_fragments,
 };
 use crate::shading::{HairMaterial, ShadingModel, shade_hair, volumetric_phong};
-use crate::shadow::{DeepShadowMap, DeepShadowParams, GridShadow, ShadowCaster, ShadowMode};
+use crate::shadow::{BakedGridShadow, DeepShadowMap, DeepShadowParams, GridShadow, ShadowCaster, ShadowMode};
 use crate::{Image, ShadeError};
 
 /// What to draw.
@@ -138,16 +138,16 @@ pub struct Rendered {
 enum Shadows {
     None,
     Deep(Vec<DeepShadowMap>),
-    Grid(GridShadow),
+    Grid(Vec<BakedGridShadow>),
 }
 
 impl Shadows {
     #[inline]
-    fn transmittance(&self, light: usize, to_light: Vec3, p: Vec3) -> f32 {
+    fn transmittance(&self, light: usize, p: Vec3) -> f32 {
         match self {
             Shadows::None => 1.0,
             Shadows::Deep(maps) => maps[light].transmittance(p),
-            Shadows::Grid(g) => g.transmittance(p, to_light),
+            Shadows::Grid(g) => g[light].transmittance(p),
         }
     }
 }
@@ -285,16 +285,21 @@ fn render_impl(
             stats.shadow_fragments = maps.iter().map(DeepShadowMap::fragment_count).sum();
             Shadows::Deep(maps)
         }
-        ShadowMode::Grid => match input.grid_shadow {
-            Some(g) => Shadows::Grid(g.clone()),
-            None => {
-                let cell = options
-                    .grid_cell
-                    .unwrap_or(hair.bounds().extent().max() / 64.0)
-                    .max(1e-6);
-                Shadows::Grid(GridShadow::from_hair(&caster, cell))
-            }
-        },
+        ShadowMode::Grid => {
+            let built;
+            let grid = match input.grid_shadow {
+                Some(g) => g,
+                None => {
+                    let cell = options
+                        .grid_cell
+                        .unwrap_or(hair.bounds().extent().max() / 64.0)
+                        .max(1e-6);
+                    built = GridShadow::from_hair(&caster, cell);
+                    &built
+                }
+            };
+            Shadows::Grid(lights.iter().map(|l| grid.bake(l.direction)).collect())
+        }
     };
     stats.shadow_s = t0.elapsed().as_secs_f64();
 
@@ -384,7 +389,7 @@ fn render_impl(
         let ray = normalize_or(c.position - eye, proj.forward());
         let mut rgb = ambient;
         for (li, l) in lights.iter().enumerate() {
-            let tr = shadows.transmittance(li, l.direction, c.position);
+            let tr = shadows.transmittance(li, c.position);
             rgb += shade_hair(
                 options.shading,
                 &material,
@@ -418,7 +423,7 @@ fn render_impl(
                             let n = sdf.sample_normal(&p).unwrap_or(-dir);
                             let mut rgb = ambient;
                             for (li, l) in lights.iter().enumerate() {
-                                let tr = shadows.transmittance(li, l.direction, p);
+                                let tr = shadows.transmittance(li, p);
                                 let k = volumetric_phong(
                                     n,
                                     l.direction,
@@ -512,7 +517,7 @@ fn shade_head(
         if n_dot_l <= 0.0 {
             continue;
         }
-        let tr = shadows.transmittance(li, l.direction, p + n * offset);
+        let tr = shadows.transmittance(li, p + n * offset);
         let half = normalize_or(l.direction - ray, n);
         let spec = 0.15 * n.dot(&half).max(0.0).powf(30.0);
         rgb += (albedo * (0.85 * n_dot_l) + Vec3::repeat(spec)).component_mul(&l.color) * tr;

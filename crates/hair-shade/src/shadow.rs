@@ -367,14 +367,19 @@ impl DensityVolume {
 
     /// Trilinear sample at a world point (0 outside).
     pub fn sample(&self, p_world: Vec3) -> f32 {
+        self.sample_inside(p_world).unwrap_or(0.0)
+    }
+
+    /// Trilinear sample at a world point, `None` outside the grid.
+    pub fn sample_inside(&self, p_world: Vec3) -> Option<f32> {
         let g = (p_world - self.origin) / self.cell_size;
         let [nx, ny, nz] = self.dims;
         if !(g.x >= 0.0 && g.y >= 0.0 && g.z >= 0.0) {
-            return 0.0;
+            return None;
         }
         let (i, j, k) = (g.x.floor() as usize, g.y.floor() as usize, g.z.floor() as usize);
         if i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
-            return 0.0;
+            return None;
         }
         let (fx, fy, fz) = (g.x - i as f32, g.y - j as f32, g.z - k as f32);
         let at = |a: usize, b: usize, c: usize| self.values[((k + c) * ny + j + b) * nx + i + a];
@@ -383,7 +388,7 @@ impl DensityVolume {
         let x10 = lerp(at(0, 1, 0), at(1, 1, 0), fx);
         let x01 = lerp(at(0, 0, 1), at(1, 0, 1), fx);
         let x11 = lerp(at(0, 1, 1), at(1, 1, 1), fx);
-        lerp(lerp(x00, x10, fy), lerp(x01, x11, fy), fz)
+        Some(lerp(lerp(x00, x10, fy), lerp(x01, x11, fy), fz))
     }
 
     /// The world-space box of the grid.
@@ -461,6 +466,47 @@ impl GridShadow {
             integral += self.volume.sample(p_world + l * t);
         }
         (-self.extinction_per_density * integral * step).exp()
+    }
+
+    /// The transmittance toward `to_light` precomputed at every grid vertex
+    /// (one march each, in parallel), so that a lookup is one trilinear sample.
+    pub fn bake(&self, to_light: Vec3) -> BakedGridShadow {
+        let v = &self.volume;
+        let [nx, ny, nz] = v.dims;
+        let values: Vec<f32> = (0..nz)
+            .into_par_iter()
+            .flat_map_iter(|k| {
+                (0..ny).flat_map(move |j| {
+                    (0..nx).map(move |i| {
+                        let p = v.origin + Vec3::new(i as f32, j as f32, k as f32) * v.cell_size;
+                        self.transmittance(p, to_light)
+                    })
+                })
+            })
+            .collect();
+        BakedGridShadow {
+            transmittance: DensityVolume { values, ..v.clone() },
+            grid: self.clone(),
+            to_light,
+        }
+    }
+}
+
+/// [`GridShadow`] transmittance toward one light, baked on the grid vertices.
+#[derive(Debug, Clone)]
+pub struct BakedGridShadow {
+    transmittance: DensityVolume,
+    grid: GridShadow,
+    to_light: Vec3,
+}
+
+impl BakedGridShadow {
+    /// Fraction of the light reaching `p_world`: trilinear in the baked
+    /// values inside the grid, an exact march from points outside it.
+    pub fn transmittance(&self, p_world: Vec3) -> f32 {
+        self.transmittance
+            .sample_inside(p_world)
+            .unwrap_or_else(|| self.grid.transmittance(p_world, self.to_light))
     }
 }
 

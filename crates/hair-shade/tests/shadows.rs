@@ -158,6 +158,14 @@ fn grid_transmittance_through_the_slab_follows_beer_lambert_within_5_percent() {
     );
     let above = mean_over_plane(THICKNESS + 0.15, |p| grid.transmittance(p, Vec3::y()));
     assert!(above > 0.99, "{above}");
+    // The baked lookup agrees with the exact march inside the slab, up to the
+    // trilinear interpolation of T between vertices a quarter of the slab apart.
+    let baked = grid.bake(Vec3::y());
+    for y in [0.03, 0.1, 0.17] {
+        let exact = mean_over_plane(y, |p| grid.transmittance(p, Vec3::y()));
+        let fast = mean_over_plane(y, |p| baked.transmittance(p));
+        assert!((exact - fast).abs() < 0.03, "y {y}: exact {exact}, baked {fast}");
+    }
 }
 
 #[test]
