@@ -189,3 +189,52 @@ pub(crate) fn disjoint_mut<'a>(
         .map(|(&i, &k)| all[i].take().ok_or(GridError::DuplicateBlock(k)))
         .collect()
 }
+
+/// A reader that remembers the last block it looked up, for walking points
+/// in strand order (consecutive hair vertices mostly share a block, so most
+/// reads skip the hash). Reads equal [`Grid::cell_values`] exactly.
+#[derive(Debug)]
+pub struct BlockReader<'a, G: Grid + ?Sized> {
+    grid: &'a G,
+    last: Option<(BlockCoord, Option<&'a Block>)>,
+}
+
+impl<'a, G: Grid + ?Sized> BlockReader<'a, G> {
+    /// A reader over `grid` with an empty cache.
+    pub fn new(grid: &'a G) -> Self {
+        BlockReader { grid, last: None }
+    }
+
+    /// [`Grid::cell_values`], through the one-block cache.
+    #[inline]
+    pub fn cell_values(&mut self, lower: Vertex) -> [f32; 8] {
+        if lower.iter().any(|&c| c & 7 == 7) {
+            return self.grid.cell_values(lower);
+        }
+        let b = block_of(lower);
+        let blk = match self.last {
+            Some((k, blk)) if k == b => blk,
+            _ => {
+                let blk = self.grid.block(b);
+                self.last = Some((b, blk));
+                blk
+            }
+        };
+        match blk {
+            None => [self.grid.background(); 8],
+            Some(x) => {
+                let i = local_index(lower);
+                [
+                    x[i],
+                    x[i + 1],
+                    x[i + 8],
+                    x[i + 9],
+                    x[i + 64],
+                    x[i + 65],
+                    x[i + 72],
+                    x[i + 73],
+                ]
+            }
+        }
+    }
+}

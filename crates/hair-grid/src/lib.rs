@@ -76,8 +76,8 @@ pub use error::GridError;
 pub use export::{DenseArray, to_dense, to_dense_box};
 pub use geometry::{CellPoint, GridGeometry, MAX_GRID_COORD, Vertex};
 pub use grid::{
-    BLOCK_DIM, BLOCK_LEN, Block, BlockCoord, Grid, block_of, block_order, block_origin, block_vertex,
-    local_index,
+    BLOCK_DIM, BLOCK_LEN, Block, BlockCoord, BlockReader, Grid, block_of, block_order, block_origin,
+    block_vertex, local_index,
 };
 pub use sample::{sample, sample_gradient, sample_gradient_many, sample_many};
 pub use smooth::{filter_121, filter_121_into, passes_for_radius, smooth};

@@ -17,7 +17,7 @@ use hair_core::Vec3;
 use rayon::prelude::*;
 
 use crate::sample::collect_located;
-use crate::{BlockCoord, Grid, GridError, block_order};
+use crate::{BlockCoord, BlockReader, Grid, GridError, block_order};
 
 fn check<G: Grid, H: Grid>(simulated: &G, target: &H) -> Result<(), GridError> {
     if simulated.geometry() == target.geometry() {
@@ -67,17 +67,22 @@ pub fn density_target_forces<G: Grid, H: Grid>(
     check(simulated, target)?;
     let geometry = simulated.geometry();
     let inv_h = 1.0 / geometry.cell_size();
+    // Chunks in strand order, each with its own one-block caches.
     let out: Vec<Option<Vec3>> = points_world
-        .par_iter()
-        .map(|p| {
-            let c = geometry.locate(p)?;
-            let s = simulated.cell_values(c.lower);
-            let t = target.cell_values(c.lower);
-            let dd: [f32; 8] = std::array::from_fn(|k| s[k] - t[k]);
-            // -dE/dp is minus the gradient of the interpolant of Dd.
-            let g = crate::sample::gradient_grid(&c, &dd);
-            let f: [f32; 3] = std::array::from_fn(|k| if c.frac[k] == 0.0 { 0.0 } else { -g[k] * inv_h });
-            Some(Vec3::from(f))
+        .par_chunks(1024)
+        .flat_map_iter(|chunk| {
+            let mut rs = BlockReader::new(simulated);
+            let mut rt = BlockReader::new(target);
+            chunk.iter().map(move |p| {
+                let c = geometry.locate(p)?;
+                let s = rs.cell_values(c.lower);
+                let t = rt.cell_values(c.lower);
+                let dd: [f32; 8] = std::array::from_fn(|k| s[k] - t[k]);
+                // -dE/dp is minus the gradient of the interpolant of Dd.
+                let g = crate::sample::gradient_grid(&c, &dd);
+                let f: [f32; 3] = std::array::from_fn(|k| if c.frac[k] == 0.0 { 0.0 } else { -g[k] * inv_h });
+                Some(Vec3::from(f))
+            })
         })
         .collect();
     collect_located(simulated, points_world, out)

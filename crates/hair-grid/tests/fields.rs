@@ -78,10 +78,12 @@ fn cell_values_match_get_across_block_faces() {
             }
         }
     }
+    let mut reader = BlockReader::new(&s);
     for z in -10..10 {
         for y in -10..10 {
             for x in -10..10 {
                 let c = s.cell_values([x, y, z]);
+                assert_eq!(reader.cell_values([x, y, z]), c);
                 for (k, ck) in c.iter().enumerate() {
                     let k = k as i32;
                     assert_eq!(*ck, s.get([x + (k & 1), y + ((k >> 1) & 1), z + (k >> 2)]));
