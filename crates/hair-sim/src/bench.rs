@@ -72,7 +72,7 @@ pub fn measure_step_throughput(
 /// The benchmark scene: springs, gravity, drag and collisions against the
 /// given colliders, implicit with `solver`, `substeps` steps per 1/24 s frame.
 pub fn benchmark_scene(solver: SolverKind, substeps: u32, colliders: Vec<ColliderSpec>) -> Scene {
-    let mut scene = Scene::procedural(hair_core::GroomParams::default());
+    let mut scene = Scene::generated(hair_core::GroomParams::default());
     scene.solver = SolverSettings {
         dt_s: 1.0 / 24.0,
         substeps,

@@ -4,6 +4,7 @@
 
 use hair_core::{Groom, TriangleMesh, Vec3};
 
+pub use crate::scene::ProceduralGroom;
 use crate::transform::V3;
 
 fn f32v(p: V3) -> Vec3 {
@@ -27,28 +28,6 @@ pub fn curly_strand(root: V3, n: usize, length_m: f64, radius_m: f64, turns: f64
             f32v(root + V3::new(radius_m * (a.cos() - 1.0), -length_m * s, radius_m * a.sin()))
         })
         .collect()
-}
-
-/// Strands grown from a spherical scalp (a simple analytic fixture; scenes use
-/// hair-core's generator).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ProceduralGroom {
-    /// Number of strands.
-    pub strands: usize,
-    /// Vertices per strand (at least 2).
-    pub vertices: usize,
-    /// Strand length, metres.
-    pub length_m: f64,
-    /// Scalp sphere centre, metres.
-    pub center: [f64; 3],
-    /// Scalp sphere radius, metres.
-    pub radius_m: f64,
-    /// Curl radius, metres (0 = straight strands).
-    pub curl_radius_m: f64,
-    /// Curl turns along the strand.
-    pub curl_turns: f64,
-    /// Seed of the root placement.
-    pub seed: u64,
 }
 
 /// Strands grown along the outward normal of a spherical scalp (upper

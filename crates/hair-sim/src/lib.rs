@@ -37,7 +37,7 @@
 //! use hair_sim::{Scene, Simulation};
 //! let text = r#"
 //!     frames = 2
-//!     [groom.procedural]          # hair-core's generator
+//!     [groom.generator]          # hair-core's generator
 //!     strand_count = 20
 //!     vertices_per_strand = 8
 //!     [[colliders]]

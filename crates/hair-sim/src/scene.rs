@@ -1,8 +1,9 @@
 //! Scene files (TOML): groom, colliders, head motion, effects, solver,
 //! frames, output, events.
 //!
-//! A procedural groom is hair-core's [`hair_core::GroomParams`] under
-//! `[groom.procedural]` (see [`Scene::generate_groom`]).
+//! The groom is a file (`[groom] path`), a minimal spherical-scalp spec
+//! (`[groom.procedural]`, [`ProceduralGroom`]) or hair-core's generator
+//! (`[groom.generator]`, [`hair_core::GroomParams`]); see [`Scene::generate_groom`].
 //!
 //! Parsing is strict: unknown keys, wrong types and out-of-range values are
 //! errors naming the key and its line. The scene never reads other files:
@@ -105,8 +106,53 @@ fn default_effects() -> Vec<EffectSpec> {
 pub struct GroomSpec {
     /// Path of a groom file (TressFX, cyHair...), relative to the scene file.
     pub path: Option<String>,
-    /// A procedural groom from hair-core's generator (used when `path` is absent).
-    pub procedural: Option<hair_core::GroomParams>,
+    /// A minimal procedural groom (strands on a spherical scalp).
+    pub procedural: Option<ProceduralGroom>,
+    /// A groom from hair-core's generator ([`hair_core::GroomParams`]).
+    pub generator: Option<hair_core::GroomParams>,
+}
+
+/// Strands grown from a spherical scalp: the minimal procedural spec
+/// (`[groom.procedural]`; built by [`crate::fixtures::procedural_groom`]).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProceduralGroom {
+    /// Number of strands.
+    pub strands: usize,
+    /// Vertices per strand (at least 2).
+    #[serde(default = "default_vertices")]
+    pub vertices: usize,
+    /// Strand length, metres.
+    #[serde(default = "default_length")]
+    pub length_m: f64,
+    /// Scalp sphere centre, metres.
+    #[serde(default = "default_center")]
+    pub center: [f64; 3],
+    /// Scalp sphere radius, metres.
+    #[serde(default = "default_radius")]
+    pub radius_m: f64,
+    /// Curl radius, metres (0 = straight strands).
+    #[serde(default)]
+    pub curl_radius_m: f64,
+    /// Curl turns along the strand.
+    #[serde(default)]
+    pub curl_turns: f64,
+    /// Seed of the root placement.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_vertices() -> usize {
+    16
+}
+fn default_length() -> f64 {
+    0.25
+}
+fn default_center() -> [f64; 3] {
+    [0.0, 1.5, 0.0]
+}
+fn default_radius() -> f64 {
+    0.09
 }
 
 /// Masses and kinematic vertices.
@@ -581,29 +627,53 @@ impl Scene {
 
     fn check(&self) -> Result<(), Invalid> {
         use Seg::{Index as I, Key as K};
-        match (&self.groom.path, &self.groom.procedural) {
-            (Some(_), Some(_)) => {
+        let g = &self.groom;
+        let sources = [g.path.is_some(), g.procedural.is_some(), g.generator.is_some()];
+        match sources.iter().filter(|&&x| x).count() {
+            0 => {
                 return Err(Invalid {
                     path: vec![K("groom")],
-                    reason: "give either `path` or `procedural`, not both".into(),
+                    reason: "needs one of `path`, `procedural` or `generator`".into(),
                 });
             }
-            (None, None) => {
+            1 => {}
+            _ => {
                 return Err(Invalid {
                     path: vec![K("groom")],
-                    reason: "needs `path` or `procedural`".into(),
+                    reason: "give only one of `path`, `procedural` or `generator`, not both".into(),
                 });
             }
-            (Some(p), None) => check(!p.trim().is_empty(), vec![K("groom"), K("path")], || {
+        }
+        if let Some(p) = &g.path {
+            check(!p.trim().is_empty(), vec![K("groom"), K("path")], || {
                 "is empty".into()
-            })?,
-            (None, Some(p)) => p.check().map_err(|e| Invalid {
-                path: [K("groom"), K("procedural")]
+            })?;
+        }
+        if let Some(p) = &g.generator {
+            p.check().map_err(|e| Invalid {
+                path: [K("groom"), K("generator")]
                     .into_iter()
                     .chain(e.field.split('.').map(K))
                     .collect(),
                 reason: format!("{} ({})", e.reason, e.value),
-            })?,
+            })?;
+        }
+        if let Some(p) = &g.procedural {
+            let base = || vec![K("groom"), K("procedural")];
+            let at = |k| {
+                let mut b = base();
+                b.push(K(k));
+                b
+            };
+            check(p.strands >= 1, at("strands"), || "must be at least 1".into())?;
+            check(p.vertices >= 2, at("vertices"), || {
+                format!("must be at least 2, got {}", p.vertices)
+            })?;
+            positive(p.length_m, at("length_m"))?;
+            positive(p.radius_m, at("radius_m"))?;
+            non_negative(p.curl_radius_m, at("curl_radius_m"))?;
+            non_negative(p.curl_turns, at("curl_turns"))?;
+            finite3(&p.center, at("center"))?;
         }
         let st = &self.strands;
         positive(st.density_kg_m3, vec![K("strands"), K("density_kg_m3")])?;
@@ -717,19 +787,23 @@ impl Scene {
         Ok(())
     }
 
-    /// Generates the procedural groom, when the scene has one (`None` for a
+    /// Builds the groom of a `procedural` or `generator` scene (`None` for a
     /// groom file, which the caller loads).
     pub fn generate_groom(&self) -> Option<Result<hair_core::Groom, SimError>> {
-        let p = self.groom.procedural.as_ref()?;
+        if let Some(p) = &self.groom.procedural {
+            return Some(Ok(crate::fixtures::procedural_groom(p)));
+        }
+        let p = self.groom.generator.as_ref()?;
         Some(hair_core::generate_groom(p).map_err(SimError::from))
     }
 
-    /// A scene with a procedural groom and the default everything else.
-    pub fn procedural(groom: hair_core::GroomParams) -> Self {
+    /// A scene with hair-core's generated groom and the default everything else.
+    pub fn generated(groom: hair_core::GroomParams) -> Self {
         Self {
             groom: GroomSpec {
                 path: None,
-                procedural: Some(groom),
+                procedural: None,
+                generator: Some(groom),
             },
             strands: StrandSettings::default(),
             solver: SolverSettings::default(),

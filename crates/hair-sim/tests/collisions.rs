@@ -167,10 +167,10 @@ fn static_friction_holds_a_particle_on_a_slope_and_kinetic_friction_slows_it() {
 #[test]
 fn teleport_10_m_keeps_shape_relative_to_head_and_has_no_bounce() {
     let text = r#"
-        [groom.procedural]
+        [groom.generator]
         strand_count = 60
         vertices_per_strand = 12
-        [groom.procedural.scalp]
+        [groom.generator.scalp]
         center_m = [0.0, 1.5, 0.0]
         radii_m = [0.09, 0.09, 0.09]
         [[colliders]]
@@ -215,10 +215,10 @@ fn teleport_10_m_keeps_shape_relative_to_head_and_has_no_bounce() {
 fn teleport_and_reset_events_in_a_scene() {
     let text = r#"
         frames = 4
-        [groom.procedural]
+        [groom.generator]
         strand_count = 10
         vertices_per_strand = 8
-        [groom.procedural.scalp]
+        [groom.generator.scalp]
         center_m = [0.0, 1.5, 0.0]
         radii_m = [0.09, 0.09, 0.09]
         [[events]]

@@ -237,13 +237,13 @@ fn torsion_springs_hold_a_curl_under_gravity_better_than_edges_alone() {
 fn busy_scene(linear_solver: LinearSolver) -> (hair_sim::Scene, Groom) {
     let text = r#"
         frames = 3
-        [groom.procedural]
+        [groom.generator]
         strand_count = 120
         vertices_per_strand = 12
         style = "curly"
         amplitude_m = 0.004
         frequency_per_m = 10.0
-        [groom.procedural.scalp]
+        [groom.generator.scalp]
         center_m = [0.0, 1.5, 0.0]
         radii_m = [0.09, 0.09, 0.09]
         [solver]

@@ -143,10 +143,10 @@ fn groom_far_from_the_origin_moves_like_one_at_the_origin() {
 #[test]
 fn fast_spinning_head_stays_stable() {
     let text = r#"
-        [groom.procedural]
+        [groom.generator]
         strand_count = 40
         vertices_per_strand = 16
-        [groom.procedural.scalp]
+        [groom.generator.scalp]
         center_m = [0.0, 1.5, 0.0]
         radii_m = [0.09, 0.09, 0.09]
         [head]

@@ -150,16 +150,16 @@ fn missing_groom_and_conflicting_groom_sources_are_refused() {
     assert!(e.to_string().contains("groom"), "{e}");
     let text = GOOD.replace(
         "path = \"hair.tfx\"",
-        "path = \"hair.tfx\"\n[groom.procedural]\nstrand_count = 3",
+        "path = \"hair.tfx\"\n[groom.generator]\nstrand_count = 3",
     );
     assert!(err(&text).to_string().contains("not both"));
     let text = GOOD.replace(
         "path = \"hair.tfx\"",
-        "[groom.procedural]\nvertices_per_strand = 1",
+        "[groom.generator]\nvertices_per_strand = 1",
     );
     let e = err(&text);
     assert!(
-        e.to_string().contains("groom.procedural.vertices_per_strand"),
+        e.to_string().contains("groom.generator.vertices_per_strand"),
         "{e}"
     );
     assert!(e.line() > 0, "{e}");
@@ -187,4 +187,27 @@ fn missing_mesh_for_a_mesh_collider_is_an_error() {
         matches!(e, hair_sim::SimError::MeshCount { expected: 1, got: 0 }),
         "{e}"
     );
+}
+
+#[test]
+fn minimal_procedural_and_generator_grooms_both_build() {
+    let simple = Scene::from_toml_str(
+        "[groom.procedural]\nstrands = 12\nvertices = 6\ncenter = [0.0, 1.6, 0.0]\nradius_m = 0.1\n",
+        "simple.toml",
+    )
+    .unwrap();
+    let g = simple.generate_groom().unwrap().unwrap();
+    assert_eq!((g.strand_count(), g.vertex_count()), (12, 72));
+    let generated = Scene::from_toml_str(
+        "[groom.generator]\nstrand_count = 9\nvertices_per_strand = 5\n",
+        "gen.toml",
+    )
+    .unwrap();
+    let g = generated.generate_groom().unwrap().unwrap();
+    assert_eq!((g.strand_count(), g.vertex_count()), (9, 45));
+    let e = err("[groom.procedural]\nstrands = 12\nvertices = 1\n");
+    assert!(e.to_string().contains("groom.procedural.vertices"), "{e}");
+    assert_eq!(e.line(), 3, "{e}");
+    let file = Scene::from_toml_str(GOOD, "good.toml").unwrap();
+    assert!(file.generate_groom().is_none());
 }

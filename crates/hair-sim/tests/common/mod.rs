@@ -9,10 +9,11 @@ use hair_sim::{Scene, V3};
 
 /// A scene whose groom is supplied by the test, with the given effects.
 pub fn scene(effects: Vec<EffectSpec>, dt_s: f64, substeps: u32, integrator: Integrator) -> Scene {
-    let mut s = Scene::procedural(hair_core::GroomParams::default());
+    let mut s = Scene::generated(hair_core::GroomParams::default());
     s.groom = GroomSpec {
         path: Some("supplied-by-test".into()),
         procedural: None,
+        generator: None,
     };
     s.effects = effects;
     s.solver = SolverSettings {
