@@ -102,7 +102,7 @@ pub fn report_sphere() -> (Shape, i32, f32) {
 }
 
 /// Order 1 and 2 at band widths 2, 3 and 5 (refined initialisation), then
-/// the three initialisations at order 2, K = 3, all on [`report_sphere`].
+/// the other two initialisations at order 2, K = 3, all on [`report_sphere`].
 pub fn accuracy_rows() -> Result<Vec<AccuracyRow>, LevelSetError> {
     let (shape, n, cell) = report_sphere();
     let mut rows = Vec::new();
