@@ -24,6 +24,17 @@ fn scene() -> (hair_core::Groom, hair_core::TriangleMesh, &'static str) {
     }
 }
 
+/// CPU seconds (user + system, all threads) used by this process so far, from
+/// `/proc/self/stat` (Linux, 100 ticks per second); `None` elsewhere. On a
+/// shared machine this is steadier than wall-clock time.
+fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let after = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn bench_render(c: &mut Criterion) {
     let (groom, head, name) = scene();
     let options = RenderOptions {
@@ -33,7 +44,11 @@ fn bench_render(c: &mut Criterion) {
         ..Default::default()
     };
     let threads = 2;
+    let cpu0 = process_cpu_s();
     if let Ok((r, report)) = time_render(&groom, None, Some(&head), 10, &options, threads) {
+        if let (Some(a), Some(b)) = (cpu0, process_cpu_s()) {
+            println!("process CPU for one interpolation + render: {:.2} s", b - a);
+        }
         let s = report.render;
         println!(
             "{name}: {} curves, {threads} threads: total {:.2} s = shadow {:.2} + raster {:.2} + shading {:.2} \
