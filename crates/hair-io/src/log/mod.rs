@@ -67,6 +67,7 @@
 mod diff;
 mod payload;
 mod reader;
+mod records;
 mod writer;
 
 pub use diff::{FrameDeviation, LogDiff, ParamDiff, diff_logs, diff_readers, diff_scenes};

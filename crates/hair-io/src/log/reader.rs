@@ -7,11 +7,12 @@ use std::io::{self, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use mcap::records::{Record, op};
-use mcap::sans_io::{
-    LinearReadEvent, LinearReader, LinearReaderOptions, SummaryReadEvent, SummaryReader, SummaryReaderOptions,
-};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use super::payload::{Frame, StatsMessage, Topology, decode_state, decode_topology, state_frame};
+use super::records::{
+    FOOTER_AND_MAGIC, SummarySection, crc32, footer_summary_start, parse_checked, parse_summary,
+};
 use super::{
     CHUNKS_METADATA, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATE_TOPIC, STATS_TOPIC,
     TOPOLOGY_TOPIC,
@@ -294,13 +295,12 @@ impl FrameLogReader {
             return Ok(false);
         };
         let mut reg = Registry::default();
-        for (id, s) in &summary.schemas {
-            reg.schemas.insert(*id, s.name.clone());
+        for (id, name) in &summary.schemas {
+            reg.schemas.insert(*id, name.clone());
         }
-        for (id, c) in &summary.channels {
-            let schema = c.schema.as_ref().map_or(0, |s| s.id);
+        for (id, schema, topic, encoding) in &summary.channels {
             reg.channels
-                .insert(*id, (c.topic.clone(), schema, c.message_encoding.clone()));
+                .insert(*id, (topic.clone(), *schema, encoding.clone()));
         }
         let state = reg.channel(STATE_TOPIC).ok_or_else(|| {
             self.log_err(
@@ -325,12 +325,12 @@ impl FrameLogReader {
                     "metadata index points at another record",
                 ));
             }
-            match mcap::parse_record(op::METADATA, &bytes[9..]) {
+            match parse_checked(op::METADATA, &bytes[9..]) {
                 Ok(Record::Metadata(m)) => {
                     self.summary.metadata.insert(m.name, m.metadata);
                 }
                 Ok(_) => return Err(self.log_err(Location::Byte(mi.offset), "not a metadata record")),
-                Err(e) => return Err(self.err(Location::Byte(mi.offset), e.into())),
+                Err(e) => return Err(self.err(Location::Byte(mi.offset), e)),
             }
         }
         let counts = summary
@@ -449,28 +449,29 @@ impl FrameLogReader {
         Ok(true)
     }
 
-    fn read_summary(&mut self) -> Result<Option<mcap::Summary>, IoError> {
-        let mut r = SummaryReader::new_with_options(
-            SummaryReaderOptions::default()
-                .with_file_size(self.len)
-                .with_record_length_limit(self.len as usize),
-        );
-        let path = self.path.clone();
-        let io = |e: io::Error| IoError::new(&path, Location::File, e.into());
-        while let Some(event) = r.next_event() {
-            match event.map_err(|e| IoError::new(&path, Location::File, e.into()))? {
-                SummaryReadEvent::ReadRequest(n) => {
-                    let n = n.min(self.len as usize);
-                    let got = self.src.read(r.insert(n)).map_err(io)?;
-                    r.notify_read(got);
-                }
-                SummaryReadEvent::SeekRequest(to) => {
-                    let pos = self.src.seek(to).map_err(io)?;
-                    r.notify_seeked(pos);
-                }
-            }
+    /// The summary section, read with every record checked (see
+    /// [`records`](super::records)); `Ok(None)` when the file has none.
+    fn read_summary(&mut self) -> Result<Option<SummarySection>, IoError> {
+        let Some(footer_at) = self.len.checked_sub(FOOTER_AND_MAGIC as u64) else {
+            return Err(self.log_err(Location::File, "too short for a footer"));
+        };
+        let tail = self.read_exact_at(footer_at, FOOTER_AND_MAGIC as u64)?;
+        let at = Location::Byte(footer_at);
+        let Some((start, crc)) = footer_summary_start(&tail, MAGIC).map_err(|e| self.err(at, e))? else {
+            return Ok(None);
+        };
+        if start < MAGIC.len() as u64 || start > footer_at {
+            return Err(self.log_err(at, format!("summary start {start} outside the file")));
         }
-        Ok(r.finish())
+        // The CRC covers the summary and the footer up to its CRC field.
+        let mut bytes = self.read_exact_at(start, footer_at - start + 1 + 8 + 16)?;
+        if crc != 0 && crc32(&bytes) != crc {
+            return Err(self.log_err(Location::Byte(start), "summary section CRC mismatch"));
+        }
+        bytes.truncate((footer_at - start) as usize);
+        parse_summary(&bytes)
+            .map(Some)
+            .map_err(|e| self.err(Location::Byte(start), e))
     }
 
     /// Number of entries of the message index at `offset`, which must
@@ -566,7 +567,7 @@ impl FrameLogReader {
                     let end = at + 9 + data.len() as u64;
                     offset = end;
                     match opcode {
-                        op::SCHEMA | op::CHANNEL | op::METADATA => match mcap::parse_record(opcode, data) {
+                        op::SCHEMA | op::CHANNEL | op::METADATA => match parse_checked(opcode, data) {
                             Ok(Record::Metadata(m)) => {
                                 self.summary.metadata.insert(m.name, m.metadata);
                             }
@@ -904,7 +905,7 @@ fn compression_name(c: &str) -> String {
 }
 
 fn chunk_compression(body: &[u8]) -> String {
-    match mcap::parse_record(op::CHUNK, body) {
+    match parse_checked(op::CHUNK, body) {
         Ok(Record::Chunk { header, .. }) => compression_name(&header.compression),
         _ => "?".into(),
     }
@@ -950,7 +951,7 @@ fn walk_chunk(
     record_limit: Option<u64>,
     mut on_message: impl FnMut(u16, u64, &[u8]) -> Result<(), ErrorKind>,
 ) -> Result<(), ErrorKind> {
-    let header = match mcap::parse_record(op::CHUNK, body)? {
+    let header = match parse_checked(op::CHUNK, body)? {
         Record::Chunk { header, .. } => header,
         _ => return Err(ErrorKind::Log("not a chunk".into())),
     };
@@ -984,7 +985,10 @@ fn walk_chunk(
                 input[part] = &input[part][take..];
                 reader.notify_read(take);
             }
-            LinearReadEvent::Record { data, opcode } => match mcap::parse_record(opcode, data)? {
+            // Only schemas, channels and messages belong in a chunk.
+            LinearReadEvent::Record { opcode, .. }
+                if ![op::SCHEMA, op::CHANNEL, op::MESSAGE].contains(&opcode) => {}
+            LinearReadEvent::Record { data, opcode } => match parse_checked(opcode, data)? {
                 Record::Message { header, data } => {
                     let k = seen.entry(header.channel_id).or_default();
                     on_message(header.channel_id, *k, &data)?;
