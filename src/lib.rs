@@ -21,5 +21,6 @@ pub use hair_levelset as levelset;
 pub use hair_shade as shade;
 pub use hair_sim as sim;
 
+pub mod bench;
 pub mod picture;
 pub mod pipeline;

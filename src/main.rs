@@ -37,6 +37,8 @@ enum Command {
     Diff(cmd::diff::Args),
     /// Summarise a log, report one frame, export frames (USD, OBJ, cyHair).
     Replay(cmd::replay::Args),
+    /// Accuracy-versus-time or speed report (writes DIR/accuracy.md or DIR/speed.md).
+    Bench(cmd::bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -59,6 +61,7 @@ fn main() -> ExitCode {
         Command::Render(a) => cmd::render::run(a),
         Command::Diff(a) => cmd::diff::run(a),
         Command::Replay(a) => cmd::replay::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
     };
     match result {
         Ok(code) => code,

@@ -49,13 +49,10 @@ impl LoadedScene {
     pub fn from_text(text: String, path: Option<&Path>) -> Result<Self> {
         let origin = path.map_or("<built-in scene>".to_string(), |p| p.display().to_string());
         let scene = Scene::from_toml_str(&text, &origin)?;
-        let groom = match (&scene.groom.path, &scene.groom.procedural) {
-            (Some(p), None) => {
-                let p = resolve(path, p);
-                hair_io::load_groom(&p)?
-            }
-            (None, Some(spec)) => hair_sim::fixtures::procedural_groom(spec),
-            _ => bail!("{origin}: [groom] needs exactly one of `path` or `procedural`"),
+        let groom = match (scene.generate_groom(), &scene.groom.path) {
+            (Some(generated), _) => generated?,
+            (None, Some(p)) => hair_io::load_groom(resolve(path, p))?,
+            (None, None) => bail!("{origin}: [groom] needs a `path`, `procedural` or `generator` table"),
         };
         let meshes = scene
             .mesh_paths()

@@ -1,0 +1,609 @@
+//! `hair bench accuracy`: each accuracy knob over a range, the error it
+//! leaves (measured against a reference computed in the same run) next to
+//! the time it costs, written to `accuracy.md` with one SVG plot of error
+//! against time per knob.
+//!
+//! Knobs and their error measures:
+//!
+//! - **grid cell size** `h`: the density the simulation splats (the groom's
+//!   vertices, trilinear weights) against (a) the same-`h` splat of the
+//!   strands resampled finely along their segments (the density of the
+//!   curves themselves; this isolates the aliasing of splatting vertices)
+//!   and (b) that curve density on the finest grid of the sweep (aliasing
+//!   plus the blur of a coarse cell). Both are relative L1 errors of the
+//!   density per cubic metre: `sum |rho - rho_ref| / sum rho_ref`, over the
+//!   grid nodes (a) or over the nodes of the reference's active blocks (b).
+//! - **level-set order and band width**: `hair_levelset::accuracy_rows`,
+//!   the narrow-band SDF against the exact distance of an analytic sphere.
+//! - **time step**: final positions of a swinging procedural groom against a
+//!   run with many more substeps; observed order `log2(e(n) / e(2n))`.
+//! - **implicit versus explicit**: the same scene with symplectic Euler at
+//!   more substeps, against the same reference, with blow-ups reported.
+//! - **linear solver**: banded versus sparse Cholesky, time per step and the
+//!   largest position difference between them.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use hair_core::{Groom, GroomParams, Vec3};
+use hair_grid::{Grid, GridGeometry, SparseGrid, Splatter};
+use hair_levelset::{AccuracyRow, Init, Order, SdfOptions, accuracy_rows, measure_accuracy, report_sphere};
+use hair_sim::{Scene, SimError, Simulation, V3};
+
+use super::plot::{Series, loglog_svg};
+use super::{Effort, Machine, Table, best_of, create_out_dir, find_data_dir, ms, sig, write_text};
+
+/// What [`run`] wrote.
+#[derive(Debug, Clone)]
+pub struct AccuracyReport {
+    /// The markdown report.
+    pub markdown: String,
+    /// Files written (report and plots).
+    pub files: Vec<std::path::PathBuf>,
+}
+
+/// Runs every knob at `effort` and writes `accuracy.md` and the plots into `out`.
+pub fn run(out: &Path, effort: Effort) -> Result<AccuracyReport> {
+    create_out_dir(out)?;
+    let machine = Machine::detect();
+    let started = Instant::now();
+    let mut md = format!("# Accuracy versus time\n\n{}\n", machine.header(effort));
+    md += "Every error below is measured in this run against a reference also computed in this run; \
+           times are wall-clock on the global pool (best of the repetitions where stated).\n\n";
+    let mut files = Vec::new();
+    let mut plot = |name: &str, title: &str, x: &str, y: &str, series: &[Series]| -> Result<()> {
+        let path = out.join(name);
+        write_text(&path, &loglog_svg(title, x, y, series))?;
+        files.push(path);
+        Ok(())
+    };
+
+    let (text, series) = grid_cell_size(effort)?;
+    md += &text;
+    plot("grid_cell_size.svg", "Density error vs splat time", "splat time, s", "relative L1 error", &series)?;
+
+    let (text, series) = level_set(effort)?;
+    md += &text;
+    plot("level_set.svg", "SDF error vs time (analytic sphere)", "SDF build time, s", "max |S - exact|, cells", &series)?;
+
+    let swing = SwingScene::for_effort(effort);
+    let reference = swing.run(swing.reference_substeps, "implicit", "banded")?;
+    let outcome = reference.outcome.clone();
+    if let Some(e) = outcome {
+        anyhow::bail!("the reference run ({} substeps) failed: {e}", swing.reference_substeps);
+    }
+    let (text, series, implicit) = time_step(&swing, &reference)?;
+    md += &text;
+    plot("time_step.svg", "Trajectory error vs time (implicit)", "simulation time, s", "RMS position error, m", &series)?;
+
+    let (text, series) = explicit_vs_implicit(&swing, &reference, &implicit)?;
+    md += &text;
+    plot("integrator.svg", "Implicit vs explicit: error vs time", "simulation time, s", "RMS position error, m", &series)?;
+
+    let (text, series) = solver_choice(&swing, &reference)?;
+    md += &text;
+    plot("solver.svg", "Banded vs sparse: error vs time", "simulation time, s", "RMS position error, m", &series)?;
+
+    md += &not_built_yet();
+    let _ = writeln!(md, "\nTotal time of this report: {:.1} s.", started.elapsed().as_secs_f64());
+    let path = out.join("accuracy.md");
+    write_text(&path, &md)?;
+    files.insert(0, path);
+    Ok(AccuracyReport { markdown: md, files })
+}
+
+/// The groom of the grid knob: Sintel when the shared data is present (full
+/// effort only), otherwise a generated groom; with a description.
+fn grid_groom(effort: Effort) -> Result<(Groom, String)> {
+    if effort == Effort::Full
+        && let Some(dir) = find_data_dir()
+    {
+        let path = dir.join("sintel").join("SintelHairOriginal-sintel_hair.16points.tfx");
+        if path.is_file() {
+            let groom = hair_io::load_groom(&path)?;
+            let text = format!(
+                "Sintel ({} strands x {} vertices, {})",
+                groom.strand_count(),
+                groom.vertex_count() / groom.strand_count().max(1),
+                path.display()
+            );
+            return Ok((groom, text));
+        }
+    }
+    let params = GroomParams {
+        strand_count: effort.pick(2000, 400, 100),
+        vertices_per_strand: effort.pick(16, 16, 12),
+        ..GroomParams::default()
+    };
+    let groom = hair_core::generate_groom(&params)?;
+    let text = format!(
+        "generated groom ({} strands x {} vertices, hair_core::generate_groom{})",
+        params.strand_count,
+        params.vertices_per_strand,
+        if effort == Effort::Full { "; the shared Sintel data was not found" } else { "" }
+    );
+    Ok((groom, text))
+}
+
+/// The strands resampled at `per_segment` evenly spaced points per segment
+/// (segment midpoints of a `per_segment` split), the curve density's samples.
+fn resample(groom: &Groom, per_segment: usize) -> Vec<Vec3> {
+    let mut out = Vec::new();
+    for s in groom.strands() {
+        let p = s.positions;
+        for w in p.windows(2) {
+            for k in 0..per_segment {
+                let t = (k as f32 + 0.5) / per_segment as f32;
+                out.push(w[0] + t * (w[1] - w[0]));
+            }
+        }
+    }
+    out
+}
+
+/// Sum of `|a * sa - b * sb|` and of `|b * sb|` over the union of the two
+/// grids' active blocks.
+fn l1_difference(a: &SparseGrid, sa: f64, b: &SparseGrid, sb: f64) -> (f64, f64) {
+    let mut keys = a.active_blocks();
+    keys.extend(b.active_blocks());
+    keys.sort_unstable_by_key(hair_grid::block_order);
+    keys.dedup();
+    let (mut diff, mut norm) = (0.0, 0.0);
+    for k in keys {
+        let (ba, bb) = (a.block(k), b.block(k));
+        for i in 0..hair_grid::BLOCK_LEN {
+            let va = ba.map_or(0.0, |x| f64::from(x[i])) * sa;
+            let vb = bb.map_or(0.0, |x| f64::from(x[i])) * sb;
+            diff += (va - vb).abs();
+            norm += vb.abs();
+        }
+    }
+    (diff, norm)
+}
+
+fn grid_cell_size(effort: Effort) -> Result<(String, Vec<Series>)> {
+    let (groom, source) = grid_groom(effort)?;
+    let cells_mm: Vec<f32> = effort.pick(
+        vec![1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0],
+        vec![2.0, 3.0, 4.0, 6.0, 8.0, 16.0],
+        vec![4.0, 8.0, 16.0],
+    );
+    let reps = effort.pick(5, 3, 1);
+    let points = groom.positions();
+    let max_seg = groom
+        .strands()
+        .flat_map(|s| s.segment_lengths().collect::<Vec<_>>())
+        .fold(0.0f32, f32::max);
+    let segments = groom.vertex_count() - groom.strand_count();
+    let origin = groom.bounds().min;
+    let finest = cells_mm.iter().copied().fold(f32::INFINITY, f32::min) * 1e-3;
+    // The curve density on the finest grid, per cubic metre.
+    let fine_geometry = GridGeometry::new(origin, finest)?;
+    let fine_sub = ((max_seg / (finest / 4.0)).ceil() as usize).clamp(4, 64);
+    let mut fine = SparseGrid::new(fine_geometry);
+    hair_grid::splat_density(&mut fine, &resample(&groom, fine_sub))?;
+    let fine_scale = points.len() as f64 / (fine_sub * segments) as f64 / f64::from(finest).powi(3);
+
+    let mut table = Table::new(&[
+        "cell h (mm)",
+        "aliasing error (same h)",
+        "error vs finest curve density",
+        "splat time (ms)",
+        "M points/s",
+        "active blocks",
+    ]);
+    let (mut alias, mut total) = (Vec::new(), Vec::new());
+    for &h_mm in &cells_mm {
+        let h = h_mm * 1e-3;
+        let geometry = GridGeometry::new(origin, h)?;
+        let mut grid = SparseGrid::new(geometry);
+        let mut splatter = Splatter::new();
+        let (t, ()) = best_of(reps, || {
+            grid.clear();
+            splatter.density(&mut grid, points)?;
+            Ok(())
+        })?;
+        let sub = ((max_seg / (h / 8.0)).ceil() as usize).clamp(8, 64);
+        let mut curve = SparseGrid::new(geometry);
+        hair_grid::splat_density(&mut curve, &resample(&groom, sub))?;
+        let (d, n) = l1_difference(&grid, 1.0, &curve, points.len() as f64 / (sub * segments) as f64);
+        let aliasing = d / n.max(1e-300);
+        // Coarse density (per m^3) sampled at the fine reference's nodes.
+        let inv_h3 = 1.0 / f64::from(h).powi(3);
+        let (mut diff, mut norm) = (0.0, 0.0);
+        for b in fine.active_blocks() {
+            let Some(values) = fine.block(b) else { continue };
+            for (i, v) in values.iter().enumerate() {
+                let p = fine_geometry.vertex_to_world(hair_grid::block_vertex(b, i));
+                let coarse = f64::from(hair_grid::sample(&grid, &p).unwrap_or(0.0)) * inv_h3;
+                let r = f64::from(*v) * fine_scale;
+                diff += (coarse - r).abs();
+                norm += r;
+            }
+        }
+        let vs_fine = diff / norm.max(1e-300);
+        table.row(vec![
+            sig(f64::from(h_mm)),
+            sig(aliasing),
+            sig(vs_fine),
+            ms(t),
+            sig(points.len() as f64 / t / 1e6),
+            grid.active_block_count().to_string(),
+        ]);
+        alias.push((t, aliasing));
+        total.push((t, vs_fine));
+    }
+    let text = format!(
+        "## Grid cell size\n\nGroom: {source}. Sparse grid, density splat of the vertices (best of {reps}). \
+         *Aliasing error*: relative L1 difference between the vertex splat and the splat, at the same h, of the \
+         strands resampled at >= 8 points per h along each segment (the curves' own density). *Error vs finest*: \
+         the vertex density at h (per m^3, trilinear) against the curve density on the {} mm grid, summed over \
+         that grid's active blocks. Small h aliases (vertices far apart compared with h leave holes); large h \
+         blurs.\n\n{}\n",
+        sig(f64::from(finest) * 1e3),
+        table.to_markdown()
+    );
+    Ok((
+        text,
+        vec![
+            Series { label: "aliasing (same h)".into(), points: alias },
+            Series { label: "vs finest density".into(), points: total },
+        ],
+    ))
+}
+
+fn level_set(effort: Effort) -> Result<(String, Vec<Series>)> {
+    let rows: Vec<AccuracyRow> = if effort == Effort::Smoke {
+        let (shape, n, cell) = report_sphere();
+        [Order::First, Order::Second]
+            .into_iter()
+            .map(|order| measure_accuracy(&shape, n, cell, &SdfOptions { band_cells: 3, order, init: Init::Refined }))
+            .collect::<Result<_, _>>()?
+    } else {
+        accuracy_rows()?
+    };
+    let mut table = Table::new(&[
+        "setting",
+        "max error (cells)",
+        "mean error (cells)",
+        "eikonal failures %",
+        "band voxels",
+        "time (ms)",
+        "ns / band voxel",
+    ]);
+    let (mut first, mut second) = (Vec::new(), Vec::new());
+    for r in &rows {
+        table.row(vec![
+            r.setting.clone(),
+            sig(r.max_error_cells),
+            sig(r.mean_error_cells),
+            sig(r.eikonal_failure_percent),
+            r.band_voxels.to_string(),
+            ms(r.seconds),
+            sig(r.seconds * 1e9 / r.band_voxels.max(1) as f64),
+        ]);
+        if r.init == Init::Refined {
+            match r.order {
+                Order::First => first.push((r.seconds, r.max_error_cells)),
+                Order::Second => second.push((r.seconds, r.max_error_cells)),
+            }
+        }
+    }
+    let text = format!(
+        "## Level-set order and band width\n\n`hair_levelset::accuracy_rows` on its analytic sphere (radius 20.3 cells, \
+         64^3 grid): the narrow-band SDF against the exact distance over every band voxel (best of 3 builds).\n\n{}\n",
+        table.to_markdown()
+    );
+    Ok((
+        text,
+        vec![
+            Series { label: "order 1, refined".into(), points: first },
+            Series { label: "order 2, refined".into(), points: second },
+        ],
+    ))
+}
+
+/// The scene of the time-step knobs: a generated groom whose head swings
+/// 6 cm sideways and back, under gravity, springs and drag (no collider, so
+/// the trajectory is smooth and convergence is visible).
+struct SwingScene {
+    strands: usize,
+    vertices: usize,
+    frames: u64,
+    reference_substeps: u32,
+    implicit_substeps: Vec<u32>,
+    explicit_substeps: Vec<u32>,
+}
+
+/// One run of the swing scene.
+#[derive(Debug, Clone)]
+struct SimRun {
+    substeps: u32,
+    positions: Vec<V3>,
+    wall_s: f64,
+    steps: u64,
+    vertices: usize,
+    /// The error that stopped the run (a blow-up), if any.
+    outcome: Option<String>,
+}
+
+impl SwingScene {
+    fn for_effort(effort: Effort) -> Self {
+        Self {
+            strands: effort.pick(100, 40, 10),
+            vertices: effort.pick(16, 16, 10),
+            frames: effort.pick(12, 12, 6),
+            reference_substeps: effort.pick(2048, 512, 128),
+            implicit_substeps: effort.pick(
+                (0..=7).map(|k| 1 << k).collect(),
+                (0..=5).map(|k| 1 << k).collect(),
+                vec![2, 4, 8],
+            ),
+            explicit_substeps: effort.pick(
+                (3..=11).map(|k| 1 << k).collect(),
+                (3..=9).map(|k| 1 << k).collect(),
+                vec![8, 32, 128],
+            ),
+        }
+    }
+
+    fn toml(&self, substeps: u32, integrator: &str, linear_solver: &str) -> String {
+        format!(
+            r#"frames = {frames}
+[groom.generator]
+seed = 3
+strand_count = {strands}
+vertices_per_strand = {vertices}
+[solver]
+dt_s = 0.041666666666666664
+substeps = {substeps}
+integrator = "{integrator}"
+linear_solver = "{linear_solver}"
+[[effects]]
+kind = "gravity"
+[[effects]]
+kind = "springs"
+[[effects]]
+kind = "drag"
+[[head.keyframes]]
+time_s = 0.0
+[[head.keyframes]]
+time_s = 0.25
+translation = [0.06, 0.0, 0.0]
+[[head.keyframes]]
+time_s = 0.5
+"#,
+            frames = self.frames,
+            strands = self.strands,
+            vertices = self.vertices,
+        )
+    }
+
+    fn run(&self, substeps: u32, integrator: &str, linear_solver: &str) -> Result<SimRun> {
+        let scene = Scene::from_toml_str(&self.toml(substeps, integrator, linear_solver), "<bench swing scene>")?;
+        let groom = scene.generate_groom().context("the swing scene has no generator")??;
+        let mut sim = Simulation::new(&scene, &groom, &[])?;
+        let (mut wall_s, mut steps, mut outcome) = (0.0, 0u64, None);
+        for _ in 0..self.frames {
+            match sim.step_frame() {
+                Ok(s) => {
+                    wall_s += s.times.wall_s;
+                    steps += u64::from(s.steps);
+                }
+                Err(e @ SimError::BlowUp { .. }) => {
+                    outcome = Some(e.to_string());
+                    break;
+                }
+                Err(e) => return Err(e.into()),
+            }
+        }
+        Ok(SimRun {
+            substeps,
+            positions: sim.positions_f64().to_vec(),
+            wall_s,
+            steps,
+            vertices: groom.vertex_count(),
+            outcome,
+        })
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "a generated groom of {} strands x {} vertices whose head swings 6 cm sideways and back over 0.5 s \
+             (gravity, springs, drag, no collider), {} frames of 1/24 s",
+            self.strands, self.vertices, self.frames
+        )
+    }
+}
+
+/// RMS and largest distance between two position sets, metres.
+fn position_error(a: &[V3], b: &[V3]) -> (f64, f64) {
+    let (mut sum, mut max) = (0.0, 0.0f64);
+    for (p, q) in a.iter().zip(b) {
+        let d = (p - q).norm();
+        sum += d * d;
+        max = max.max(d);
+    }
+    ((sum / a.len().max(1) as f64).sqrt(), max)
+}
+
+fn time_step(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Series>, Vec<(SimRun, f64)>)> {
+    let mut table = Table::new(&[
+        "substeps",
+        "step (ms of sim time)",
+        "RMS error (mm)",
+        "max error (mm)",
+        "observed order",
+        "wall time (ms)",
+        "us / step",
+    ]);
+    let mut runs: Vec<(SimRun, f64)> = Vec::new();
+    for &n in &swing.implicit_substeps {
+        let run = swing.run(n, "implicit", "banded")?;
+        let (rms, max) = position_error(&run.positions, &reference.positions);
+        let order = runs
+            .last()
+            .filter(|(prev, _)| prev.substeps * 2 == n && prev.outcome.is_none())
+            .map(|(_, prev_rms)| (prev_rms / rms).log2());
+        table.row(vec![
+            n.to_string(),
+            sig(1e3 / 24.0 / f64::from(n)),
+            if run.outcome.is_some() { "blew up".into() } else { sig(rms * 1e3) },
+            if run.outcome.is_some() { String::new() } else { sig(max * 1e3) },
+            order.map_or(String::new(), sig),
+            ms(run.wall_s),
+            sig(run.wall_s * 1e6 / run.steps.max(1) as f64),
+        ]);
+        runs.push((run, rms));
+    }
+    let series = vec![Series {
+        label: "implicit (banded)".into(),
+        points: runs.iter().filter(|(r, _)| r.outcome.is_none()).map(|(r, e)| (r.wall_s, *e)).collect(),
+    }];
+    let text = format!(
+        "## Time step and substeps (implicit, banded)\n\nScene: {}. Error: distance of every vertex's final \
+         position from a reference run with {} substeps per frame (so the errors of the finest rows include \
+         about n/{} of their own size from the reference). Observed order: log2 of the error ratio when the \
+         step halves (backward Euler is first order: expect about 1).\n\n{}\n",
+        swing.describe(),
+        swing.reference_substeps,
+        swing.reference_substeps,
+        table.to_markdown()
+    );
+    Ok((text, series, runs))
+}
+
+fn explicit_vs_implicit(
+    swing: &SwingScene,
+    reference: &SimRun,
+    implicit: &[(SimRun, f64)],
+) -> Result<(String, Vec<Series>)> {
+    let mut table = Table::new(&["substeps", "RMS error (mm)", "wall time (ms)", "us / step", "outcome"]);
+    let mut explicit: Vec<(SimRun, f64)> = Vec::new();
+    for &n in &swing.explicit_substeps {
+        let run = swing.run(n, "explicit", "banded")?;
+        let (rms, _) = position_error(&run.positions, &reference.positions);
+        let outcome = run.outcome.clone().unwrap_or_else(|| "ok".into());
+        table.row(vec![
+            n.to_string(),
+            if run.outcome.is_some() { "-".into() } else { sig(rms * 1e3) },
+            ms(run.wall_s),
+            sig(run.wall_s * 1e6 / run.steps.max(1) as f64),
+            outcome,
+        ]);
+        explicit.push((run, rms));
+    }
+    // Equal cost: for each implicit run, the stable explicit run whose wall
+    // time is nearest (in ratio).
+    let mut pairs = Table::new(&[
+        "implicit substeps",
+        "implicit time (ms)",
+        "implicit RMS (mm)",
+        "explicit substeps at ~ equal time",
+        "explicit time (ms)",
+        "explicit RMS (mm)",
+    ]);
+    for (imp, imp_rms) in implicit.iter().filter(|(r, _)| r.outcome.is_none()) {
+        let nearest = explicit
+            .iter()
+            .filter(|(r, _)| r.outcome.is_none())
+            .min_by(|a, b| {
+                let d = |r: &SimRun| (r.wall_s.max(1e-9) / imp.wall_s.max(1e-9)).ln().abs();
+                d(&a.0).total_cmp(&d(&b.0))
+            });
+        let (n, t, e) = nearest.map_or(("none stable".to_string(), String::new(), String::new()), |(r, e)| {
+            (r.substeps.to_string(), ms(r.wall_s), sig(e * 1e3))
+        });
+        pairs.row(vec![imp.substeps.to_string(), ms(imp.wall_s), sig(imp_rms * 1e3), n, t, e]);
+    }
+    let blown: Vec<String> = explicit
+        .iter()
+        .filter(|(r, _)| r.outcome.is_some())
+        .map(|(r, _)| r.substeps.to_string())
+        .collect();
+    let text = format!(
+        "## Implicit versus explicit at equal cost\n\nSame scene and reference as above; explicit is symplectic \
+         Euler (one force evaluation per step, no solve), so its steps are cheaper but must be much smaller. \
+         Explicit runs that blew up (hair_sim's BlowUp check) at substeps: {}.\n\n{}\n{}\n",
+        if blown.is_empty() { "none".to_string() } else { blown.join(", ") },
+        table.to_markdown(),
+        pairs.to_markdown()
+    );
+    let ok = |runs: &[(SimRun, f64)]| -> Vec<(f64, f64)> {
+        runs.iter().filter(|(r, _)| r.outcome.is_none()).map(|(r, e)| (r.wall_s, *e)).collect()
+    };
+    Ok((
+        text,
+        vec![
+            Series { label: "implicit (banded)".into(), points: ok(implicit) },
+            Series { label: "explicit".into(), points: ok(explicit.as_slice()) },
+        ],
+    ))
+}
+
+fn solver_choice(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Series>)> {
+    let substeps: Vec<u32> = swing.implicit_substeps.iter().copied().filter(|&n| n >= 2).take(4).collect();
+    let mut table = Table::new(&[
+        "substeps",
+        "solver",
+        "us / step",
+        "vertex-steps / s",
+        "RMS error vs reference (mm)",
+        "max |banded - sparse| (m)",
+    ]);
+    let (mut banded_pts, mut sparse_pts) = (Vec::new(), Vec::new());
+    for &n in &substeps {
+        let banded = swing.run(n, "implicit", "banded")?;
+        let sparse = swing.run(n, "implicit", "sparse")?;
+        let (_, gap) = position_error(&banded.positions, &sparse.positions);
+        for (name, run) in [("banded", &banded), ("sparse", &sparse)] {
+            let (rms, _) = position_error(&run.positions, &reference.positions);
+            table.row(vec![
+                n.to_string(),
+                name.to_string(),
+                sig(run.wall_s * 1e6 / run.steps.max(1) as f64),
+                sig(run.steps as f64 * run.vertices as f64 / run.wall_s.max(1e-12)),
+                sig(rms * 1e3),
+                sig(gap),
+            ]);
+            let pts = if name == "banded" { &mut banded_pts } else { &mut sparse_pts };
+            pts.push((run.wall_s, rms));
+        }
+    }
+    let text = format!(
+        "## Linear solver: banded versus sparse\n\nSame scene; per-strand banded Cholesky against one faer sparse \
+         Cholesky of the whole system (symbolic factorisation once). Both solve the same linear systems, so the \
+         difference between them is round-off; the cost is what differs.\n\n{}\n",
+        table.to_markdown()
+    );
+    Ok((
+        text,
+        vec![
+            Series { label: "banded".into(), points: banded_pts },
+            Series { label: "sparse (faer)".into(), points: sparse_pts },
+        ],
+    ))
+}
+
+/// Rows for the knobs whose machinery hair-sim does not have yet.
+fn not_built_yet() -> String {
+    let mut t = Table::new(&["knob", "setting", "error measure", "time"]);
+    t.row(vec![
+        "density-target grid schedule (final E)".into(),
+        "not built yet: hair-sim has no density-target effect".into(),
+        "-".into(),
+        "-".into(),
+    ]);
+    t.row(vec![
+        "Figure 4 crossings vs grid cell size".into(),
+        "not built yet: hair-sim has no velocity-smoothing effect".into(),
+        "-".into(),
+        "-".into(),
+    ]);
+    format!(
+        "## Knobs not measured yet\n\nThese rows are placeholders by design: nothing is estimated.\n\n{}\n",
+        t.to_markdown()
+    )
+}

@@ -1,0 +1,256 @@
+//! The user-facing reports of `hair bench`: what accuracy costs in time
+//! ([`accuracy`]) and how fast each stage runs ([`speed`]).
+//!
+//! Every row of a report is measured in the invocation that writes it; the
+//! report header names the machine (CPU model, core count), the thread
+//! count and the date. The measurements call the crates' own benchmark
+//! entry points (`hair_grid::bench`, `hair_levelset::accuracy`,
+//! `hair_sim::bench`, `hair_shade::bench`) rather than re-implementing them.
+
+pub mod accuracy;
+pub mod plot;
+pub mod speed;
+
+use std::path::{Path, PathBuf};
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result};
+
+/// How much work a report does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Effort {
+    /// The full report (under 10 minutes on 2 cores).
+    Full,
+    /// Fewer and smaller settings, for CI (under 1 minute).
+    Quick,
+    /// The smallest run that still fills every table (integration tests).
+    Smoke,
+}
+
+impl Effort {
+    /// Picks one of three values by effort.
+    pub fn pick<T>(self, full: T, quick: T, smoke: T) -> T {
+        match self {
+            Self::Full => full,
+            Self::Quick => quick,
+            Self::Smoke => smoke,
+        }
+    }
+
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        self.pick("full", "quick", "smoke")
+    }
+}
+
+/// The machine a report ran on.
+#[derive(Debug, Clone)]
+pub struct Machine {
+    /// CPU model from `/proc/cpuinfo` (`"unknown"` elsewhere).
+    pub cpu: String,
+    /// Logical CPUs available to this process.
+    pub cpus: usize,
+    /// Threads of the global rayon pool.
+    pub threads: usize,
+    /// UTC date and time the report started, `YYYY-MM-DD HH:MM UTC`.
+    pub date: String,
+}
+
+impl Machine {
+    /// Reads the machine description now.
+    pub fn detect() -> Self {
+        let cpu = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|t| {
+                t.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .and_then(|l| l.split_once(':'))
+                    .map(|(_, v)| v.trim().to_string())
+            })
+            .unwrap_or_else(|| "unknown".to_string());
+        let cpus = std::thread::available_parallelism().map_or(1, usize::from);
+        Self {
+            cpu,
+            cpus,
+            threads: rayon::current_num_threads(),
+            date: utc_now(),
+        }
+    }
+
+    /// The report header lines (markdown).
+    pub fn header(&self, effort: Effort) -> String {
+        format!(
+            "- machine: {} ({} logical CPUs)\n- threads: {} (rayon global pool; rows that name a thread count use their own pool)\n- date: {}\n- effort: {}\n- build: {}\n",
+            self.cpu,
+            self.cpus,
+            self.threads,
+            self.date,
+            effort.name(),
+            if cfg!(debug_assertions) { "debug (timings are not representative)" } else { "release" }
+        )
+    }
+}
+
+/// The current UTC time as `YYYY-MM-DD HH:MM UTC` (civil-from-days, no
+/// time-zone database needed).
+pub fn utc_now() -> String {
+    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Howard Hinnant's days-to-civil algorithm.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02} {:02}:{:02} UTC", rem / 3600, (rem % 3600) / 60)
+}
+
+/// The shared data directory (`shared/data` with the Sintel and Ratboy
+/// grooms), searched beside every ancestor of the current directory and of
+/// the executable; `None` when absent.
+pub fn find_data_dir() -> Option<PathBuf> {
+    let mut starts = Vec::new();
+    if let Ok(d) = std::env::current_dir() {
+        starts.push(d);
+    }
+    if let Ok(e) = std::env::current_exe() {
+        starts.push(e);
+    }
+    starts.iter().flat_map(|s| s.ancestors()).find_map(|a| {
+        let d = a.join("shared").join("data");
+        d.join("README.md").is_file().then_some(d)
+    })
+}
+
+/// Runs `f` on a fresh rayon pool of `threads` threads.
+pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .with_context(|| format!("cannot start {threads} threads"))?;
+    Ok(pool.install(f))
+}
+
+/// Best (smallest) wall time of `reps` runs of `f` (at least one), seconds,
+/// and the last result.
+pub fn best_of<T>(reps: usize, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
+    let mut best = f64::INFINITY;
+    let mut last = None;
+    for _ in 0..reps.max(1) {
+        let t = Instant::now();
+        let r = f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+        last = Some(r);
+    }
+    let last = last.context("no repetition ran")?;
+    Ok((best, last))
+}
+
+/// A markdown table built row by row.
+#[derive(Debug, Clone, Default)]
+pub struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    /// A table with these column names.
+    pub fn new(header: &[&str]) -> Self {
+        Self {
+            header: header.iter().map(ToString::to_string).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// Appends a row (missing cells are left empty).
+    pub fn row(&mut self, cells: Vec<String>) {
+        self.rows.push(cells);
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// True when no row was added.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// The table as markdown.
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!("| {} |\n|", self.header.join(" | "));
+        s += &"---|".repeat(self.header.len());
+        s.push('\n');
+        for r in &self.rows {
+            let mut cells = r.clone();
+            cells.resize(self.header.len(), String::new());
+            s += &format!("| {} |\n", cells.join(" | "));
+        }
+        s
+    }
+}
+
+/// A number in 3 significant digits, scientific when very small or large.
+pub fn sig(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if a == 0.0 {
+        "0".to_string()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{x:.2e}")
+    } else {
+        let digits = (2 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.digits$}")
+    }
+}
+
+/// Milliseconds from seconds, 3 significant digits.
+pub fn ms(seconds: f64) -> String {
+    sig(seconds * 1e3)
+}
+
+/// Creates `dir` (and parents).
+pub fn create_out_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the output directory", dir.display()))
+}
+
+/// Writes `text` to `path`.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(sig(1234.5), "1235");
+        assert_eq!(sig(12.345), "12.3");
+        assert_eq!(sig(0.012345), "0.0123");
+        assert_eq!(sig(1.5e-5), "1.50e-5");
+        assert_eq!(sig(0.0), "0");
+    }
+
+    #[test]
+    fn table_pads_short_rows() {
+        let mut t = Table::new(&["a", "b"]);
+        t.row(vec!["1".into()]);
+        assert_eq!(t.to_markdown(), "| a | b |\n|---|---|\n| 1 |  |\n");
+    }
+
+    #[test]
+    fn date_is_well_formed() {
+        let d = utc_now();
+        assert_eq!(d.len(), "2026-01-01 00:00 UTC".len(), "{d}");
+        assert!(d.starts_with("20"), "{d}");
+    }
+}
