@@ -96,6 +96,14 @@ pub enum SimError {
         /// What is wrong.
         reason: String,
     },
+    /// A volumetric grid could not be built (a particle beyond the grid's range...).
+    #[error("{effect}: grid: {reason}")]
+    Grid {
+        /// The effect whose grid failed (`smoothing`, `density_target`).
+        effect: &'static str,
+        /// What the grid refused.
+        reason: String,
+    },
     /// The faer sparse factorisation could not be set up.
     #[error("sparse solver: {0}")]
     Sparse(String),

@@ -65,6 +65,7 @@ mod simulation;
 pub mod solver;
 pub mod system;
 mod transform;
+pub mod volume;
 
 pub use effects::{Effect, StepNeeds};
 pub use error::{BlowUpQuantity, SceneError, SimError};

@@ -46,7 +46,9 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 use serde::Deserialize;
 
-use crate::effects::{Collisions, Drag, Effect, Gravity, Springs, StrainLimit, Wind};
+use crate::effects::{
+    Collisions, DensityTarget, Drag, Effect, Gravity, Smoothing, Springs, StrainLimit, Wind,
+};
 use crate::model::StrandParams;
 use crate::solver::SolverKind;
 use crate::transform::{HeadMotion, Keyframe, RigidTransform, V3};
@@ -325,6 +327,109 @@ pub enum EffectSpec {
     Collisions(CollisionsSpec),
     /// Edge strain limiting after the solve.
     StrainLimit(StrainLimitSpec),
+    /// Velocity smoothing: drag toward the smoothed grid velocity (paper 5.1).
+    Smoothing(SmoothingSpec),
+    /// Force toward a target density (paper 5.2).
+    DensityTarget(DensityTargetSpec),
+}
+
+/// Velocity smoothing parameters (see [`Smoothing`]).
+///
+/// ```toml
+/// [[effects]]
+/// kind = "smoothing"
+/// cell_size_m = 0.01   # grid cell
+/// rate_per_s = 20.0    # drag toward the smoothed velocity, 1/s
+/// passes = 2           # or radius_cells = 1.0 (passes = ceil(2 r²))
+/// ```
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SmoothingSpec {
+    /// Grid cell size, metres.
+    pub cell_size_m: f64,
+    /// Drag rate toward the smoothed velocity, 1/s (mass-weighted: `f = m r (V - v)`).
+    pub rate_per_s: f64,
+    /// Passes of the `[1, 2, 1] / 4` filter.
+    pub passes: usize,
+    /// Filter radius in cells instead of `passes` (`passes = ceil(2 r²)`).
+    pub radius_cells: Option<f64>,
+}
+
+impl Default for SmoothingSpec {
+    fn default() -> Self {
+        Self {
+            cell_size_m: 0.01,
+            rate_per_s: 10.0,
+            passes: 1,
+            radius_cells: None,
+        }
+    }
+}
+
+impl SmoothingSpec {
+    /// Filter passes (from `radius_cells` when given).
+    pub fn filter_passes(&self) -> usize {
+        self.radius_cells
+            .map_or(self.passes, |r| hair_grid::passes_for_radius(r as f32))
+    }
+}
+
+/// Where a density target comes from; the caller loads it and hands the
+/// points to [`crate::Simulation::set_density_target`].
+///
+/// ```toml
+/// source = { groom = "styled.tfx" }            # another groom's vertices
+/// source = { log = "windy.mcap", frame = 40 }  # frame 40 of an earlier run
+/// ```
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSourceSpec {
+    /// A groom file, relative to the scene file.
+    pub groom: Option<String>,
+    /// An MCAP frame log of an earlier run, relative to the scene file.
+    pub log: Option<String>,
+    /// Frame of the log.
+    pub frame: Option<u64>,
+}
+
+/// Density target parameters (see [`DensityTarget`]).
+///
+/// ```toml
+/// [[effects]]
+/// kind = "density_target"
+/// source = { log = "windy.mcap", frame = 40 }
+/// strength = 0.05        # m²/s²: F = m k (-dE/dP)
+/// cell_size_m = 0.005    # finest cell
+/// coarse_to_fine = true
+/// levels = 3             # 20 mm, 10 mm, 5 mm
+/// ```
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DensityTargetSpec {
+    /// Where the target density comes from.
+    pub source: TargetSourceSpec,
+    /// Strength `k`, m²/s².
+    #[serde(default = "default_target_strength")]
+    pub strength: f64,
+    /// Finest grid cell size, metres.
+    #[serde(default = "default_target_cell")]
+    pub cell_size_m: f64,
+    /// Start coarse and halve the cell when `E` stops falling.
+    #[serde(default)]
+    pub coarse_to_fine: bool,
+    /// Levels of the coarse-to-fine schedule.
+    #[serde(default = "default_target_levels")]
+    pub levels: usize,
+}
+
+fn default_target_strength() -> f64 {
+    0.05
+}
+fn default_target_cell() -> f64 {
+    0.005
+}
+fn default_target_levels() -> usize {
+    3
 }
 
 /// Strain limit parameters.
@@ -769,6 +874,52 @@ impl Scene {
                     positive(c.depenetration_speed_m_s, at("depenetration_speed_m_s"))?;
                 }
                 EffectSpec::StrainLimit(l) => positive(l.max_strain, at("max_strain"))?,
+                EffectSpec::Smoothing(s) => {
+                    check(
+                        s.cell_size_m.is_finite() && (1e-4..=1.0).contains(&s.cell_size_m),
+                        at("cell_size_m"),
+                        || format!("must be in 0.0001..=1 m, got {}", s.cell_size_m),
+                    )?;
+                    non_negative(s.rate_per_s, at("rate_per_s"))?;
+                    check(s.passes <= 64, at("passes"), || {
+                        format!("must be at most 64, got {}", s.passes)
+                    })?;
+                    if let Some(r) = s.radius_cells {
+                        check(
+                            r.is_finite() && (0.0..=5.0).contains(&r),
+                            at("radius_cells"),
+                            || format!("must be in 0..=5 cells, got {r}"),
+                        )?;
+                    }
+                }
+                EffectSpec::DensityTarget(d) => {
+                    let src = |f| vec![K("effects"), I(i), K("source"), K(f)];
+                    let s = &d.source;
+                    match (&s.groom, &s.log) {
+                        (Some(g), None) => {
+                            check(!g.trim().is_empty(), src("groom"), || "is empty".into())?;
+                            check(s.frame.is_none(), src("frame"), || "only goes with `log`".into())?;
+                        }
+                        (None, Some(l)) => {
+                            check(!l.trim().is_empty(), src("log"), || "is empty".into())?;
+                            check(s.frame.is_some(), src("frame"), || {
+                                "is needed with `log` (which frame of the run)".into()
+                            })?;
+                        }
+                        _ => check(false, at("source"), || {
+                            "needs exactly one of `groom` or `log`".into()
+                        })?,
+                    }
+                    non_negative(d.strength, at("strength"))?;
+                    check(
+                        d.cell_size_m.is_finite() && (1e-4..=1.0).contains(&d.cell_size_m),
+                        at("cell_size_m"),
+                        || format!("must be in 0.0001..=1 m, got {}", d.cell_size_m),
+                    )?;
+                    check((1..=8).contains(&d.levels), at("levels"), || {
+                        format!("must be in 1..=8, got {}", d.levels)
+                    })?;
+                }
             }
         }
         for (i, e) in self.events.iter().enumerate() {
@@ -815,6 +966,20 @@ impl Scene {
             events: Vec::new(),
             limits: Limits::default(),
         }
+    }
+
+    /// The sources of the scene's density targets (at most one is allowed by
+    /// the stepper), with their effect index: the caller loads the points and
+    /// hands them to [`crate::Simulation::set_density_target`].
+    pub fn density_target_sources(&self) -> Vec<(usize, &TargetSourceSpec)> {
+        self.effects
+            .iter()
+            .enumerate()
+            .filter_map(|(i, e)| match e {
+                EffectSpec::DensityTarget(d) => Some((i, &d.source)),
+                _ => None,
+            })
+            .collect()
     }
 
     /// Paths of the mesh colliders, in the order their meshes must be passed
@@ -892,6 +1057,17 @@ impl Scene {
                     }),
                     EffectSpec::StrainLimit(l) => Box::new(StrainLimit {
                         max_strain: l.max_strain,
+                    }),
+                    EffectSpec::Smoothing(s) => Box::new(Smoothing {
+                        cell_size_m: s.cell_size_m,
+                        rate_per_s: s.rate_per_s,
+                        passes: s.filter_passes(),
+                    }),
+                    EffectSpec::DensityTarget(d) => Box::new(DensityTarget {
+                        strength: d.strength,
+                        cell_size_m: d.cell_size_m,
+                        coarse_to_fine: d.coarse_to_fine,
+                        levels: d.levels,
                     }),
                 }
             })

@@ -11,6 +11,7 @@ use crate::effects::{Effect, Phase, ProjectionCounts, StepContext, StepNeeds, St
 use crate::scene::{ColliderSpec, EventSpec, Limits, Scene};
 use crate::solver::{Chunk, ChunkState, SolveInput, SolveTimes, Solver, SolverKind, chunks, make_solver};
 use crate::transform::{HeadMotion, RigidTransform, V3};
+use crate::volume::{GridCounters, GridStep, TargetSchedule, Volume};
 use crate::{BlowUpQuantity, SimError, StrandModel};
 
 /// A stage of the step, as reported in [`FrameStats::stages`].
@@ -26,9 +27,9 @@ pub enum Stage {
     Solve,
     /// Projection effects (collisions against the built collider set, strain limiting).
     Collisions,
-    /// Density grid splat (volumetric effects; not built by any effect yet).
+    /// Density grid splat (velocity smoothing, density target).
     DensityGrid,
-    /// Velocity grid splat (volumetric effects; not built by any effect yet).
+    /// Momentum splat and smoothing (velocity smoothing).
     VelocityGrid,
 }
 
@@ -61,6 +62,8 @@ pub struct StageTimes {
     pub solve_s: f64,
     /// Collisions and the blow-up checks.
     pub collisions_s: f64,
+    /// Volumetric grids: splats, smoothing, sampling, target gradients.
+    pub grids_s: f64,
     /// Elapsed time of the whole frame.
     pub wall_s: f64,
 }
@@ -94,6 +97,11 @@ pub struct FrameStats {
     pub max_penetration_m: f64,
     /// Stages that ran, in order.
     pub stages: Vec<Stage>,
+    /// Density-target energy `E = 1/2 sum (Ds - Dt)^2` of the end-of-frame
+    /// positions on the finest target grid (`None` without a density target).
+    pub density_target_energy: Option<f64>,
+    /// Cell size of the target grid the schedule is on, metres.
+    pub density_target_cell_m: Option<f64>,
 }
 
 impl FrameStats {
@@ -118,11 +126,14 @@ pub struct SimState {
     pub velocities: Vec<V3>,
     /// Penetration still tolerated per vertex (gentle push-out), metres.
     pub allowed_depth: Vec<f64>,
+    /// Coarse-to-fine schedule of the density target, if any.
+    pub density_target_schedule: Option<TargetSchedule>,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
 struct PostStats {
     counts: ProjectionCounts,
+    grids: GridStep,
     collisions_s: f64,
     kinetic: f64,
     potential: f64,
@@ -157,6 +168,7 @@ pub struct Simulation {
     needs: StepNeeds,
     events: Vec<EventSpec>,
     contact_thickness_m: Option<f64>,
+    volume: Option<Volume>,
 }
 
 impl Simulation {
@@ -167,6 +179,13 @@ impl Simulation {
         let model = StrandModel::new(groom, &scene.strand_params())?;
         let effects = scene.build_effects();
         let needs = effects.iter().fold(StepNeeds::NONE, |n, e| n.union(e.needs()));
+        // Grids only when an effect needs them.
+        let volume = if needs.density_grid || needs.velocity_grid {
+            let uses: Vec<_> = effects.iter().filter_map(|e| e.volume_use()).collect();
+            Volume::new(&uses)?
+        } else {
+            None
+        };
         let expected = scene.mesh_paths().len();
         if meshes.len() != expected {
             return Err(SimError::MeshCount {
@@ -238,6 +257,7 @@ impl Simulation {
             needs,
             events: scene.events.clone(),
             contact_thickness_m,
+            volume,
         };
         sim.reset();
         Ok(sim)
@@ -322,6 +342,7 @@ impl Simulation {
             positions: self.x.clone(),
             velocities: self.v.clone(),
             allowed_depth: self.allowed_depth.clone(),
+            density_target_schedule: self.volume.as_ref().and_then(Volume::schedule),
         }
     }
 
@@ -345,8 +366,46 @@ impl Simulation {
         self.x.clone_from(&state.positions);
         self.v.clone_from(&state.velocities);
         self.allowed_depth.clone_from(&state.allowed_depth);
+        if let Some(v) = self.volume.as_mut() {
+            v.set_schedule(state.density_target_schedule);
+        }
         self.mirror();
         Ok(())
+    }
+
+    /// Sets the target point set of the scene's `density_target` effect
+    /// (world coordinates, metres): the vertices of another groom, or the
+    /// positions of frame N of an earlier run. The scene only names the
+    /// source; the caller loads it (hair-io) and hands the points here before
+    /// the first step. Errors when the scene has no density target or a
+    /// point is not finite.
+    pub fn set_density_target(&mut self, points: &[Vec3]) -> Result<(), SimError> {
+        match self.volume.as_mut() {
+            Some(v) => v.set_target(points),
+            None => Err(SimError::Parameter {
+                key: "effects".into(),
+                reason: "the scene lists no `density_target` effect".into(),
+            }),
+        }
+    }
+
+    /// Whether the scene has a density target (whose points the caller must set).
+    pub fn has_density_target(&self) -> bool {
+        self.volume.as_ref().is_some_and(Volume::has_target)
+    }
+
+    /// `E` of the current positions on the finest target grid (`None`
+    /// without a density target or before the target is set).
+    pub fn density_target_energy(&mut self) -> Result<Option<f64>, SimError> {
+        match self.volume.as_mut() {
+            Some(v) => v.finest_energy(&self.x),
+            None => Ok(None),
+        }
+    }
+
+    /// How often grids were built so far (all zero when no effect uses a grid).
+    pub fn grid_counters(&self) -> GridCounters {
+        self.volume.as_ref().map(Volume::counters).unwrap_or_default()
     }
 
     /// Moves the head to `head` at once. Every strand keeps its shape relative
@@ -426,12 +485,16 @@ impl Simulation {
         let mut solve = SolveTimes::default();
         let mut post = PostStats::default();
         let mut contacts = 0;
+        let (mut grids_s, mut density_grid, mut velocity_grid) = (0.0, false, false);
         for step in 0..self.substeps {
             let last = step + 1 == self.substeps;
             match self.step(frame, step, last) {
                 Ok((s, p)) => {
                     solve = solve.plus(s);
                     contacts += p.counts.contacts;
+                    grids_s += p.grids.seconds;
+                    density_grid |= p.grids.density;
+                    velocity_grid |= p.grids.velocity;
                     let collisions_s = post.collisions_s + p.collisions_s;
                     post = p;
                     post.collisions_s = collisions_s;
@@ -442,10 +505,27 @@ impl Simulation {
                 }
             }
         }
+        let density_target_energy = match self.volume.as_mut() {
+            Some(v) => match v.finest_energy(&self.x) {
+                Ok(e) => e,
+                Err(e) => {
+                    self.restore(&backup)?;
+                    return Err(e);
+                }
+            },
+            None => None,
+        };
         self.frame += 1;
         self.mirror();
         let implicit = self.solver.kind() != SolverKind::Explicit;
-        let mut stages = vec![Stage::Forces];
+        let mut stages = Vec::new();
+        if density_grid {
+            stages.push(Stage::DensityGrid);
+        }
+        if velocity_grid {
+            stages.push(Stage::VelocityGrid);
+        }
+        stages.push(Stage::Forces);
         if implicit {
             stages.extend([Stage::Assembly, Stage::Factorisation]);
         }
@@ -464,6 +544,7 @@ impl Simulation {
                 factorisation_s: solve.factorisation_s,
                 solve_s: solve.solve_s,
                 collisions_s: post.collisions_s,
+                grids_s,
                 wall_s: wall.elapsed().as_secs_f64(),
             },
             kinetic_energy_j: post.kinetic,
@@ -474,6 +555,8 @@ impl Simulation {
             depenetrating: post.counts.depenetrating,
             max_penetration_m: post.counts.max_penetration_m,
             stages,
+            density_target_energy,
+            density_target_cell_m: self.volume.as_ref().and_then(Volume::target_cell_m),
         })
     }
 
@@ -485,6 +568,11 @@ impl Simulation {
         for &i in &self.pinned_list {
             self.kinematic_target[i] = head_end.apply(&self.model.rest[i]);
         }
+        // The step's grids, once, at the start-of-step state.
+        let grids = match self.volume.as_mut() {
+            Some(vol) => vol.prepare(&self.x, &self.v, &self.model.mass)?,
+            None => GridStep::default(),
+        };
         let ctx = StepContext {
             time_s: t,
             dt_s: h,
@@ -492,6 +580,7 @@ impl Simulation {
             head_end,
             colliders: self.colliders.as_ref(),
             model: &self.model,
+            volume: self.volume.as_ref().map(Volume::fields),
         };
         let force_effects: Vec<&dyn Effect> = self
             .effects
@@ -587,6 +676,7 @@ impl Simulation {
             post.max_speed = post.max_speed.max(p.max_speed);
             post.max_strain = post.max_strain.max(p.max_strain);
         }
+        post.grids = grids;
         self.time_s = t + h;
         Ok((times, post))
     }

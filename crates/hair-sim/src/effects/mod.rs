@@ -1,23 +1,27 @@
 //! Effects: everything that acts on the strands, one type per file, each
 //! implementing [`Effect`] and declaring what it needs from the step
 //! ([`StepNeeds`]). The stepper builds only what some listed effect needs
-//! (today: the collider set; the density and velocity grids of the
-//! volumetric effects plug in at the same seam) and reports which stages ran.
+//! (the collider set; the density and velocity grids of the volumetric
+//! effects, see [`crate::volume`]) and reports which stages ran.
 //!
 //! An effect acts in one [`Phase`]: force effects add forces and their
 //! Jacobians to each strand's [`StrandSystem`] before the solve; projection
 //! effects correct positions and velocities after it (collisions).
 
 mod collisions;
+mod density_target;
 mod drag;
 mod gravity;
+mod smoothing;
 mod springs;
 mod strain_limit;
 mod wind;
 
 pub use collisions::Collisions;
+pub use density_target::DensityTarget;
 pub use drag::Drag;
 pub use gravity::Gravity;
+pub use smoothing::Smoothing;
 pub use springs::Springs;
 pub use strain_limit::StrainLimit;
 pub use wind::Wind;
@@ -26,6 +30,7 @@ use crate::collider::ColliderSet;
 use crate::model::StrandModel;
 use crate::system::StrandSystem;
 use crate::transform::{RigidTransform, V3};
+use crate::volume::{VolumeFields, VolumeUse};
 
 /// What an effect needs the stepper to build each step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -80,6 +85,8 @@ pub struct StepContext<'a> {
     pub colliders: Option<&'a ColliderSet>,
     /// The strand model (rest lengths, masses, kinematic flags).
     pub model: &'a StrandModel,
+    /// Per-particle fields of the step's grids, when some effect uses a grid.
+    pub volume: Option<&'a VolumeFields>,
 }
 
 /// One strand's state, read by force effects.
@@ -155,6 +162,12 @@ pub trait Effect: Send + Sync + std::fmt::Debug {
     /// What the effect needs built each step.
     fn needs(&self) -> StepNeeds {
         StepNeeds::NONE
+    }
+
+    /// What a volumetric effect reads from the step's grids (with
+    /// [`StepNeeds::density_grid`] or [`StepNeeds::velocity_grid`]).
+    fn volume_use(&self) -> Option<VolumeUse> {
+        None
     }
 
     /// Adds forces (and, when `sys.jacobians`, the blocks of `-∂f/∂x` and

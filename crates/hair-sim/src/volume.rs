@@ -1,0 +1,609 @@
+//! The step's volumetric grids (DESIGN 1.2, 1.3; paper sections 5.1, 5.2),
+//! built by the stepper once per step, only when some effect asks for them
+//! ([`crate::StepNeeds`], [`crate::Effect::volume_use`]), and shared.
+//!
+//! **Velocity smoothing** ([`crate::effects::Smoothing`]): all particles'
+//! density `D` and momentum `D V` are splatted on a sparse grid of cell
+//! `h_s`, smoothed `passes` times with the momentum-conserving `[1, 2, 1] / 4`
+//! filter, and the grid velocity `V(p_i)` is sampled at every particle. The
+//! drag target `U_i` is that sample shifted by one constant vector `c` so that
+//! `sum m_i U_i = sum m_i v_i` exactly (the grid transfer alone conserves
+//! momentum only to second order), and, should its spread about the mean
+//! velocity exceed that of the particle velocities, scaled toward the mean
+//! until it does not (a guard that does not fire on ordinary states). The
+//! effect then applies `f_i = m_i r (U_i - v_i)` implicitly; on its own that
+//! step is `v⁺ = (v + h r U) / (1 + h r)`, which keeps total momentum and
+//! cannot raise kinetic energy (`v⁺` is a convex blend of `v` and `U`).
+//!
+//! **Density target** ([`crate::effects::DensityTarget`]): the particles'
+//! density `Ds` and the target's `Dt` on a grid of cell `h_t` give
+//! `E = 1/2 sum_v (Ds - Dt)^2` and the per-particle gradient `-dE/dP_i`
+//! (hair-grid's [`hair_grid::density_target_forces`]). The effect adds
+//! `F_i = m_i k (-dE/dP_i)` with the Gauss-Newton self-stiffness
+//! `m_i k D(p_i) sum_v grad w_iv grad w_ivᵀ` in the step's matrix (the
+//! particle's own splat, scaled by the local density to stand for the cell's
+//! collective mode), which keeps moderate strengths stable at frame-sized
+//! steps. With the coarse-to-fine schedule the grid starts at
+//! `h_t 2^(levels-1)` and halves whenever `E` has not fallen by
+//! [`REFINE_TOLERANCE`] for [`REFINE_PATIENCE`] steps, down to `h_t`.
+//!
+//! Grids are placed at the world origin (cells nest across levels). When the
+//! smoothing and the target use the same cell size, the density splatted with
+//! the momentum is reused: the density is splatted once per step.
+
+use std::time::Instant;
+
+use hair_core::Vec3;
+use hair_grid::{
+    Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
+    density_target_forces, sample,
+};
+use rayon::prelude::*;
+
+use crate::SimError;
+use crate::system::M3;
+use crate::transform::V3;
+
+/// Relative fall of `E` that counts as progress on a coarse level.
+pub const REFINE_TOLERANCE: f64 = 1e-3;
+
+/// Steps without progress after which the coarse-to-fine schedule halves the cell.
+pub const REFINE_PATIENCE: u32 = 4;
+
+/// Particles per parallel work item of the reductions (fixed, for determinism).
+const CHUNK: usize = 4096;
+
+/// What a volumetric effect reads from the step's grids.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VolumeUse {
+    /// The smoothed grid velocity at every particle.
+    Smoothing {
+        /// Cell size, metres.
+        cell_size_m: f64,
+        /// Passes of the `[1, 2, 1] / 4` filter (x, y, z each).
+        passes: usize,
+    },
+    /// `-dE/dP` toward a target density at every particle.
+    DensityTarget {
+        /// Finest cell size, metres.
+        cell_size_m: f64,
+        /// Levels of the coarse-to-fine schedule (1: the finest only).
+        levels: usize,
+        /// Start coarse and refine when `E` stops falling.
+        coarse_to_fine: bool,
+    },
+}
+
+/// Per-particle fields of one step, read by the volumetric effects through
+/// [`crate::effects::StepContext::volume`]. Fields an effect did not ask for
+/// are empty.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct VolumeFields {
+    /// Drag target `U_i` of the velocity smoothing, m/s (global vertex index).
+    pub smoothing_target: Vec<V3>,
+    /// Scale applied by the kinetic-energy guard this step (1: inactive).
+    pub smoothing_guard: f64,
+    /// `-dE/dP_i`, per metre (multiply by `m_i k` for a force).
+    pub target_gradient: Vec<V3>,
+    /// Gauss-Newton self-stiffness of `E` per particle, per m² (multiply by `m_i k`).
+    pub target_stiffness: Vec<M3>,
+    /// `E` at the start of the step on the current grid.
+    pub target_energy: Option<f64>,
+    /// Cell size of the current target grid, metres.
+    pub target_cell_m: Option<f64>,
+}
+
+/// How often grids were built (for tests and reports: a scene that needs no
+/// grid builds none; a scene with smoothing and target at one cell size
+/// splats density once per step).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GridCounters {
+    /// Steps that built at least one grid.
+    pub steps_with_grids: u64,
+    /// Density splats of the simulated particles during steps (the momentum
+    /// splat counts here too: it splats the density with it).
+    pub density_splats: u64,
+    /// Momentum splats (velocity smoothing).
+    pub momentum_splats: u64,
+    /// Splats of the target point set (once per level).
+    pub target_splats: u64,
+    /// Density splats for the per-frame energy report (finest grid, end of frame).
+    pub report_splats: u64,
+}
+
+/// State of the coarse-to-fine schedule (part of [`crate::SimState`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetSchedule {
+    /// Current level, 0 = coarsest.
+    pub level: usize,
+    /// Lowest `E` seen on this level.
+    pub best_energy: f64,
+    /// Steps since `E` last fell by [`REFINE_TOLERANCE`].
+    pub stalled_steps: u32,
+}
+
+/// Which grids one step built and how long they took (CPU seconds).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct GridStep {
+    pub density: bool,
+    pub velocity: bool,
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TargetConfig {
+    cell_size_m: f64,
+    levels: usize,
+    coarse_to_fine: bool,
+}
+
+impl TargetConfig {
+    fn last(&self) -> usize {
+        self.levels - 1
+    }
+
+    fn cell(&self, level: usize) -> f64 {
+        self.cell_size_m * f64::powi(2.0, (self.last() - level.min(self.last())) as i32)
+    }
+
+    fn start(&self) -> TargetSchedule {
+        TargetSchedule {
+            level: if self.coarse_to_fine { 0 } else { self.last() },
+            best_energy: f64::INFINITY,
+            stalled_steps: 0,
+        }
+    }
+}
+
+/// The stepper's grids and their scratch memory.
+#[derive(Debug)]
+pub(crate) struct Volume {
+    smoothing: Option<(f64, usize)>,
+    target: Option<TargetConfig>,
+    schedule: TargetSchedule,
+    target_points: Option<Vec<Vec3>>,
+    target_grids: Vec<Option<SparseGrid>>,
+    splatter: Splatter,
+    velocity: VelocityGrid<SparseGrid>,
+    density: SparseGrid,
+    x32: Vec<Vec3>,
+    v32: Vec<Vec3>,
+    fields: VolumeFields,
+    counters: GridCounters,
+}
+
+fn geometry(cell_m: f64) -> Result<GridGeometry, SimError> {
+    GridGeometry::new(Vec3::zeros(), cell_m as f32).map_err(|e| grid_error("grid", e))
+}
+
+fn grid_error(effect: &'static str, e: GridError) -> SimError {
+    SimError::Grid {
+        effect,
+        reason: e.to_string(),
+    }
+}
+
+fn positive_cell(v: f64, key: &str) -> Result<(), SimError> {
+    if v.is_finite() && v > 0.0 && (v as f32) > 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::Parameter {
+            key: key.into(),
+            reason: format!("must be finite and > 0, got {v}"),
+        })
+    }
+}
+
+impl Volume {
+    /// The grids the effects' uses call for; `None` when no effect uses a grid.
+    pub(crate) fn new(uses: &[VolumeUse]) -> Result<Option<Self>, SimError> {
+        let mut smoothing = None;
+        let mut target = None;
+        for u in uses {
+            match *u {
+                VolumeUse::Smoothing { cell_size_m, passes } => {
+                    positive_cell(cell_size_m, "smoothing.cell_size_m")?;
+                    if smoothing.replace((cell_size_m, passes)).is_some() {
+                        return Err(SimError::Parameter {
+                            key: "effects".into(),
+                            reason: "at most one `smoothing` effect".into(),
+                        });
+                    }
+                }
+                VolumeUse::DensityTarget {
+                    cell_size_m,
+                    levels,
+                    coarse_to_fine,
+                } => {
+                    positive_cell(cell_size_m, "density_target.cell_size_m")?;
+                    if !(1..=16).contains(&levels) {
+                        return Err(SimError::Parameter {
+                            key: "density_target.levels".into(),
+                            reason: format!("must be in 1..=16, got {levels}"),
+                        });
+                    }
+                    let config = TargetConfig {
+                        cell_size_m,
+                        levels: if coarse_to_fine { levels } else { 1 },
+                        coarse_to_fine,
+                    };
+                    if target.replace(config).is_some() {
+                        return Err(SimError::Parameter {
+                            key: "effects".into(),
+                            reason: "at most one `density_target` effect".into(),
+                        });
+                    }
+                }
+            }
+        }
+        if smoothing.is_none() && target.is_none() {
+            return Ok(None);
+        }
+        let any_cell = smoothing
+            .map(|s| s.0)
+            .or(target.map(|t| t.cell_size_m))
+            .unwrap_or(1.0);
+        let g = geometry(any_cell)?;
+        let levels = target.map_or(0, |t| t.levels);
+        Ok(Some(Self {
+            smoothing,
+            target,
+            schedule: target.map_or(
+                TargetSchedule {
+                    level: 0,
+                    best_energy: f64::INFINITY,
+                    stalled_steps: 0,
+                },
+                |t| t.start(),
+            ),
+            target_points: None,
+            target_grids: vec![None; levels],
+            splatter: Splatter::new(),
+            velocity: VelocityGrid::new(SparseGrid::new(g)),
+            density: SparseGrid::new(g),
+            x32: Vec::new(),
+            v32: Vec::new(),
+            fields: VolumeFields {
+                smoothing_guard: 1.0,
+                ..VolumeFields::default()
+            },
+            counters: GridCounters::default(),
+        }))
+    }
+
+    pub(crate) fn fields(&self) -> &VolumeFields {
+        &self.fields
+    }
+
+    pub(crate) fn counters(&self) -> GridCounters {
+        self.counters
+    }
+
+    pub(crate) fn has_target(&self) -> bool {
+        self.target.is_some()
+    }
+
+    pub(crate) fn schedule(&self) -> Option<TargetSchedule> {
+        self.target.map(|_| self.schedule)
+    }
+
+    pub(crate) fn set_schedule(&mut self, s: Option<TargetSchedule>) {
+        if let (Some(t), Some(s)) = (self.target, s) {
+            self.schedule = TargetSchedule {
+                level: s.level.min(t.last()),
+                ..s
+            };
+        }
+    }
+
+    /// Cell size of the current target grid.
+    pub(crate) fn target_cell_m(&self) -> Option<f64> {
+        self.target.map(|t| t.cell(self.schedule.level))
+    }
+
+    /// Sets the target point set (world, metres); drops cached target grids.
+    pub(crate) fn set_target(&mut self, points: &[Vec3]) -> Result<(), SimError> {
+        if self.target.is_none() {
+            return Err(SimError::Parameter {
+                key: "effects".into(),
+                reason: "the scene lists no `density_target` effect".into(),
+            });
+        }
+        if let Some(i) = points.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(SimError::Parameter {
+                key: "density_target.source".into(),
+                reason: format!("target point {i} is not finite: {:?}", points[i]),
+            });
+        }
+        self.target_points = Some(points.to_vec());
+        self.target_grids.iter_mut().for_each(|g| *g = None);
+        Ok(())
+    }
+
+    fn mirror(&mut self, x: &[V3], v: Option<&[V3]>) {
+        self.x32.resize(x.len(), Vec3::zeros());
+        self.x32
+            .par_iter_mut()
+            .zip(x.par_iter())
+            .for_each(|(o, p)| *o = p.cast());
+        if let Some(v) = v {
+            self.v32.resize(v.len(), Vec3::zeros());
+            self.v32
+                .par_iter_mut()
+                .zip(v.par_iter())
+                .for_each(|(o, p)| *o = p.cast());
+        }
+    }
+
+    /// Builds the step's grids at the start-of-step state and fills the fields.
+    pub(crate) fn prepare(&mut self, x: &[V3], v: &[V3], mass: &[f64]) -> Result<GridStep, SimError> {
+        let t0 = Instant::now();
+        let mut out = GridStep::default();
+        self.mirror(x, self.smoothing.map(|_| v));
+        let mut shared_cell = None;
+        if let Some((cell, passes)) = self.smoothing {
+            let g = geometry(cell)?;
+            if *self.velocity.density.geometry() != g {
+                self.velocity = VelocityGrid::new(SparseGrid::new(g));
+            }
+            self.velocity
+                .splat_with(&mut self.splatter, &self.x32, &self.v32)
+                .map_err(|e| grid_error("smoothing", e))?;
+            self.counters.density_splats += 1;
+            self.counters.momentum_splats += 1;
+            out.density = true;
+            out.velocity = true;
+            shared_cell = Some(cell as f32);
+            let smooth = self
+                .velocity
+                .smoothed(passes)
+                .map_err(|e| grid_error("smoothing", e))?;
+            let sampled: Vec<V3> = self
+                .x32
+                .par_iter()
+                .zip(v.par_iter())
+                .map(|(p, vi)| smooth.sample_velocity(p).map_or(*vi, |u| u.cast()))
+                .collect();
+            let (targets, guard) = momentum_conserving_targets(sampled, v, mass);
+            self.fields.smoothing_target = targets;
+            self.fields.smoothing_guard = guard;
+        }
+        if let Some(cfg) = self.target {
+            let level = self.schedule.level;
+            let cell = cfg.cell(level);
+            let g = geometry(cell)?;
+            let Some(points) = self.target_points.as_deref() else {
+                return Err(missing_target());
+            };
+            if self.target_grids[level].is_none() {
+                let mut tg = SparseGrid::new(g);
+                self.splatter
+                    .density(&mut tg, points)
+                    .map_err(|e| grid_error("density_target", e))?;
+                self.counters.target_splats += 1;
+                self.target_grids[level] = Some(tg);
+            }
+            let sim: &SparseGrid = if shared_cell == Some(cell as f32) {
+                &self.velocity.density
+            } else {
+                reuse(&mut self.density, g);
+                self.splatter
+                    .density(&mut self.density, &self.x32)
+                    .map_err(|e| grid_error("density_target", e))?;
+                self.counters.density_splats += 1;
+                &self.density
+            };
+            out.density = true;
+            let target = self.target_grids[level].as_ref().ok_or_else(missing_target)?;
+            let e = density_target_energy(sim, target).map_err(|e| grid_error("density_target", e))?;
+            let f =
+                density_target_forces(sim, target, &self.x32).map_err(|e| grid_error("density_target", e))?;
+            self.fields.target_gradient = f.par_iter().map(|f| f.cast()).collect();
+            self.fields.target_stiffness = self.x32.par_iter().map(|p| self_stiffness(sim, &g, p)).collect();
+            self.fields.target_energy = Some(e);
+            self.fields.target_cell_m = Some(cell);
+            self.advance_schedule(cfg, e);
+        }
+        self.counters.steps_with_grids += 1;
+        out.seconds = t0.elapsed().as_secs_f64();
+        Ok(out)
+    }
+
+    fn advance_schedule(&mut self, cfg: TargetConfig, e: f64) {
+        let s = &mut self.schedule;
+        if !cfg.coarse_to_fine || s.level >= cfg.last() {
+            return;
+        }
+        if e < s.best_energy * (1.0 - REFINE_TOLERANCE) {
+            s.best_energy = e;
+            s.stalled_steps = 0;
+        } else {
+            s.stalled_steps += 1;
+            if s.stalled_steps >= REFINE_PATIENCE {
+                *s = TargetSchedule {
+                    level: s.level + 1,
+                    best_energy: f64::INFINITY,
+                    stalled_steps: 0,
+                };
+            }
+        }
+    }
+
+    /// `E` of positions `x` on the finest target grid (one density splat).
+    pub(crate) fn finest_energy(&mut self, x: &[V3]) -> Result<Option<f64>, SimError> {
+        let Some(cfg) = self.target else {
+            return Ok(None);
+        };
+        let Some(points) = self.target_points.as_deref() else {
+            return Ok(None);
+        };
+        let last = cfg.last();
+        let g = geometry(cfg.cell(last))?;
+        if self.target_grids[last].is_none() {
+            let mut tg = SparseGrid::new(g);
+            self.splatter
+                .density(&mut tg, points)
+                .map_err(|e| grid_error("density_target", e))?;
+            self.counters.target_splats += 1;
+            self.target_grids[last] = Some(tg);
+        }
+        self.mirror(x, None);
+        reuse(&mut self.density, g);
+        self.splatter
+            .density(&mut self.density, &self.x32)
+            .map_err(|e| grid_error("density_target", e))?;
+        self.counters.report_splats += 1;
+        let target = self.target_grids[last].as_ref().ok_or_else(missing_target)?;
+        density_target_energy(&self.density, target)
+            .map(Some)
+            .map_err(|e| grid_error("density_target", e))
+    }
+}
+
+/// Clears `grid` for geometry `g`, keeping its memory when the geometry is unchanged.
+fn reuse(grid: &mut SparseGrid, g: GridGeometry) {
+    if *grid.geometry() == g {
+        grid.clear();
+    } else {
+        *grid = SparseGrid::new(g);
+    }
+}
+
+fn missing_target() -> SimError {
+    SimError::Parameter {
+        key: "density_target.source".into(),
+        reason: "no target density was loaded (the caller must call Simulation::set_density_target)".into(),
+    }
+}
+
+/// Gauss-Newton self-stiffness of `E` at one particle, per m²: its own
+/// splat's `sum_v grad w grad wᵀ / h²`, times the local density (at least 1).
+fn self_stiffness(sim: &SparseGrid, g: &GridGeometry, p: &Vec3) -> M3 {
+    let Some(c) = g.locate(p) else {
+        return M3::zeros();
+    };
+    let f = c.frac.map(f64::from);
+    // sum over the two corners along an axis of w^2, and of ±w.
+    let s = f.map(|f| (1.0 - f) * (1.0 - f) + f * f);
+    let d = f.map(|f| 2.0 * f - 1.0);
+    let h = f64::from(g.cell_size());
+    let local = f64::from(sample(sim, p).unwrap_or(1.0)).max(1.0);
+    let k = local / (h * h);
+    let diag = |a: usize, b: usize| 2.0 * s[a] * s[b] * k;
+    let off = |a: usize, b: usize, c: usize| d[a] * d[b] * s[c] * k;
+    M3::new(
+        diag(1, 2),
+        off(0, 1, 2),
+        off(0, 2, 1),
+        off(0, 1, 2),
+        diag(0, 2),
+        off(1, 2, 0),
+        off(0, 2, 1),
+        off(1, 2, 0),
+        diag(0, 1),
+    )
+}
+
+/// Sums over fixed chunks, in chunk order (bit-identical for any thread count).
+fn chunked_sum<T: Sync>(items: &[T], mass: &[f64], f: impl Fn(&T, f64) -> [f64; 4] + Sync) -> [f64; 4] {
+    let parts: Vec<[f64; 4]> = items
+        .par_chunks(CHUNK)
+        .zip(mass.par_chunks(CHUNK))
+        .map(|(it, m)| {
+            let mut acc = [0.0; 4];
+            for (x, &m) in it.iter().zip(m) {
+                let v = f(x, m);
+                for k in 0..4 {
+                    acc[k] += v[k];
+                }
+            }
+            acc
+        })
+        .collect();
+    parts.iter().fold([0.0; 4], |mut a, p| {
+        for k in 0..4 {
+            a[k] += p[k];
+        }
+        a
+    })
+}
+
+/// The drag targets of the velocity smoothing from the sampled grid
+/// velocities: shifted by one constant so that `sum m U = sum m v`, and
+/// scaled toward the mean velocity if their mass-weighted spread exceeds that
+/// of `v` (returns the scale, 1 when the guard is inactive). With these
+/// targets the implicit drag step `v⁺ = (v + h r U) / (1 + h r)` conserves
+/// momentum and cannot raise kinetic energy.
+pub fn momentum_conserving_targets(mut sampled: Vec<V3>, v: &[V3], mass: &[f64]) -> (Vec<V3>, f64) {
+    let pv = chunked_sum(v, mass, |v, m| [m * v.x, m * v.y, m * v.z, m]);
+    let pu = chunked_sum(&sampled, mass, |u, m| [m * u.x, m * u.y, m * u.z, 0.0]);
+    let total_mass = pv[3];
+    if total_mass <= 0.0 {
+        return (sampled, 1.0);
+    }
+    let mean = V3::new(pv[0], pv[1], pv[2]) / total_mass;
+    let shift = (V3::new(pv[0] - pu[0], pv[1] - pu[1], pv[2] - pu[2])) / total_mass;
+    sampled.par_iter_mut().for_each(|u| *u += shift);
+    let spread_v = chunked_sum(v, mass, |v, m| [m * (v - mean).norm_squared(), 0.0, 0.0, 0.0])[0];
+    let spread_u = chunked_sum(&sampled, mass, |u, m| {
+        [m * (u - mean).norm_squared(), 0.0, 0.0, 0.0]
+    })[0];
+    if spread_u > spread_v && spread_u > 0.0 {
+        let beta = (spread_v / spread_u).sqrt();
+        sampled
+            .par_iter_mut()
+            .for_each(|u| *u = mean + (*u - mean) * beta);
+        (sampled, beta)
+    } else {
+        (sampled, 1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn targets_keep_momentum_and_spread() {
+        let v: Vec<V3> = (0..100)
+            .map(|i| V3::new((i as f64 * 0.37).sin(), (i as f64 * 0.11).cos(), 0.1 * i as f64))
+            .collect();
+        let mass: Vec<f64> = (0..100).map(|i| 1.0 + 0.01 * i as f64).collect();
+        // Targets with a momentum defect and a larger spread than v.
+        let sampled: Vec<V3> = v.iter().map(|x| x * 3.0 + V3::new(0.5, 0.0, 0.0)).collect();
+        let (u, beta) = momentum_conserving_targets(sampled, &v, &mass);
+        assert!(beta < 1.0);
+        let p = |w: &[V3]| -> V3 { w.iter().zip(&mass).map(|(x, m)| x * *m).sum() };
+        assert!((p(&u) - p(&v)).norm() < 1e-9 * p(&v).norm().max(1.0));
+        let ke = |w: &[V3]| -> f64 { w.iter().zip(&mass).map(|(x, m)| m * x.norm_squared()).sum() };
+        assert!(ke(&u) <= ke(&v) * (1.0 + 1e-12));
+    }
+
+    #[test]
+    fn self_stiffness_is_symmetric_psd_and_scales_with_cell() {
+        let g = GridGeometry::new(Vec3::zeros(), 0.01).unwrap();
+        let empty = SparseGrid::new(g);
+        let k = self_stiffness(&empty, &g, &Vec3::new(0.0123, 0.0371, -0.0052));
+        assert_eq!(k, k.transpose());
+        let e = k.symmetric_eigenvalues();
+        assert!(e.iter().all(|&x| x >= -1e-9), "{e}");
+        // Matches the finite-difference Gauss-Newton sum over the 8 corners.
+        let c = g.locate(&Vec3::new(0.0123, 0.0371, -0.0052)).unwrap();
+        let mut gn = M3::zeros();
+        for corner in 0..8 {
+            let bits = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
+            let w1 = |a: usize| {
+                let f = f64::from(c.frac[a]);
+                if bits[a] == 1 { f } else { 1.0 - f }
+            };
+            let dw1 = |a: usize| if bits[a] == 1 { 1.0 } else { -1.0 };
+            let grad = V3::new(
+                dw1(0) * w1(1) * w1(2),
+                w1(0) * dw1(1) * w1(2),
+                w1(0) * w1(1) * dw1(2),
+            ) / 0.01;
+            gn += grad * grad.transpose();
+        }
+        assert!((gn - k).amax() < 1e-6 * gn.amax(), "{gn} vs {k}");
+    }
+}
