@@ -9,7 +9,7 @@
 //! groom's centre. [`ShellNormals::fallbacks`] counts them.
 
 use hair_core::{Groom, Vec3};
-use hair_grid::{GridGeometry, SparseGrid, splat_density};
+use hair_grid::{GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density, strand_samples};
 use hair_levelset::{SdfGrid, SdfOptions, density_to_sdf, mean_positive_density};
 
 use crate::ShadeError;
@@ -24,6 +24,12 @@ pub struct ShellParams {
     pub iso_relative: f32,
     /// Narrow band half-width in cells.
     pub band_cells: u32,
+    /// Radius, in cells, of the `[1, 2, 1]` smoothing applied to the density
+    /// before the shell is taken (0 for none). The raw splat of strands is a
+    /// sponge of thin tubes whose shell has no useful normal; hair-levelset's
+    /// real-groom test measured the eikonal failures on Sintel at 2 mm fall
+    /// from 96% unsmoothed to 0.5% at 5 cells.
+    pub smoothing_cells: f32,
 }
 
 impl Default for ShellParams {
@@ -32,6 +38,7 @@ impl Default for ShellParams {
             cell_size: None,
             iso_relative: 0.5,
             band_cells: 6,
+            smoothing_cells: 1.5,
         }
     }
 }
@@ -61,8 +68,10 @@ pub fn shell_normals(groom: &Groom, params: &ShellParams) -> Result<ShellNormals
     } else {
         bounds.min
     };
-    let mut density = SparseGrid::new(GridGeometry::new(origin, cell)?);
-    splat_density(&mut density, groom.positions())?;
+    let mut raw = SparseGrid::new(GridGeometry::new(origin, cell)?);
+    // Splat the strands as curves (points every half cell), then smooth.
+    splat_density(&mut raw, &strand_samples(groom, 0.5 * cell))?;
+    let density = smooth(&raw, passes_for_radius(params.smoothing_cells.max(0.0)))?;
     let iso = (params.iso_relative as f64 * mean_positive_density(&density)) as f32;
     let options = SdfOptions {
         band_cells: params.band_cells.max(1),
