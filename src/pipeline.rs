@@ -7,8 +7,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use hair_core::{Groom, TriangleMesh};
-use hair_io::log::{FrameLogWriter, LogOptions};
+use hair_core::{Groom, TriangleMesh, Vec3};
+use hair_io::log::{FrameLogReader, FrameLogWriter, LogOptions};
+use hair_sim::scene::TargetSourceSpec;
 use hair_sim::{FrameStats, Scene, SimError, Simulation, StageTimes};
 
 /// Log metadata record naming the directory the scene file was read from.
@@ -26,6 +27,9 @@ pub struct LoadedScene {
     pub groom: Groom,
     /// Collider meshes, in [`Scene::mesh_paths`] order.
     pub meshes: Vec<TriangleMesh>,
+    /// Points of the density target (another groom's vertices, or a frame of
+    /// an earlier run), when the scene has a `density_target` effect.
+    pub target_points: Option<Vec<Vec3>>,
 }
 
 /// Resolves a path from a scene file relative to the scene's directory.
@@ -59,13 +63,38 @@ impl LoadedScene {
             .into_iter()
             .map(|p| hair_io::load_mesh(resolve(path, p)).map_err(anyhow::Error::from))
             .collect::<Result<Vec<_>>>()?;
+        let target_points = match scene.density_target_sources().first() {
+            None => None,
+            Some((i, source)) => Some(load_target(path, &origin, *i, source)?),
+        };
         Ok(Self {
             scene,
             text,
             path: path.map(Path::to_path_buf),
             groom,
             meshes,
+            target_points,
         })
+    }
+}
+
+/// The points of a density target source: a groom's vertices, or the
+/// positions of one frame of an earlier log.
+fn load_target(
+    base: Option<&Path>,
+    origin: &str,
+    effect: usize,
+    source: &TargetSourceSpec,
+) -> Result<Vec<Vec3>> {
+    match (&source.groom, &source.log, source.frame) {
+        (Some(g), None, None) => Ok(hair_io::load_groom(resolve(base, g))?.positions().to_vec()),
+        (None, Some(l), Some(frame)) => {
+            let mut log = FrameLogReader::open(resolve(base, l))?;
+            Ok(log.read_frame(frame)?.positions)
+        }
+        _ => bail!(
+            "{origin}: effects[{effect}].source needs either `groom = PATH` or `log = PATH` with `frame = N`"
+        ),
     }
 }
 
@@ -90,6 +119,8 @@ pub struct RunReport {
     pub effects: Vec<&'static str>,
     /// Statistics of the last frame.
     pub last: Option<FrameStats>,
+    /// Density-target energy `E` after the first frame (with a target).
+    pub first_target_energy: Option<f64>,
     /// The blow-up or other simulation error that stopped the run early; the
     /// log holds every frame before it.
     pub stopped_by: Option<SimError>,
@@ -101,6 +132,7 @@ fn add_times(a: &mut StageTimes, b: &StageTimes) {
     a.factorisation_s += b.factorisation_s;
     a.solve_s += b.solve_s;
     a.collisions_s += b.collisions_s;
+    a.grids_s += b.grids_s;
     a.wall_s += b.wall_s;
 }
 
@@ -117,6 +149,9 @@ pub fn simulate_to_log(
 ) -> Result<RunReport> {
     let wall = Instant::now();
     let mut sim = Simulation::new(&loaded.scene, &loaded.groom, &loaded.meshes)?;
+    if let Some(points) = &loaded.target_points {
+        sim.set_density_target(points)?;
+    }
     let mut log = FrameLogWriter::create(out, options, &loaded.text, &loaded.groom)?;
     let effects = sim.effect_names();
     let mut stage_map = BTreeMap::new();
@@ -140,7 +175,8 @@ pub fn simulate_to_log(
     logging_s += t.elapsed().as_secs_f64();
     let mut times = StageTimes::default();
     let mut stages: Vec<&'static str> = Vec::new();
-    let mut last = None;
+    let mut last: Option<FrameStats> = None;
+    let mut first_target_energy = None;
     let mut stopped_by = None;
     for _ in 0..frames {
         let stats = match sim.step_frame() {
@@ -157,7 +193,7 @@ pub fn simulate_to_log(
             }
         }
         let t = Instant::now();
-        let values = [
+        let mut values = vec![
             ("kinetic_energy_j", stats.kinetic_energy_j),
             ("potential_energy_j", stats.potential_energy_j),
             ("max_speed_m_s", stats.max_speed_m_s),
@@ -165,6 +201,12 @@ pub fn simulate_to_log(
             ("contacts", stats.contacts as f64),
             ("max_penetration_m", stats.max_penetration_m),
         ];
+        if let Some(e) = stats.density_target_energy {
+            values.push(("density_target_energy", e));
+        }
+        if let Some(h) = stats.density_target_cell_m {
+            values.push(("density_target_cell_m", h));
+        }
         log.write_frame_with_stats(
             stats.frame + 1,
             stats.time_s,
@@ -174,6 +216,9 @@ pub fn simulate_to_log(
         )?;
         logging_s += t.elapsed().as_secs_f64();
         progress(stats.frame + 1);
+        if last.is_none() {
+            first_target_energy = stats.density_target_energy;
+        }
         last = Some(stats);
     }
     log.finish()?;
@@ -187,6 +232,7 @@ pub fn simulate_to_log(
         stages,
         effects,
         last,
+        first_target_energy,
         stopped_by,
     })
 }

@@ -60,13 +60,16 @@ fn demo_runs_without_input_files_and_its_outputs_are_readable() {
     assert!(o.status.success(), "{}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["frames"], 7);
-    assert!(v["stages"]["effects"].as_str().unwrap().contains("collisions"));
+    let effects = v["stages"]["effects"].as_str().unwrap();
+    for e in ["collisions", "wind", "smoothing", "density_target"] {
+        assert!(effects.contains(e), "{effects}");
+    }
 }
 
 #[test]
 fn same_scene_on_one_and_two_threads_gives_identical_logs() {
     let dir = scratch("threads");
-    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/demo.toml");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/procedural.toml");
     let a = dir.join("a.mcap");
     let b = dir.join("b.mcap");
     for (threads, out) in [("1", &a), ("2", &b)] {
@@ -94,12 +97,9 @@ fn same_scene_on_one_and_two_threads_gives_identical_logs() {
 #[test]
 fn diff_exits_one_when_runs_differ_and_names_the_scene_change() {
     let dir = scratch("differ");
-    let scene = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/demo.toml")).unwrap();
-    let windier = scene.replace("velocity_m_s = [1.5, 0.0, 0.5]", "velocity_m_s = [4.0, 0.0, 0.5]");
-    assert_ne!(
-        scene, windier,
-        "the demo scene's wind line changed; update this test"
-    );
+    let scene =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/procedural.toml")).unwrap();
+    let windier = format!("{scene}\n[[effects]]\nkind = \"wind\"\nvelocity_m_s = [4.0, 0.0, 0.5]\n");
     let (sa, sb) = (dir.join("a.toml"), dir.join("b.toml"));
     std::fs::write(&sa, &scene).unwrap();
     std::fs::write(&sb, &windier).unwrap();
@@ -126,10 +126,7 @@ fn diff_exits_one_when_runs_differ_and_names_the_scene_change() {
         .filter_map(|d| d["key"].as_str())
         .collect();
     // Arrays of tables (the effect list) are compared as a whole.
-    assert!(
-        keys.iter().any(|k| k.contains("velocity_m_s") || *k == "effects"),
-        "{keys:?}"
-    );
+    assert!(keys.contains(&"effects"), "{keys:?}");
 }
 
 #[test]

@@ -9,6 +9,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use hair::picture::{PictureOptions, Pose, figure3, render_pose};
 use hair::pipeline::{LoadedScene, simulate_to_log};
+use hair_core::{Groom, Vec3};
 use hair_io::log::{FrameLogReader, LogOptions};
 use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams};
 use nalgebra::Rotation3;
@@ -41,7 +42,23 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let wall = Instant::now();
     let (width, height) = parse_size(&args.size)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
-    let loaded = LoadedScene::from_text(DEMO_SCENE.to_string(), None)?;
+    // The scene is written out so it can be rerun (`hair simulate DIR/demo.toml`);
+    // its density target, a fuller version of the rest groom, is written beside it.
+    let scene_path = args.out.join("demo.toml");
+    std::fs::write(&scene_path, DEMO_SCENE)
+        .with_context(|| format!("{}: cannot write", scene_path.display()))?;
+    let scene = hair_sim::Scene::from_toml_str(DEMO_SCENE, "<built-in scene>")?;
+    let rest = scene
+        .generate_groom()
+        .context("the built-in scene has a generated groom")??;
+    let center = scene
+        .groom
+        .generator
+        .as_ref()
+        .map_or([0.0; 3], |g| g.scalp.center_m);
+    let target_path = args.out.join("target.hair");
+    hair_io::save_groom(&fuller(&rest, &Vec3::from(center))?, &target_path)?;
+    let loaded = LoadedScene::from_text(DEMO_SCENE.to_string(), Some(&scene_path))?;
     let frames = args.frames.unwrap_or(loaded.scene.frames);
     println!(
         "hair demo: {} keyhairs x {} vertices on a spherical head, {} frames at {} steps per frame",
@@ -79,7 +96,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         render_hairs: args.render_hairs,
         shell: ShellParams::default(),
     };
-    let mut written: Vec<PathBuf> = vec![log_path.clone()];
+    let mut written: Vec<PathBuf> = vec![scene_path.clone(), target_path.clone(), log_path.clone()];
     let picks: Vec<u64> = {
         let mut p = vec![0, last / 2, last];
         p.dedup();
@@ -127,9 +144,26 @@ pub fn run(args: Args) -> Result<ExitCode> {
     println!("  hair inspect {log_s}");
     println!("  hair render {log_s} --frame 24 --shading volumetric --out frame24.png");
     println!("  hair replay {log_s} --frame {last} --export frame.obj");
-    println!("  hair simulate scenes/demo.toml --out my-run.mcap   # the same scene, from its file");
+    println!(
+        "  hair simulate {} --out my-run.mcap   # the same scene, from its file",
+        display(&scene_path)
+    );
     println!("  hair diff {log_s} my-run.mcap");
     Ok(ExitCode::SUCCESS)
+}
+
+/// The art-direction target of the demo: every vertex pushed away from the
+/// head centre by up to 3 cm, growing along the strand (a fuller shape).
+fn fuller(rest: &Groom, center: &Vec3) -> Result<Groom> {
+    let mut positions = Vec::with_capacity(rest.vertex_count());
+    for s in rest.strands() {
+        let n = s.len().max(2) - 1;
+        for (i, p) in s.positions.iter().enumerate() {
+            let out = (p - center).try_normalize(1e-9).unwrap_or_else(Vec3::y);
+            positions.push(p + out * (0.03 * i as f32 / n as f32));
+        }
+    }
+    Ok(rest.with_positions(positions)?)
 }
 
 fn display(p: &Path) -> String {

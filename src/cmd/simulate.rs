@@ -49,13 +49,22 @@ pub fn print_report(r: &RunReport, out: &std::path::Path) {
     println!("stages that ran: {}", r.stages.join(", "));
     let t = &r.times;
     println!(
-        "time by stage (s): forces {:.3}, assembly {:.3}, factorisation {:.3}, solve {:.3}, collisions {:.3}, logging {:.3}",
-        t.forces_s, t.assembly_s, t.factorisation_s, t.solve_s, t.collisions_s, r.logging_s
+        "time by stage (s): grids {:.3}, forces {:.3}, assembly {:.3}, factorisation {:.3}, solve {:.3}, collisions {:.3}, logging {:.3}",
+        t.grids_s, t.forces_s, t.assembly_s, t.factorisation_s, t.solve_s, t.collisions_s, r.logging_s
     );
     if let Some(s) = &r.last {
         println!(
             "last frame: kinetic {:.3e} J, max speed {:.3} m/s, max strain {:.2e}, contacts {}",
             s.kinetic_energy_j, s.max_speed_m_s, s.max_strain, s.contacts
+        );
+    }
+    if let (Some(e0), Some(e1)) = (
+        r.first_target_energy,
+        r.last.as_ref().and_then(|s| s.density_target_energy),
+    ) {
+        println!(
+            "density target: E {e0:.4e} after the first frame, {e1:.4e} after the last ({:.0}% lower)",
+            100.0 * (1.0 - e1 / e0.max(f64::MIN_POSITIVE))
         );
     }
     println!(
