@@ -339,6 +339,9 @@ impl Volume {
     pub(crate) fn prepare(&mut self, x: &[V3], v: &[V3], mass: &[f64]) -> Result<GridStep, SimError> {
         let t0 = Instant::now();
         let mut out = GridStep::default();
+        if self.target.is_some() && self.target_points.is_none() {
+            return Err(missing_target());
+        }
         self.mirror(x, self.smoothing.map(|_| v));
         let mut shared_cell = None;
         if let Some((cell, passes)) = self.smoothing {
