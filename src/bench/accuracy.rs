@@ -21,6 +21,8 @@
 //!   more substeps, against the same reference, with blow-ups reported.
 //! - **linear solver**: banded versus sparse Cholesky, time per step and the
 //!   largest position difference between them.
+//! - **density-target schedule** and **velocity smoothing cell** (Figure 4
+//!   crossings): see [`super::volumetric`].
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -62,32 +64,88 @@ pub fn run(out: &Path, effort: Effort) -> Result<AccuracyReport> {
 
     let (text, series) = grid_cell_size(effort)?;
     md += &text;
-    plot("grid_cell_size.svg", "Density error vs splat time", "splat time, s", "relative L1 error", &series)?;
+    plot(
+        "grid_cell_size.svg",
+        "Density error vs splat time",
+        "splat time, s",
+        "relative L1 error",
+        &series,
+    )?;
 
     let (text, series) = level_set(effort)?;
     md += &text;
-    plot("level_set.svg", "SDF error vs time (analytic sphere)", "SDF build time, s", "max |S - exact|, cells", &series)?;
+    plot(
+        "level_set.svg",
+        "SDF error vs time (analytic sphere)",
+        "SDF build time, s",
+        "max |S - exact|, cells",
+        &series,
+    )?;
 
     let swing = SwingScene::for_effort(effort);
     let reference = swing.run(swing.reference_substeps, "implicit", "banded")?;
     let outcome = reference.outcome.clone();
     if let Some(e) = outcome {
-        anyhow::bail!("the reference run ({} substeps) failed: {e}", swing.reference_substeps);
+        anyhow::bail!(
+            "the reference run ({} substeps) failed: {e}",
+            swing.reference_substeps
+        );
     }
     let (text, series, implicit) = time_step(&swing, &reference)?;
     md += &text;
-    plot("time_step.svg", "Trajectory error vs time (implicit)", "simulation time, s", "RMS position error, m", &series)?;
+    plot(
+        "time_step.svg",
+        "Trajectory error vs time (implicit)",
+        "simulation time, s",
+        "RMS position error, m",
+        &series,
+    )?;
 
     let (text, series) = explicit_vs_implicit(&swing, &reference, &implicit)?;
     md += &text;
-    plot("integrator.svg", "Implicit vs explicit: error vs time", "simulation time, s", "RMS position error, m", &series)?;
+    plot(
+        "integrator.svg",
+        "Implicit vs explicit: error vs time",
+        "simulation time, s",
+        "RMS position error, m",
+        &series,
+    )?;
 
     let (text, series) = solver_choice(&swing, &reference)?;
     md += &text;
-    plot("solver.svg", "Banded vs sparse: error vs time", "simulation time, s", "RMS position error, m", &series)?;
+    plot(
+        "solver.svg",
+        "Banded vs sparse: error vs time",
+        "simulation time, s",
+        "RMS position error, m",
+        &series,
+    )?;
 
-    md += &not_built_yet();
-    let _ = writeln!(md, "\nTotal time of this report: {:.1} s.", started.elapsed().as_secs_f64());
+    let (text, series) = super::volumetric::density_target(effort)?;
+    md += &text;
+    plot(
+        "density_target.svg",
+        "Density target: final E vs time",
+        "simulation time, s",
+        "final E / start",
+        &series,
+    )?;
+
+    let (text, series) = super::volumetric::smoothing_crossings(effort)?;
+    md += &text;
+    plot(
+        "figure4_crossings.svg",
+        "Figure 4 crossings vs time",
+        "simulation time, s",
+        "crossings",
+        &series,
+    )?;
+
+    let _ = writeln!(
+        md,
+        "\nTotal time of this report: {:.1} s.",
+        started.elapsed().as_secs_f64()
+    );
     let path = out.join("accuracy.md");
     write_text(&path, &md)?;
     files.insert(0, path);
@@ -100,7 +158,9 @@ fn grid_groom(effort: Effort) -> Result<(Groom, String)> {
     if effort == Effort::Full
         && let Some(dir) = find_data_dir()
     {
-        let path = dir.join("sintel").join("SintelHairOriginal-sintel_hair.16points.tfx");
+        let path = dir
+            .join("sintel")
+            .join("SintelHairOriginal-sintel_hair.16points.tfx");
         if path.is_file() {
             let groom = hair_io::load_groom(&path)?;
             let text = format!(
@@ -122,7 +182,11 @@ fn grid_groom(effort: Effort) -> Result<(Groom, String)> {
         "generated groom ({} strands x {} vertices, hair_core::generate_groom{})",
         params.strand_count,
         params.vertices_per_strand,
-        if effort == Effort::Full { "; the shared Sintel data was not found" } else { "" }
+        if effort == Effort::Full {
+            "; the shared Sintel data was not found"
+        } else {
+            ""
+        }
     );
     Ok((groom, text))
 }
@@ -248,8 +312,14 @@ fn grid_cell_size(effort: Effort) -> Result<(String, Vec<Series>)> {
     Ok((
         text,
         vec![
-            Series { label: "aliasing (same h)".into(), points: alias },
-            Series { label: "vs finest density".into(), points: total },
+            Series {
+                label: "aliasing (same h)".into(),
+                points: alias,
+            },
+            Series {
+                label: "vs finest density".into(),
+                points: total,
+            },
         ],
     ))
 }
@@ -259,7 +329,18 @@ fn level_set(effort: Effort) -> Result<(String, Vec<Series>)> {
         let (shape, n, cell) = report_sphere();
         [Order::First, Order::Second]
             .into_iter()
-            .map(|order| measure_accuracy(&shape, n, cell, &SdfOptions { band_cells: 3, order, init: Init::Refined }))
+            .map(|order| {
+                measure_accuracy(
+                    &shape,
+                    n,
+                    cell,
+                    &SdfOptions {
+                        band_cells: 3,
+                        order,
+                        init: Init::Refined,
+                    },
+                )
+            })
             .collect::<Result<_, _>>()?
     } else {
         accuracy_rows()?
@@ -299,8 +380,14 @@ fn level_set(effort: Effort) -> Result<(String, Vec<Series>)> {
     Ok((
         text,
         vec![
-            Series { label: "order 1, refined".into(), points: first },
-            Series { label: "order 2, refined".into(), points: second },
+            Series {
+                label: "order 1, refined".into(),
+                points: first,
+            },
+            Series {
+                label: "order 2, refined".into(),
+                points: second,
+            },
         ],
     ))
 }
@@ -335,15 +422,16 @@ impl SwingScene {
             strands: effort.pick(100, 40, 10),
             vertices: effort.pick(16, 16, 10),
             frames: effort.pick(12, 12, 6),
-            reference_substeps: effort.pick(2048, 512, 128),
+            reference_substeps: effort.pick(4096, 1024, 128),
             implicit_substeps: effort.pick(
+                (0..=8).map(|k| 1 << k).collect(),
                 (0..=7).map(|k| 1 << k).collect(),
-                (0..=5).map(|k| 1 << k).collect(),
                 vec![2, 4, 8],
             ),
+            // Doubling from 8 until the first stable one.
             explicit_substeps: effort.pick(
-                (3..=11).map(|k| 1 << k).collect(),
-                (3..=9).map(|k| 1 << k).collect(),
+                (3..=17).map(|k| 1 << k).collect(),
+                (3..=13).map(|k| 1 << k).collect(),
                 vec![8, 32, 128],
             ),
         }
@@ -382,16 +470,19 @@ time_s = 0.5
     }
 
     fn run(&self, substeps: u32, integrator: &str, linear_solver: &str) -> Result<SimRun> {
-        let scene = Scene::from_toml_str(&self.toml(substeps, integrator, linear_solver), "<bench swing scene>")?;
-        let groom = scene.generate_groom().context("the swing scene has no generator")??;
+        let scene = Scene::from_toml_str(
+            &self.toml(substeps, integrator, linear_solver),
+            "<bench swing scene>",
+        )?;
+        let groom = scene
+            .generate_groom()
+            .context("the swing scene has no generator")??;
         let mut sim = Simulation::new(&scene, &groom, &[])?;
-        let (mut wall_s, mut steps, mut outcome) = (0.0, 0u64, None);
+        let (mut steps, mut outcome) = (0u64, None);
+        let clock = Instant::now();
         for _ in 0..self.frames {
             match sim.step_frame() {
-                Ok(s) => {
-                    wall_s += s.times.wall_s;
-                    steps += u64::from(s.steps);
-                }
+                Ok(s) => steps += u64::from(s.steps),
                 Err(e @ SimError::BlowUp { .. }) => {
                     outcome = Some(e.to_string());
                     break;
@@ -399,6 +490,7 @@ time_s = 0.5
                 Err(e) => return Err(e.into()),
             }
         }
+        let wall_s = clock.elapsed().as_secs_f64();
         Ok(SimRun {
             substeps,
             positions: sim.positions_f64().to_vec(),
@@ -435,40 +527,60 @@ fn time_step(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Seri
         "step (ms of sim time)",
         "RMS error (mm)",
         "max error (mm)",
-        "observed order",
+        "order vs reference",
+        "order, successive runs",
         "wall time (ms)",
         "us / step",
     ]);
     let mut runs: Vec<(SimRun, f64)> = Vec::new();
     for &n in &swing.implicit_substeps {
         let run = swing.run(n, "implicit", "banded")?;
-        let (rms, max) = position_error(&run.positions, &reference.positions);
-        let order = runs
-            .last()
-            .filter(|(prev, _)| prev.substeps * 2 == n && prev.outcome.is_none())
-            .map(|(_, prev_rms)| (prev_rms / rms).log2());
+        let (rms, _) = position_error(&run.positions, &reference.positions);
+        runs.push((run, rms));
+    }
+    let doubled = |i: usize, j: usize| runs[j].0.substeps == 2 * runs[i].0.substeps;
+    let ok = |i: usize| runs[i].0.outcome.is_none();
+    for (i, (run, rms)) in runs.iter().enumerate() {
+        let (_, max) = position_error(&run.positions, &reference.positions);
+        // log2(e(n/2) / e(n)) against the reference.
+        let order = (i >= 1 && doubled(i - 1, i) && ok(i - 1) && ok(i)).then(|| (runs[i - 1].1 / rms).log2());
+        // log2(|x(n/2) - x(n)| / |x(n) - x(2n)|): needs no reference.
+        let successive =
+            (i >= 1 && i + 1 < runs.len() && doubled(i - 1, i) && doubled(i, i + 1)).then(|| {
+                let a = position_error(&runs[i - 1].0.positions, &run.positions).0;
+                let b = position_error(&run.positions, &runs[i + 1].0.positions).0;
+                (a / b).log2()
+            });
+        let blown = run.outcome.is_some();
         table.row(vec![
-            n.to_string(),
-            sig(1e3 / 24.0 / f64::from(n)),
-            if run.outcome.is_some() { "blew up".into() } else { sig(rms * 1e3) },
-            if run.outcome.is_some() { String::new() } else { sig(max * 1e3) },
+            run.substeps.to_string(),
+            sig(1e3 / 24.0 / f64::from(run.substeps)),
+            if blown { "blew up".into() } else { sig(rms * 1e3) },
+            if blown { String::new() } else { sig(max * 1e3) },
             order.map_or(String::new(), sig),
+            successive.map_or(String::new(), sig),
             ms(run.wall_s),
             sig(run.wall_s * 1e6 / run.steps.max(1) as f64),
         ]);
-        runs.push((run, rms));
     }
     let series = vec![Series {
         label: "implicit (banded)".into(),
-        points: runs.iter().filter(|(r, _)| r.outcome.is_none()).map(|(r, e)| (r.wall_s, *e)).collect(),
+        points: runs
+            .iter()
+            .filter(|(r, _)| r.outcome.is_none())
+            .map(|(r, e)| (r.wall_s, *e))
+            .collect(),
     }];
     let text = format!(
         "## Time step and substeps (implicit, banded)\n\nScene: {}. Error: distance of every vertex's final \
-         position from a reference run with {} substeps per frame (so the errors of the finest rows include \
-         about n/{} of their own size from the reference). Observed order: log2 of the error ratio when the \
-         step halves (backward Euler is first order: expect about 1).\n\n{}\n",
+         position from a reference run with {} substeps per frame ({} ms of wall time; backward Euler is first \
+         order, so row n carries about n/{} of its own size as the reference's error). Observed order: log2 of \
+         the error ratio when the step halves, against the reference and, needing no reference, from the \
+         differences of successive runs. Expect 1 once the step resolves the motion; below that, backward \
+         Euler's numerical damping dominates and the order reads lower.\n\n{}\n",
         swing.describe(),
         swing.reference_substeps,
+        ms(reference.wall_s),
         swing.reference_substeps,
         table.to_markdown()
     );
@@ -480,78 +592,140 @@ fn explicit_vs_implicit(
     reference: &SimRun,
     implicit: &[(SimRun, f64)],
 ) -> Result<(String, Vec<Series>)> {
-    let mut table = Table::new(&["substeps", "RMS error (mm)", "wall time (ms)", "us / step", "outcome"]);
+    let mut table = Table::new(&[
+        "substeps",
+        "RMS error (mm)",
+        "wall time (ms)",
+        "us / step",
+        "outcome",
+    ]);
     let mut explicit: Vec<(SimRun, f64)> = Vec::new();
     for &n in &swing.explicit_substeps {
         let run = swing.run(n, "explicit", "banded")?;
         let (rms, _) = position_error(&run.positions, &reference.positions);
-        let outcome = run.outcome.clone().unwrap_or_else(|| "ok".into());
         table.row(vec![
             n.to_string(),
-            if run.outcome.is_some() { "-".into() } else { sig(rms * 1e3) },
+            if run.outcome.is_some() {
+                "-".into()
+            } else {
+                sig(rms * 1e3)
+            },
             ms(run.wall_s),
             sig(run.wall_s * 1e6 / run.steps.max(1) as f64),
-            outcome,
+            run.outcome.clone().unwrap_or_else(|| "ok".into()),
         ]);
+        let stable = run.outcome.is_none();
         explicit.push((run, rms));
+        if stable {
+            break;
+        }
     }
-    // Equal cost: for each implicit run, the stable explicit run whose wall
-    // time is nearest (in ratio).
+    // Equal cost: for each stable explicit run, the implicit run whose wall
+    // time is nearest (in ratio), and the implicit run of nearest error.
     let mut pairs = Table::new(&[
-        "implicit substeps",
-        "implicit time (ms)",
-        "implicit RMS (mm)",
-        "explicit substeps at ~ equal time",
+        "explicit substeps",
         "explicit time (ms)",
         "explicit RMS (mm)",
+        "implicit substeps (nearest time)",
+        "implicit time (ms)",
+        "implicit RMS (mm)",
+        "explicit / implicit time",
     ]);
-    for (imp, imp_rms) in implicit.iter().filter(|(r, _)| r.outcome.is_none()) {
-        let nearest = explicit
+    let stable_implicit: Vec<&(SimRun, f64)> = implicit.iter().filter(|(r, _)| r.outcome.is_none()).collect();
+    for (exp, exp_rms) in explicit.iter().filter(|(r, _)| r.outcome.is_none()) {
+        let ratio = |r: &SimRun| (r.wall_s.max(1e-9) / exp.wall_s.max(1e-9)).ln().abs();
+        if let Some((imp, imp_rms)) = stable_implicit
             .iter()
-            .filter(|(r, _)| r.outcome.is_none())
-            .min_by(|a, b| {
-                let d = |r: &SimRun| (r.wall_s.max(1e-9) / imp.wall_s.max(1e-9)).ln().abs();
-                d(&a.0).total_cmp(&d(&b.0))
-            });
-        let (n, t, e) = nearest.map_or(("none stable".to_string(), String::new(), String::new()), |(r, e)| {
-            (r.substeps.to_string(), ms(r.wall_s), sig(e * 1e3))
-        });
-        pairs.row(vec![imp.substeps.to_string(), ms(imp.wall_s), sig(imp_rms * 1e3), n, t, e]);
+            .copied()
+            .min_by(|a, b| ratio(&a.0).total_cmp(&ratio(&b.0)))
+        {
+            pairs.row(vec![
+                exp.substeps.to_string(),
+                ms(exp.wall_s),
+                sig(exp_rms * 1e3),
+                imp.substeps.to_string(),
+                ms(imp.wall_s),
+                sig(imp_rms * 1e3),
+                sig(exp.wall_s / imp.wall_s.max(1e-12)),
+            ]);
+        }
     }
     let blown: Vec<String> = explicit
         .iter()
         .filter(|(r, _)| r.outcome.is_some())
         .map(|(r, _)| r.substeps.to_string())
         .collect();
+    let first_stable = explicit
+        .iter()
+        .find(|(r, _)| r.outcome.is_none())
+        .map(|(r, _)| r.substeps);
+    let verdict = match first_stable {
+        Some(n) => format!(
+            "The first stable explicit setting tried is {n} substeps per frame (a {} us step).",
+            sig(1e6 / 24.0 / f64::from(n))
+        ),
+        None => format!(
+            "No explicit setting tried was stable: explicit needs more than {} substeps per frame (a step under \
+             {} us) on this hair.",
+            swing.explicit_substeps.last().copied().unwrap_or(0),
+            sig(1e6 / 24.0 / f64::from(swing.explicit_substeps.last().copied().unwrap_or(1)))
+        ),
+    };
     let text = format!(
         "## Implicit versus explicit at equal cost\n\nSame scene and reference as above; explicit is symplectic \
-         Euler (one force evaluation per step, no solve), so its steps are cheaper but must be much smaller. \
-         Explicit runs that blew up (hair_sim's BlowUp check) at substeps: {}.\n\n{}\n{}\n",
-        if blown.is_empty() { "none".to_string() } else { blown.join(", ") },
+         Euler (forces only, no solve), so its steps are cheaper but must be far smaller: the stiff stretch \
+         springs of light hair vertices bound its step. Substeps double from {} and stop at the first stable \
+         one. Blew up (hair_sim's BlowUp check) at substeps: {}. {verdict} Explicit errors \
+         below the reference's own error (see above) are not resolved.\n\n{}\n{}\n",
+        swing.explicit_substeps.first().copied().unwrap_or(0),
+        if blown.is_empty() {
+            "none".to_string()
+        } else {
+            blown.join(", ")
+        },
         table.to_markdown(),
-        pairs.to_markdown()
+        if pairs.is_empty() {
+            String::new()
+        } else {
+            pairs.to_markdown()
+        }
     );
     let ok = |runs: &[(SimRun, f64)]| -> Vec<(f64, f64)> {
-        runs.iter().filter(|(r, _)| r.outcome.is_none()).map(|(r, e)| (r.wall_s, *e)).collect()
+        runs.iter()
+            .filter(|(r, _)| r.outcome.is_none())
+            .map(|(r, e)| (r.wall_s, *e))
+            .collect()
     };
     Ok((
         text,
         vec![
-            Series { label: "implicit (banded)".into(), points: ok(implicit) },
-            Series { label: "explicit".into(), points: ok(explicit.as_slice()) },
+            Series {
+                label: "implicit (banded)".into(),
+                points: ok(implicit),
+            },
+            Series {
+                label: "explicit".into(),
+                points: ok(explicit.as_slice()),
+            },
         ],
     ))
 }
 
 fn solver_choice(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Series>)> {
-    let substeps: Vec<u32> = swing.implicit_substeps.iter().copied().filter(|&n| n >= 2).take(4).collect();
+    let substeps: Vec<u32> = swing
+        .implicit_substeps
+        .iter()
+        .copied()
+        .filter(|&n| n >= 2)
+        .take(4)
+        .collect();
     let mut table = Table::new(&[
         "substeps",
         "solver",
         "us / step",
         "vertex-steps / s",
         "RMS error vs reference (mm)",
-        "max |banded - sparse| (m)",
+        "largest banded-sparse gap (m)",
     ]);
     let (mut banded_pts, mut sparse_pts) = (Vec::new(), Vec::new());
     for &n in &substeps {
@@ -568,7 +742,11 @@ fn solver_choice(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<
                 sig(rms * 1e3),
                 sig(gap),
             ]);
-            let pts = if name == "banded" { &mut banded_pts } else { &mut sparse_pts };
+            let pts = if name == "banded" {
+                &mut banded_pts
+            } else {
+                &mut sparse_pts
+            };
             pts.push((run.wall_s, rms));
         }
     }
@@ -581,29 +759,14 @@ fn solver_choice(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<
     Ok((
         text,
         vec![
-            Series { label: "banded".into(), points: banded_pts },
-            Series { label: "sparse (faer)".into(), points: sparse_pts },
+            Series {
+                label: "banded".into(),
+                points: banded_pts,
+            },
+            Series {
+                label: "sparse (faer)".into(),
+                points: sparse_pts,
+            },
         ],
     ))
-}
-
-/// Rows for the knobs whose machinery hair-sim does not have yet.
-fn not_built_yet() -> String {
-    let mut t = Table::new(&["knob", "setting", "error measure", "time"]);
-    t.row(vec![
-        "density-target grid schedule (final E)".into(),
-        "not built yet: hair-sim has no density-target effect".into(),
-        "-".into(),
-        "-".into(),
-    ]);
-    t.row(vec![
-        "Figure 4 crossings vs grid cell size".into(),
-        "not built yet: hair-sim has no velocity-smoothing effect".into(),
-        "-".into(),
-        "-".into(),
-    ]);
-    format!(
-        "## Knobs not measured yet\n\nThese rows are placeholders by design: nothing is estimated.\n\n{}\n",
-        t.to_markdown()
-    )
 }

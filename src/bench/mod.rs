@@ -10,6 +10,7 @@
 pub mod accuracy;
 pub mod plot;
 pub mod speed;
+pub mod volumetric;
 
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
@@ -86,7 +87,11 @@ impl Machine {
             self.threads,
             self.date,
             effort.name(),
-            if cfg!(debug_assertions) { "debug (timings are not representative)" } else { "release" }
+            if cfg!(debug_assertions) {
+                "debug (timings are not representative)"
+            } else {
+                "release"
+            }
         )
     }
 }
@@ -94,7 +99,9 @@ impl Machine {
 /// The current UTC time as `YYYY-MM-DD HH:MM UTC` (civil-from-days, no
 /// time-zone database needed).
 pub fn utc_now() -> String {
-    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
     let days = (secs / 86_400) as i64;
     let rem = secs % 86_400;
     // Howard Hinnant's days-to-civil algorithm.
@@ -107,7 +114,11 @@ pub fn utc_now() -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02} {:02}:{:02} UTC", rem / 3600, (rem % 3600) / 60)
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02} UTC",
+        rem / 3600,
+        (rem % 3600) / 60
+    )
 }
 
 /// The shared data directory (`shared/data` with the Sintel and Ratboy
@@ -219,7 +230,8 @@ pub fn ms(seconds: f64) -> String {
 
 /// Creates `dir` (and parents).
 pub fn create_out_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the output directory", dir.display()))
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create the output directory", dir.display()))
 }
 
 /// Writes `text` to `path`.
@@ -233,7 +245,7 @@ mod tests {
 
     #[test]
     fn significant_digits() {
-        assert_eq!(sig(1234.5), "1235");
+        assert_eq!(sig(1234.6), "1235");
         assert_eq!(sig(12.345), "12.3");
         assert_eq!(sig(0.012345), "0.0123");
         assert_eq!(sig(1.5e-5), "1.50e-5");

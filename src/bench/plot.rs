@@ -40,7 +40,11 @@ fn decades(lo: f64, hi: f64) -> (f64, f64) {
 /// markers per series, a legend on the right. An empty plot (no usable
 /// point) still yields a valid SVG that says so.
 pub fn loglog_svg(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
-    let all: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.iter().copied()).filter(usable).collect();
+    let all: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(usable)
+        .collect();
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -54,15 +58,25 @@ pub fn loglog_svg(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
         escape(title)
     );
     if all.is_empty() {
-        let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="middle">no data</text>"#, W / 2.0, H / 2.0);
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="middle">no data</text>"#,
+            W / 2.0,
+            H / 2.0
+        );
         s += "</svg>\n";
         return s;
     }
-    let fold = |f: fn(f64, f64) -> f64, init: f64, pick: fn(&(f64, f64)) -> f64| {
-        all.iter().map(pick).fold(init, f)
-    };
-    let (x0, x1) = decades(fold(f64::min, f64::INFINITY, |p| p.0), fold(f64::max, 0.0, |p| p.0));
-    let (y0, y1) = decades(fold(f64::min, f64::INFINITY, |p| p.1), fold(f64::max, 0.0, |p| p.1));
+    let fold =
+        |f: fn(f64, f64) -> f64, init: f64, pick: fn(&(f64, f64)) -> f64| all.iter().map(pick).fold(init, f);
+    let (x0, x1) = decades(
+        fold(f64::min, f64::INFINITY, |p| p.0),
+        fold(f64::max, 0.0, |p| p.0),
+    );
+    let (y0, y1) = decades(
+        fold(f64::min, f64::INFINITY, |p| p.1),
+        fold(f64::max, 0.0, |p| p.1),
+    );
     let (pw, ph) = (W - LEFT - RIGHT, H - TOP - BOTTOM);
     let px = |x: f64| LEFT + (x.log10() - x0) / (x1 - x0) * pw;
     let py = |y: f64| TOP + ph - (y.log10() - y0) / (y1 - y0) * ph;
@@ -106,7 +120,10 @@ pub fn loglog_svg(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
     for (i, ser) in series.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         let pts: Vec<(f64, f64)> = ser.points.iter().copied().filter(usable).collect();
-        let path: Vec<String> = pts.iter().map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y))).collect();
+        let path: Vec<String> = pts
+            .iter()
+            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y)))
+            .collect();
         if pts.len() > 1 {
             let _ = writeln!(
                 s,
@@ -115,7 +132,12 @@ pub fn loglog_svg(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
             );
         }
         for &(x, y) in &pts {
-            let _ = writeln!(s, r#"<circle cx="{:.1}" cy="{:.1}" r="3.5" fill="{colour}"/>"#, px(x), py(y));
+            let _ = writeln!(
+                s,
+                r#"<circle cx="{:.1}" cy="{:.1}" r="3.5" fill="{colour}"/>"#,
+                px(x),
+                py(y)
+            );
         }
         let ly = TOP + 10.0 + 18.0 * i as f64;
         let lx = W - RIGHT + 14.0;

@@ -1,0 +1,307 @@
+//! The volumetric knobs of `hair bench accuracy`: the density-target grid
+//! schedule (final `E`, paper section 5.2, Figure 5) and velocity smoothing
+//! against the grid cell size (lock crossings, paper section 5.1, Figure 4).
+//!
+//! Both use hair-core's two parallel locks (`parallel_locks`), the setting
+//! of hair-sim's own Figure 4 and 5 tests.
+
+use std::ops::Range;
+use std::time::Instant;
+
+use anyhow::Result;
+use hair_core::fixtures::{LocksParams, TwoLocks, parallel_locks};
+use hair_core::{Groom, Vec3};
+use hair_sim::scene::{
+    DensityTargetSpec, DragSpec, EffectSpec, GroomSpec, Integrator, LinearSolver, SmoothingSpec,
+    SolverSettings, SpringsSpec, TargetSourceSpec, WindSpec,
+};
+use hair_sim::{Scene, Simulation, V3};
+
+use super::plot::Series;
+use super::{Effort, Table, ms, sig};
+
+fn locks(strands_per_lock: usize, vertices: usize, separation_m: f32) -> Result<TwoLocks> {
+    Ok(parallel_locks(&LocksParams {
+        strands_per_lock,
+        vertices,
+        length_m: 0.2,
+        lock_radius_m: 0.01,
+        separation_m,
+    })?)
+}
+
+/// A scene of `effects` only (implicit, banded, 4 steps per 1/24 s frame);
+/// the groom is handed to the simulation directly.
+fn scene(effects: Vec<EffectSpec>) -> Scene {
+    let mut s = Scene::generated(hair_core::GroomParams::default());
+    s.groom = GroomSpec {
+        path: Some("<bench locks>".into()),
+        procedural: None,
+        generator: None,
+    };
+    s.effects = effects;
+    s.solver = SolverSettings {
+        dt_s: 1.0 / 24.0,
+        substeps: 4,
+        integrator: Integrator::Implicit,
+        linear_solver: LinearSolver::Banded,
+    };
+    s
+}
+
+fn springs(bend: f64, twist: f64) -> EffectSpec {
+    EffectSpec::Springs(SpringsSpec {
+        stretch: 5.0,
+        bend,
+        twist,
+        stretch_damping: 1e-4,
+        bend_damping: 1e-4,
+        twist_damping: 1e-4,
+    })
+}
+
+fn drag(rate_per_s: f64) -> EffectSpec {
+    EffectSpec::Drag(DragSpec { rate_per_s })
+}
+
+/// The locks after `frames` frames of a steady wind of `speed` m/s along x:
+/// the target shape of the density-target knob.
+fn wind_blown(groom: &Groom, speed: f64, frames: usize) -> Result<Vec<Vec3>> {
+    let wind = EffectSpec::Wind(WindSpec {
+        velocity_m_s: [speed, 0.0, 0.0],
+        turbulence: 0.0,
+        rate_per_s: 5.0,
+        ..WindSpec::default()
+    });
+    let mut sim = Simulation::new(&scene(vec![springs(0.01, 0.005), wind]), groom, &[])?;
+    for _ in 0..frames {
+        sim.step_frame()?;
+    }
+    Ok(sim.positions().to_vec())
+}
+
+/// Density-target schedule: final `E` (on the finest, 4 mm grid) after a
+/// fixed number of frames, for a single fine grid and coarse-to-fine
+/// schedules of 2 to 4 levels.
+pub fn density_target(effort: Effort) -> Result<(String, Vec<Series>)> {
+    let (per_lock, vertices, wind_frames, frames) =
+        effort.pick((12, 12, 24, 72), (12, 12, 24, 48), (12, 12, 24, 48));
+    let l = locks(per_lock, vertices, 0.03)?;
+    let goal = wind_blown(&l.groom, 4.0, wind_frames)?;
+    let cell = 0.004;
+    let schedules: Vec<(bool, usize)> = effort.pick(
+        vec![(false, 1), (true, 2), (true, 3), (true, 4)],
+        vec![(false, 1), (true, 2), (true, 4)],
+        vec![(false, 1), (true, 3)],
+    );
+    let mut table = Table::new(&[
+        "schedule",
+        "E at start",
+        "E at 1/3",
+        "E at 2/3",
+        "final E",
+        "final E / start",
+        "lowest E / start (frame)",
+        "wall time (ms)",
+    ]);
+    let mut points = Vec::new();
+    for (coarse_to_fine, levels) in schedules {
+        let target = EffectSpec::DensityTarget(DensityTargetSpec {
+            source: TargetSourceSpec {
+                groom: Some("<wind-blown locks>".into()),
+                log: None,
+                frame: None,
+            },
+            strength: 2.0,
+            cell_size_m: cell,
+            coarse_to_fine,
+            levels,
+        });
+        let mut sim = Simulation::new(
+            &scene(vec![springs(0.01, 0.005), drag(20.0), target]),
+            &l.groom,
+            &[],
+        )?;
+        sim.set_density_target(&goal)?;
+        let e0 = sim.density_target_energy()?.unwrap_or(f64::NAN);
+        let clock = Instant::now();
+        let mut e = Vec::with_capacity(frames);
+        for _ in 0..frames {
+            e.push(sim.step_frame()?.density_target_energy.unwrap_or(f64::NAN));
+        }
+        let t = clock.elapsed().as_secs_f64();
+        let last = e.last().copied().unwrap_or(e0);
+        let (lowest_frame, lowest) = e
+            .iter()
+            .copied()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0, e0));
+        let name = if coarse_to_fine {
+            let coarsest = cell * f64::from(1u32 << (levels - 1)) * 1e3;
+            format!("coarse to fine, {levels} levels ({} mm to 4 mm)", sig(coarsest))
+        } else {
+            "single 4 mm grid".to_string()
+        };
+        table.row(vec![
+            name,
+            sig(e0),
+            sig(e[frames / 3 - 1]),
+            sig(e[2 * frames / 3 - 1]),
+            sig(last),
+            sig(last / e0),
+            format!("{} ({})", sig(lowest / e0), lowest_frame + 1),
+            ms(t),
+        ]);
+        points.push((t, last / e0));
+    }
+    let text = format!(
+        "## Density-target grid schedule\n\nTwo locks of {per_lock} strands x {vertices} vertices pulled toward their \
+         own shape after {wind_frames} frames of a 4 m/s wind (springs, drag 20/s, target strength 2), {frames} \
+         frames. E = 1/2 sum (Ds - Dt)^2 on the finest (4 mm) grid, as hair-sim reports it, so every row is on \
+         the same grid.\n\n{}\n",
+        table.to_markdown()
+    );
+    Ok((
+        text,
+        vec![Series {
+            label: "final E / start".into(),
+            points,
+        }],
+    ))
+}
+
+/// Closest distance between segments `p0 p1` and `q0 q1`.
+fn segment_distance(p0: V3, p1: V3, q0: V3, q1: V3) -> f64 {
+    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
+    let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
+    let (c, b) = (d1.dot(&r), d1.dot(&d2));
+    let denom = a * e - b * b;
+    let mut s = if denom > 1e-30 {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mut t = if e > 1e-30 { (b * s + f) / e } else { 0.0 };
+    if t < 0.0 {
+        t = 0.0;
+        s = if a > 1e-30 { (-c / a).clamp(0.0, 1.0) } else { 0.0 };
+    } else if t > 1.0 {
+        t = 1.0;
+        s = if a > 1e-30 {
+            ((b - c) / a).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+    }
+    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
+}
+
+/// Segment pairs, one from each lock, closer than `threshold_m`.
+fn crossings(x: &[V3], groom: &Groom, a: &Range<usize>, b: &Range<usize>, threshold_m: f64) -> usize {
+    let segs = |strands: &Range<usize>| -> Vec<(V3, V3)> {
+        strands
+            .clone()
+            .flat_map(|s| {
+                let r = groom.strand_range(s);
+                (r.start..r.end - 1).map(|i| (x[i], x[i + 1])).collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let (sa, sb) = (segs(a), segs(b));
+    let mut n = 0;
+    for &(p0, p1) in &sa {
+        for &(q0, q1) in &sb {
+            let lo = p0.inf(&p1) - q0.sup(&q1);
+            let hi = q0.inf(&q1) - p0.sup(&p1);
+            if lo.max() > threshold_m || hi.max() > threshold_m {
+                continue;
+            }
+            if segment_distance(p0, p1, q0, q1) < threshold_m {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+/// Figure 4: two locks driven through each other at 1.5 m/s (tips), with
+/// velocity smoothing on grids of several cell sizes and without it;
+/// segment pairs closer than 1 mm summed over the frames.
+pub fn smoothing_crossings(effort: Effort) -> Result<(String, Vec<Series>)> {
+    let (per_lock, vertices, frames) = effort.pick((24, 12, 12), (24, 12, 12), (24, 12, 12));
+    let l = locks(per_lock, vertices, 0.04)?;
+    let cells_mm: Vec<Option<f64>> = effort.pick(
+        vec![None, Some(40.0), Some(20.0), Some(10.0), Some(5.0), Some(2.5)],
+        vec![None, Some(20.0), Some(10.0), Some(5.0)],
+        vec![None, Some(10.0)],
+    );
+    let mut table = Table::new(&[
+        "smoothing cell (mm)",
+        "crossings (sum over frames)",
+        "largest per frame",
+        "wall time (ms)",
+    ]);
+    let mut points = Vec::new();
+    for cell in cells_mm {
+        let mut effects = vec![springs(0.05, 0.02), drag(0.5)];
+        if let Some(h) = cell {
+            effects.push(EffectSpec::Smoothing(SmoothingSpec {
+                cell_size_m: h * 1e-3,
+                rate_per_s: 30.0,
+                passes: 1,
+                radius_cells: None,
+            }));
+        }
+        let mut sim = Simulation::new(&scene(effects), &l.groom, &[])?;
+        // Lock A along +x, lock B along -x, faster toward the tips.
+        let mut st = sim.state();
+        for s in 0..l.groom.strand_count() {
+            let r = l.groom.strand_range(s);
+            let sign = if l.lock_a.contains(&s) { 1.0 } else { -1.0 };
+            let n = r.len();
+            for (k, i) in r.enumerate() {
+                if !sim.model().pinned[i] {
+                    st.velocities[i] = V3::x() * (sign * 1.5 * k as f64 / (n - 1) as f64);
+                }
+            }
+        }
+        sim.restore(&st)?;
+        let clock = Instant::now();
+        let mut per_frame = Vec::new();
+        for _ in 0..frames {
+            sim.step_frame()?;
+            per_frame.push(crossings(
+                sim.positions_f64(),
+                &l.groom,
+                &l.lock_a,
+                &l.lock_b,
+                1e-3,
+            ));
+        }
+        let t = clock.elapsed().as_secs_f64();
+        let total: usize = per_frame.iter().sum();
+        table.row(vec![
+            cell.map_or("none (no smoothing)".to_string(), sig),
+            total.to_string(),
+            per_frame.iter().max().copied().unwrap_or(0).to_string(),
+            ms(t),
+        ]);
+        points.push((t, total as f64));
+    }
+    let text = format!(
+        "## Figure 4: lock crossings against the smoothing grid cell\n\nTwo locks of {per_lock} strands x \
+         {vertices} vertices, 4 cm apart, driven through each other (tips at 1.5 m/s) for {frames} frames; \
+         springs and drag 0.5/s, plus velocity smoothing (rate 30/s, one filter pass) on a grid of the given \
+         cell. Crossings: segment pairs, one from each lock, closer than 1 mm after each frame (brute force), \
+         summed over the frames. Wall time includes the grids.\n\n{}\n",
+        table.to_markdown()
+    );
+    Ok((
+        text,
+        vec![Series {
+            label: "crossings".into(),
+            points,
+        }],
+    ))
+}
