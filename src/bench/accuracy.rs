@@ -521,7 +521,10 @@ fn position_error(a: &[V3], b: &[V3]) -> (f64, f64) {
     ((sum / a.len().max(1) as f64).sqrt(), max)
 }
 
-fn time_step(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Series>, Vec<(SimRun, f64)>)> {
+/// Runs with their RMS error against the reference, metres.
+type ScoredRuns = Vec<(SimRun, f64)>;
+
+fn time_step(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Series>, ScoredRuns)> {
     let mut table = Table::new(&[
         "substeps",
         "step (ms of sim time)",
