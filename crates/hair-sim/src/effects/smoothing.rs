@@ -52,9 +52,9 @@ impl Effect for Smoothing {
         }) else {
             return;
         };
-        for i in 0..s.x.len() {
+        for (i, u) in u.iter().enumerate() {
             let c = self.rate_per_s * s.mass[i];
-            sys.force[i] += (u[i] - s.v[i]) * c;
+            sys.force[i] += (u - s.v[i]) * c;
             sys.add_diagonal_damping(i, c);
         }
     }
