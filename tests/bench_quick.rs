@@ -5,7 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The effort the tests run at: `--smoke` keeps each report to seconds.
+/// The effort the accuracy test runs at: `--smoke` keeps it to seconds
+/// (`--quick` is CI's, about 10 s here; it runs the same code on larger
+/// settings).
 const EFFORT: &str = "--smoke";
 
 fn hair(args: &[&str]) -> Output {
@@ -168,7 +170,9 @@ fn accuracy_report_has_a_measured_table_per_knob_and_plots() {
 #[test]
 fn speed_report_measures_every_stage_on_one_and_two_threads() {
     let dir = scratch("bench-speed");
-    let o = hair(&["bench", "speed", EFFORT, "--out", dir.to_str().unwrap()]);
+    // `--quick`, so the real grooms are read when ../shared/data is present
+    // (smoke runs always use small generated stand-ins).
+    let o = hair(&["bench", "speed", "--quick", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let md = std::fs::read_to_string(dir.join("speed.md")).unwrap();
     check_header(&md);

@@ -510,6 +510,15 @@ time_s = 0.5
     }
 }
 
+/// Wall microseconds per completed step (`-` when no frame completed).
+fn us_per_step(run: &SimRun) -> String {
+    if run.steps == 0 {
+        "-".into()
+    } else {
+        sig(run.wall_s * 1e6 / run.steps as f64)
+    }
+}
+
 /// RMS and largest distance between two position sets, metres.
 fn position_error(a: &[V3], b: &[V3]) -> (f64, f64) {
     let (mut sum, mut max) = (0.0, 0.0f64);
@@ -563,7 +572,7 @@ fn time_step(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Seri
             order.map_or(String::new(), sig),
             successive.map_or(String::new(), sig),
             ms(run.wall_s),
-            sig(run.wall_s * 1e6 / run.steps.max(1) as f64),
+            us_per_step(run),
         ]);
     }
     let series = vec![Series {
@@ -614,7 +623,7 @@ fn explicit_vs_implicit(
                 sig(rms * 1e3)
             },
             ms(run.wall_s),
-            sig(run.wall_s * 1e6 / run.steps.max(1) as f64),
+            us_per_step(&run),
             run.outcome.clone().unwrap_or_else(|| "ok".into()),
         ]);
         let stable = run.outcome.is_none();
@@ -740,7 +749,7 @@ fn solver_choice(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<
             table.row(vec![
                 n.to_string(),
                 name.to_string(),
-                sig(run.wall_s * 1e6 / run.steps.max(1) as f64),
+                us_per_step(run),
                 sig(run.steps as f64 * run.vertices as f64 / run.wall_s.max(1e-12)),
                 sig(rms * 1e3),
                 sig(gap),

@@ -55,6 +55,9 @@ pub struct Machine {
     pub threads: usize,
     /// UTC date and time the report started, `YYYY-MM-DD HH:MM UTC`.
     pub date: String,
+    /// The 1, 5 and 15 minute load averages from `/proc/loadavg` when the
+    /// report started (other work on the machine slows every row).
+    pub load: String,
 }
 
 impl Machine {
@@ -75,15 +78,20 @@ impl Machine {
             cpus,
             threads: rayon::current_num_threads(),
             date: utc_now(),
+            load: std::fs::read_to_string("/proc/loadavg")
+                .ok()
+                .map(|t| t.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+                .unwrap_or_else(|| "unknown".to_string()),
         }
     }
 
     /// The report header lines (markdown).
     pub fn header(&self, effort: Effort) -> String {
         format!(
-            "- machine: {} ({} logical CPUs)\n- threads: {} (rayon global pool; rows that name a thread count use their own pool)\n- date: {}\n- effort: {}\n- build: {}\n",
+            "- machine: {} ({} logical CPUs), load average at start {}\n- threads: {} (rayon global pool; rows that name a thread count use their own pool)\n- date: {}\n- effort: {}\n- build: {}\n",
             self.cpu,
             self.cpus,
+            self.load,
             self.threads,
             self.date,
             effort.name(),
