@@ -25,7 +25,13 @@
 //! turbulence, each declaring its [`StepNeeds`]; **collisions** with spheres,
 //! capsules and meshes (a signed distance field baked once with parry3d, or
 //! exact parry queries) with static and kinetic friction, and gentle
-//! push-out of vertices that start inside. Every step is checked: a
+//! push-out of vertices that start inside. **Volumetric effects**
+//! ([`volume`]; paper 5.1, 5.2): velocity smoothing (implicit drag toward
+//! the momentum-conserving smoothed grid velocity, `f = m r (U - v)`) and
+//! density targets (`F = m k (-dE/dP)`, `E = 1/2 sum (Ds - Dt)^2`, optional
+//! coarse-to-fine), their grids splatted once per step only when listed;
+//! the target points come from the caller ([`Simulation::set_density_target`]).
+//! Every step is checked: a
 //! non-finite state, a speed or a strain past the [`Limits`] aborts with a
 //! [`SimError::BlowUp`] naming frame, step, strand and vertex.
 //!
