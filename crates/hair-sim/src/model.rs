@@ -25,6 +25,12 @@ pub struct StrandParams {
     /// the head), in addition to the groom's own pinned flags. 2 = root and
     /// first segment.
     pub kinematic_vertices: usize,
+    /// Strands shorter than this (metres) are kinematic as a whole: stubble
+    /// and degenerate strands (real grooms hold strands of 32 vertices within
+    /// a tenth of a millimetre) ride with the head instead of being stepped,
+    /// where contact pushes of a fraction of a millimetre would be strains
+    /// of thousands of percent.
+    pub min_dynamic_length_m: f64,
 }
 
 impl Default for StrandParams {
@@ -34,6 +40,7 @@ impl Default for StrandParams {
             default_thickness_m: 1e-4,
             vertex_mass_kg: None,
             kinematic_vertices: 2,
+            min_dynamic_length_m: 1e-3,
         }
     }
 }
@@ -89,6 +96,9 @@ impl StrandModel {
                     .vertex_mass_kg
                     .unwrap_or(0.5 * linear_density * (seg_before + seg_after));
                 pinned[i] = groom.pinned()[i] || i - a < params.kinematic_vertices;
+            }
+            if length < params.min_dynamic_length_m {
+                pinned[a..b].fill(true);
             }
             strand_length.push(length);
         }

@@ -169,6 +169,8 @@ pub struct StrandSettings {
     pub vertex_mass_kg: Option<f64>,
     /// Kinematic vertices at the root of each strand (2 = root + first segment).
     pub kinematic_vertices: usize,
+    /// Strands shorter than this are kinematic as a whole, metres.
+    pub min_dynamic_length_m: f64,
 }
 
 impl Default for StrandSettings {
@@ -179,6 +181,7 @@ impl Default for StrandSettings {
             thickness_m: p.default_thickness_m,
             vertex_mass_kg: p.vertex_mass_kg,
             kinematic_vertices: p.kinematic_vertices,
+            min_dynamic_length_m: p.min_dynamic_length_m,
         }
     }
 }
@@ -786,6 +789,10 @@ impl Scene {
         if let Some(m) = st.vertex_mass_kg {
             positive(m, vec![K("strands"), K("vertex_mass_kg")])?;
         }
+        non_negative(
+            st.min_dynamic_length_m,
+            vec![K("strands"), K("min_dynamic_length_m")],
+        )?;
         check(
             st.kinematic_vertices >= 1,
             vec![K("strands"), K("kinematic_vertices")],
@@ -1001,6 +1008,7 @@ impl Scene {
             default_thickness_m: self.strands.thickness_m,
             vertex_mass_kg: self.strands.vertex_mass_kg,
             kinematic_vertices: self.strands.kinematic_vertices,
+            min_dynamic_length_m: self.strands.min_dynamic_length_m,
         }
     }
 
