@@ -24,3 +24,8 @@ pub use hair_sim as sim;
 pub mod bench;
 pub mod picture;
 pub mod pipeline;
+
+/// The README's Rust examples, compiled and run as doc-tests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
