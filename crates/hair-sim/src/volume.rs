@@ -36,7 +36,7 @@ use std::time::Instant;
 use hair_core::Vec3;
 use hair_grid::{
     Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
-    density_target_forces, sample,
+    density_target_forces, filter_121_into, sample,
 };
 use rayon::prelude::*;
 
@@ -165,6 +165,8 @@ pub(crate) struct Volume {
     target_grids: Vec<Option<SparseGrid>>,
     splatter: Splatter,
     velocity: VelocityGrid<SparseGrid>,
+    smooth: VelocityGrid<SparseGrid>,
+    scratch: VelocityGrid<SparseGrid>,
     density: SparseGrid,
     x32: Vec<Vec3>,
     v32: Vec<Vec3>,
@@ -260,6 +262,8 @@ impl Volume {
             target_grids: vec![None; levels],
             splatter: Splatter::new(),
             velocity: VelocityGrid::new(SparseGrid::new(g)),
+            smooth: VelocityGrid::new(SparseGrid::new(g)),
+            scratch: VelocityGrid::new(SparseGrid::new(g)),
             density: SparseGrid::new(g),
             x32: Vec::new(),
             v32: Vec::new(),
@@ -348,6 +352,8 @@ impl Volume {
             let g = geometry(cell)?;
             if *self.velocity.density.geometry() != g {
                 self.velocity = VelocityGrid::new(SparseGrid::new(g));
+                self.smooth = VelocityGrid::new(SparseGrid::new(g));
+                self.scratch = VelocityGrid::new(SparseGrid::new(g));
             }
             self.velocity
                 .splat_with(&mut self.splatter, &self.x32, &self.v32)
@@ -357,10 +363,9 @@ impl Volume {
             out.density = true;
             out.velocity = true;
             shared_cell = Some(cell as f32);
-            let smooth = self
-                .velocity
-                .smoothed(passes)
+            smooth_into(&self.velocity, passes, &mut self.smooth, &mut self.scratch)
                 .map_err(|e| grid_error("smoothing", e))?;
+            let smooth = if passes == 0 { &self.velocity } else { &self.smooth };
             let sampled: Vec<V3> = self
                 .x32
                 .par_iter()
@@ -461,6 +466,53 @@ impl Volume {
             .map(Some)
             .map_err(|e| grid_error("density_target", e))
     }
+}
+
+/// `passes` rounds of `[1, 2, 1] / 4` (x, y, z) on density and momentum of
+/// `raw` into `out`, ping-ponging with `tmp`; both keep their memory across
+/// steps. The same arithmetic as [`VelocityGrid::smoothed`]. Nothing is
+/// written for 0 passes (read `raw`).
+fn smooth_into(
+    raw: &VelocityGrid<SparseGrid>,
+    passes: usize,
+    out: &mut VelocityGrid<SparseGrid>,
+    tmp: &mut VelocityGrid<SparseGrid>,
+) -> Result<(), GridError> {
+    if passes == 0 {
+        return Ok(());
+    }
+    let VelocityGrid {
+        density: od,
+        momentum: om,
+    } = out;
+    let VelocityGrid {
+        density: td,
+        momentum: tm,
+    } = tmp;
+    let [om0, om1, om2] = om;
+    let [tm0, tm1, tm2] = tm;
+    let channels = [
+        (&raw.density, od, td),
+        (&raw.momentum[0], om0, tm0),
+        (&raw.momentum[1], om1, tm1),
+        (&raw.momentum[2], om2, tm2),
+    ];
+    for (input, o, t) in channels {
+        filter_121_into(input, 0, o)?;
+        let mut in_out = true;
+        for step in 1..3 * passes {
+            if in_out {
+                filter_121_into(o, step % 3, t)?;
+            } else {
+                filter_121_into(t, step % 3, o)?;
+            }
+            in_out = !in_out;
+        }
+        if !in_out {
+            std::mem::swap(o, t);
+        }
+    }
+    Ok(())
 }
 
 /// Clears `grid` for geometry `g`, keeping its memory when the geometry is unchanged.
@@ -580,6 +632,39 @@ mod tests {
         assert!((p(&u) - p(&v)).norm() < 1e-9 * p(&v).norm().max(1.0));
         let ke = |w: &[V3]| -> f64 { w.iter().zip(&mass).map(|(x, m)| m * x.norm_squared()).sum() };
         assert!(ke(&u) <= ke(&v) * (1.0 + 1e-12));
+    }
+
+    #[test]
+    fn reused_smoothing_equals_the_grid_crate_filter() {
+        let g = GridGeometry::new(Vec3::zeros(), 0.003).unwrap();
+        let pts: Vec<Vec3> = (0..400)
+            .map(|i| {
+                Vec3::new(
+                    (i as f32 * 0.37).sin() * 0.05,
+                    i as f32 * 1e-4,
+                    (i as f32 * 0.11).cos() * 0.04,
+                )
+            })
+            .collect();
+        let vel: Vec<Vec3> = pts.iter().map(|p| Vec3::new(p.y * 10.0, 1.0, -p.x)).collect();
+        let mut raw = VelocityGrid::new(SparseGrid::new(g));
+        raw.splat(&pts, &vel).unwrap();
+        let (mut out, mut tmp) = (
+            VelocityGrid::new(SparseGrid::new(g)),
+            VelocityGrid::new(SparseGrid::new(g)),
+        );
+        for passes in [1, 2, 1] {
+            smooth_into(&raw, passes, &mut out, &mut tmp).unwrap();
+            let reference = raw.smoothed(passes).unwrap();
+            for p in &pts {
+                assert_eq!(out.sample_velocity(p), reference.sample_velocity(p));
+            }
+            assert_eq!(out.total_momentum(), reference.total_momentum());
+            assert_eq!(
+                out.kinetic_energy().to_bits(),
+                reference.kinetic_energy().to_bits()
+            );
+        }
     }
 
     #[test]

@@ -1,0 +1,137 @@
+//! Cost per step of the volumetric effects next to the springs-only step
+//! (issue 5 "must reach"): the real Sintel groom (every `EVERY`-th strand,
+//! default 1) when ../shared/data is present, else a generated groom.
+//!
+//! `cargo run -p hair-sim --release --example volumetric_cost [every] [cell_m]`
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use hair_core::{Groom, Vec3};
+use hair_sim::scene::{
+    DensityTargetSpec, EffectSpec, GroomSpec, SmoothingSpec, SpringsSpec, TargetSourceSpec,
+};
+use hair_sim::{Scene, Simulation};
+
+/// TressFX 4: 160-byte header, then 4 x f32 per vertex (w = 0: immovable).
+fn read_tfx4(bytes: &[u8], every: usize) -> Option<Groom> {
+    let u32_at = |o: usize| Some(u32::from_le_bytes(bytes.get(o..o + 4)?.try_into().ok()?) as usize);
+    let (strands, verts, offset) = (u32_at(4)?, u32_at(8)?, u32_at(12)?);
+    let mut positions = Vec::new();
+    let mut offsets = vec![0u32];
+    let mut pinned = Vec::new();
+    for s in (0..strands).step_by(every.max(1)) {
+        for v in 0..verts {
+            let o = offset + 16 * (s * verts + v);
+            let f = |k: usize| {
+                Some(f32::from_le_bytes(
+                    bytes.get(o + 4 * k..o + 4 * k + 4)?.try_into().ok()?,
+                ))
+            };
+            positions.push(Vec3::new(f(0)?, f(1)?, f(2)?));
+            pinned.push(f(3)? == 0.0);
+        }
+        offsets.push(positions.len() as u32);
+    }
+    Groom::new(positions, offsets, pinned, None).ok()
+}
+
+fn groom(every: usize) -> (Groom, &'static str) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/sintel/SintelHairOriginal-sintel_hair.16points.tfx");
+    if let Some(g) = std::fs::read(&path).ok().and_then(|b| read_tfx4(&b, every)) {
+        return (g, "Sintel");
+    }
+    let p = hair_core::GroomParams::default();
+    match hair_core::generate_groom(&p) {
+        Ok(g) => (g, "generated"),
+        Err(e) => {
+            eprintln!("no groom: {e}");
+            std::process::exit(1)
+        }
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let every = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(1);
+    let cell = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(0.002);
+    let (g, name) = groom(every);
+    println!(
+        "{name} groom: {} strands, {} vertices, cell {cell} m",
+        g.strand_count(),
+        g.vertex_count()
+    );
+    let springs = EffectSpec::Springs(SpringsSpec::default());
+    let smoothing = EffectSpec::Smoothing(SmoothingSpec {
+        cell_size_m: cell,
+        rate_per_s: 10.0,
+        passes: 1,
+        radius_cells: None,
+    });
+    let target = EffectSpec::DensityTarget(DensityTargetSpec {
+        source: TargetSourceSpec {
+            groom: Some("self".into()),
+            log: None,
+            frame: None,
+        },
+        strength: 1.0,
+        cell_size_m: cell,
+        coarse_to_fine: false,
+        levels: 1,
+    });
+    let cases = [
+        ("springs only", vec![springs.clone()]),
+        ("springs + smoothing", vec![springs.clone(), smoothing.clone()]),
+        ("springs + density_target", vec![springs.clone(), target.clone()]),
+        ("springs + both", vec![springs, smoothing, target]),
+    ];
+    for (label, effects) in cases {
+        let mut scene = Scene::generated(hair_core::GroomParams::default());
+        scene.groom = GroomSpec {
+            path: Some("supplied".into()),
+            procedural: None,
+            generator: None,
+        };
+        scene.effects = effects;
+        scene.solver.substeps = 2;
+        let mut sim = match Simulation::new(&scene, &g, &[]) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("{label}: {e}");
+                continue;
+            }
+        };
+        if sim.has_density_target() {
+            // The rest shape, shifted by 1 cm: a non-trivial target.
+            let goal: Vec<Vec3> = g
+                .positions()
+                .iter()
+                .map(|p| p + Vec3::new(0.01, 0.0, 0.0))
+                .collect();
+            if let Err(e) = sim.set_density_target(&goal) {
+                eprintln!("{label}: {e}");
+                continue;
+            }
+        }
+        let frames = 3;
+        let t = Instant::now();
+        let mut grids_s = 0.0;
+        for _ in 0..frames {
+            match sim.step_frame() {
+                Ok(f) => grids_s += f.times.grids_s,
+                Err(e) => {
+                    eprintln!("{label}: {e}");
+                    break;
+                }
+            }
+        }
+        let steps = f64::from(frames * scene.solver.substeps);
+        println!(
+            "{label:26} {:8.2} ms/step wall, grids {:7.2} ms/step, counters {:?}",
+            1e3 * t.elapsed().as_secs_f64() / steps,
+            1e3 * grids_s / steps,
+            sim.grid_counters()
+        );
+    }
+}
