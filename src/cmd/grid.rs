@@ -8,7 +8,9 @@ use std::process::ExitCode;
 
 use anyhow::{Result, bail};
 use hair_core::Vec3;
-use hair_grid::{Grid, GridGeometry, SparseGrid, splat_density, to_dense};
+use hair_grid::{
+    Grid, GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density, strand_samples, to_dense,
+};
 use hair_levelset::{Order, SdfOptions, density_to_sdf, diagnose, mean_positive_density};
 use serde_json::json;
 
@@ -25,6 +27,15 @@ pub struct Args {
     /// Write the density as a dense `.npy` array (f32, shape [nz, ny, nx]).
     #[arg(long)]
     density: Option<PathBuf>,
+    /// Splat the strands as curves (points every half cell along each
+    /// segment) instead of one point per vertex.
+    #[arg(long)]
+    curves: bool,
+    /// Smooth the density with the [1,2,1] filter over this radius in cells
+    /// before taking the shell (a raw splat of strands is a sponge of thin
+    /// tubes; about 5 cells gives a shell that passes the eikonal check).
+    #[arg(long, default_value_t = 0.0)]
+    smooth: f32,
     /// Write the hair shell's signed distance as `.npy` (same box as the density).
     #[arg(long)]
     sdf: Option<PathBuf>,
@@ -62,14 +73,32 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     // World origin at 0 keeps grids of different frames and grooms aligned.
     let geometry = GridGeometry::new(Vec3::zeros(), args.cell)?;
-    let mut density = SparseGrid::new(geometry);
-    splat_density(&mut density, groom.positions())?;
+    if !(args.smooth.is_finite() && args.smooth >= 0.0) {
+        bail!(
+            "--smooth {}: the radius must be finite and non-negative",
+            args.smooth
+        );
+    }
+    let mut raw = SparseGrid::new(geometry);
+    let points = if args.curves {
+        strand_samples(&groom, 0.5 * args.cell)
+    } else {
+        groom.positions().to_vec()
+    };
+    splat_density(&mut raw, &points)?;
+    let density = if args.smooth > 0.0 {
+        smooth(&raw, passes_for_radius(args.smooth))?
+    } else {
+        raw
+    };
     let dense = to_dense(&density)?;
     let total: f64 = dense.data.iter().map(|&d| f64::from(d)).sum();
     let max = dense.data.iter().copied().fold(0.0f32, f32::max);
     let mut report = json!({
         "groom": args.groom.display().to_string(),
         "cell_size": args.cell,
+        "splatted_points": points.len(),
+        "smoothing_radius_cells": args.smooth,
         "origin": dense.origin_world,
         "shape_zyx": dense.shape,
         "vertex_min": dense.vertex_min,
