@@ -5,12 +5,12 @@
 //! Both use hair-core's two parallel locks (`parallel_locks`), the setting
 //! of hair-sim's own Figure 4 and 5 tests.
 
-use std::ops::Range;
 use std::time::Instant;
 
 use anyhow::Result;
 use hair_core::fixtures::{LocksParams, TwoLocks, parallel_locks};
 use hair_core::{Groom, Vec3};
+use hair_sim::interpenetration::close_segment_pairs;
 use hair_sim::scene::{
     DensityTargetSpec, DragSpec, EffectSpec, GroomSpec, Integrator, LinearSolver, SmoothingSpec,
     SolverSettings, SpringsSpec, TargetSourceSpec, WindSpec,
@@ -171,60 +171,6 @@ pub fn density_target(effort: Effort) -> Result<(String, Vec<Series>)> {
     ))
 }
 
-/// Closest distance between segments `p0 p1` and `q0 q1`.
-fn segment_distance(p0: V3, p1: V3, q0: V3, q1: V3) -> f64 {
-    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
-    let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
-    let (c, b) = (d1.dot(&r), d1.dot(&d2));
-    let denom = a * e - b * b;
-    let mut s = if denom > 1e-30 {
-        ((b * f - c * e) / denom).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let mut t = if e > 1e-30 { (b * s + f) / e } else { 0.0 };
-    if t < 0.0 {
-        t = 0.0;
-        s = if a > 1e-30 { (-c / a).clamp(0.0, 1.0) } else { 0.0 };
-    } else if t > 1.0 {
-        t = 1.0;
-        s = if a > 1e-30 {
-            ((b - c) / a).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-    }
-    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
-}
-
-/// Segment pairs, one from each lock, closer than `threshold_m`.
-fn crossings(x: &[V3], groom: &Groom, a: &Range<usize>, b: &Range<usize>, threshold_m: f64) -> usize {
-    let segs = |strands: &Range<usize>| -> Vec<(V3, V3)> {
-        strands
-            .clone()
-            .flat_map(|s| {
-                let r = groom.strand_range(s);
-                (r.start..r.end - 1).map(|i| (x[i], x[i + 1])).collect::<Vec<_>>()
-            })
-            .collect()
-    };
-    let (sa, sb) = (segs(a), segs(b));
-    let mut n = 0;
-    for &(p0, p1) in &sa {
-        for &(q0, q1) in &sb {
-            let lo = p0.inf(&p1) - q0.sup(&q1);
-            let hi = q0.inf(&q1) - p0.sup(&p1);
-            if lo.max() > threshold_m || hi.max() > threshold_m {
-                continue;
-            }
-            if segment_distance(p0, p1, q0, q1) < threshold_m {
-                n += 1;
-            }
-        }
-    }
-    n
-}
-
 /// Figure 4: two locks driven through each other at 1.5 m/s (tips), with
 /// velocity smoothing on grids of several cell sizes and without it;
 /// segment pairs closer than 1 mm summed over the frames.
@@ -271,7 +217,7 @@ pub fn smoothing_crossings(effort: Effort) -> Result<(String, Vec<Series>)> {
         let mut per_frame = Vec::new();
         for _ in 0..frames {
             sim.step_frame()?;
-            per_frame.push(crossings(
+            per_frame.push(close_segment_pairs(
                 sim.positions_f64(),
                 &l.groom,
                 &l.lock_a,

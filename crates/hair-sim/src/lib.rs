@@ -64,6 +64,7 @@ pub mod collider;
 pub mod effects;
 mod error;
 pub mod fixtures;
+pub mod interpenetration;
 mod model;
 mod parry_glam;
 pub mod scene;

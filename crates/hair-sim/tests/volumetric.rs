@@ -8,6 +8,7 @@ use common::*;
 use hair_core::fixtures::{LocksParams, TwoLocks, parallel_locks};
 use hair_core::{Groom, Vec3};
 use hair_grid::{GridGeometry, SparseGrid, VelocityGrid};
+use hair_sim::interpenetration::close_segment_pairs;
 use hair_sim::scene::{DensityTargetSpec, EffectSpec, Integrator, SmoothingSpec, TargetSourceSpec, WindSpec};
 use hair_sim::volume::momentum_conserving_targets;
 use hair_sim::{Scene, SimError, Simulation, Stage, V3};
@@ -274,68 +275,6 @@ fn the_target_force_of_a_groom_toward_its_own_density_is_zero() {
     }
 }
 
-/// Closest distance between segments `p0 p1` and `q0 q1` (Ericson 5.1.9).
-fn segment_distance(p0: V3, p1: V3, q0: V3, q1: V3) -> f64 {
-    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
-    let (a, e, f) = (d1.dot(&d1), d2.dot(&d2), d2.dot(&r));
-    let (s, t) = if a <= 1e-18 && e <= 1e-18 {
-        (0.0, 0.0)
-    } else if a <= 1e-18 {
-        (0.0, (f / e).clamp(0.0, 1.0))
-    } else {
-        let c = d1.dot(&r);
-        if e <= 1e-18 {
-            ((-c / a).clamp(0.0, 1.0), 0.0)
-        } else {
-            let b = d1.dot(&d2);
-            let den = a * e - b * b;
-            let mut s = if den > 1e-18 {
-                ((b * f - c * e) / den).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let mut t = (b * s + f) / e;
-            if t < 0.0 {
-                t = 0.0;
-                s = (-c / a).clamp(0.0, 1.0);
-            } else if t > 1.0 {
-                t = 1.0;
-                s = ((b - c) / a).clamp(0.0, 1.0);
-            }
-            (s, t)
-        }
-    };
-    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
-}
-
-/// Segment pairs, one from each lock, closer than `threshold_m`: the
-/// interpenetration of the two locks (deterministic brute force).
-fn crossings(x: &[V3], groom: &Groom, l: &TwoLocks, threshold_m: f64) -> usize {
-    let segs = |strands: std::ops::Range<usize>| -> Vec<(V3, V3)> {
-        strands
-            .flat_map(|s| {
-                let r = groom.strand_range(s);
-                (r.start..r.end - 1).map(|i| (x[i], x[i + 1])).collect::<Vec<_>>()
-            })
-            .collect()
-    };
-    let (a, b) = (segs(l.lock_a.clone()), segs(l.lock_b.clone()));
-    let mut n = 0;
-    for &(p0, p1) in &a {
-        for &(q0, q1) in &b {
-            let lo = p0.inf(&p1) - q0.sup(&q1);
-            let hi = q0.inf(&q1) - p0.sup(&p1);
-            if lo.max() > threshold_m || hi.max() > threshold_m {
-                continue;
-            }
-            if segment_distance(p0, p1, q0, q1) < threshold_m {
-                n += 1;
-            }
-        }
-    }
-    n
-}
-
 /// Figure 4: two locks driven through each other; returns crossings per frame.
 fn figure4(with_smoothing: bool) -> Vec<usize> {
     let l = locks(24, 12, 0.04);
@@ -349,7 +288,7 @@ fn figure4(with_smoothing: bool) -> Vec<usize> {
     (0..12)
         .map(|_| {
             sim.step_frame().unwrap();
-            crossings(sim.positions_f64(), &l.groom, &l, 1e-3)
+            close_segment_pairs(sim.positions_f64(), &l.groom, &l.lock_a, &l.lock_b, 1e-3)
         })
         .collect()
 }
