@@ -282,6 +282,31 @@ impl Groom {
         })
     }
 
+    /// The chosen strands (in the order given; repeats allowed), with their
+    /// pinned flags and thickness. Panics if an index is out of range.
+    pub fn select_strands(&self, strands: impl IntoIterator<Item = usize>) -> Groom {
+        let mut positions = Vec::new();
+        let mut pinned = Vec::new();
+        let mut offsets = vec![0u32];
+        let mut thickness = self.thickness.as_ref().map(|_| Vec::new());
+        for s in strands {
+            let r = self.strand_range(s);
+            positions.extend_from_slice(&self.positions[r.clone()]);
+            pinned.extend_from_slice(&self.pinned[r]);
+            // A subset of a groom has fewer vertices than u32::MAX.
+            offsets.push(positions.len() as u32);
+            if let (Some(out), Some(t)) = (thickness.as_mut(), &self.thickness) {
+                out.push(t[s]);
+            }
+        }
+        Groom {
+            positions,
+            strand_offsets: offsets,
+            pinned,
+            thickness,
+        }
+    }
+
     /// Bounding box of all vertices.
     pub fn bounds(&self) -> Aabb {
         Aabb::from_points(&self.positions)
@@ -334,6 +359,17 @@ mod tests {
         assert_eq!((st.min, st.median, st.max), (0.5, 1.0, 1.0));
         assert_eq!(g.bounds().max, Vec3::new(1.0, 0.0, 0.0));
         g.validate(Groom::DEFAULT_MIN_SEGMENT).unwrap();
+    }
+
+    #[test]
+    fn selected_strands_keep_their_vertices_and_flags() {
+        let g = two_strands();
+        let sub = g.select_strands([1]);
+        assert_eq!(sub.strand_count(), 1);
+        assert_eq!(sub.strand(0).positions, g.strand(1).positions);
+        assert_eq!(sub.strand(0).pinned, g.strand(1).pinned);
+        let every_other = g.select_strands((0..g.strand_count()).step_by(2));
+        assert_eq!(every_other.vertex_count(), 3);
     }
 
     #[test]

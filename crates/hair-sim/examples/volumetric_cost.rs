@@ -13,34 +13,14 @@ use hair_sim::scene::{
 };
 use hair_sim::{Scene, Simulation};
 
-/// TressFX 4: 160-byte header, then 4 x f32 per vertex (w = 0: immovable).
-fn read_tfx4(bytes: &[u8], every: usize) -> Option<Groom> {
-    let u32_at = |o: usize| Some(u32::from_le_bytes(bytes.get(o..o + 4)?.try_into().ok()?) as usize);
-    let (strands, verts, offset) = (u32_at(4)?, u32_at(8)?, u32_at(12)?);
-    let mut positions = Vec::new();
-    let mut offsets = vec![0u32];
-    let mut pinned = Vec::new();
-    for s in (0..strands).step_by(every.max(1)) {
-        for v in 0..verts {
-            let o = offset + 16 * (s * verts + v);
-            let f = |k: usize| {
-                Some(f32::from_le_bytes(
-                    bytes.get(o + 4 * k..o + 4 * k + 4)?.try_into().ok()?,
-                ))
-            };
-            positions.push(Vec3::new(f(0)?, f(1)?, f(2)?));
-            pinned.push(f(3)? == 0.0);
-        }
-        offsets.push(positions.len() as u32);
-    }
-    Groom::new(positions, offsets, pinned, None).ok()
-}
-
 fn groom(every: usize) -> (Groom, &'static str) {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/data/sintel/SintelHairOriginal-sintel_hair.16points.tfx");
-    if let Some(g) = std::fs::read(&path).ok().and_then(|b| read_tfx4(&b, every)) {
-        return (g, "Sintel");
+    if let Ok(g) = hair_io::load_groom(&path) {
+        return (
+            g.select_strands((0..g.strand_count()).step_by(every.max(1))),
+            "Sintel",
+        );
     }
     let p = hair_core::GroomParams::default();
     match hair_core::generate_groom(&p) {

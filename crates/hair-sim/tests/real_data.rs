@@ -5,59 +5,11 @@
 
 use std::path::PathBuf;
 
-use hair_core::{Groom, TriangleMesh, Vec3};
 use hair_sim::{Scene, Simulation};
 
 fn data_dir() -> Option<PathBuf> {
     let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/sintel");
     d.is_dir().then_some(d)
-}
-
-/// TressFX 4: 160-byte header, then 4 x f32 per vertex (w = 0: immovable).
-fn read_tfx4(bytes: &[u8], every: usize) -> Option<Groom> {
-    let u32_at = |o: usize| Some(u32::from_le_bytes(bytes.get(o..o + 4)?.try_into().ok()?) as usize);
-    let (strands, verts, offset) = (u32_at(4)?, u32_at(8)?, u32_at(12)?);
-    let mut positions = Vec::new();
-    let mut offsets = vec![0u32];
-    let mut pinned = Vec::new();
-    for s in (0..strands).step_by(every) {
-        for v in 0..verts {
-            let o = offset + 16 * (s * verts + v);
-            let f = |k: usize| {
-                Some(f32::from_le_bytes(
-                    bytes.get(o + 4 * k..o + 4 * k + 4)?.try_into().ok()?,
-                ))
-            };
-            positions.push(Vec3::new(f(0)?, f(1)?, f(2)?));
-            pinned.push(f(3)? == 0.0);
-        }
-        offsets.push(positions.len() as u32);
-    }
-    Groom::new(positions, offsets, pinned, None).ok()
-}
-
-fn read_obj(text: &str) -> TriangleMesh {
-    let mut mesh = TriangleMesh::default();
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("v") => {
-                let c: Vec<f32> = it.take(3).filter_map(|s| s.parse().ok()).collect();
-                mesh.vertices.push(Vec3::new(c[0], c[1], c[2]));
-            }
-            Some("f") => {
-                let idx: Vec<u32> = it
-                    .filter_map(|s| s.split('/').next()?.parse::<u32>().ok())
-                    .map(|i| i - 1)
-                    .collect();
-                for k in 1..idx.len() - 1 {
-                    mesh.triangles.push([idx[0], idx[k], idx[k + 1]]);
-                }
-            }
-            _ => {}
-        }
-    }
-    mesh
 }
 
 #[test]
@@ -66,12 +18,9 @@ fn sintel_on_its_collider_stays_stable_and_outside() {
         println!("skipped: no real data");
         return;
     };
-    let groom = read_tfx4(
-        &std::fs::read(dir.join("SintelHairOriginal-sintel_hair.16points.tfx")).unwrap(),
-        20,
-    )
-    .unwrap();
-    let mesh = read_obj(&std::fs::read_to_string(dir.join("sintel-collider.obj")).unwrap());
+    let full = hair_io::load_groom(dir.join("SintelHairOriginal-sintel_hair.16points.tfx")).unwrap();
+    let groom = full.select_strands((0..full.strand_count()).step_by(20));
+    let mesh = hair_io::load_mesh(dir.join("sintel-collider.obj")).unwrap();
     let text = r#"
         frames = 12
         [groom]
