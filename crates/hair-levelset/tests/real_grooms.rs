@@ -6,47 +6,12 @@
 use std::path::PathBuf;
 
 use hair_core::Vec3;
-use hair_grid::{GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density};
+use hair_grid::{GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density, strand_samples};
 use hair_levelset::{SdfOptions, diagnose_density, mean_positive_density};
 
 fn data_dir() -> Option<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
     dir.is_dir().then_some(dir)
-}
-
-/// Strands of a TressFX 4 file: header `f32 version; u32 strands, verts,
-/// offset_positions, ...`, positions as 4 x f32 per vertex.
-fn read_tfx4(bytes: &[u8]) -> Vec<Vec<Vec3>> {
-    let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap()) as usize;
-    let f32_at = |o: usize| f32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
-    let (strands, verts, offset) = (u32_at(4), u32_at(8), u32_at(12));
-    assert!(
-        offset + strands * verts * 16 <= bytes.len(),
-        "positions past the end of the file"
-    );
-    (0..strands)
-        .map(|s| {
-            (0..verts)
-                .map(|v| {
-                    let o = offset + 16 * (s * verts + v);
-                    Vec3::new(f32_at(o), f32_at(o + 4), f32_at(o + 8))
-                })
-                .collect()
-        })
-        .collect()
-}
-
-/// Points along every segment, at most `spacing` apart.
-fn sample_strands(strands: &[Vec<Vec3>], spacing: f32) -> Vec<Vec3> {
-    let mut out = Vec::new();
-    for s in strands {
-        for w in s.windows(2) {
-            let n = ((w[1] - w[0]).norm() / spacing).ceil().max(1.0) as usize;
-            out.extend((0..n).map(|i| w[0].lerp(&w[1], i as f32 / n as f32)));
-        }
-        out.extend(s.last());
-    }
-    out
 }
 
 /// The bar holds on a hair *volume*: the splatted density smoothed over
@@ -70,8 +35,8 @@ fn eikonal_holds_on_90_percent_of_the_band_on_sintel_and_ratboy() {
         ("tressfx4_ratboy/Ratboy_mohawk.tfx", 0.002),
     ];
     for (file, cell) in cases {
-        let strands = read_tfx4(&std::fs::read(dir.join(file)).unwrap());
-        let points = sample_strands(&strands, 0.5 * cell);
+        let groom = hair_io::load_groom(dir.join(file)).unwrap();
+        let points = strand_samples(&groom, 0.5 * cell);
         let mut splat = SparseGrid::new(GridGeometry::new(Vec3::zeros(), cell).unwrap());
         splat_density(&mut splat, &points).unwrap();
         let density = smooth(&splat, passes_for_radius(5.0)).unwrap();
