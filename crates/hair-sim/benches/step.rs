@@ -7,34 +7,14 @@
 //! the split by stage, then runs the criterion timings of one step.
 
 use criterion::Criterion;
-use hair_core::{TriangleMesh, Vec3};
+use hair_core::TriangleMesh;
 use hair_sim::bench::{benchmark_scene, measure_step_throughput};
 use hair_sim::scene::ColliderSpec;
 use hair_sim::{Simulation, SolverKind, V3, fixtures};
 
-/// Reads the vertices and triangles of a plain OBJ (enough for the Sintel collider).
+/// A mesh through hair-io's reader, `None` when absent or unreadable.
 fn read_obj(path: &std::path::Path) -> Option<TriangleMesh> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let mut mesh = TriangleMesh::default();
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("v") => {
-                let c: Vec<f32> = it.take(3).filter_map(|s| s.parse().ok()).collect();
-                mesh.vertices.push(Vec3::new(*c.first()?, *c.get(1)?, *c.get(2)?));
-            }
-            Some("f") => {
-                let idx: Vec<u32> = it
-                    .filter_map(|s| s.split('/').next()?.parse::<u32>().ok().map(|i| i - 1))
-                    .collect();
-                for k in 1..idx.len().saturating_sub(1) {
-                    mesh.triangles.push([idx[0], idx[k], idx[k + 1]]);
-                }
-            }
-            _ => {}
-        }
-    }
-    Some(mesh)
+    hair_io::load_mesh(path).ok()
 }
 
 /// User + system CPU seconds of this process, from /proc (Linux), if readable.

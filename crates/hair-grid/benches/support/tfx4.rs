@@ -1,5 +1,5 @@
-//! A minimal TressFX 4 position reader for the benchmarks only (the real
-//! readers live in hair-io): the 160-byte header, then 4 x f32 per vertex.
+//! The Sintel groom's positions for the benchmarks, examples and real-data
+//! tests, read through hair-io (a dev-dependency: it depends only on hair-core).
 
 use std::path::{Path, PathBuf};
 
@@ -12,25 +12,7 @@ pub fn sintel_path() -> Option<PathBuf> {
     p.exists().then_some(p)
 }
 
-/// Vertex positions of a TressFX 4 file, `None` if it is not one.
+/// Vertex positions of a groom file (through hair-io), `None` if it cannot be read.
 pub fn read_positions(path: &Path) -> Option<Vec<Vec3>> {
-    let bytes = std::fs::read(path).ok()?;
-    let u32_at = |o: usize| Some(u32::from_le_bytes(bytes.get(o..o + 4)?.try_into().ok()?));
-    let f32_at = |o: usize| Some(f32::from_le_bytes(bytes.get(o..o + 4)?.try_into().ok()?));
-    let strands = u32_at(4)? as usize;
-    let per = u32_at(8)? as usize;
-    let offset = u32_at(12)? as usize;
-    let n = strands.checked_mul(per)?;
-    if offset.checked_add(n.checked_mul(16)?)? > bytes.len() {
-        return None;
-    }
-    (0..n)
-        .map(|i| {
-            Some(Vec3::new(
-                f32_at(offset + 16 * i)?,
-                f32_at(offset + 16 * i + 4)?,
-                f32_at(offset + 16 * i + 8)?,
-            ))
-        })
-        .collect()
+    Some(hair_io::load_groom(path).ok()?.positions().to_vec())
 }
