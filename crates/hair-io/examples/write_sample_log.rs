@@ -20,6 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         compression,
         frames_per_chunk: 2,
         foxglove_points_every: 1,
+        ..Default::default()
     };
     let mut w = FrameLogWriter::create(&out, &options, "[solver]\ndt = 0.0416667\n", &groom)?;
     let stages: BTreeMap<String, String> = [("springs", "on"), ("smoothing", "off")]

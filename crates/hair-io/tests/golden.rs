@@ -49,6 +49,9 @@ fn channel_digests(bytes: &[u8]) -> BTreeMap<String, (usize, u64)> {
     let mut per: BTreeMap<String, Vec<u8>> = BTreeMap::new();
     for m in mcap::MessageStream::new(bytes).unwrap() {
         let m = m.unwrap();
+        if !hair_io::log::DETERMINISTIC_TOPICS.contains(&m.channel.topic.as_str()) {
+            continue; // wall-clock timings differ between identical runs
+        }
         let buf = per.entry(m.channel.topic.clone()).or_default();
         buf.extend_from_slice(&m.sequence.to_le_bytes());
         buf.extend_from_slice(&m.log_time.to_le_bytes());
@@ -68,7 +71,8 @@ fn golden_log_size_and_channel_digests() {
     // the MCAP header, so a version bump updates this line). Compressed bytes
     // depend on the lz4 / zstd library build (bundled or system), so for
     // those only the decoded channels are pinned.
-    let expected_file = (4380usize, 0x6597b99920ebb9b3u64);
+    // 4387: the `hair.chunks` record now lists the chunks ("1*2,1*1").
+    let expected_file = (4387usize, 0xd8155824346fcfc8u64);
     let mut changed = Vec::new();
     let channels = channel_digests(&fixed_log(LogCompression::None));
     for (topic, len, digest) in expected_channels {

@@ -657,3 +657,104 @@ fn damaged_message_index_falls_back_to_recovery() {
     );
     assert_eq!(bits(&frames[4].positions), bits(&state(&g, 4).0));
 }
+
+/// A log with a checkpoint every 3 frames (and at the last) and per-frame
+/// wall-clock timings; `clock` varies the timings only.
+fn write_checkpointed(g: &Groom, frames: u64, options: &LogOptions, clock: f64) -> Vec<u8> {
+    let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), options, SCENE, g).unwrap();
+    for f in 0..frames {
+        let (p, v) = state(g, f);
+        let ckpt: Vec<u8> = (0..(f as u8 + 5)).map(|i| i ^ f as u8).collect();
+        let stats = [("energy", f as f64)];
+        let timing = [("step_s", clock * (f + 1) as f64)];
+        w.write_record(&hair_io::log::FrameRecord {
+            stats: &stats,
+            timing: &timing,
+            checkpoint: options.checkpoint_due(f, frames - 1).then_some(&ckpt[..]),
+            ..hair_io::log::FrameRecord::new(f, f as f64 / 24.0, &p, &v)
+        })
+        .unwrap();
+    }
+    w.finish().unwrap().into_inner()
+}
+
+#[test]
+fn checkpoints_and_timings_round_trip_resume_and_stay_out_of_diffs() {
+    let g = groom(5, 4);
+    let options = LogOptions {
+        compression: LogCompression::Lz4,
+        frames_per_chunk: 2,
+        checkpoint_every: 3,
+        ..Default::default()
+    };
+    assert!(options.checkpoint_due(0, 8) && options.checkpoint_due(6, 8) && options.checkpoint_due(8, 8));
+    assert!(!options.checkpoint_due(7, 8));
+    assert!(
+        !LogOptions {
+            checkpoint_every: 0,
+            ..options.clone()
+        }
+        .checkpoint_due(0, 8)
+    );
+    let full = write_checkpointed(&g, 9, &options, 0.5);
+    let mut r = FrameLogReader::from_bytes(full.clone(), Path::new("ck.mcap")).unwrap();
+    let f6 = r.read_frame(6).unwrap();
+    assert_eq!(f6.checkpoint, Some((0..11u8).map(|i| i ^ 6).collect::<Vec<_>>()));
+    assert_eq!(f6.timing, vec![("step_s".to_string(), 3.5)]);
+    assert_eq!(r.read_frame(7).unwrap().checkpoint, None);
+    assert_eq!(r.latest_checkpoint(8).unwrap().map(|c| c.0), Some(8));
+    assert_eq!(r.latest_checkpoint(7).unwrap().map(|c| c.0), Some(6));
+    assert_eq!(r.latest_checkpoint(2).unwrap().map(|c| c.0), Some(0));
+    let timing = r
+        .summary()
+        .channels
+        .iter()
+        .find(|c| c.topic == hair_io::log::TIMING_TOPIC);
+    assert_eq!(timing.map(|c| c.message_count), Some(9));
+
+    // Other timings: the diff sees identical runs; only the timing channel differs.
+    let other = write_checkpointed(&g, 9, &options, 0.25);
+    assert_ne!(other, full);
+    let mut a = FrameLogReader::from_bytes(full.clone(), Path::new("a.mcap")).unwrap();
+    let mut b = FrameLogReader::from_bytes(other, Path::new("b.mcap")).unwrap();
+    let d = diff_readers(&mut a, &mut b, 0.0).unwrap();
+    assert!(d.identical && d.matches() && d.scene.is_empty());
+
+    // Cut mid-way, resume from the newest checkpoint, write the rest: same bytes.
+    let dir = std::env::temp_dir().join(format!("hair-io-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    let mut from = Vec::new();
+    for cut in (full.len() / 5..full.len()).step_by(full.len() / 7) {
+        std::fs::write(&path, &full[..cut]).unwrap();
+        let mut r = FrameLogReader::open(&path).unwrap();
+        let Some(first) = r.summary().first_frame else {
+            continue; // cut before the first frame
+        };
+        let last = first + r.frame_count() - 1;
+        let (ck, _) = r.latest_checkpoint(last).unwrap().unwrap();
+        drop(r);
+        let (mut w, kept) = FrameLogWriter::resume_through(&path, &options, Some(ck)).unwrap();
+        assert_eq!(kept.as_ref().map(|f| f.frame), Some(ck));
+        from.push(ck);
+        for f in ck + 1..9 {
+            let (p, v) = state(&g, f);
+            let ckpt: Vec<u8> = (0..(f as u8 + 5)).map(|i| i ^ f as u8).collect();
+            let timing = [("step_s", 0.5 * (f + 1) as f64)];
+            w.write_record(&hair_io::log::FrameRecord {
+                stats: &[("energy", f as f64)],
+                timing: &timing,
+                checkpoint: options.checkpoint_due(f, 8).then_some(&ckpt[..]),
+                ..hair_io::log::FrameRecord::new(f, f as f64 / 24.0, &p, &v)
+            })
+            .unwrap();
+        }
+        w.finish().unwrap();
+        assert!(
+            std::fs::read(&path).unwrap() == full,
+            "cut at {cut}, resumed after frame {ck}"
+        );
+    }
+    assert!(from.iter().any(|&f| f > 0), "{from:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}

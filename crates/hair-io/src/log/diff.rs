@@ -152,21 +152,47 @@ pub fn diff_readers(a: &mut FrameLogReader, b: &mut FrameLogReader, tol: f64) ->
     Ok(diff)
 }
 
-/// Differences between two scene files, key by key (dotted keys of the
-/// TOML tables; arrays compared whole). A side that is not valid TOML is
-/// compared as one text under the key `<scene text>`.
+/// Differences between two scene files, key by key: dotted keys of the
+/// TOML tables, and arrays of tables (such as `[[effects]]`) element by
+/// element, each named by its `kind` when it has one (`effects[kind=wind].
+/// velocity_m_s`; a repeated kind is numbered `kind=wind#2`) and by its
+/// index otherwise (`colliders[0].radius_m`). An element on one side only
+/// is one difference with the whole table as its value. Other arrays are
+/// compared whole. A side that is not valid TOML is compared as one text
+/// under the key `<scene text>`.
 pub fn diff_scenes(a: &str, b: &str) -> Vec<ParamDiff> {
     match (flatten_toml(a), flatten_toml(b)) {
-        (Some(ka), Some(kb)) => {
+        (Some((ka, ea)), Some((kb, eb))) => {
+            // Elements of arrays of tables present on one side only.
+            let lone: Vec<(&String, Option<&String>, Option<&String>)> = ea
+                .keys()
+                .chain(eb.keys())
+                .collect::<std::collections::BTreeSet<_>>()
+                .into_iter()
+                .filter(|k| ea.contains_key(*k) != eb.contains_key(*k))
+                .map(|k| (k, ea.get(k), eb.get(k)))
+                .collect();
+            let under_lone = |key: &str| {
+                lone.iter()
+                    .any(|(e, _, _)| key.strip_prefix(e.as_str()).is_some_and(|r| r.starts_with('.')))
+            };
             let keys: std::collections::BTreeSet<&String> = ka.keys().chain(kb.keys()).collect();
-            keys.into_iter()
-                .filter(|k| ka.get(*k) != kb.get(*k))
+            let mut out: Vec<ParamDiff> = keys
+                .into_iter()
+                .filter(|k| ka.get(*k) != kb.get(*k) && !under_lone(k))
                 .map(|k| ParamDiff {
                     key: k.clone(),
                     a: ka.get(k).cloned(),
                     b: kb.get(k).cloned(),
                 })
-                .collect()
+                .collect();
+            out.extend(lone.into_iter().map(|(k, a, b)| ParamDiff {
+                key: k.clone(),
+                a: a.cloned(),
+                b: b.cloned(),
+            }));
+            out.sort_by(|x, y| x.key.cmp(&y.key));
+            out
         }
         _ if a == b => Vec::new(),
         _ => vec![ParamDiff {
@@ -177,8 +203,12 @@ pub fn diff_scenes(a: &str, b: &str) -> Vec<ParamDiff> {
     }
 }
 
-fn flatten_toml(text: &str) -> Option<BTreeMap<String, String>> {
-    fn walk(prefix: &str, table: &toml::Table, out: &mut BTreeMap<String, String>) {
+/// Leaf values by dotted key, and the elements of arrays of tables (by
+/// their key, e.g. `effects[kind=wind]`) as inline TOML.
+type Flat = (BTreeMap<String, String>, BTreeMap<String, String>);
+
+fn flatten_toml(text: &str) -> Option<Flat> {
+    fn walk(prefix: &str, table: &toml::Table, out: &mut Flat) {
         for (k, v) in table {
             let key = if prefix.is_empty() {
                 k.clone()
@@ -187,14 +217,81 @@ fn flatten_toml(text: &str) -> Option<BTreeMap<String, String>> {
             };
             match v {
                 toml::Value::Table(t) => walk(&key, t, out),
+                toml::Value::Array(items) if !items.is_empty() && items.iter().all(|x| x.is_table()) => {
+                    let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
+                    for (i, item) in items.iter().enumerate() {
+                        let Some(t) = item.as_table() else { continue };
+                        let label = match t.get("kind").and_then(|k| k.as_str()) {
+                            Some(kind) => {
+                                let n = seen.entry(kind).or_default();
+                                *n += 1;
+                                if *n == 1 {
+                                    format!("kind={kind}")
+                                } else {
+                                    format!("kind={kind}#{n}")
+                                }
+                            }
+                            None => i.to_string(),
+                        };
+                        let element = format!("{key}[{label}]");
+                        out.1.insert(element.clone(), item.to_string());
+                        walk(&element, t, out);
+                    }
+                }
                 v => {
-                    out.insert(key, v.to_string());
+                    out.0.insert(key, v.to_string());
                 }
             }
         }
     }
     let table: toml::Table = text.parse().ok()?;
-    let mut out = BTreeMap::new();
+    let mut out = (BTreeMap::new(), BTreeMap::new());
     walk("", &table, &mut out);
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::diff_scenes;
+
+    fn keys(a: &str, b: &str) -> Vec<(String, Option<String>, Option<String>)> {
+        diff_scenes(a, b).into_iter().map(|d| (d.key, d.a, d.b)).collect()
+    }
+
+    #[test]
+    fn effects_are_compared_per_effect_and_parameter() {
+        let a = "frames = 3\n[[effects]]\nkind = \"gravity\"\n[[effects]]\nkind = \"wind\"\nspeed_m_s = 3\n";
+        let b = "frames = 3\n[[effects]]\nkind = \"gravity\"\n[[effects]]\nkind = \"wind\"\nspeed_m_s = 5\n";
+        assert_eq!(
+            keys(a, b),
+            vec![(
+                "effects[kind=wind].speed_m_s".to_string(),
+                Some("3".into()),
+                Some("5".into())
+            )]
+        );
+        assert!(diff_scenes(a, a).is_empty());
+        // Reordering effects of distinct kinds is no difference.
+        let c = "frames = 3\n[[effects]]\nkind = \"wind\"\nspeed_m_s = 3\n[[effects]]\nkind = \"gravity\"\n";
+        assert!(diff_scenes(a, c).is_empty(), "{:?}", diff_scenes(a, c));
+        // An effect on one side only is one difference holding the whole table.
+        let d = format!("{a}[[effects]]\nkind = \"drag\"\ncoefficient = 0.5\n");
+        let k = keys(a, &d);
+        assert_eq!(k.len(), 1, "{k:?}");
+        assert_eq!(k[0].0, "effects[kind=drag]");
+        assert_eq!(k[0].1, None);
+        assert!(
+            k[0].2.as_deref().is_some_and(|t| t.contains("coefficient")),
+            "{k:?}"
+        );
+        // A repeated kind is numbered; a table without `kind` by index.
+        let e = format!("{a}[[effects]]\nkind = \"wind\"\nspeed_m_s = 1\n[[colliders]]\nradius_m = 1\n");
+        let f = format!("{a}[[effects]]\nkind = \"wind\"\nspeed_m_s = 2\n[[colliders]]\nradius_m = 2\n");
+        let k: Vec<String> = keys(&e, &f).into_iter().map(|d| d.0).collect();
+        assert_eq!(k, vec!["colliders[0].radius_m", "effects[kind=wind#2].speed_m_s"]);
+        // Plain arrays stay whole, not-TOML is one text.
+        let k = keys("v = [1, 2]\n", "v = [1, 3]\n");
+        assert_eq!(k[0].0, "v");
+        assert_eq!(keys("v = [", "v = [1").len(), 1);
+    }
 }

@@ -15,6 +15,8 @@
 //! | channel [`STATE_TOPIC`], one message per frame | the exact state (below) |
 //! | channel [`STATS_TOPIC`] (optional), one per frame | JSON `{"frame", "time_s", "values": {name: number}}` |
 //! | channel [`POINTS_TOPIC`] (optional), every k-th frame | `foxglove.PointCloud` JSON of the positions, for Foxglove's 3D panel |
+//! | channel [`CHECKPOINT_TOPIC`] (optional), some frames | `u64 frame` + opaque bytes: the caller's exact resume state (the `hair` crate stores the f64 simulation state) |
+//! | channel [`TIMING_TOPIC`] (optional), one per frame | JSON like the stats: wall-clock measurements, never part of digests or diffs |
 //!
 //! **Exact-state layout** (schema `hair.State`, encodings [`BINARY_ENCODING`];
 //! little-endian; the schema record carries this description as text):
@@ -39,6 +41,11 @@
 //! makes frame N the `(N - first)`-th state message and lets
 //! [`FrameLogReader::read_frame`] find its chunk from the message indexes
 //! alone.
+//!
+//! All messages of a frame (state, stats, points, checkpoint, timing) share
+//! its chunk. Everything but [`TIMING_TOPIC`] is a function of the run, so
+//! determinism checks (the golden test, `hair diff`) ignore that channel:
+//! see [`DETERMINISTIC_TOPICS`].
 //!
 //! **Chunks and crash safety.** The writer closes a chunk (and flushes the
 //! file) every [`LogOptions::frames_per_chunk`] frames, so a run killed with
@@ -71,7 +78,7 @@ mod records;
 mod writer;
 
 pub use diff::{FrameDeviation, LogDiff, ParamDiff, diff_logs, diff_readers, diff_scenes};
-pub use payload::{Frame, Topology};
+pub use payload::{Frame, FrameRecord, Topology};
 pub use reader::{ChannelInfo, FrameIter, FrameLogReader, LogSummary, Recovery};
 pub use writer::{FrameLogWriter, LogCompression, LogOptions};
 
@@ -83,6 +90,25 @@ pub const TOPOLOGY_TOPIC: &str = "/hair/topology";
 pub const STATS_TOPIC: &str = "/hair/stats";
 /// Topic of the optional Foxglove point cloud ([`LogOptions::foxglove_points_every`]).
 pub const POINTS_TOPIC: &str = "/hair/points";
+/// Topic of the optional resume checkpoints ([`FrameLogWriter::write_record`]).
+pub const CHECKPOINT_TOPIC: &str = "/hair/checkpoint";
+/// Schema name of [`CHECKPOINT_TOPIC`] messages.
+pub const CHECKPOINT_SCHEMA: &str = "hair.Checkpoint";
+/// Topic of the optional wall-clock timings (JSON, like [`STATS_TOPIC`]).
+/// Timings differ from run to run, so they are excluded from every digest
+/// and comparison.
+pub const TIMING_TOPIC: &str = "/hair/timing";
+/// Schema name of [`TIMING_TOPIC`] messages.
+pub const TIMING_SCHEMA: &str = "hair.FrameTiming";
+/// The topics whose content is a function of the run alone (same scene,
+/// same bytes): what determinism and golden tests digest.
+pub const DETERMINISTIC_TOPICS: [&str; 5] = [
+    TOPOLOGY_TOPIC,
+    STATE_TOPIC,
+    STATS_TOPIC,
+    POINTS_TOPIC,
+    CHECKPOINT_TOPIC,
+];
 /// Schema name of [`POINTS_TOPIC`] messages (a Foxglove well-known schema).
 pub const POINTS_SCHEMA: &str = "foxglove.PointCloud";
 /// Schema name of [`STATE_TOPIC`] messages.

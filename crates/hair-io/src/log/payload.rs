@@ -67,6 +67,65 @@ pub struct Frame {
     /// The frame's statistics (name, value), sorted by name; empty when none
     /// were logged.
     pub stats: Vec<(String, f64)>,
+    /// The frame's wall-clock timings (name, seconds) from
+    /// [`TIMING_TOPIC`](super::TIMING_TOPIC), sorted by name; empty when none.
+    pub timing: Vec<(String, f64)>,
+    /// The frame's checkpoint bytes ([`CHECKPOINT_TOPIC`](super::CHECKPOINT_TOPIC)), if one was written.
+    pub checkpoint: Option<Vec<u8>>,
+}
+
+/// Everything logged for one frame, for [`FrameLogWriter::write_record`](super::FrameLogWriter::write_record).
+#[derive(Debug, Clone, Copy)]
+pub struct FrameRecord<'a> {
+    /// Frame number (consecutive from the first).
+    pub frame: u64,
+    /// Simulated time, seconds.
+    pub time_s: f64,
+    /// Vertex positions.
+    pub positions: &'a [Vec3],
+    /// Vertex velocities.
+    pub velocities: &'a [Vec3],
+    /// Statistics (name, value) on [`STATS_TOPIC`](super::STATS_TOPIC); empty writes none.
+    pub stats: &'a [(&'a str, f64)],
+    /// Wall-clock timings (name, seconds) on [`TIMING_TOPIC`](super::TIMING_TOPIC);
+    /// empty writes none. Kept apart from `stats` because they differ between
+    /// identical runs.
+    pub timing: &'a [(&'a str, f64)],
+    /// Opaque resume state for this frame on [`CHECKPOINT_TOPIC`](super::CHECKPOINT_TOPIC).
+    pub checkpoint: Option<&'a [u8]>,
+}
+
+impl<'a> FrameRecord<'a> {
+    /// A record of the state alone.
+    pub fn new(frame: u64, time_s: f64, positions: &'a [Vec3], velocities: &'a [Vec3]) -> Self {
+        Self {
+            frame,
+            time_s,
+            positions,
+            velocities,
+            stats: &[],
+            timing: &[],
+            checkpoint: None,
+        }
+    }
+}
+
+/// Checkpoint message: `u64 frame` then the caller's bytes.
+pub(crate) fn encode_checkpoint(buf: &mut Vec<u8>, frame: u64, bytes: &[u8]) {
+    buf.clear();
+    buf.extend_from_slice(&frame.to_le_bytes());
+    buf.extend_from_slice(bytes);
+}
+
+/// Frame number and bytes of a checkpoint message.
+pub(crate) fn decode_checkpoint(b: &[u8]) -> Result<(u64, &[u8]), String> {
+    match u64_at(b, 0) {
+        Some(f) => Ok((f, &b[8..])),
+        None => Err(format!(
+            "checkpoint message of {} bytes has no frame number",
+            b.len()
+        )),
+    }
 }
 
 pub(crate) const STATE_HEADER_LEN: usize = 24;
@@ -195,6 +254,8 @@ pub(crate) fn decode_state(b: &[u8]) -> Result<Frame, String> {
         positions: vecs(p),
         velocities: vecs(v),
         stats: Vec::new(),
+        timing: Vec::new(),
+        checkpoint: None,
     })
 }
 
@@ -208,6 +269,13 @@ pub(crate) struct StatsMessage {
 
 /// JSON Schema of [`StatsMessage`], so that MCAP tools can plot it.
 pub(crate) const STATS_JSON_SCHEMA: &str = r#"{"type":"object","title":"hair.FrameStats","properties":{"frame":{"type":"integer"},"time_s":{"type":"number"},"values":{"type":"object","additionalProperties":{"type":["number","null"]}}}}"#;
+
+/// Text stored as the checkpoint schema's data.
+pub(crate) const CHECKPOINT_LAYOUT_DOC: &str = "hair.Checkpoint, little-endian: u64 frame; u8 state[] \
+(opaque to hair-io; the hair crate stores its versioned f64 simulation state, see hair::checkpoint)\n";
+
+/// JSON Schema of the timing messages (same shape as the stats).
+pub(crate) const TIMING_JSON_SCHEMA: &str = r#"{"type":"object","title":"hair.FrameTiming","properties":{"frame":{"type":"integer"},"time_s":{"type":"number"},"values":{"type":"object","additionalProperties":{"type":["number","null"]}}}}"#;
 
 /// Text stored as the state schema's data.
 pub(crate) const STATE_LAYOUT_DOC: &str = "hair.State, little-endian: u64 frame; f64 time_s; u32 vertex_count; \

@@ -9,13 +9,15 @@ use std::path::{Path, PathBuf};
 use mcap::records::{Record, op};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-use super::payload::{Frame, StatsMessage, Topology, decode_state, decode_topology, state_frame};
+use super::payload::{
+    Frame, StatsMessage, Topology, decode_checkpoint, decode_state, decode_topology, state_frame,
+};
 use super::records::{
     FOOTER_AND_MAGIC, SummarySection, crc32, footer_summary_start, parse_checked, parse_summary,
 };
 use super::{
-    CHUNKS_METADATA, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATE_TOPIC, STATS_TOPIC,
-    TOPOLOGY_TOPIC,
+    CHECKPOINT_TOPIC, CHUNKS_METADATA, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATE_TOPIC,
+    STATS_TOPIC, TIMING_TOPIC, TOPOLOGY_TOPIC,
 };
 use crate::{ErrorKind, IoError, Location};
 
@@ -85,6 +87,9 @@ pub struct LogSummary {
     pub stages: BTreeMap<String, String>,
     /// Every metadata record, by name.
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Names of the metadata records in file order (each name once, where
+    /// it first appears).
+    pub metadata_order: Vec<String>,
     /// File size in bytes.
     pub file_len: u64,
     /// Set when the file had no readable summary (a run killed mid-way) and
@@ -144,6 +149,8 @@ pub struct FrameLogReader {
     chunks: Vec<ChunkRef>,
     state_channel: u16,
     stats_channel: Option<u16>,
+    checkpoint_channel: Option<u16>,
+    timing_channel: Option<u16>,
 }
 
 /// Channel and schema records seen, by id.
@@ -232,6 +239,7 @@ impl FrameLogReader {
                 scene_toml: None,
                 stages: BTreeMap::new(),
                 metadata: BTreeMap::new(),
+                metadata_order: Vec::new(),
                 file_len: len,
                 recovered: None,
             },
@@ -243,6 +251,8 @@ impl FrameLogReader {
             chunks: Vec::new(),
             state_channel: 0,
             stats_channel: None,
+            checkpoint_channel: None,
+            timing_channel: None,
         };
         match reader.load_indexed() {
             Ok(true) => Ok(reader),
@@ -254,8 +264,11 @@ impl FrameLogReader {
                 // Forget whatever the indexed path gathered before it failed.
                 reader.chunks.clear();
                 reader.summary.metadata.clear();
+                reader.summary.metadata_order.clear();
                 reader.summary.channels.clear();
                 reader.stats_channel = None;
+                reader.checkpoint_channel = None;
+                reader.timing_channel = None;
                 reader.recover(format!("summary unreadable ({e})"))?;
                 Ok(reader)
             }
@@ -313,6 +326,8 @@ impl FrameLogReader {
             .ok_or_else(|| self.log_err(Location::File, format!("no {TOPOLOGY_TOPIC} channel")))?;
         self.state_channel = state;
         self.stats_channel = reg.channel(STATS_TOPIC);
+        self.checkpoint_channel = reg.channel(CHECKPOINT_TOPIC);
+        self.timing_channel = reg.channel(TIMING_TOPIC);
 
         for mi in &summary.metadata_indexes {
             if mi.length < 9 {
@@ -326,9 +341,7 @@ impl FrameLogReader {
                 ));
             }
             match parse_checked(op::METADATA, &bytes[9..]) {
-                Ok(Record::Metadata(m)) => {
-                    self.summary.metadata.insert(m.name, m.metadata);
-                }
+                Ok(Record::Metadata(m)) => self.add_metadata(m.name, m.metadata),
                 Ok(_) => return Err(self.log_err(Location::Byte(mi.offset), "not a metadata record")),
                 Err(e) => return Err(self.err(Location::Byte(mi.offset), e)),
             }
@@ -568,9 +581,7 @@ impl FrameLogReader {
                     offset = end;
                     match opcode {
                         op::SCHEMA | op::CHANNEL | op::METADATA => match parse_checked(opcode, data) {
-                            Ok(Record::Metadata(m)) => {
-                                self.summary.metadata.insert(m.name, m.metadata);
-                            }
+                            Ok(Record::Metadata(m)) => self.add_metadata(m.name, m.metadata),
                             Ok(r) => reg.add(&r),
                             Err(e) => {
                                 stop = format!("record at byte {at}: {e}");
@@ -647,6 +658,8 @@ impl FrameLogReader {
             )
         })?;
         self.stats_channel = reg.channel(STATS_TOPIC);
+        self.checkpoint_channel = reg.channel(CHECKPOINT_TOPIC);
+        self.timing_channel = reg.channel(TIMING_TOPIC);
         self.topology = topology
             .ok_or_else(|| self.log_err(Location::File, format!("{why}; no topology recovered ({stop})")))?;
         self.summary.channels = reg
@@ -676,6 +689,13 @@ impl FrameLogReader {
             self.summary.time_range_s = Some((first, last));
         }
         Ok(())
+    }
+
+    fn add_metadata(&mut self, name: String, map: BTreeMap<String, String>) {
+        if !self.summary.metadata.contains_key(&name) {
+            self.summary.metadata_order.push(name.clone());
+        }
+        self.summary.metadata.insert(name, map);
     }
 
     /// Fills the summary fields common to both paths and checks the first
@@ -769,6 +789,37 @@ impl FrameLogReader {
         })
     }
 
+    /// The newest checkpoint at or before frame `at_or_before`: its frame
+    /// number and bytes ([`CHECKPOINT_TOPIC`](super::CHECKPOINT_TOPIC)),
+    /// `None` when the log holds none that early. Chunks are read from that
+    /// frame's backwards until one holds a checkpoint.
+    pub fn latest_checkpoint(&mut self, at_or_before: u64) -> Result<Option<(u64, Vec<u8>)>, IoError> {
+        let Some(channel) = self.checkpoint_channel else {
+            return Ok(None);
+        };
+        let first = self.summary.first_frame.unwrap_or(0);
+        let Some(ordinal) = at_or_before.checked_sub(first) else {
+            return Ok(None);
+        };
+        let end = self.chunks.partition_point(|c| c.first <= ordinal);
+        for ci in (0..end).rev() {
+            let c = self.chunks[ci];
+            let msgs = self.chunk_messages(c.offset, c.length, |ch, _| ch == channel)?;
+            let mut best: Option<(u64, Vec<u8>)> = None;
+            for m in msgs {
+                let (frame, bytes) =
+                    decode_checkpoint(&m.data).map_err(|e| self.log_err(Location::Byte(c.offset), e))?;
+                if frame <= at_or_before && best.as_ref().is_none_or(|(b, _)| frame > *b) {
+                    best = Some((frame, bytes.to_vec()));
+                }
+            }
+            if best.is_some() {
+                return Ok(best);
+            }
+        }
+        Ok(None)
+    }
+
     /// The frames of chunk `ci` (only its `only`-th when given), with their
     /// stats, checked against the frame numbers the index implies. States
     /// are decoded straight from the decompressed chunk, without a copy.
@@ -776,6 +827,7 @@ impl FrameLogReader {
         let c = self.chunks[ci];
         let at = Location::Byte(c.offset);
         let (state, stats) = (self.state_channel, self.stats_channel);
+        let (checkpoint, timing) = (self.checkpoint_channel, self.timing_channel);
         let vertices = self.topology.vertex_count();
         let bytes = self.read_chunk(c.offset, c.length)?;
         let first = self.summary.first_frame.unwrap_or(0) + c.first + only.unwrap_or(0);
@@ -796,15 +848,26 @@ impl FrameLogReader {
                         )));
                     }
                     frames.push(f);
-                } else if Some(ch) == stats {
+                } else if Some(ch) == stats || Some(ch) == timing {
+                    let what = if Some(ch) == stats { "stats" } else { "timing" };
                     let s: StatsMessage =
-                        serde_json::from_slice(data).map_err(|e| ErrorKind::Log(format!("stats: {e}")))?;
+                        serde_json::from_slice(data).map_err(|e| ErrorKind::Log(format!("{what}: {e}")))?;
                     if let Some(f) = frames.iter_mut().rev().find(|f| f.frame == s.frame) {
-                        f.stats = s
+                        let values = s
                             .values
                             .into_iter()
                             .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
                             .collect();
+                        if Some(ch) == stats {
+                            f.stats = values;
+                        } else {
+                            f.timing = values;
+                        }
+                    }
+                } else if Some(ch) == checkpoint {
+                    let (frame, bytes) = decode_checkpoint(data).map_err(ErrorKind::Log)?;
+                    if let Some(f) = frames.iter_mut().rev().find(|f| f.frame == frame) {
+                        f.checkpoint = Some(bytes.to_vec());
                     }
                 }
                 Ok(())

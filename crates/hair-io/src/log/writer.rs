@@ -11,13 +11,14 @@ use mcap::{Compression, WriteOptions, Writer};
 
 use super::FrameLogReader;
 use super::payload::{
-    Frame, POINTCLOUD_JSON_SCHEMA, STATE_LAYOUT_DOC, STATS_JSON_SCHEMA, StatsMessage, TOPOLOGY_LAYOUT_DOC,
-    Topology, encode_pointcloud, encode_state, encode_topology,
+    CHECKPOINT_LAYOUT_DOC, Frame, FrameRecord, POINTCLOUD_JSON_SCHEMA, STATE_LAYOUT_DOC, STATS_JSON_SCHEMA,
+    StatsMessage, TIMING_JSON_SCHEMA, TOPOLOGY_LAYOUT_DOC, Topology, encode_checkpoint, encode_pointcloud,
+    encode_state, encode_topology,
 };
 use super::{
-    BINARY_ENCODING, CHUNKS_METADATA, FRAMES_METADATA, POINTS_SCHEMA, POINTS_TOPIC, SCENE_METADATA,
-    STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC,
-    VERSION_METADATA,
+    BINARY_ENCODING, CHECKPOINT_SCHEMA, CHECKPOINT_TOPIC, CHUNKS_METADATA, FRAMES_METADATA, POINTS_SCHEMA,
+    POINTS_TOPIC, SCENE_METADATA, STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC,
+    TIMING_SCHEMA, TIMING_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
 };
 use crate::{ErrorKind, IoError, Location};
 
@@ -46,6 +47,27 @@ pub struct LogOptions {
     /// log opens in Foxglove's 3D panel; 0 writes none. The exact-state
     /// channel stays the source of truth.
     pub foxglove_points_every: u32,
+    /// How often a caller that writes checkpoints should write one (see
+    /// [`checkpoint_due`](Self::checkpoint_due)): every this many frames,
+    /// plus the last; 0 writes none. The writer itself never decides: it
+    /// stores whatever [`FrameRecord::checkpoint`] holds.
+    pub checkpoint_every: u32,
+}
+
+impl LogOptions {
+    /// Default [`checkpoint_every`](Self::checkpoint_every): a resume
+    /// re-simulates at most 9 frames, and on Sintel a checkpoint (56 bytes
+    /// per vertex, f64) costs about a tenth of the state channel per frame
+    /// (see the crate README).
+    pub const DEFAULT_CHECKPOINT_EVERY: u32 = 10;
+
+    /// Whether `frame` gets a checkpoint in a run whose last frame is
+    /// `last_frame`: every [`checkpoint_every`](Self::checkpoint_every)-th
+    /// frame (counting from 0) and the last, none when it is 0.
+    pub fn checkpoint_due(&self, frame: u64, last_frame: u64) -> bool {
+        self.checkpoint_every > 0
+            && (frame.is_multiple_of(u64::from(self.checkpoint_every)) || frame == last_frame)
+    }
 }
 
 impl Default for LogOptions {
@@ -55,6 +77,7 @@ impl Default for LogOptions {
             compression: LogCompression::Lz4,
             frames_per_chunk: 1,
             foxglove_points_every: 0,
+            checkpoint_every: Self::DEFAULT_CHECKPOINT_EVERY,
         }
     }
 }
@@ -67,6 +90,8 @@ pub struct FrameLogWriter<W: Write + Seek = BufWriter<File>> {
     state_channel: u16,
     stats_channel: Option<u16>,
     points_channel: Option<u16>,
+    checkpoint_channel: Option<u16>,
+    timing_channel: Option<u16>,
     points_every: u64,
     vertex_count: usize,
     frames_per_chunk: u64,
@@ -97,14 +122,26 @@ impl FrameLogWriter<BufWriter<File>> {
 impl FrameLogWriter<BufWriter<File>> {
     /// Continues the log at `path`, typically one left by a killed run:
     /// every frame that can be read back (all complete chunks) is copied,
-    /// with its stats, into a fresh log written with `options`, which then
-    /// replaces the file; the writer is returned with the last frame copied
-    /// (`None` if there was none), from which the simulation resumes.
+    /// with its stats, timings and checkpoint, into a fresh log written with
+    /// `options`, which then replaces the file; the writer is returned with
+    /// the last frame copied (`None` if there was none), from which the
+    /// simulation resumes.
     ///
-    /// With the original `options`, and extra metadata (such as stages)
-    /// written before the first frame, the finished log is byte-for-byte
-    /// the log an uninterrupted run writes.
+    /// With the original `options`, and extra metadata written before the
+    /// first frame (it is copied in file order), the finished log is
+    /// byte-for-byte the log an uninterrupted run writes.
     pub fn resume(path: impl AsRef<Path>, options: &LogOptions) -> Result<(Self, Option<Frame>), IoError> {
+        Self::resume_through(path, options, None)
+    }
+
+    /// [`resume`](Self::resume), keeping only the frames up to and including
+    /// `last_kept` (all readable frames when `None`): a caller that resumes
+    /// from a checkpoint drops the frames after it and simulates them again.
+    pub fn resume_through(
+        path: impl AsRef<Path>,
+        options: &LogOptions,
+        last_kept: Option<u64>,
+    ) -> Result<(Self, Option<Frame>), IoError> {
         let path = path.as_ref();
         let mut reader = FrameLogReader::open(path)?;
         let summary = reader.summary().clone();
@@ -116,8 +153,10 @@ impl FrameLogWriter<BufWriter<File>> {
         tmp.push(".resume");
         let tmp = PathBuf::from(tmp);
         let mut writer = Self::create(&tmp, options, summary.scene_toml.as_deref().unwrap_or(""), &groom)?;
-        for (name, map) in &summary.metadata {
-            if ![SCENE_METADATA, VERSION_METADATA, FRAMES_METADATA, CHUNKS_METADATA].contains(&name.as_str())
+        for name in &summary.metadata_order {
+            if let Some(map) = summary.metadata.get(name)
+                && ![SCENE_METADATA, VERSION_METADATA, FRAMES_METADATA, CHUNKS_METADATA]
+                    .contains(&name.as_str())
             {
                 writer.write_metadata(name, map)?;
             }
@@ -125,8 +164,17 @@ impl FrameLogWriter<BufWriter<File>> {
         let mut last = None;
         for frame in reader.frames() {
             let f = frame?;
+            if last_kept.is_some_and(|l| f.frame > l) {
+                break;
+            }
             let stats: Vec<(&str, f64)> = f.stats.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-            writer.write_frame_with_stats(f.frame, f.time_s, &f.positions, &f.velocities, &stats)?;
+            let timing: Vec<(&str, f64)> = f.timing.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+            writer.write_record(&FrameRecord {
+                stats: &stats,
+                timing: &timing,
+                checkpoint: f.checkpoint.as_deref(),
+                ..FrameRecord::new(f.frame, f.time_s, &f.positions, &f.velocities)
+            })?;
             last = Some(f);
         }
         drop(reader);
@@ -213,6 +261,8 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             state_channel,
             stats_channel: None,
             points_channel: None,
+            checkpoint_channel: None,
+            timing_channel: None,
             points_every: u64::from(options.foxglove_points_every),
             vertex_count: groom.vertex_count(),
             frames_per_chunk: u64::from(options.frames_per_chunk.max(1)),
@@ -273,6 +323,25 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         velocities: &[Vec3],
         stats: &[(&str, f64)],
     ) -> Result<(), IoError> {
+        self.write_record(&FrameRecord {
+            stats,
+            ..FrameRecord::new(frame, time_s, positions, velocities)
+        })
+    }
+
+    /// Appends one frame with everything logged for it, in one chunk: the
+    /// state, then the stats, the Foxglove points (when due), the checkpoint
+    /// and the timings. The rules of [`write_frame`](Self::write_frame) apply.
+    pub fn write_record(&mut self, r: &FrameRecord<'_>) -> Result<(), IoError> {
+        let FrameRecord {
+            frame,
+            time_s,
+            positions,
+            velocities,
+            stats,
+            timing,
+            checkpoint,
+        } = *r;
         if let Some(next) = self.next_frame
             && frame != next
         {
@@ -312,10 +381,16 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             .write_to_known_channel(&header, &self.buf)
             .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
         if !stats.is_empty() {
-            self.write_stats(frame, time_s, time_ns, stats)?;
+            self.write_json_values(false, frame, time_s, time_ns, stats)?;
         }
         if self.points_every > 0 && self.written.is_multiple_of(self.points_every) {
             self.write_points(frame, time_ns, positions)?;
+        }
+        if let Some(bytes) = checkpoint {
+            self.write_checkpoint(frame, time_ns, bytes)?;
+        }
+        if !timing.is_empty() {
+            self.write_json_values(true, frame, time_s, time_ns, timing)?;
         }
         self.written += 1;
         self.next_frame = Some(frame + 1);
@@ -325,6 +400,38 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             self.close_chunk()?;
         }
         Ok(())
+    }
+
+    fn write_checkpoint(&mut self, frame: u64, time_ns: u64, bytes: &[u8]) -> Result<(), IoError> {
+        let channel = match self.checkpoint_channel {
+            Some(c) => c,
+            None => {
+                let schema = self
+                    .mcap
+                    .add_schema(
+                        CHECKPOINT_SCHEMA,
+                        BINARY_ENCODING,
+                        CHECKPOINT_LAYOUT_DOC.as_bytes(),
+                    )
+                    .map_err(|e| self.err(e.into()))?;
+                let c = self
+                    .mcap
+                    .add_channel(schema, CHECKPOINT_TOPIC, BINARY_ENCODING, &BTreeMap::new())
+                    .map_err(|e| self.err(e.into()))?;
+                self.checkpoint_channel = Some(c);
+                c
+            }
+        };
+        encode_checkpoint(&mut self.buf, frame, bytes);
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: frame as u32,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.mcap
+            .write_to_known_channel(&header, &self.buf)
+            .map_err(|e| IoError::new(&self.path, Location::File, e.into()))
     }
 
     fn write_points(&mut self, frame: u64, time_ns: u64, positions: &[Vec3]) -> Result<(), IoError> {
@@ -354,32 +461,48 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             .map_err(|e| self.err(e.into()))
     }
 
-    fn write_stats(
+    /// A stats (or, with `timing`, timing) JSON message.
+    fn write_json_values(
         &mut self,
+        timing: bool,
         frame: u64,
         time_s: f64,
         time_ns: u64,
-        stats: &[(&str, f64)],
+        values: &[(&str, f64)],
     ) -> Result<(), IoError> {
-        let channel = match self.stats_channel {
+        let slot = if timing {
+            self.timing_channel
+        } else {
+            self.stats_channel
+        };
+        let channel = match slot {
             Some(c) => c,
             None => {
+                let (name, topic, schema_text) = if timing {
+                    (TIMING_SCHEMA, TIMING_TOPIC, TIMING_JSON_SCHEMA)
+                } else {
+                    (STATS_SCHEMA, STATS_TOPIC, STATS_JSON_SCHEMA)
+                };
                 let schema = self
                     .mcap
-                    .add_schema(STATS_SCHEMA, "jsonschema", STATS_JSON_SCHEMA.as_bytes())
+                    .add_schema(name, "jsonschema", schema_text.as_bytes())
                     .map_err(|e| self.err(e.into()))?;
                 let c = self
                     .mcap
-                    .add_channel(schema, STATS_TOPIC, "json", &BTreeMap::new())
+                    .add_channel(schema, topic, "json", &BTreeMap::new())
                     .map_err(|e| self.err(e.into()))?;
-                self.stats_channel = Some(c);
+                if timing {
+                    self.timing_channel = Some(c);
+                } else {
+                    self.stats_channel = Some(c);
+                }
                 c
             }
         };
         let message = StatsMessage {
             frame,
             time_s,
-            values: stats
+            values: values
                 .iter()
                 .map(|&(k, v)| (k.to_string(), v.is_finite().then_some(v)))
                 .collect(),
@@ -401,6 +524,10 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             self.mcap
                 .flush()
                 .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
+            match self.chunk_runs.last_mut() {
+                Some((frames, run)) if *frames == self.in_chunk => *run += 1,
+                _ => self.chunk_runs.push((self.in_chunk, 1)),
+            }
             self.in_chunk = 0;
         }
         Ok(())
