@@ -83,7 +83,7 @@ pub use grid::{
 pub use sample::{sample, sample_gradient, sample_gradient_many, sample_many};
 pub use smooth::{filter_121, filter_121_into, passes_for_radius, smooth};
 pub use sparse::SparseGrid;
-pub use splat::{Splatter, splat_density, splat_density_direct, splat_momentum};
+pub use splat::{SplatPhase, Splatter, splat_density, splat_density_direct, splat_momentum};
 pub use strands::strand_samples;
 pub use target::{density_target_energy, density_target_forces};
 pub use velocity::VelocityGrid;

@@ -104,6 +104,42 @@ pub struct Splatter {
     index: BlockMap<u32>,
     tiles: Vec<f32>,
     masks: Vec<u8>,
+    phases: Vec<SplatPhase>,
+}
+
+/// Wall time of one phase of the last splat ([`Splatter::last_phases`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SplatPhase {
+    /// Short name of the phase.
+    pub name: &'static str,
+    /// Whether the phase runs on the rayon pool (false: on the calling
+    /// thread only, the serial part that bounds the 2-thread speed-up).
+    pub parallel: bool,
+    /// Wall time, seconds.
+    pub seconds: f64,
+}
+
+/// Records phase wall times.
+struct PhaseClock {
+    last: std::time::Instant,
+}
+
+impl PhaseClock {
+    fn start() -> Self {
+        PhaseClock {
+            last: std::time::Instant::now(),
+        }
+    }
+
+    fn lap(&mut self, out: &mut Vec<SplatPhase>, name: &'static str, parallel: bool) {
+        let now = std::time::Instant::now();
+        out.push(SplatPhase {
+            name,
+            parallel,
+            seconds: (now - self.last).as_secs_f64(),
+        });
+        self.last = now;
+    }
 }
 
 impl std::fmt::Debug for Splatter {
@@ -132,6 +168,12 @@ impl Splatter {
             + self.index.allocation_size()
             + self.tiles.capacity() * 4
             + self.masks.capacity()
+    }
+
+    /// The phases of the last successful splat with their wall times, in
+    /// order (for profiling: the serial phases bound the parallel speed-up).
+    pub fn last_phases(&self) -> &[SplatPhase] {
+        &self.phases
     }
 
     /// Adds the tent-weighted density of `points_world` (paper eq. 1) to
@@ -167,6 +209,7 @@ impl Splatter {
         geometry: &GridGeometry,
         points: &[Vec3],
         payload: &(impl Fn(usize) -> P + Sync),
+        clock: &mut PhaseClock,
     ) -> Result<(), GridError> {
         let n = points.len();
         self.located.resize(n, Located::default());
@@ -211,6 +254,7 @@ impl Splatter {
                 cb
             })
             .collect();
+        clock.lap(&mut self.phases, "locate", true);
         if chunks.iter().any(|c| c.failed) {
             // Report the first bad point, whatever the thread count.
             let i = points
@@ -292,6 +336,7 @@ impl Splatter {
             pieces[ci as usize][l as usize] = head.iter_mut();
             rest = tail;
         }
+        clock.lap(&mut self.phases, "number", false);
         let located = &self.located;
         self.local_bucket
             .par_chunks(CHUNK)
@@ -310,6 +355,7 @@ impl Splatter {
                     }
                 }
             });
+        clock.lap(&mut self.phases, "fill", true);
         Ok(())
     }
 
@@ -381,10 +427,19 @@ impl Splatter {
                 expected: u32::MAX as usize - 1,
             });
         }
+        let mut clock = PhaseClock::start();
+        self.phases.clear();
         let mut sorted = std::mem::take(P::buffer(self));
-        self.bucket(&mut sorted, grids[0].geometry(), points_world, &payload)?;
+        self.bucket(
+            &mut sorted,
+            grids[0].geometry(),
+            points_world,
+            &payload,
+            &mut clock,
+        )?;
         self.scatter_tiles::<P, C>(&sorted);
         *P::buffer(self) = sorted;
+        clock.lap(&mut self.phases, "scatter", true);
 
         let mut dest: Vec<BlockCoord> = Vec::new();
         for (key, &m) in self.keys.iter().zip(&self.masks) {
@@ -396,6 +451,7 @@ impl Splatter {
         }
         dest.sort_unstable_by_key(block_order);
         dest.dedup();
+        clock.lap(&mut self.phases, "dest", false);
         // Sources of each destination, in the fixed order d = 0..8.
         let (index, masks) = (&self.index, &self.masks);
         let sources: Vec<[u32; 8]> = dest
@@ -411,10 +467,13 @@ impl Splatter {
                 })
             })
             .collect();
+        clock.lap(&mut self.phases, "sources", true);
 
         let tiles = &self.tiles;
+        let phases = &mut self.phases;
         for (c, grid) in grids.into_iter().enumerate() {
             let blocks = grid.blocks_mut(&dest)?;
+            clock.lap(phases, "activate", false);
             blocks
                 .into_par_iter()
                 .zip(sources.par_iter())
@@ -427,6 +486,7 @@ impl Splatter {
                         gather(out, tile, d);
                     }
                 });
+            clock.lap(phases, "gather", true);
         }
         Ok(())
     }

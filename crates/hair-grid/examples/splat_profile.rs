@@ -1,0 +1,162 @@
+//! Where a splat's time goes: per-phase wall times ([`Splatter::last_phases`])
+//! of density and density+momentum splats on both backends, 1 and 2
+//! threads, on the Sintel groom at 2 mm (or a synthetic groom of the same
+//! size), with the serial fraction on 1 thread and the Amdahl bound it puts
+//! on the 2-thread speed-up. Also prints a digest of every grid's bits, equal
+//! on 1 and 2 threads, to compare results across code versions.
+//!
+//! `cargo run -p hair-grid --release --example splat_profile [REPS]`
+
+#[path = "../benches/support/tfx4.rs"]
+mod tfx4;
+
+use std::time::Instant;
+
+use hair_core::Vec3;
+use hair_grid::*;
+
+/// FNV-1a over the active blocks (coordinates and value bits) in canonical order.
+fn digest<G: Grid>(grids: &[G], h: &mut u64) {
+    let mut eat = |x: u32| {
+        for b in x.to_le_bytes() {
+            *h = (*h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3);
+        }
+    };
+    for g in grids {
+        for b in g.active_blocks() {
+            b.iter().for_each(|&c| eat(c as u32));
+            g.block(b).into_iter().flatten().for_each(|v| eat(v.to_bits()));
+        }
+    }
+}
+
+/// Per-phase medians (ms) in phase order, the median total, and the digest.
+struct Profile {
+    phases: Vec<(&'static str, bool, f64)>,
+    total_ms: f64,
+    digest: u64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn profile<G: Grid>(
+    make: &dyn Fn() -> G,
+    channels: usize,
+    points: &[Vec3],
+    velocities: &[Vec3],
+    reps: usize,
+) -> Result<Profile, GridError> {
+    let mut splatter = Splatter::new();
+    let mut density = make();
+    let mut momentum = (channels == 4).then(|| [make(), make(), make()]);
+    let mut per_phase: Vec<(&'static str, bool, Vec<f64>)> = Vec::new();
+    let mut totals = Vec::new();
+    for rep in 0..=reps {
+        let t = Instant::now();
+        density.clear();
+        momentum.iter_mut().flatten().for_each(Grid::clear);
+        let clear_ms = t.elapsed().as_secs_f64() * 1e3;
+        match &mut momentum {
+            None => splatter.density(&mut density, points)?,
+            Some(m) => splatter.momentum(&mut density, m, points, velocities)?,
+        }
+        let total = t.elapsed().as_secs_f64() * 1e3;
+        if rep == 0 {
+            continue;
+        }
+        totals.push(total);
+        let mut phases = vec![("clear", false, clear_ms)];
+        phases.extend(
+            splatter
+                .last_phases()
+                .iter()
+                .map(|p| (p.name, p.parallel, p.seconds * 1e3)),
+        );
+        // Repeated names (one activate/gather per channel) are summed.
+        let mut merged: Vec<(&'static str, bool, f64)> = Vec::new();
+        for (n, par, ms) in phases {
+            match merged.iter_mut().find(|m| m.0 == n) {
+                Some(m) => m.2 += ms,
+                None => merged.push((n, par, ms)),
+            }
+        }
+        for (n, par, ms) in merged {
+            match per_phase.iter_mut().find(|m| m.0 == n) {
+                Some(m) => m.2.push(ms),
+                None => per_phase.push((n, par, vec![ms])),
+            }
+        }
+    }
+    let mut d = 0xCBF2_9CE4_8422_2325u64;
+    digest(std::slice::from_ref(&density), &mut d);
+    digest(momentum.as_ref().map_or(&[][..], |m| &m[..]), &mut d);
+    Ok(Profile {
+        phases: per_phase.into_iter().map(|(n, p, v)| (n, p, median(v))).collect(),
+        total_ms: median(totals),
+        digest: d,
+    })
+}
+
+fn main() -> Result<(), GridError> {
+    let reps = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(15);
+    let (name, points) = match tfx4::sintel_path().and_then(|p| tfx4::read_positions(&p)) {
+        Some(p) => ("Sintel (real data)", p),
+        None => ("synthetic Sintel-sized shell", bench::shell_cloud(11_400, 16, 1)),
+    };
+    let velocities: Vec<Vec3> = points
+        .iter()
+        .map(|p| Vec3::new(p.y.sin(), p.z.cos(), 0.5 * p.x))
+        .collect();
+    let geometry = GridGeometry::new(Vec3::zeros(), 0.002)?;
+    let proto = DenseGrid::covering(geometry, &points, 1)?;
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&t| rayon::ThreadPoolBuilder::new().num_threads(t).build())
+        .collect::<Result<_, _>>()
+        .map_err(|_| GridError::BadVertex([0; 3]))?;
+    println!("{name}, {} points, 2 mm cells, median of {reps}\n", points.len());
+    let dense = || proto.empty_like();
+    let sparse = || SparseGrid::new(geometry);
+    for channels in [1, 4] {
+        for backend in ["dense", "sparse"] {
+            let run = |pool: &rayon::ThreadPool| {
+                pool.install(|| match backend {
+                    "dense" => profile(&dense, channels, &points, &velocities, reps),
+                    _ => profile(&sparse, channels, &points, &velocities, reps),
+                })
+            };
+            let one = run(&pools[0])?;
+            let two = run(&pools[1])?;
+            println!(
+                "{backend}, {channels} channel(s)\n\n| phase | parallel | 1 T ms | 2 T ms |\n|---|---|---|---|"
+            );
+            for (i, (n, par, ms)) in one.phases.iter().enumerate() {
+                let ms2 = two.phases.get(i).map_or(f64::NAN, |p| p.2);
+                println!(
+                    "| {n} | {} | {ms:.3} | {ms2:.3} |",
+                    if *par { "yes" } else { "no" }
+                );
+            }
+            let serial: f64 = one.phases.iter().filter(|p| !p.1).map(|p| p.2).sum();
+            let s = serial / one.total_ms;
+            println!(
+                "| total | | {:.3} | {:.3} |\n\nserial on 1 T: {serial:.3} ms = {:.1}% (Amdahl bound on 2 T: {:.2}x); 2 T / 1 T measured: {:.2}x; digest {:016x} {}\n",
+                one.total_ms,
+                two.total_ms,
+                100.0 * s,
+                1.0 / (s + (1.0 - s) / 2.0),
+                one.total_ms / two.total_ms,
+                one.digest,
+                if one.digest == two.digest {
+                    "(1 T = 2 T)"
+                } else {
+                    "(1 T != 2 T!)"
+                }
+            );
+        }
+    }
+    Ok(())
+}
