@@ -1,7 +1,7 @@
 //! The dense reference backend: every block of a fixed box is allocated up
 //! front and found by array arithmetic.
 
-use crate::grid::{BLOCK_LEN, disjoint_mut};
+use crate::grid::{BLOCK_LEN, disjoint_mut, fill_fresh};
 use crate::{Block, BlockCoord, Grid, GridError, GridGeometry, Vertex, block_of};
 use hair_core::Vec3;
 
@@ -101,13 +101,16 @@ impl DenseGrid {
         GridError::OutOfBounds { block: b, min, max }
     }
 
-    fn activate(&mut self, b: BlockCoord) -> Result<usize, GridError> {
+    /// Activates block `b`: its slot, and whether it was inactive (its
+    /// values are then stale and must be overwritten).
+    fn activate(&mut self, b: BlockCoord) -> Result<(usize, bool), GridError> {
         let i = self.slot(b).ok_or_else(|| self.out_of_bounds(b))?;
-        if !self.active[i] {
+        let fresh = !self.active[i];
+        if fresh {
             self.active[i] = true;
             self.active_count += 1;
         }
-        Ok(i)
+        Ok((i, fresh))
     }
 }
 
@@ -127,16 +130,26 @@ impl Grid for DenseGrid {
 
     #[inline]
     fn block_mut(&mut self, b: BlockCoord) -> Result<&mut Block, GridError> {
-        let i = self.activate(b)?;
-        Ok(&mut self.blocks[i])
+        let (i, fresh) = self.activate(b)?;
+        let blk = &mut self.blocks[i];
+        if fresh {
+            blk.fill(self.background);
+        }
+        Ok(blk)
     }
 
-    fn blocks_mut(&mut self, keys: &[BlockCoord]) -> Result<Vec<&mut Block>, GridError> {
-        let indices = keys
-            .iter()
-            .map(|&b| self.activate(b))
-            .collect::<Result<Vec<_>, _>>()?;
-        disjoint_mut(&mut self.blocks, &indices, keys)
+    fn activate_blocks(&mut self, keys: &[BlockCoord]) -> Result<Vec<(&mut Block, bool)>, GridError> {
+        let mut indices = Vec::with_capacity(keys.len());
+        for &b in keys {
+            match self.activate(b) {
+                Ok(x) => indices.push(x),
+                Err(e) => {
+                    fill_fresh(&mut self.blocks, &indices, self.background);
+                    return Err(e);
+                }
+            }
+        }
+        disjoint_mut(&mut self.blocks, &indices, keys, self.background)
     }
 
     fn active_blocks(&self) -> Vec<BlockCoord> {
@@ -166,12 +179,9 @@ impl Grid for DenseGrid {
     }
 
     fn clear(&mut self) {
-        for (blk, a) in self.blocks.iter_mut().zip(self.active.iter_mut()) {
-            if *a {
-                blk.fill(self.background);
-                *a = false;
-            }
-        }
+        // Values stay as they are (inactive blocks read as the background
+        // and are refilled when activated): clearing costs no memory pass.
+        self.active.fill(false);
         self.active_count = 0;
     }
 

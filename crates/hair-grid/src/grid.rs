@@ -1,5 +1,7 @@
 //! The grid trait: a scalar field on grid vertices stored in 8^3 blocks.
 
+use rayon::prelude::*;
+
 use crate::{GridError, GridGeometry, Vertex};
 
 /// Vertices per block edge.
@@ -72,8 +74,29 @@ pub trait Grid: Send + Sync {
 
     /// Mutable access to several distinct blocks at once (activating them),
     /// in the order of `keys`, so they can be filled in parallel. Repeated
-    /// keys are an error.
-    fn blocks_mut(&mut self, keys: &[BlockCoord]) -> Result<Vec<&mut Block>, GridError>;
+    /// keys are an error. Newly activated blocks hold the background (filled
+    /// in parallel on the current rayon pool).
+    fn blocks_mut(&mut self, keys: &[BlockCoord]) -> Result<Vec<&mut Block>, GridError> {
+        let bg = self.background();
+        Ok(self
+            .activate_blocks(keys)?
+            .into_par_iter()
+            .map(|(blk, fresh)| {
+                if fresh {
+                    blk.fill(bg);
+                }
+                blk
+            })
+            .collect())
+    }
+
+    /// Like [`Grid::blocks_mut`], but without initialising newly activated
+    /// blocks: each block comes with `true` if it was inactive, and its
+    /// values are then unspecified (left from before a [`Grid::clear`]), so
+    /// the caller must write every value of it. Lets a caller that
+    /// overwrites whole blocks (splatting, filters) skip a serial pass of
+    /// zeroing, or do it in parallel while the block is in cache.
+    fn activate_blocks(&mut self, keys: &[BlockCoord]) -> Result<Vec<(&mut Block, bool)>, GridError>;
 
     /// The active blocks in canonical order ([`block_order`]).
     fn active_blocks(&self) -> Vec<BlockCoord>;
@@ -175,19 +198,45 @@ pub trait Grid: Send + Sync {
     }
 }
 
-/// Hands out disjoint `&mut` references to `slots[indices[i]]`, in order.
-/// Shared by both backends' [`Grid::blocks_mut`].
+/// Hands out disjoint `&mut` references to `slots[i]` for the `(i, fresh)`
+/// pairs of `indices`, in order, each with its `fresh` flag. Shared by both
+/// backends' [`Grid::activate_blocks`]. On a repeated slot the fresh blocks
+/// are filled with `background` (so no stale values become visible) and
+/// the repeated key is the error.
 pub(crate) fn disjoint_mut<'a>(
     slots: &'a mut [Block],
-    indices: &[usize],
+    indices: &[(usize, bool)],
     keys: &[BlockCoord],
-) -> Result<Vec<&'a mut Block>, GridError> {
+    background: f32,
+) -> Result<Vec<(&'a mut Block, bool)>, GridError> {
+    let mut seen = vec![false; slots.len()];
+    for (&(i, _), &k) in indices.iter().zip(keys) {
+        if std::mem::replace(&mut seen[i], true) {
+            fill_fresh(slots, indices, background);
+            return Err(GridError::DuplicateBlock(k));
+        }
+    }
     let mut all: Vec<Option<&'a mut Block>> = slots.iter_mut().map(Some).collect();
     indices
         .iter()
         .zip(keys)
-        .map(|(&i, &k)| all[i].take().ok_or(GridError::DuplicateBlock(k)))
+        .map(|(&(i, fresh), &k)| {
+            all[i]
+                .take()
+                .map(|b| (b, fresh))
+                .ok_or(GridError::DuplicateBlock(k))
+        })
         .collect()
+}
+
+/// Fills the fresh blocks of `indices` with `background` (error paths of
+/// [`Grid::activate_blocks`]: activated blocks must not expose stale values).
+pub(crate) fn fill_fresh(slots: &mut [Block], indices: &[(usize, bool)], background: f32) {
+    for &(i, fresh) in indices {
+        if fresh {
+            slots[i].fill(background);
+        }
+    }
 }
 
 /// A reader that remembers the last block it looked up, for walking points

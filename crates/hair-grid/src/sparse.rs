@@ -1,6 +1,8 @@
 //! The hashed sparse-block backend: 8^3 blocks in an arena, found through one
 //! hash table at the top level.
 
+use rayon::prelude::*;
+
 use crate::grid::{BLOCK_LEN, disjoint_mut};
 use crate::hash::{BlockKey, BlockMap};
 use crate::{Block, BlockCoord, Grid, GridError, GridGeometry, block_order};
@@ -10,14 +12,30 @@ use crate::{Block, BlockCoord, Grid, GridError, GridGeometry, block_order};
 /// Blocks live in one `Vec<[f32; 512]>` arena (no box per block) and a
 /// hashbrown table maps packed block keys to arena indices
 /// ([`crate::hash`]). Within a block, access is array arithmetic: algorithms
-/// look a block up once and then work on all its vertices.
-#[derive(Clone, Debug)]
+/// look a block up once and then work on all its vertices. Clearing keeps
+/// the arena's blocks for reuse (their old values are never read: a reused
+/// block is refilled or overwritten when activated), so a grid cleared and
+/// refilled every step neither allocates nor pays a serial zeroing pass.
+#[derive(Debug)]
 pub struct SparseGrid {
     geometry: GridGeometry,
     background: f32,
     index: BlockMap<u32>,
+    /// Active blocks, by arena index; `blocks[coords.len()..]` are spare.
     coords: Vec<BlockCoord>,
     blocks: Vec<Block>,
+}
+
+impl Clone for SparseGrid {
+    fn clone(&self) -> Self {
+        SparseGrid {
+            geometry: self.geometry,
+            background: self.background,
+            index: self.index.clone(),
+            coords: self.coords.clone(),
+            blocks: self.blocks[..self.coords.len()].to_vec(),
+        }
+    }
 }
 
 impl SparseGrid {
@@ -37,14 +55,26 @@ impl SparseGrid {
         }
     }
 
-    fn slot(&mut self, b: BlockCoord) -> usize {
-        let next = self.blocks.len() as u32;
+    /// The arena index of block `b` (activated if needed) and whether it
+    /// was inactive; a fresh block's values are unspecified.
+    fn slot(&mut self, b: BlockCoord) -> (usize, bool) {
+        let next = self.coords.len() as u32;
         let i = *self.index.entry(BlockKey::new(b)).or_insert(next);
-        if i == next {
+        let fresh = i == next;
+        if fresh {
             self.coords.push(b);
-            self.blocks.push([self.background; BLOCK_LEN]);
         }
-        i as usize
+        (i as usize, fresh)
+    }
+
+    /// Grows the arena to hold every active block (new blocks hold the
+    /// background, written in parallel).
+    fn grow_arena(&mut self) {
+        let missing = self.coords.len().saturating_sub(self.blocks.len());
+        if missing > 0 {
+            self.blocks
+                .par_extend(rayon::iter::repeat_n([self.background; BLOCK_LEN], missing));
+        }
     }
 
     fn check(b: BlockCoord) -> Result<(), GridError> {
@@ -76,17 +106,27 @@ impl Grid for SparseGrid {
     #[inline]
     fn block_mut(&mut self, b: BlockCoord) -> Result<&mut Block, GridError> {
         Self::check(b)?;
-        let i = self.slot(b);
+        let (i, fresh) = self.slot(b);
+        if i >= self.blocks.len() {
+            self.blocks.push([self.background; BLOCK_LEN]);
+        } else if fresh {
+            self.blocks[i].fill(self.background);
+        }
         Ok(&mut self.blocks[i])
     }
 
-    fn blocks_mut(&mut self, keys: &[BlockCoord]) -> Result<Vec<&mut Block>, GridError> {
+    fn activate_blocks(&mut self, keys: &[BlockCoord]) -> Result<Vec<(&mut Block, bool)>, GridError> {
         keys.iter().try_for_each(|&b| Self::check(b))?;
         self.index.reserve(keys.len());
-        self.blocks.reserve(keys.len());
         self.coords.reserve(keys.len());
-        let indices: Vec<usize> = keys.iter().map(|&b| self.slot(b)).collect();
-        disjoint_mut(&mut self.blocks, &indices, keys)
+        let indices: Vec<(usize, bool)> = keys.iter().map(|&b| self.slot(b)).collect();
+        self.grow_arena();
+        disjoint_mut(
+            &mut self.blocks[..self.coords.len()],
+            &indices,
+            keys,
+            self.background,
+        )
     }
 
     fn active_blocks(&self) -> Vec<BlockCoord> {
@@ -96,7 +136,7 @@ impl Grid for SparseGrid {
     }
 
     fn active_block_count(&self) -> usize {
-        self.blocks.len()
+        self.coords.len()
     }
 
     fn memory_bytes(&self) -> usize {
@@ -107,9 +147,9 @@ impl Grid for SparseGrid {
     }
 
     fn clear(&mut self) {
+        // The arena's blocks stay as spare blocks for the next activations.
         self.index.clear();
         self.coords.clear();
-        self.blocks.clear();
     }
 
     fn empty_like(&self) -> Self {

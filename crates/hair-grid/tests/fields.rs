@@ -524,3 +524,122 @@ fn sparse_memory_follows_occupied_blocks_not_the_bounding_box() {
     let (lo, hi) = g.vertex_bounds(&wide, 0).unwrap().unwrap();
     assert!(DenseGrid::bytes_for_box(lo, hi) as f64 > 100.0 * b.memory_bytes() as f64);
 }
+
+/// Clear, then reuse: splat A, clear, probe the old blocks through every
+/// activation path (including failing ones), clear, splat B. Blocks are
+/// kept (dense) or recycled (sparse) without zeroing when cleared, so the
+/// case checks that no old value is ever visible.
+struct ReuseCase {
+    a: Vec<Vec3>,
+    b: Vec<Vec3>,
+}
+
+#[derive(PartialEq, Debug)]
+struct ReuseOut {
+    reused: Bits,
+    fresh: Bits,
+    momentum: Vec<Bits>,
+}
+
+impl Case for ReuseCase {
+    type Out = ReuseOut;
+    fn run<G: Grid>(&self, g: G) -> ReuseOut {
+        let mut g = g;
+        splat_density(&mut g, &self.a).unwrap();
+        let old = g.active_blocks();
+        let v = hair_grid::block_origin(old[0]);
+        assert!(g.get(v) != 0.0 || g.block(old[0]).unwrap().iter().any(|&x| x != 0.0));
+        g.clear();
+        assert_eq!(g.get(v), 0.0);
+        // A single activation reads as the background.
+        g.add(v, 0.5).unwrap();
+        assert!(g.block(old[0]).unwrap()[1..].iter().all(|&x| x == 0.0));
+        assert_eq!(g.get(v), 0.5);
+        g.clear();
+        // A failed batch activation leaves no old values behind.
+        assert!(matches!(
+            g.blocks_mut(&[old[1], old[2], old[1]]),
+            Err(GridError::DuplicateBlock(_))
+        ));
+        for &b in &old[1..3] {
+            assert!(g.block(b).is_none_or(|x| x.iter().all(|&v| v == 0.0)), "{b:?}");
+        }
+        // Batch activation fills with the background; the raw variant says
+        // which blocks are fresh.
+        g.clear();
+        assert!(
+            g.blocks_mut(&old[3..5])
+                .unwrap()
+                .iter()
+                .all(|b| b.iter().all(|&x| x == 0.0))
+        );
+        let flags: Vec<bool> = g
+            .activate_blocks(&old[4..6])
+            .unwrap()
+            .into_iter()
+            .map(|(_, f)| f)
+            .collect();
+        assert_eq!(flags, [false, true]);
+        g.clear();
+        splat_density(&mut g, &self.b).unwrap();
+        let mut fresh = g.empty_like();
+        splat_density(&mut fresh, &self.b).unwrap();
+        // Momentum through a velocity grid reused across two splats.
+        let mut vg = VelocityGrid::new(g.empty_like());
+        let va = vec![Vec3::new(1.0, -2.0, 0.5); self.a.len()];
+        let vb: Vec<Vec3> = self.b.iter().map(|p| Vec3::new(p.y, -p.x, 3.0)).collect();
+        vg.splat(&self.a, &va).unwrap();
+        vg.splat(&self.b, &vb).unwrap();
+        let mut vf = VelocityGrid::new(g.empty_like());
+        vf.splat(&self.b, &vb).unwrap();
+        for k in 0..3 {
+            assert_eq!(bits(&vg.momentum[k]), bits(&vf.momentum[k]));
+        }
+        assert_eq!(bits(&vg.density), bits(&vf.density));
+        ReuseOut {
+            reused: bits(&g),
+            fresh: bits(&fresh),
+            momentum: vg.momentum.iter().map(bits).collect(),
+        }
+    }
+}
+
+#[test]
+fn cleared_grids_reused_match_fresh_grids_and_never_show_old_values() {
+    let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
+    let a = strands(200, 16, 0.002, 60);
+    // B overlaps A's region but is sparser, so many of A's blocks are not rewritten.
+    let b = strands(30, 16, 0.002, 61);
+    let all: Vec<Vec3> = a.iter().chain(&b).copied().collect();
+    let out = on_both_backends(&ReuseCase { a, b }, g, &all, 2);
+    assert_eq!(out.reused, out.fresh);
+}
+
+#[test]
+fn a_clone_of_a_cleared_and_refilled_sparse_grid_holds_only_its_blocks() {
+    let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
+    let (a, b) = (strands(200, 16, 0.002, 62), strands(20, 16, 0.002, 63));
+    let mut s = SparseGrid::new(g);
+    splat_density(&mut s, &a).unwrap();
+    s.clear();
+    splat_density(&mut s, &b).unwrap();
+    let c = s.clone();
+    assert_eq!(bits(&c), bits(&s));
+    assert_eq!(c.active_blocks(), s.active_blocks());
+    // The clone does not copy the spare blocks kept for reuse.
+    assert!(c.memory_bytes() < s.memory_bytes());
+}
+
+#[test]
+fn dense_activation_outside_the_box_leaves_no_old_values() {
+    let g = GridGeometry::new(Vec3::zeros(), 1.0).unwrap();
+    let mut d = DenseGrid::new(g, [0; 3], [15; 3]).unwrap();
+    d.set([1, 1, 1], 7.0).unwrap();
+    d.clear();
+    assert!(matches!(
+        d.blocks_mut(&[[0, 0, 0], [5, 0, 0]]),
+        Err(GridError::OutOfBounds { .. })
+    ));
+    assert!(d.block([0, 0, 0]).is_none_or(|b| b.iter().all(|&x| x == 0.0)));
+    assert_eq!(d.get([1, 1, 1]), 0.0);
+}
