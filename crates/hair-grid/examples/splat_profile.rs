@@ -30,16 +30,18 @@ fn digest<G: Grid>(grids: &[G], h: &mut u64) {
     }
 }
 
-/// Per-phase medians (ms) in phase order, the median total, and the digest.
+/// Per-phase minima over the repetitions (ms) in phase order, the fastest total, and the digest.
 struct Profile {
     phases: Vec<(&'static str, bool, f64)>,
     total_ms: f64,
     digest: u64,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+/// The fastest repetition: on a machine shared with other jobs, the run
+/// least disturbed by preemption (medians are inflated several-fold at a
+/// load of 10 on 2 cores, minima much less).
+fn fastest(v: Vec<f64>) -> f64 {
+    v.into_iter().fold(f64::INFINITY, f64::min)
 }
 
 fn profile<G: Grid>(
@@ -94,8 +96,11 @@ fn profile<G: Grid>(
     digest(std::slice::from_ref(&density), &mut d);
     digest(momentum.as_ref().map_or(&[][..], |m| &m[..]), &mut d);
     Ok(Profile {
-        phases: per_phase.into_iter().map(|(n, p, v)| (n, p, median(v))).collect(),
-        total_ms: median(totals),
+        phases: per_phase
+            .into_iter()
+            .map(|(n, p, v)| (n, p, fastest(v)))
+            .collect(),
+        total_ms: fastest(totals),
         digest: d,
     })
 }
@@ -117,7 +122,10 @@ fn main() -> Result<(), GridError> {
         .map(|&t| rayon::ThreadPoolBuilder::new().num_threads(t).build())
         .collect::<Result<_, _>>()
         .map_err(|_| GridError::BadVertex([0; 3]))?;
-    println!("{name}, {} points, 2 mm cells, median of {reps}\n", points.len());
+    println!(
+        "{name}, {} points, 2 mm cells, fastest of {reps} per phase\n",
+        points.len()
+    );
     let dense = || proto.empty_like();
     let sparse = || SparseGrid::new(geometry);
     for channels in [1, 4] {
@@ -141,13 +149,17 @@ fn main() -> Result<(), GridError> {
                 );
             }
             let serial: f64 = one.phases.iter().filter(|p| !p.1).map(|p| p.2).sum();
-            let s = serial / one.total_ms;
+            let sum1: f64 = one.phases.iter().map(|p| p.2).sum();
+            let sum2: f64 = two.phases.iter().map(|p| p.2).sum();
+            println!("| sum of phases | | {sum1:.3} | {sum2:.3} |");
+            let s = serial / sum1;
             println!(
-                "| total | | {:.3} | {:.3} |\n\nserial on 1 T: {serial:.3} ms = {:.1}% (Amdahl bound on 2 T: {:.2}x); 2 T / 1 T measured: {:.2}x; digest {:016x} {}\n",
+                "| fastest splat | | {:.3} | {:.3} |\n\nserial on 1 T: {serial:.3} ms = {:.1}% of the phase sum (Amdahl bound on 2 T: {:.2}x); 2 T / 1 T: {:.2}x (phase sums), {:.2}x (fastest splats); digest {:016x} {}\n",
                 one.total_ms,
                 two.total_ms,
                 100.0 * s,
                 1.0 / (s + (1.0 - s) / 2.0),
+                sum1 / sum2,
                 one.total_ms / two.total_ms,
                 one.digest,
                 if one.digest == two.digest {

@@ -8,30 +8,66 @@ use hair_core::Vec3;
 use rayon::prelude::*;
 
 use crate::hash::{BlockKey, BlockMap};
-use crate::{Block, BlockCoord, Grid, GridError, GridGeometry, block_of, block_order, local_index};
+use crate::{Block, BlockCoord, Grid, GridError, GridGeometry, block_of, local_index};
 
 /// Tile edge: a block plus the `+1` layer the tent stencil reaches.
 const TILE: usize = 9;
 const TILE_LEN: usize = TILE * TILE * TILE;
 /// Tile offsets of the 8 cell corners, in `CellPoint::weights` order.
 const CORNER_OFFSETS: [usize; 8] = [0, 1, 9, 10, 81, 82, 90, 91];
-/// Points located per parallel task.
-const CHUNK: usize = 4096;
+/// Points located and sorted per parallel task.
+const CHUNK: usize = 16384;
 
-/// A point located relative to the block of its cell.
-#[derive(Clone, Copy, Default)]
-struct Located {
-    block: BlockCoord,
-    /// `lx + 8 * (ly + 8 * lz)` of the cell's lower corner within the block.
-    local: u16,
-    frac: [f32; 3],
+/// Bits per axis of a [`sort_key`].
+const KEY_BITS: u32 = 21;
+const KEY_MASK: u64 = (1 << KEY_BITS) - 1;
+/// Bias making block coordinates (`|b| < 2^19 + 1` for located points and
+/// their `+1` neighbours) non-negative in a sort key.
+const KEY_BIAS: i32 = 1 << 20;
+
+/// A block as a `u64` whose order is the canonical block order (z, then y,
+/// then x; [`crate::block_order`]), and in which the neighbour `b + d` of a
+/// block is `sort_key(b) + key_offset(d)`.
+#[inline]
+fn sort_key(b: BlockCoord) -> u64 {
+    ((b[2] + KEY_BIAS) as u64) << (2 * KEY_BITS)
+        | ((b[1] + KEY_BIAS) as u64) << KEY_BITS
+        | (b[0] + KEY_BIAS) as u64
+}
+
+/// The block of a [`sort_key`].
+#[inline]
+fn key_block(k: u64) -> BlockCoord {
+    [
+        (k & KEY_MASK) as i32 - KEY_BIAS,
+        ((k >> KEY_BITS) & KEY_MASK) as i32 - KEY_BIAS,
+        (k >> (2 * KEY_BITS)) as i32 - KEY_BIAS,
+    ]
+}
+
+/// `sort_key(b + (dx, dy, dz)) - sort_key(b)` for `d = dx + 2dy + 4dz`.
+#[inline]
+fn key_offset(d: usize) -> u64 {
+    (d as u64 & 1) | (((d as u64 >> 1) & 1) << KEY_BITS) | ((d as u64 >> 2) << (2 * KEY_BITS))
+}
+
+/// The blocks `b + d` a point of block `b` reaches, as a mask over
+/// `d = dx + 2dy + 4dz`: every subset of the axes on which its cell's lower
+/// corner is on the block's last layer.
+#[inline]
+fn reach_mask(local: usize) -> u8 {
+    let axes = usize::from(local & 7 == 7)
+        | (usize::from((local >> 3) & 7 == 7) << 1)
+        | (usize::from(local >> 6 == 7) << 2);
+    // Subsets of `axes`, precomputed: bit `sub` set when `sub & !axes == 0`.
+    const SUBSETS: [u8; 8] = [0x01, 0x03, 0x05, 0x0F, 0x11, 0x33, 0x55, 0xFF];
+    SUBSETS[axes]
 }
 
 /// A point as the scatter reads it, stored in bucket order so the scatter
 /// streams through memory (gathering by index missed the cache on 2 of 3
 /// points here: a block is visited by strands from all over the groom).
-/// Records are 16 bytes for density and 28 with momentum: the scatter into
-/// bucket order is the most memory-bound step.
+/// Records are 16 bytes for density and 28 with momentum.
 #[derive(Clone, Copy, Default)]
 struct Rec<P> {
     frac: [f32; 3],
@@ -68,42 +104,167 @@ impl Payload for [f32; 3] {
     }
 }
 
-/// What one chunk of points found: its distinct blocks in order of first
-/// appearance and how many of its points fall in each.
+/// A point located in a chunk: its chunk-local bucket and cell.
+#[derive(Clone, Copy, Default)]
+struct Local {
+    bucket: u32,
+    local: u32,
+    frac: [f32; 3],
+}
+
+/// Scratch memory of one chunk of points, reused across splats.
 #[derive(Default)]
-struct ChunkBuckets {
-    keys: Vec<BlockCoord>,
+struct ChunkScratch {
+    /// Block sort key to chunk-local bucket id.
+    map: BlockMap<u32>,
+    /// Per chunk-local bucket: sort key, first point (within the chunk's
+    /// slice of the sorted records), point count, reach mask.
+    keys: Vec<u64>,
+    begin: Vec<u32>,
     counts: Vec<u32>,
+    masks: Vec<u8>,
+    /// The chunk's points as located.
+    located: Vec<Local>,
+    /// `(sort key, chunk-local bucket)`, by key.
+    order: Vec<(u64, u32)>,
     /// Set when a point of the chunk could not be located.
     failed: bool,
 }
 
-/// Reusable scratch memory for splatting (located points, the bucket
-/// order, per-block tiles). Splatting through one `Splatter` per simulation
-/// avoids reallocating (and page-faulting) megabytes every step; the free
+impl ChunkScratch {
+    fn memory_bytes(&self) -> usize {
+        self.map.allocation_size()
+            + self.keys.capacity() * 8
+            + self.begin.capacity() * 4
+            + self.counts.capacity() * 4
+            + self.masks.capacity()
+            + self.located.capacity() * std::mem::size_of::<Local>()
+            + self.order.capacity() * 12
+    }
+
+    /// Locates the chunk's points, numbers its blocks by first appearance
+    /// and writes its records into `out` grouped by block (input order
+    /// within a block), then lists its blocks by sort key.
+    fn sort<P: Payload>(
+        &mut self,
+        geometry: &GridGeometry,
+        points: &[Vec3],
+        first: usize,
+        payload: &(impl Fn(usize) -> P + Sync),
+        out: &mut [Rec<P>],
+    ) {
+        self.map.clear();
+        self.keys.clear();
+        self.counts.clear();
+        self.masks.clear();
+        self.located.clear();
+        self.failed = false;
+        // Strand-ordered points mostly stay in one block: skip the hash then.
+        let mut last: Option<(BlockCoord, u32)> = None;
+        for p in points {
+            let Some(c) = geometry.locate(p) else {
+                self.failed = true;
+                self.located.push(Local::default());
+                continue;
+            };
+            let block = block_of(c.lower);
+            let local = local_index(c.lower);
+            let id = match last {
+                Some((k, id)) if k == block => id,
+                _ => {
+                    let next = self.keys.len() as u32;
+                    let key = sort_key(block);
+                    let id = *self.map.entry(BlockKey(key)).or_insert(next);
+                    if id == next {
+                        self.keys.push(key);
+                        self.counts.push(0);
+                        self.masks.push(0);
+                    }
+                    last = Some((block, id));
+                    id
+                }
+            };
+            self.counts[id as usize] += 1;
+            self.masks[id as usize] |= reach_mask(local);
+            self.located.push(Local {
+                bucket: id,
+                local: local as u32,
+                frac: c.frac,
+            });
+        }
+        if self.failed {
+            return;
+        }
+        // Counting sort of the chunk's points by local bucket.
+        self.begin.clear();
+        let mut acc = 0u32;
+        for &c in &self.counts {
+            self.begin.push(acc);
+            acc += c;
+        }
+        let mut fill = std::mem::take(&mut self.order);
+        fill.clear();
+        // `fill` doubles as the write cursor per bucket (key slot unused).
+        fill.extend(self.begin.iter().map(|&b| (0u64, b)));
+        for (j, l) in self.located.iter().enumerate() {
+            let cursor = &mut fill[l.bucket as usize].1;
+            out[*cursor as usize] = Rec {
+                frac: l.frac,
+                local: l.local,
+                payload: payload(first + j),
+            };
+            *cursor += 1;
+        }
+        fill.clear();
+        fill.extend(self.keys.iter().enumerate().map(|(i, &k)| (k, i as u32)));
+        fill.sort_unstable_by_key(|e| e.0);
+        self.order = fill;
+    }
+}
+
+/// One (chunk, bucket) piece of a block's points, in global block order.
+#[derive(Clone, Copy)]
+struct Piece {
+    key: u64,
+    chunk: u32,
+    bucket: u32,
+}
+
+/// Reusable scratch memory for splatting (sorted points, per-block tiles,
+/// the merge plan). Splatting through one `Splatter` per simulation avoids
+/// reallocating (and page-faulting) megabytes every step; the free
 /// functions [`splat_density`] and [`splat_momentum`] make a fresh one.
 ///
-/// The method: points are located in `f64` and bucketed by the block of
-/// their cell's lower corner with a counting sort done per fixed-size chunk
-/// (buckets numbered by first appearance, points kept in input order within
-/// a bucket); each bucket is scattered into a private padded 9^3 tile; each
-/// destination block then gathers the (at most 8) tiles overlapping it in a
-/// fixed order. No arithmetic depends on the thread count, so 1 and 2
-/// threads give bit-identical grids, and both backends give bit-identical
-/// grids because they run the same arithmetic.
+/// The method: points are cut into fixed-size chunks; each chunk (in
+/// parallel) locates its points in `f64`, numbers the blocks of their
+/// cells' lower corners, counting-sorts its points by block (input order
+/// within a block) and lists its blocks by key. A stable parallel sort of
+/// the (block, chunk) pieces gives the blocks in canonical order with their
+/// pieces in chunk order, so each block's points are visited in input
+/// order. Each block's points are scattered into a private padded 9^3 tile;
+/// each destination block then gathers the (at most 8) tiles overlapping it
+/// in a fixed order, found by merging the 8 shifted block lists (no hash).
+/// No arithmetic depends on the thread count, so 1 and 2 threads give
+/// bit-identical grids, and both backends give bit-identical grids because
+/// they run the same arithmetic.
 #[derive(Default)]
 pub struct Splatter {
-    located: Vec<Located>,
-    /// Chunk-local bucket of each point.
-    local_bucket: Vec<u32>,
-    /// Points grouped by bucket, for density and for momentum splats.
+    chunks: Vec<ChunkScratch>,
+    /// Points grouped by chunk, then by block, for density and momentum splats.
     sorted_density: Vec<Rec<()>>,
     sorted_momentum: Vec<Rec<[f32; 3]>>,
-    start: Vec<u32>,
-    keys: Vec<BlockCoord>,
-    index: BlockMap<u32>,
-    tiles: Vec<f32>,
+    /// Every chunk's blocks, sorted by (block, chunk).
+    pieces: Vec<Piece>,
+    /// Per bucket (distinct block, canonical order): sort key, first piece
+    /// (one more entry: the end), reach mask.
+    keys: Vec<u64>,
+    first_piece: Vec<u32>,
     masks: Vec<u8>,
+    tiles: Vec<f32>,
+    /// Destination blocks in canonical order and the bucket whose tile
+    /// reaches each from offset `d` (`u32::MAX`: none).
+    dest: Vec<BlockCoord>,
+    sources: Vec<[u32; 8]>,
     phases: Vec<SplatPhase>,
 }
 
@@ -145,7 +306,10 @@ impl PhaseClock {
 impl std::fmt::Debug for Splatter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Splatter")
-            .field("points", &self.located.len())
+            .field(
+                "points",
+                &self.sorted_density.len().max(self.sorted_momentum.len()),
+            )
             .field("buckets", &self.keys.len())
             .finish()
     }
@@ -159,15 +323,17 @@ impl Splatter {
 
     /// Bytes of scratch memory held.
     pub fn memory_bytes(&self) -> usize {
-        self.located.capacity() * std::mem::size_of::<Located>()
-            + self.local_bucket.capacity() * 4
+        self.chunks.iter().map(ChunkScratch::memory_bytes).sum::<usize>()
+            + self.chunks.capacity() * std::mem::size_of::<ChunkScratch>()
             + self.sorted_density.capacity() * std::mem::size_of::<Rec<()>>()
             + self.sorted_momentum.capacity() * std::mem::size_of::<Rec<[f32; 3]>>()
-            + self.start.capacity() * 4
-            + self.keys.capacity() * std::mem::size_of::<BlockCoord>()
-            + self.index.allocation_size()
-            + self.tiles.capacity() * 4
+            + self.pieces.capacity() * std::mem::size_of::<Piece>()
+            + self.keys.capacity() * 8
+            + self.first_piece.capacity() * 4
             + self.masks.capacity()
+            + self.tiles.capacity() * 4
+            + self.dest.capacity() * std::mem::size_of::<BlockCoord>()
+            + self.sources.capacity() * std::mem::size_of::<[u32; 8]>()
     }
 
     /// The phases of the last successful splat with their wall times, in
@@ -202,7 +368,8 @@ impl Splatter {
         self.splat_channels::<G, [f32; 3], 4>([density, mx, my, mz], points_world, |i| velocities[i].into())
     }
 
-    /// Locates every point and groups the points by block.
+    /// Locates every point and groups the points by block: fills `sorted`,
+    /// the buckets (`keys`, `first_piece`, `masks`) and their `pieces`.
     fn bucket<P: Payload>(
         &mut self,
         sorted: &mut Vec<Rec<P>>,
@@ -212,49 +379,19 @@ impl Splatter {
         clock: &mut PhaseClock,
     ) -> Result<(), GridError> {
         let n = points.len();
-        self.located.resize(n, Located::default());
-        self.local_bucket.resize(n, 0);
-        // Locate, and bucket within each fixed-size chunk, in parallel.
-        let chunks: Vec<ChunkBuckets> = self
-            .located
-            .par_chunks_mut(CHUNK)
-            .zip(self.local_bucket.par_chunks_mut(CHUNK))
+        let nc = n.div_ceil(CHUNK);
+        if self.chunks.len() < nc {
+            self.chunks.resize_with(nc, ChunkScratch::default);
+        }
+        sorted.resize(n, Rec::default());
+        self.chunks[..nc]
+            .par_iter_mut()
+            .zip(sorted.par_chunks_mut(CHUNK))
             .zip(points.par_chunks(CHUNK))
-            .map(|((loc, lb), pts)| {
-                let mut cb = ChunkBuckets::default();
-                let mut map: BlockMap<u32> = BlockMap::with_capacity_and_hasher(256, Default::default());
-                // Strand-ordered points mostly stay in one block: skip the hash then.
-                let mut last: Option<(BlockCoord, u32)> = None;
-                for ((l, b), p) in loc.iter_mut().zip(lb.iter_mut()).zip(pts) {
-                    let Some(c) = geometry.locate(p) else {
-                        cb.failed = true;
-                        continue;
-                    };
-                    *l = Located {
-                        block: block_of(c.lower),
-                        local: local_index(c.lower) as u16,
-                        frac: c.frac,
-                    };
-                    let id = match last {
-                        Some((k, id)) if k == l.block => id,
-                        _ => {
-                            let next = cb.keys.len() as u32;
-                            let id = *map.entry(BlockKey::new(l.block)).or_insert(next);
-                            if id == next {
-                                cb.keys.push(l.block);
-                                cb.counts.push(0);
-                            }
-                            last = Some((l.block, id));
-                            id
-                        }
-                    };
-                    cb.counts[id as usize] += 1;
-                    *b = id;
-                }
-                cb
-            })
-            .collect();
-        clock.lap(&mut self.phases, "locate", true);
+            .enumerate()
+            .for_each(|(ci, ((cs, out), pts))| cs.sort(geometry, pts, ci * CHUNK, payload, out));
+        clock.lap(&mut self.phases, "locate+sort", true);
+        let chunks = &self.chunks[..nc];
         if chunks.iter().any(|c| c.failed) {
             // Report the first bad point, whatever the thread count.
             let i = points
@@ -266,148 +403,112 @@ impl Splatter {
                 .err()
                 .unwrap_or(GridError::BadVertex([0; 3])));
         }
-        // Number buckets by first appearance over the chunks in order, and
-        // give each (chunk, bucket) pair its place within the bucket.
+        // Every chunk's blocks, by key; a stable sort then puts equal keys
+        // in chunk order (the chunks' lists are sorted runs, which the merge
+        // sort takes advantage of).
+        self.pieces.clear();
+        for (ci, c) in chunks.iter().enumerate() {
+            self.pieces.extend(c.order.iter().map(|&(key, bucket)| Piece {
+                key,
+                chunk: ci as u32,
+                bucket,
+            }));
+        }
+        self.pieces.par_sort_by_key(|p| p.key);
+        // Runs of equal keys are the buckets.
         self.keys.clear();
-        self.index.clear();
-        let mut counts: Vec<u32> = Vec::new();
-        let mut chunk_offsets: Vec<Vec<u32>> = Vec::with_capacity(chunks.len());
-        let mut chunk_global: Vec<Vec<u32>> = Vec::with_capacity(chunks.len());
-        for cb in &chunks {
-            let mut offs = Vec::with_capacity(cb.keys.len());
-            let mut glob = Vec::with_capacity(cb.keys.len());
-            for (k, &c) in cb.keys.iter().zip(&cb.counts) {
-                let next = self.keys.len() as u32;
-                let g = *self.index.entry(BlockKey::new(*k)).or_insert(next);
-                if g == next {
-                    self.keys.push(*k);
-                    counts.push(0);
+        self.first_piece.clear();
+        self.masks.clear();
+        for (i, p) in self.pieces.iter().enumerate() {
+            let m = chunks[p.chunk as usize].masks[p.bucket as usize];
+            if self.keys.last() == Some(&p.key) {
+                if let Some(last) = self.masks.last_mut() {
+                    *last |= m;
                 }
-                offs.push(counts[g as usize]);
-                glob.push(g);
-                counts[g as usize] += c;
-            }
-            chunk_offsets.push(offs);
-            chunk_global.push(glob);
-        }
-        self.start.clear();
-        self.start.push(0);
-        let mut acc = 0u32;
-        for c in &counts {
-            acc += c;
-            self.start.push(acc);
-        }
-        // Cut the output into one piece per (bucket, chunk) pair, in bucket
-        // then chunk order, and hand each chunk its pieces: the chunks then
-        // fill disjoint pieces in parallel, in the order a sequential
-        // counting sort would.
-        // (chunk, local bucket) pairs grouped by global bucket, chunks in
-        // order within a bucket: a counting sort over the pairs.
-        let nb = self.keys.len();
-        let mut pair_start = vec![0u32; nb + 1];
-        for glob in &chunk_global {
-            for &g in glob {
-                pair_start[g as usize + 1] += 1;
+            } else {
+                self.keys.push(p.key);
+                self.first_piece.push(i as u32);
+                self.masks.push(m);
             }
         }
-        for g in 0..nb {
-            pair_start[g + 1] += pair_start[g];
-        }
-        let mut fill = pair_start.clone();
-        let mut pairs = vec![(0u32, 0u32); pair_start[nb] as usize];
-        for (ci, glob) in chunk_global.iter().enumerate() {
-            for (l, &g) in glob.iter().enumerate() {
-                pairs[fill[g as usize] as usize] = (ci as u32, l as u32);
-                fill[g as usize] += 1;
-            }
-        }
-        sorted.resize(n, Rec::default());
-        let mut pieces: Vec<Vec<std::slice::IterMut<'_, Rec<P>>>> =
-            chunks.iter().map(|c| Vec::with_capacity(c.keys.len())).collect();
-        // Each chunk's pieces must be indexed by its local bucket id: fill
-        // placeholders first, then swap the real pieces in.
-        for (p, c) in pieces.iter_mut().zip(&chunks) {
-            p.resize_with(c.keys.len(), || [].iter_mut());
-        }
-        let mut rest: &mut [Rec<P>] = &mut sorted[..n];
-        for &(ci, l) in &pairs {
-            let count = chunks[ci as usize].counts[l as usize] as usize;
-            let (head, tail) = std::mem::take(&mut rest).split_at_mut(count);
-            pieces[ci as usize][l as usize] = head.iter_mut();
-            rest = tail;
-        }
+        self.first_piece.push(self.pieces.len() as u32);
         clock.lap(&mut self.phases, "number", false);
-        let located = &self.located;
-        self.local_bucket
-            .par_chunks(CHUNK)
-            .zip(pieces.par_iter_mut())
-            .enumerate()
-            .for_each(|(ci, (lb, pcs))| {
-                for (j, &l) in lb.iter().enumerate() {
-                    let i = ci * CHUNK + j;
-                    let loc = &located[i];
-                    if let Some(slot) = pcs[l as usize].next() {
-                        *slot = Rec {
-                            frac: loc.frac,
-                            local: u32::from(loc.local),
-                            payload: payload(i),
-                        };
-                    }
-                }
-            });
-        clock.lap(&mut self.phases, "fill", true);
         Ok(())
     }
 
-    /// Scatters every bucket into its tile (`C` channels, channel-major) and
-    /// records, per bucket, the mask of the 8 blocks `key + (dx, dy, dz)`
-    /// (bit `dx + 2dy + 4dz`) that its tile reaches.
+    /// Scatters every bucket into its tile (`C` channels, channel-major).
     fn scatter_tiles<P: Payload, const C: usize>(&mut self, sorted: &[Rec<P>]) {
         let nb = self.keys.len();
         self.tiles.resize(nb * C * TILE_LEN, 0.0);
-        self.masks.resize(nb, 0);
-        let start = &self.start;
+        let (first, pieces, chunks) = (&self.first_piece, &self.pieces, &self.chunks);
         self.tiles[..nb * C * TILE_LEN]
             .par_chunks_mut(C * TILE_LEN)
-            .zip(self.masks[..nb].par_iter_mut())
             .enumerate()
-            .for_each(|(b, (tile, mask))| {
+            .for_each(|(b, tile)| {
                 tile.fill(0.0);
-                let mut spill = 0u8;
-                for l in &sorted[start[b] as usize..start[b + 1] as usize] {
-                    let lx = (l.local & 7) as usize;
-                    let ly = ((l.local >> 3) & 7) as usize;
-                    let lz = (l.local >> 6) as usize;
-                    let axes = u8::from(lx == 7) | (u8::from(ly == 7) << 1) | (u8::from(lz == 7) << 2);
-                    spill |= 1 << axes;
-                    let base = lx + TILE * (ly + TILE * lz);
-                    let w = crate::CellPoint {
-                        lower: [0; 3],
-                        frac: l.frac,
-                    }
-                    .weights();
-                    let v = l.payload.channels();
-                    for (c, &vc) in v[..C].iter().enumerate() {
-                        let t = &mut tile[c * TILE_LEN..(c + 1) * TILE_LEN];
-                        for k in 0..8 {
-                            t[base + CORNER_OFFSETS[k]] += w[k] * vc;
+                for p in &pieces[first[b] as usize..first[b + 1] as usize] {
+                    let c = &chunks[p.chunk as usize];
+                    let start = p.chunk as usize * CHUNK + c.begin[p.bucket as usize] as usize;
+                    let count = c.counts[p.bucket as usize] as usize;
+                    for l in &sorted[start..start + count] {
+                        let lx = (l.local & 7) as usize;
+                        let ly = ((l.local >> 3) & 7) as usize;
+                        let lz = (l.local >> 6) as usize;
+                        let base = lx + TILE * (ly + TILE * lz);
+                        let w = crate::CellPoint {
+                            lower: [0; 3],
+                            frac: l.frac,
                         }
-                    }
-                }
-                // A point whose cell touches the +x and +y faces reaches the
-                // blocks +x, +y and +x+y: every subset of its spill axes.
-                let mut m = 0u8;
-                for s in 0..8u8 {
-                    if spill & (1 << s) != 0 {
-                        for sub in 0..8u8 {
-                            if sub & !s == 0 {
-                                m |= 1 << sub;
+                        .weights();
+                        let v = l.payload.channels();
+                        for (c, &vc) in v[..C].iter().enumerate() {
+                            let t = &mut tile[c * TILE_LEN..(c + 1) * TILE_LEN];
+                            for k in 0..8 {
+                                t[base + CORNER_OFFSETS[k]] += w[k] * vc;
                             }
                         }
                     }
                 }
-                *mask = m;
             });
+    }
+
+    /// The destination blocks (canonical order) and, for each, the bucket
+    /// reaching it from each offset: a merge of the 8 bucket lists shifted
+    /// by `d`, each sorted because shifting preserves key order.
+    fn plan_destinations(&mut self) {
+        self.dest.clear();
+        self.sources.clear();
+        let (keys, masks) = (&self.keys, &self.masks);
+        let nb = keys.len();
+        // Cursor into the bucket list per offset, at the next bucket whose
+        // mask has bit d.
+        let next = |d: usize, mut i: usize| {
+            while i < nb && masks[i] & (1 << d) == 0 {
+                i += 1;
+            }
+            i
+        };
+        let mut cur: [usize; 8] = std::array::from_fn(|d| next(d, 0));
+        loop {
+            let mut min = u64::MAX;
+            for (d, &i) in cur.iter().enumerate() {
+                if i < nb {
+                    min = min.min(keys[i] + key_offset(d));
+                }
+            }
+            if min == u64::MAX {
+                break;
+            }
+            let mut src = [u32::MAX; 8];
+            for (d, i) in cur.iter_mut().enumerate() {
+                if *i < nb && keys[*i] + key_offset(d) == min {
+                    src[d] = *i as u32;
+                    *i = next(d, *i + 1);
+                }
+            }
+            self.dest.push(key_block(min));
+            self.sources.push(src);
+        }
     }
 
     /// Adds `C` channels of per-point values, tent-weighted, to `C` grids.
@@ -430,54 +531,37 @@ impl Splatter {
         let mut clock = PhaseClock::start();
         self.phases.clear();
         let mut sorted = std::mem::take(P::buffer(self));
-        self.bucket(
+        let bucketed = self.bucket(
             &mut sorted,
             grids[0].geometry(),
             points_world,
             &payload,
             &mut clock,
-        )?;
-        self.scatter_tiles::<P, C>(&sorted);
-        *P::buffer(self) = sorted;
-        clock.lap(&mut self.phases, "scatter", true);
-
-        let mut dest: Vec<BlockCoord> = Vec::new();
-        for (key, &m) in self.keys.iter().zip(&self.masks) {
-            for d in 0..8 {
-                if m & (1 << d) != 0 {
-                    dest.push([key[0] + (d & 1), key[1] + ((d >> 1) & 1), key[2] + (d >> 2)]);
-                }
-            }
+        );
+        if bucketed.is_ok() {
+            self.scatter_tiles::<P, C>(&sorted);
+            clock.lap(&mut self.phases, "scatter", true);
         }
-        dest.sort_unstable_by_key(block_order);
-        dest.dedup();
+        *P::buffer(self) = sorted;
+        bucketed?;
+        self.plan_destinations();
         clock.lap(&mut self.phases, "dest", false);
-        // Sources of each destination, in the fixed order d = 0..8.
-        let (index, masks) = (&self.index, &self.masks);
-        let sources: Vec<[u32; 8]> = dest
-            .par_iter()
-            .map(|b| {
-                std::array::from_fn(|d| {
-                    let d = d as i32;
-                    let src = [b[0] - (d & 1), b[1] - ((d >> 1) & 1), b[2] - (d >> 2)];
-                    match index.get(&BlockKey::new(src)) {
-                        Some(&s) if masks[s as usize] & (1 << d) != 0 => s,
-                        _ => u32::MAX,
-                    }
-                })
-            })
-            .collect();
-        clock.lap(&mut self.phases, "sources", true);
 
-        let tiles = &self.tiles;
+        let (tiles, dest, sources) = (&self.tiles, &self.dest, &self.sources);
         let phases = &mut self.phases;
         for (c, grid) in grids.into_iter().enumerate() {
-            let blocks = grid.blocks_mut(&dest)?;
+            let bg = grid.background();
+            let blocks = grid.activate_blocks(dest)?;
             clock.lap(phases, "activate", false);
             blocks
                 .into_par_iter()
                 .zip(sources.par_iter())
-                .for_each(|(out, src)| {
+                .for_each(|((out, fresh), src)| {
+                    // Zeroed here rather than when activated: in parallel,
+                    // and while the block is in cache for the adds below.
+                    if fresh {
+                        out.fill(bg);
+                    }
                     for (d, &s) in src.iter().enumerate() {
                         if s == u32::MAX {
                             continue;
