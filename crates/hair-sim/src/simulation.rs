@@ -9,7 +9,9 @@ use rayon::prelude::*;
 use crate::collider::{ColliderSet, ColliderShape};
 use crate::effects::{Effect, Phase, ProjectionCounts, StepContext, StepNeeds, StrandProjection, StrandView};
 use crate::scene::{ColliderSpec, EventSpec, Limits, Scene};
-use crate::solver::{Chunk, ChunkState, SolveInput, SolveTimes, Solver, SolverKind, chunks, make_solver};
+use crate::solver::{
+    Chunk, ChunkState, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, chunks, make_solver,
+};
 use crate::transform::{HeadMotion, RigidTransform, V3};
 use crate::volume::{GridCounters, GridStep, TargetSchedule, Volume};
 use crate::{BlowUpQuantity, SimError, StrandModel};
@@ -69,6 +71,13 @@ pub struct StageTimes {
 }
 
 /// What one frame did.
+///
+/// Two kinds of statistics: the **reproducible** ones (energies, strain,
+/// speed, contacts, solve residual, density-target energy) are functions of
+/// the scene alone, bit-identical on any number of threads, and may go into
+/// a log whose bytes are compared ([`FrameStats::reproducible_values`]); the
+/// **wall-clock** ones (`times`, `step_time_s`) change from run to run and
+/// belong in a separate channel ([`FrameStats::wall_clock_values`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameStats {
     /// Index of the frame just computed (0 for the first).
@@ -79,8 +88,15 @@ pub struct FrameStats {
     pub steps: u32,
     /// Vertices stepped per step.
     pub vertices: usize,
-    /// Time per stage.
+    /// Time per stage. **Wall-clock**: not reproducible.
     pub times: StageTimes,
+    /// Elapsed seconds per step (the frame's substeps, mean), grids,
+    /// solve and projections included. **Wall-clock**: not reproducible.
+    pub step_time_s: f64,
+    /// Relative residual `‖A Δv - b‖ / ‖b‖` of the implicit linear solve,
+    /// largest over the frame's substeps (free rows; `None` for the
+    /// explicit integrator). Reproducible.
+    pub solve_residual: Option<f64>,
     /// Kinetic energy at the end of the frame, J.
     pub kinetic_energy_j: f64,
     /// Potential energy of the force effects at the end of the frame, J.
@@ -105,9 +121,55 @@ pub struct FrameStats {
 }
 
 impl FrameStats {
+    /// Names of the fields that hold wall-clock measurements (the rest are
+    /// reproducible).
+    pub const WALL_CLOCK_FIELDS: [&'static str; 2] = ["times", "step_time_s"];
+
     /// Total energy, J.
     pub fn total_energy_j(&self) -> f64 {
         self.kinetic_energy_j + self.potential_energy_j
+    }
+
+    /// The reproducible statistics as (name, value) pairs, for a per-frame
+    /// stats channel whose bytes must not depend on the machine or the
+    /// thread count. Optional ones appear only when present.
+    pub fn reproducible_values(&self) -> Vec<(&'static str, f64)> {
+        let mut v = vec![
+            ("kinetic_energy_j", self.kinetic_energy_j),
+            ("potential_energy_j", self.potential_energy_j),
+            ("max_speed_m_s", self.max_speed_m_s),
+            ("max_strain", self.max_strain),
+            ("contacts", self.contacts as f64),
+            ("depenetrating", self.depenetrating as f64),
+            ("max_penetration_m", self.max_penetration_m),
+        ];
+        if let Some(r) = self.solve_residual {
+            v.push(("solve_residual", r));
+        }
+        if let Some(e) = self.density_target_energy {
+            v.push(("density_target_energy", e));
+        }
+        if let Some(h) = self.density_target_cell_m {
+            v.push(("density_target_cell_m", h));
+        }
+        v
+    }
+
+    /// The wall-clock statistics as (name, value) pairs, seconds: the step
+    /// time and the time per stage. Keep them out of anything compared byte
+    /// for byte.
+    pub fn wall_clock_values(&self) -> Vec<(&'static str, f64)> {
+        let t = &self.times;
+        vec![
+            ("step_time_s", self.step_time_s),
+            ("frame_wall_s", t.wall_s),
+            ("forces_s", t.forces_s),
+            ("assembly_s", t.assembly_s),
+            ("factorisation_s", t.factorisation_s),
+            ("solve_s", t.solve_s),
+            ("collisions_s", t.collisions_s),
+            ("grids_s", t.grids_s),
+        ]
     }
 }
 
@@ -158,6 +220,7 @@ pub struct Simulation {
     x32: Vec<Vec3>,
     v32: Vec<Vec3>,
     allowed_depth: Vec<f64>,
+    reach_m: Vec<f64>,
     kinematic_target: Vec<V3>,
     pinned_list: Vec<usize>,
     frame_dt_s: f64,
@@ -234,6 +297,10 @@ impl Simulation {
             .iter()
             .filter_map(|e| e.contact_thickness_m())
             .reduce(f64::max);
+        let reach_m = match (&colliders, contact_thickness_m) {
+            (Some(c), Some(t)) => contact_reach(&model, c, t),
+            _ => vec![f64::INFINITY; n],
+        };
         let mut sim = Self {
             model,
             effects,
@@ -247,6 +314,7 @@ impl Simulation {
             x32: vec![Vec3::zeros(); n],
             v32: vec![Vec3::zeros(); n],
             allowed_depth: vec![0.0; n],
+            reach_m,
             kinematic_target: vec![V3::zeros(); n],
             pinned_list,
             frame_dt_s: scene.solver.dt_s,
@@ -444,10 +512,10 @@ impl Simulation {
         self.allowed_depth
             .par_iter_mut()
             .zip(self.x.par_iter())
-            .zip(pinned.par_iter())
-            .for_each(|((a, x), &p)| {
+            .zip(pinned.par_iter().zip(self.reach_m.par_iter()))
+            .for_each(|((a, x), (&p, &reach))| {
                 if !p && let Some((d, _)) = colliders.query(&to_local.apply(x), thickness) {
-                    *a = (thickness - d).max(0.0);
+                    *a = (thickness.min(reach) - d).max(0.0);
                 }
             });
     }
@@ -486,11 +554,17 @@ impl Simulation {
         let mut post = PostStats::default();
         let mut contacts = 0;
         let (mut grids_s, mut density_grid, mut velocity_grid) = (0.0, false, false);
+        let mut residual: Option<f64> = None;
+        let steps_started = Instant::now();
         for step in 0..self.substeps {
             let last = step + 1 == self.substeps;
             match self.step(frame, step, last) {
                 Ok((s, p)) => {
-                    solve = solve.plus(s);
+                    solve = solve.plus(s.times);
+                    if let Some(r) = s.residual {
+                        let r = r.relative();
+                        residual = Some(residual.map_or(r, |m: f64| m.max(r)));
+                    }
                     contacts += p.counts.contacts;
                     grids_s += p.grids.seconds;
                     density_grid |= p.grids.density;
@@ -505,6 +579,7 @@ impl Simulation {
                 }
             }
         }
+        let step_time_s = steps_started.elapsed().as_secs_f64() / f64::from(self.substeps.max(1));
         let density_target_energy = match self.volume.as_mut() {
             Some(v) => match v.finest_energy(&self.x) {
                 Ok(e) => e,
@@ -547,6 +622,8 @@ impl Simulation {
                 grids_s,
                 wall_s: wall.elapsed().as_secs_f64(),
             },
+            step_time_s,
+            solve_residual: residual,
             kinetic_energy_j: post.kinetic,
             potential_energy_j: post.potential,
             max_speed_m_s: post.max_speed,
@@ -560,7 +637,7 @@ impl Simulation {
         })
     }
 
-    fn step(&mut self, frame: u64, step: u32, energies: bool) -> Result<(SolveTimes, PostStats), SimError> {
+    fn step(&mut self, frame: u64, step: u32, energies: bool) -> Result<(SolveReport, PostStats), SimError> {
         let h = self.step_s();
         let t = self.time_s;
         let head_start = self.head_at(t);
@@ -610,6 +687,7 @@ impl Simulation {
         drop(states);
         let limits = self.limits;
         let model = &self.model;
+        let reach_m = &self.reach_m;
         let results: Vec<Result<PostStats, SimError>> = parts
             .par_iter_mut()
             .map(|(chunk, x, v, depth)| {
@@ -626,6 +704,7 @@ impl Simulation {
                             v: &mut v[l.clone()],
                             pinned: &model.pinned[r.clone()],
                             allowed_depth: &mut depth[l.clone()],
+                            reach_m: &reach_m[r.clone()],
                         };
                         out.counts = out.counts.merge(e.project(&ctx, &mut proj));
                     }
@@ -680,6 +759,52 @@ impl Simulation {
         self.time_s = t + h;
         Ok((times, post))
     }
+}
+
+/// Per-vertex reach (see [`StrandProjection::reach_m`]): `min_k (d_k + s_ik)`
+/// over the kinematic vertices `k` of the strand, by one forward and one
+/// backward sweep. Kinematic vertices and vertices of strands without one get
+/// infinity; so do kinematic vertices farther than `band` from every collider.
+fn contact_reach(model: &StrandModel, colliders: &ColliderSet, band: f64) -> Vec<f64> {
+    let n = model.vertex_count();
+    let distance = |i: usize| {
+        colliders
+            .query(&model.rest[i], band)
+            .map_or(f64::INFINITY, |(d, _)| d)
+    };
+    let mut reach = vec![f64::INFINITY; n];
+    let d: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if model.pinned[i] {
+                distance(i)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    for s in 0..model.strand_count() {
+        let r = model.range(s);
+        let mut cur = f64::INFINITY;
+        for i in r.clone() {
+            if model.pinned[i] {
+                cur = d[i];
+            } else if i > r.start {
+                cur += model.rest_length[i - 1][0];
+                reach[i] = cur;
+            }
+        }
+        cur = f64::INFINITY;
+        for i in r.clone().rev() {
+            if model.pinned[i] {
+                cur = d[i];
+            } else {
+                cur += model.rest_length[i][0];
+                reach[i] = reach[i].min(cur);
+            }
+        }
+    }
+    reach
 }
 
 type Part<'a> = (&'a Chunk, &'a mut [V3], &'a mut [V3], &'a mut [f64]);

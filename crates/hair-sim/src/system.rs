@@ -500,6 +500,79 @@ pub fn assemble_blocks(
     }
 }
 
+/// Squared norms of the residual `A Δv - b` and of `b` of the reduced
+/// (kinematic rows eliminated) backward-Euler system, over the free rows,
+/// summed over strands: the relative residual of the step is
+/// `sqrt(residual_sq / rhs_sq)`. Kinematic rows are identity rows solved
+/// exactly and are in different units (m/s, not momentum), so they are left
+/// out of both sums.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ResidualSums {
+    /// `Σ |A Δv - b|²` over free rows.
+    pub residual_sq: f64,
+    /// `Σ |b|²` over free rows.
+    pub rhs_sq: f64,
+}
+
+impl ResidualSums {
+    /// Adds two sums.
+    pub fn plus(self, o: Self) -> Self {
+        Self {
+            residual_sq: self.residual_sq + o.residual_sq,
+            rhs_sq: self.rhs_sq + o.rhs_sq,
+        }
+    }
+
+    /// `‖A Δv - b‖ / ‖b‖` (0 when both vanish, `‖A Δv - b‖` when only `b` does).
+    pub fn relative(&self) -> f64 {
+        if self.rhs_sq > 0.0 {
+            (self.residual_sq / self.rhs_sq).sqrt()
+        } else {
+            self.residual_sq.sqrt()
+        }
+    }
+}
+
+/// The residual of one strand's solve, from its unfactored Jacobian bands
+/// (`sys`, as filled by the effects), the vertex masses, the kinematic flags,
+/// the solution `dv` (kinematic entries equal to their prescribed values) and
+/// the right-hand side `b` the solver was given (from [`assemble_blocks`]).
+///
+/// For a free row `i` the reduced residual is `Σ_{j free} A_ij Δv_j - (b_i -
+/// Σ_{j kinematic} A_ij Δv_j) = Σ_j A_ij Δv_j - b_i`, with `b_i = h f_i - h²
+/// (K v)_i` the unreduced right-hand side: the full band applied to the whole
+/// solution gives it
+/// directly. Costs one block band product (seven 3x3 block-vector products per
+/// vertex), a fraction of the factorisation.
+pub fn strand_residual(
+    sys: &StrandSystem,
+    mass: &[f64],
+    pinned: &[bool],
+    dv: &[V3],
+    b: &[V3],
+) -> ResidualSums {
+    let n = sys.len();
+    let h2 = sys.h * sys.h;
+    let mut out = ResidualSums::default();
+    for i in 0..n {
+        if pinned[i] {
+            continue;
+        }
+        let mut y = sys.jacobian[i][0] * dv[i] + dv[i] * mass[i];
+        for o in 1..BLOCKS.min(i + 1) {
+            y += sys.jacobian[i - o][o] * dv[i - o];
+        }
+        for o in 1..BLOCKS.min(n - i) {
+            y += sys.jacobian[i][o].tr_mul(&dv[i + o]);
+        }
+        // b_orig = h f - h² K v; the reduced b differs only by the moved terms.
+        let b_orig = sys.force[i] * sys.h - sys.kv[i] * h2;
+        out.residual_sq += (y - b_orig).norm_squared();
+        out.rhs_sq += b[i].norm_squared();
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -604,6 +677,66 @@ mod tests {
         }
         assert_eq!(rhs[0], dvk[0]);
         assert!(orig.iter().any(|x| *x != 0.0));
+    }
+
+    #[test]
+    fn strand_residual_is_the_reduced_system_residual() {
+        let n = 10;
+        let h = 0.01;
+        let mut sys = StrandSystem::with_capacity(n);
+        sys.reset(n, h, true);
+        let v: Vec<V3> = (0..n).map(|i| V3::new(0.1 * i as f64, -0.2, 0.05)).collect();
+        for i in 0..n {
+            sys.force[i] = V3::new(1e-3 * i as f64, -2e-3, 5e-4);
+            for j in i + 1..(i + 4).min(n) {
+                let u = V3::new(1.0, 0.3 * j as f64, -0.2 * i as f64).normalize();
+                sys.add_spring(i, j, &u, 40.0 / (j - i) as f64, 0.1, 0.2, &(v[i] - v[j]));
+            }
+        }
+        let pinned: Vec<bool> = (0..n).map(|i| i < 2 || i == 6).collect();
+        let dvk: Vec<V3> = (0..n)
+            .map(|i| {
+                if pinned[i] {
+                    V3::new(0.3, -0.1, 0.2)
+                } else {
+                    V3::zeros()
+                }
+            })
+            .collect();
+        let mass = vec![1e-4; n];
+        let mut blocks = BlockBand::default();
+        let mut b = vec![V3::zeros(); n];
+        assemble_blocks(&sys, &mass, &pinned, &v, &dvk, h, &mut blocks, &mut b);
+        let mut band = Band::default();
+        blocks.to_band(&mut band);
+        assert!(blocks.factorize());
+        let mut x = b.clone();
+        blocks.solve_in_place(&mut x);
+        let exact = strand_residual(&sys, &mass, &pinned, &x, &b);
+        assert!(exact.rhs_sq > 0.0);
+        assert!(exact.relative() < 1e-12, "{}", exact.relative());
+        // A wrong solution: the residual is that of the reduced band, free rows only.
+        x[4] += V3::new(1e-3, 0.0, -2e-3);
+        x[8] += V3::new(0.0, 5e-4, 0.0);
+        let got = strand_residual(&sys, &mass, &pinned, &x, &b);
+        let flat: Vec<f64> = x.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let mut y = vec![0.0; 3 * n];
+        band.mul_symmetric(&flat, &mut y);
+        let (mut r2, mut b2) = (0.0, 0.0);
+        for d in 0..3 * n {
+            if !pinned[d / 3] {
+                let bd = b[d / 3][d % 3];
+                r2 += (y[d] - bd) * (y[d] - bd);
+                b2 += bd * bd;
+            }
+        }
+        assert!(r2 > 0.0);
+        assert!(
+            (got.residual_sq - r2).abs() <= 1e-10 * r2,
+            "{} vs {r2}",
+            got.residual_sq
+        );
+        assert!((got.rhs_sq - b2).abs() <= 1e-12 * b2);
     }
 
     #[test]

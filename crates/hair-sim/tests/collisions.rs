@@ -244,3 +244,49 @@ fn teleport_and_reset_events_in_a_scene() {
     let st = sim.step_frame().unwrap();
     assert!(st.max_speed_m_s < 0.5);
 }
+
+/// A strand of 50 µm segments lying on a ball, its root 10 µm off the
+/// surface (Ratboy's mohawk has such strands on the body mesh).
+fn fine_strand_on_the_skin() -> Groom {
+    let pts: Vec<_> = (0..30)
+        .map(|i| V3::new(5e-5 * i as f64, 0.09 + 1e-5, 0.0).cast::<f32>())
+        .collect();
+    Groom::from_strands([pts]).unwrap()
+}
+
+#[test]
+fn fine_segments_next_to_a_root_on_the_skin_are_not_stretched_by_the_contact_shell() {
+    // The contact shell (0.5 mm) is ten segments thick: pushing vertex 2 out
+    // to it would stretch segment 1 from 50 µm to 0.5 mm (strain 9, as
+    // Ratboy's 9.8). Each vertex is pushed only as far as the strand reaches.
+    let mut s = scene(
+        vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()],
+        1.0 / 24.0,
+        8,
+        Integrator::Implicit,
+    );
+    s.colliders = vec![ColliderSpec::Sphere {
+        center: [0.0, 0.0, 0.0],
+        radius_m: 0.09,
+    }];
+    s.limits.max_strain = 100.0;
+    let groom = fine_strand_on_the_skin();
+    let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
+    let thickness = hair_sim::scene::CollisionsSpec::default().thickness_m;
+    let mut max_strain: f64 = 0.0;
+    for _ in 0..6 {
+        max_strain = max_strain.max(sim.step_frame().unwrap().max_strain);
+    }
+    assert!(max_strain < 0.2, "max strain {max_strain}");
+    // Vertices the strand can lift clear of the shell are outside it; the
+    // others are at their reach (root distance plus arc length), not deeper.
+    let x = sim.positions_f64();
+    let root_d = 1e-5;
+    for (i, p) in x.iter().enumerate().skip(2) {
+        let d = p.norm() - 0.09;
+        let reach = root_d + 5e-5 * (i - 1) as f64;
+        let want = thickness.min(reach);
+        assert!(d > want - 2e-5, "vertex {i}: {d} from the ball, wants {want}");
+    }
+    assert!(x[29].norm() - 0.09 > thickness - 1e-6);
+}

@@ -353,3 +353,47 @@ fn scene_without_collisions_builds_no_colliders_and_reports_stages() {
     let mut sim = Simulation::new(&s, &g, &[]).unwrap();
     assert_eq!(sim.step_frame().unwrap().stages, vec![Forces, Solve]);
 }
+
+#[test]
+fn frame_stats_report_the_solve_residual_reproducibly_and_keep_time_apart() {
+    for solver in [LinearSolver::Banded, LinearSolver::Sparse] {
+        let (s, g) = busy_scene(solver);
+        let frames = |threads| {
+            in_pool(threads, || {
+                let mut sim = Simulation::new(&s, &g, &[]).unwrap();
+                (0..3).map(|_| sim.step_frame().unwrap()).collect::<Vec<_>>()
+            })
+        };
+        let (a, b) = (frames(1), frames(2));
+        for (fa, fb) in a.iter().zip(&b) {
+            let r = fa.solve_residual.expect("implicit solves report a residual");
+            // A direct solve: round-off only, but not exactly zero on a moving groom.
+            assert!(r < 1e-10, "{solver:?} frame {}: residual {r}", fa.frame);
+            assert!(fa.step_time_s > 0.0 && fa.step_time_s <= fa.times.wall_s);
+            // The reproducible values match bit for bit across thread counts.
+            let bits = |f: &hair_sim::FrameStats| {
+                f.reproducible_values()
+                    .iter()
+                    .map(|(n, v)| (*n, v.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(fa), bits(fb), "{solver:?}");
+            let names: Vec<_> = fa.reproducible_values().iter().map(|(n, _)| *n).collect();
+            assert!(names.contains(&"solve_residual"));
+            let clock: Vec<_> = fa.wall_clock_values().iter().map(|(n, _)| *n).collect();
+            assert!(clock.contains(&"step_time_s"));
+            assert!(names.iter().all(|n| !clock.contains(n)), "{names:?} / {clock:?}");
+        }
+    }
+    let mut s = chain_scene(LinearSolver::Banded);
+    s.solver.integrator = Integrator::Explicit;
+    s.solver.substeps = 400;
+    let groom = Groom::from_strands([fixtures::hanging_chain(V3::new(0.0, 1.0, 0.0), 4, 0.05)]).unwrap();
+    let st = Simulation::new(&s, &groom, &[]).unwrap().step_frame().unwrap();
+    assert_eq!(st.solve_residual, None, "explicit integration solves nothing");
+    assert!(
+        !st.reproducible_values()
+            .iter()
+            .any(|(n, _)| *n == "solve_residual")
+    );
+}

@@ -72,3 +72,33 @@ fn sintel_on_its_collider_stays_stable_and_outside() {
         last.depenetrating
     );
 }
+
+/// Ratboy's mohawk on his body mesh, as `scenes/ratboy.toml` (every strand):
+/// strands of 50 µm segments whose roots lie on the skin used to be stretched
+/// tenfold in the first frame by the 0.5 mm contact shell (max strain 9.79);
+/// vertices are now pushed out only as far as their strand reaches.
+#[test]
+fn ratboy_on_his_body_is_not_stretched_by_the_contact_shell() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = root.join("../shared/data/tressfx4_ratboy");
+    let (Ok(groom), Ok(mesh), Ok(text)) = (
+        hair_io::load_groom(dir.join("Ratboy_mohawk.tfx")),
+        hair_io::load_mesh(dir.join("Ratboy_body.tfxmesh")),
+        std::fs::read_to_string(root.join("scenes/ratboy.toml")),
+    ) else {
+        println!("skipped: no real data");
+        return;
+    };
+    let scene = Scene::from_toml_str(&text, "ratboy.toml").unwrap();
+    let mut sim = Simulation::new(&scene, &groom, std::slice::from_ref(&mesh)).unwrap();
+    let mut max_strain: f64 = 0.0;
+    let mut contacts = 0;
+    for _ in 0..2 {
+        let st = sim.step_frame().unwrap();
+        max_strain = max_strain.max(st.max_strain);
+        contacts += st.contacts;
+    }
+    println!("ratboy: 2 frames, max strain {max_strain:.3}, contacts {contacts}");
+    assert!(contacts > 0, "the mohawk must touch the body");
+    assert!(max_strain < 1.0, "max strain {max_strain}");
+}

@@ -13,6 +13,12 @@
 //! `depenetration_speed_m_s · dt` per step, and the push moves the position
 //! only, adding no velocity, so the strand slides out over a few frames
 //! instead of exploding.
+//!
+//! A vertex is pushed out only as far as its strand can reach
+//! ([`StrandProjection::reach_m`]): a free vertex 50 µm along the strand
+//! from a root lying on the skin cannot be 0.5 mm off it without stretching
+//! that segment tenfold (Ratboy's mohawk has such strands), so its contact
+//! distance is `min(thickness_m, reach)`.
 
 use super::{Effect, Phase, ProjectionCounts, StepContext, StepNeeds, StrandProjection};
 
@@ -79,7 +85,7 @@ impl Effect for Collisions {
                 s.allowed_depth[i] = 0.0;
                 continue;
             };
-            let penetration = self.thickness_m - d;
+            let penetration = self.thickness_m.min(s.reach_m[i]) - d;
             if penetration <= 0.0 {
                 s.allowed_depth[i] = 0.0;
                 continue;

@@ -124,6 +124,15 @@ pub struct StrandProjection<'a> {
     /// Per-vertex penetration still tolerated while a vertex that started
     /// inside a collider is pushed out gently, metres.
     pub allowed_depth: &'a mut [f64],
+    /// Per-vertex reach, metres: the largest collider distance the vertex can
+    /// be held at without stretching its strand, `min_k (d_k + s_ik)` over
+    /// the strand's kinematic vertices `k` (`d_k` their head-local collider
+    /// distance, fixed since both move with the head; `s_ik` the rest arc
+    /// length between them; the distance field is 1-Lipschitz). A contact
+    /// shell thicker than this (a 50 µm segment next to a root on the skin
+    /// under a 0.5 mm shell) cannot be reached: collisions push such a
+    /// vertex only to its reach. Infinite without colliders.
+    pub reach_m: &'a [f64],
 }
 
 /// Counts reported by projection effects.

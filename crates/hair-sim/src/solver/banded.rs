@@ -9,10 +9,10 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::{
-    CHUNK_STRANDS, ChunkState, SolveInput, SolveTimes, Solver, SolverKind, accumulate, kinematic_dv,
-    strand_view, update_strand,
+    CHUNK_STRANDS, ChunkState, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate,
+    kinematic_dv, strand_view, update_strand,
 };
-use crate::system::{BlockBand, StrandSystem, assemble_blocks};
+use crate::system::{BlockBand, ResidualSums, StrandSystem, assemble_blocks, strand_residual};
 use crate::transform::V3;
 use crate::{SimError, StrandModel};
 
@@ -22,6 +22,8 @@ struct Scratch {
     systems: Vec<StrandSystem>,
     bands: Vec<BlockBand>,
     rhs: Vec<Vec<V3>>,
+    /// The right-hand side of the strand being solved, kept for its residual.
+    b: Vec<V3>,
     dv_kinematic: Vec<V3>,
 }
 
@@ -33,6 +35,7 @@ impl Scratch {
                 .collect(),
             bands: vec![BlockBand::default(); CHUNK_STRANDS],
             rhs: vec![vec![V3::zeros(); max_len]; CHUNK_STRANDS],
+            b: vec![V3::zeros(); max_len],
             dv_kinematic: Vec::with_capacity(max_len),
         }
     }
@@ -62,11 +65,11 @@ impl Solver for BandedImplicit {
         &mut self,
         input: &SolveInput<'_>,
         parts: &mut [ChunkState<'_>],
-    ) -> Result<SolveTimes, SimError> {
+    ) -> Result<SolveReport, SimError> {
         let model = input.ctx.model;
         let h = input.ctx.dt_s;
         let max_len = self.max_len;
-        let results: Vec<Result<SolveTimes, SimError>> = parts
+        let results: Vec<Result<(SolveTimes, ResidualSums), SimError>> = parts
             .par_iter_mut()
             .map_init(
                 || Scratch::new(max_len),
@@ -115,23 +118,42 @@ impl Solver for BandedImplicit {
                         }
                     }
                     let t3 = Instant::now();
+                    let mut residual = ResidualSums::default();
                     for (k, s) in strands.enumerate() {
                         let l = local(s);
+                        let r = model.range(s);
+                        let n = l.len();
+                        sc.b[..n].copy_from_slice(&sc.rhs[k][..n]);
                         sc.bands[k].solve_in_place(&mut sc.rhs[k]);
+                        residual = residual.plus(strand_residual(
+                            &sc.systems[k],
+                            &model.mass[r.clone()],
+                            &model.pinned[r],
+                            &sc.rhs[k],
+                            &sc.b,
+                        ));
                         update_strand(input, s, &mut part.x[l.clone()], &mut part.v[l], &sc.rhs[k]);
                     }
                     let t4 = Instant::now();
-                    Ok(SolveTimes {
+                    let times = SolveTimes {
                         forces_s: (t1 - t0).as_secs_f64(),
                         assembly_s: (t2 - t1).as_secs_f64(),
                         factorisation_s: (t3 - t2).as_secs_f64(),
                         solve_s: (t4 - t3).as_secs_f64(),
-                    })
+                    };
+                    Ok((times, residual))
                 },
             )
             .collect();
-        results
+        // Summed in chunk order: the same on any number of threads.
+        let (times, residual) = results
             .into_iter()
-            .try_fold(SolveTimes::default(), |acc, r| r.map(|t| acc.plus(t)))
+            .try_fold((SolveTimes::default(), ResidualSums::default()), |(t, r), x| {
+                x.map(|(tx, rx)| (t.plus(tx), r.plus(rx)))
+            })?;
+        Ok(SolveReport {
+            times,
+            residual: Some(residual),
+        })
     }
 }

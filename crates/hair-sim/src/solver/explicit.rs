@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use super::{ChunkState, SolveInput, SolveTimes, Solver, SolverKind, accumulate, strand_view};
+use super::{ChunkState, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate, strand_view};
 use crate::SimError;
 use crate::system::StrandSystem;
 use crate::transform::V3;
@@ -22,7 +22,7 @@ impl Solver for SymplecticEuler {
         &mut self,
         input: &SolveInput<'_>,
         parts: &mut [ChunkState<'_>],
-    ) -> Result<SolveTimes, SimError> {
+    ) -> Result<SolveReport, SimError> {
         let model = input.ctx.model;
         let h = input.ctx.dt_s;
         let times: Vec<SolveTimes> = parts
@@ -67,6 +67,9 @@ impl Solver for SymplecticEuler {
                 },
             )
             .collect();
-        Ok(times.into_iter().fold(SolveTimes::default(), SolveTimes::plus))
+        Ok(SolveReport {
+            times: times.into_iter().fold(SolveTimes::default(), SolveTimes::plus),
+            residual: None,
+        })
     }
 }

@@ -20,7 +20,7 @@ use std::ops::Range;
 
 use crate::SimError;
 use crate::effects::{Effect, StepContext, StrandView};
-use crate::system::StrandSystem;
+use crate::system::{ResidualSums, StrandSystem};
 use crate::transform::V3;
 
 /// Strands per parallel work item (fixed, so reductions do not depend on threads).
@@ -109,6 +109,15 @@ impl SolveTimes {
     }
 }
 
+/// What one step of a solver did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolveReport {
+    /// CPU time per stage.
+    pub times: SolveTimes,
+    /// Residual of the linear solve (`None` for explicit integration).
+    pub residual: Option<ResidualSums>,
+}
+
 /// Everything a solver needs besides the state.
 #[derive(Debug, Clone, Copy)]
 pub struct SolveInput<'a> {
@@ -129,12 +138,13 @@ pub trait Solver: Send + Sync + std::fmt::Debug {
     /// Which one it is.
     fn kind(&self) -> SolverKind;
 
-    /// Advances every chunk by one step, in place.
+    /// Advances every chunk by one step, in place, measuring the residual
+    /// of the linear solve on the already assembled system.
     fn advance(
         &mut self,
         input: &SolveInput<'_>,
         parts: &mut [ChunkState<'_>],
-    ) -> Result<SolveTimes, SimError>;
+    ) -> Result<SolveReport, SimError>;
 }
 
 /// Builds the solver of `kind` for a model (symbolic analysis happens here).

@@ -23,10 +23,10 @@ use faer::{Conj, MatMut, Par, Side};
 use rayon::prelude::*;
 
 use super::{
-    ChunkState, SolveInput, SolveTimes, Solver, SolverKind, accumulate, kinematic_dv, strand_view,
-    update_strand,
+    ChunkState, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate, kinematic_dv,
+    strand_view, update_strand,
 };
-use crate::system::{Band, BlockBand, HALF_BANDWIDTH, StrandSystem, assemble_blocks};
+use crate::system::{Band, BlockBand, HALF_BANDWIDTH, ResidualSums, StrandSystem, assemble_blocks};
 use crate::transform::V3;
 use crate::{SimError, StrandModel};
 
@@ -37,6 +37,8 @@ pub struct SparseImplicit {
     values: Vec<f64>,
     l_values: Vec<f64>,
     rhs: Vec<f64>,
+    /// The right-hand side as given to the solve (for the residual).
+    b: Vec<f64>,
     /// Start of each strand's values in `values` (strands + 1 entries).
     value_offsets: Vec<usize>,
     scratch: MemBuffer,
@@ -98,6 +100,7 @@ impl SparseImplicit {
             values: vec![0.0; nnz],
             l_values: vec![0.0; l_len],
             rhs: vec![0.0; dof],
+            b: vec![0.0; dof],
             value_offsets,
             scratch: MemBuffer::new(req),
             max_len: model.max_strand_len(),
@@ -118,6 +121,34 @@ fn band_to_csc(band: &Band, out: &mut [f64]) {
     }
 }
 
+/// Residual of one strand's reduced system from its CSC values (upper
+/// triangle, as written by [`band_to_csc`]), the solution `x` and the
+/// right-hand side `b` (both `3n` scalars), over the free rows.
+fn csc_band_residual(vals: &[f64], pinned: &[bool], x: &[f64], b: &[f64], y: &mut Vec<f64>) -> ResidualSums {
+    let n = x.len();
+    y.clear();
+    y.resize(n, 0.0);
+    let mut k = 0;
+    for c in 0..n {
+        for r in c.saturating_sub(HALF_BANDWIDTH)..=c {
+            let a = vals[k];
+            k += 1;
+            y[r] += a * x[c];
+            if r != c {
+                y[c] += a * x[r];
+            }
+        }
+    }
+    let mut out = ResidualSums::default();
+    for (d, (yd, bd)) in y.iter().zip(b).enumerate() {
+        if !pinned[d / 3] {
+            out.residual_sq += (yd - bd) * (yd - bd);
+            out.rhs_sq += bd * bd;
+        }
+    }
+    out
+}
+
 impl Solver for SparseImplicit {
     fn kind(&self) -> SolverKind {
         SolverKind::Sparse
@@ -127,7 +158,7 @@ impl Solver for SparseImplicit {
         &mut self,
         input: &SolveInput<'_>,
         parts: &mut [ChunkState<'_>],
-    ) -> Result<SolveTimes, SimError> {
+    ) -> Result<SolveReport, SimError> {
         let model = input.ctx.model;
         let h = input.ctx.dt_s;
         let max_len = self.max_len;
@@ -205,6 +236,7 @@ impl Solver for SparseImplicit {
         drop(rhs_parts);
 
         let t0 = Instant::now();
+        self.b.copy_from_slice(&self.rhs);
         let a = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         let stack = MemStack::new(&mut self.scratch);
         self.symbolic
@@ -231,24 +263,42 @@ impl Solver for SparseImplicit {
             Par::Seq,
             MemStack::new(&mut self.scratch),
         );
-        let rhs = &self.rhs;
-        parts.par_iter_mut().for_each_init(Vec::new, |dv, part| {
-            let base = part.chunk.vertices.start;
-            for s in part.chunk.strands.clone() {
-                let r = model.range(s);
-                let l = r.start - base..r.end - base;
-                dv.clear();
-                dv.extend(
-                    rhs[3 * r.start..3 * r.end]
-                        .chunks_exact(3)
-                        .map(|c| V3::new(c[0], c[1], c[2])),
-                );
-                update_strand(input, s, &mut part.x[l.clone()], &mut part.v[l], dv);
-            }
-        });
+        let (rhs, b, values) = (&self.rhs, &self.b, &self.values);
+        let residuals: Vec<ResidualSums> = parts
+            .par_iter_mut()
+            .map_init(
+                || (Vec::new(), Vec::new()),
+                |(dv, y), part| {
+                    let base = part.chunk.vertices.start;
+                    let mut residual = ResidualSums::default();
+                    for s in part.chunk.strands.clone() {
+                        let r = model.range(s);
+                        let l = r.start - base..r.end - base;
+                        let dofs = 3 * r.start..3 * r.end;
+                        residual = residual.plus(csc_band_residual(
+                            &values[offsets[s]..offsets[s + 1]],
+                            &model.pinned[r.clone()],
+                            &rhs[dofs.clone()],
+                            &b[dofs.clone()],
+                            y,
+                        ));
+                        dv.clear();
+                        dv.extend(rhs[dofs].chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])));
+                        update_strand(input, s, &mut part.x[l.clone()], &mut part.v[l], dv);
+                    }
+                    residual
+                },
+            )
+            .collect();
+        let residual = residuals
+            .into_iter()
+            .fold(ResidualSums::default(), ResidualSums::plus);
         let t2 = Instant::now();
         times.factorisation_s += (t1 - t0).as_secs_f64();
         times.solve_s += (t2 - t1).as_secs_f64();
-        Ok(times)
+        Ok(SolveReport {
+            times,
+            residual: Some(residual),
+        })
     }
 }
