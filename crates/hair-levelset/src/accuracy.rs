@@ -69,6 +69,7 @@ pub fn measure_accuracy(
     let shape_txt = match shape {
         Shape::Sphere { radius, .. } => format!("sphere r={:.1}", radius / cell_size),
         Shape::Box { .. } => "box".to_string(),
+        Shape::RotatedBox { .. } => "rotated box".to_string(),
         Shape::Shell { .. } => "shell".to_string(),
     };
     Ok(AccuracyRow {

@@ -249,6 +249,15 @@ fn mark(arena: &mut Arena, ijk: [i32; 3], state: u8, inside: bool) -> Result<(),
 }
 
 pub(crate) fn build(grid: &dyn Grid, iso: f32, options: &SdfOptions) -> Result<SdfGrid, LevelSetError> {
+    build_with(grid, iso, options, &mut |_| {})
+}
+
+pub(crate) fn build_with(
+    grid: &dyn Grid,
+    iso: f32,
+    options: &SdfOptions,
+    hook: &mut dyn FnMut(&mut Arena),
+) -> Result<SdfGrid, LevelSetError> {
     if !(iso >= 0.0 && iso.is_finite()) {
         return Err(LevelSetError::InvalidIso { iso });
     }
@@ -280,6 +289,7 @@ pub(crate) fn build(grid: &dyn Grid, iso: f32, options: &SdfOptions) -> Result<S
         Init::Refined => init_triangulated(&mut arena, grid, iso, &edges, true)?,
     }
     drop(edges);
+    hook(&mut arena);
 
     let band = options.band_cells as f32;
     march(&mut arena, band, options.order)?;
@@ -339,6 +349,68 @@ fn active_bounds(grid: &dyn Grid) -> Option<([i32; 3], [i32; 3])> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Where the box error comes from: the same march, started once from the
+    /// nodes' own initial values and once with every initialised node (and
+    /// every node within `radius` cells) set to the exact distance. Returns
+    /// (max, mean) error in cells over the band.
+    fn box_error_with_exact_values_within(radius: f32) -> (f32, f32) {
+        use crate::fixtures::{Shape, dense_density};
+        let cell = 1.0f32 / 64.0;
+        let shape = Shape::Box {
+            center: Vec3::new(0.503, 0.49, 0.511),
+            half_extent: Vec3::new(0.3, 0.2, 0.25),
+        };
+        let density = dense_density(&shape, 64, cell, 8.0).unwrap();
+        let geo = *density.geometry();
+        let exact = |ijk: [i32; 3]| shape.exact_sdf(&geo.vertex_to_world(ijk)) / cell;
+        let sdf = build_with(&density, 8.0, &SdfOptions::default(), &mut |a: &mut Arena| {
+            if radius < 0.0 {
+                return;
+            }
+            for b in 0..a.keys.len() {
+                for l in 0..BLOCK_LEN {
+                    let e = exact(join(a.keys[b], l));
+                    if a.flags[b][l] & 3 != 0 {
+                        a.dist[b][l] = e.abs();
+                    } else if e.abs() < radius {
+                        a.dist[b][l] = e.abs();
+                        a.flags[b][l] = KNOWN | HAS_SIGN | if e < 0.0 { INSIDE } else { 0 };
+                    }
+                }
+            }
+        })
+        .unwrap();
+        let (mut max, mut sum, mut n) = (0.0f32, 0.0f64, 0usize);
+        sdf.for_each_band_node(|ijk, s| {
+            let e = (s / cell - exact(ijk)).abs();
+            max = max.max(e);
+            sum += f64::from(e);
+            n += 1;
+        });
+        (max, (sum / n as f64) as f32)
+    }
+
+    #[test]
+    fn box_error_is_half_initialisation_at_edges_and_half_the_march_around_them() {
+        let own = box_error_with_exact_values_within(-1.0);
+        let seeds = box_error_with_exact_values_within(0.0);
+        let thick = box_error_with_exact_values_within(2.5);
+        println!(
+            "box max/mean error (cells): own init {own:?}, exact seeds {seeds:?}, exact within 2.5 cells {thick:?}"
+        );
+        // Exact initial values remove about half of the error: the rest is
+        // the march in the fans outside convex edges and at inside corners,
+        // which shrinks as more of the band starts exact.
+        assert!(
+            own.0 > 0.5 && seeds.0 < 0.6 * own.0 && thick.0 < seeds.0,
+            "{own:?} {seeds:?} {thick:?}"
+        );
+        assert!(
+            seeds.1 < own.1 && thick.1 < seeds.1,
+            "{own:?} {seeds:?} {thick:?}"
+        );
+    }
 
     #[test]
     fn axis_combination_is_the_distance_to_the_plane_through_the_crossings() {

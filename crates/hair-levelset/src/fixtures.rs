@@ -22,6 +22,17 @@ pub enum Shape {
         /// Half the edge lengths (world units).
         half_extent: Vec3,
     },
+    /// A box with edges along three orthonormal `axes` (rows of the
+    /// rotation from world to box frame), so that its faces, edges and
+    /// corners are not aligned with the grid; see [`Shape::rotated_box`].
+    RotatedBox {
+        /// Centre (world units).
+        center: Vec3,
+        /// Half the edge lengths along the box axes (world units).
+        half_extent: Vec3,
+        /// Unit edge directions of the box, orthonormal.
+        axes: [Vec3; 3],
+    },
     /// A spherical shell `r0 <= |p - center| <= r1`, a stand-in for a hair
     /// layer on a head: thin, curved, hollow.
     Shell {
@@ -35,12 +46,58 @@ pub enum Shape {
 }
 
 impl Shape {
+    /// A box rotated by `angle` radians about `axis` (any non-zero vector),
+    /// by Rodrigues' formula.
+    pub fn rotated_box(center: Vec3, half_extent: Vec3, axis: Vec3, angle: f32) -> Self {
+        let k = axis.normalize();
+        let (s, c) = angle.sin_cos();
+        let rotate = |v: Vec3| v * c + k.cross(&v) * s + k * (k.dot(&v) * (1.0 - c));
+        Shape::RotatedBox {
+            center,
+            half_extent,
+            axes: [rotate(Vec3::x()), rotate(Vec3::y()), rotate(Vec3::z())],
+        }
+    }
+
+    /// `|p - center|` in the box frame, for both box variants.
+    fn box_frame(&self, p: &Vec3) -> Option<(Vec3, Vec3)> {
+        match *self {
+            Shape::Box { center, half_extent } => Some(((p - center).abs(), half_extent)),
+            Shape::RotatedBox {
+                center,
+                half_extent,
+                axes,
+            } => {
+                let d = p - center;
+                Some((
+                    Vec3::new(
+                        axes[0].dot(&d).abs(),
+                        axes[1].dot(&d).abs(),
+                        axes[2].dot(&d).abs(),
+                    ),
+                    half_extent,
+                ))
+            }
+            _ => None,
+        }
+    }
+
+    /// For a box, the signed distances of `p` to the planes of its three
+    /// nearest faces (positive outside), sorted ascending; `None` otherwise.
+    pub fn box_face_offsets(&self, p: &Vec3) -> Option<[f32; 3]> {
+        let (q, h) = self.box_frame(p)?;
+        let mut d = [q.x - h.x, q.y - h.y, q.z - h.z];
+        d.sort_by(f32::total_cmp);
+        Some(d)
+    }
+
     /// The exact signed distance (negative inside).
     pub fn exact_sdf(&self, p: &Vec3) -> f32 {
         match *self {
             Shape::Sphere { center, radius } => (p - center).norm() - radius,
-            Shape::Box { center, half_extent } => {
-                let q = (p - center).abs() - half_extent;
+            Shape::Box { .. } | Shape::RotatedBox { .. } => {
+                let (q, h) = self.box_frame(p).unwrap_or((Vec3::zeros(), Vec3::zeros()));
+                let q = q - h;
                 let outside = q.sup(&Vec3::zeros()).norm();
                 outside + q.max().min(0.0)
             }
@@ -56,10 +113,10 @@ impl Shape {
     pub fn near_medial_axis(&self, p: &Vec3, tol: f32) -> bool {
         match *self {
             Shape::Sphere { center, .. } => (p - center).norm() < tol,
-            Shape::Box { center, half_extent } => {
+            Shape::Box { .. } | Shape::RotatedBox { .. } => {
                 // Inside, the distance to each face is half_extent - |q|; the
                 // medial axis is where the two smallest are equal.
-                let q = (p - center).abs();
+                let (q, half_extent) = self.box_frame(p).unwrap_or((Vec3::zeros(), Vec3::zeros()));
                 let mut d = [half_extent.x - q.x, half_extent.y - q.y, half_extent.z - q.z];
                 if d.iter().any(|&x| x < -tol) {
                     return false;

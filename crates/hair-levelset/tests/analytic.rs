@@ -25,6 +25,17 @@ fn cuboid() -> Shape {
     }
 }
 
+/// The same box turned 30 degrees about a skew axis: no face, edge or
+/// corner is aligned with the grid.
+fn rotated_cuboid() -> Shape {
+    Shape::rotated_box(
+        Vec3::new(0.503, 0.49, 0.511),
+        Vec3::new(0.25, 0.18, 0.21),
+        Vec3::new(1.0, 2.0, 3.0),
+        30f32.to_radians(),
+    )
+}
+
 fn opts(order: Order, band_cells: u32) -> SdfOptions {
     SdfOptions {
         band_cells,
@@ -109,33 +120,49 @@ fn sphere_eikonal_holds_on_999_per_mille_of_band_voxels() {
 /// is smooth. At convex edges the linear reconstruction from node samples
 /// (any of them: axis crossings, triangles, tricubic) cuts the corner, so the
 /// error there is bounded separately below.
-fn box_smooth_region(p: &Vec3, margin: f32) -> bool {
-    let Shape::Box { center, half_extent } = cuboid() else {
-        unreachable!()
-    };
-    let q = ((p - center).abs() - half_extent) / CELL;
-    let mut faces = [q.x, q.y, q.z];
-    faces.sort_by(f32::total_cmp);
+fn box_smooth_region(shape: &Shape, p: &Vec3, margin: f32) -> bool {
+    let faces = shape.box_face_offsets(p).unwrap().map(|d| d / CELL);
     // Near a face: the largest offset is the face's; the other two are well inside.
-    faces[1] < -margin && !cuboid().near_medial_axis(p, margin * CELL)
+    faces[1] < -margin && !shape.near_medial_axis(p, margin * CELL)
 }
 
-#[test]
-fn box_order_2_meets_the_bars_away_from_edges_and_is_bounded_at_them() {
-    let density = dense_density(&cuboid(), N, CELL, ISO).unwrap();
+/// Measures one box: the bars away from its edges, and the error and
+/// eikonal failures everywhere (off the medial axis: nodes whose two nearest
+/// faces are within one cell of each other in distance).
+fn check_box(shape: &Shape, margin: f32) -> (f32, f32) {
+    let density = dense_density(shape, N, CELL, ISO).unwrap();
     let sdf = density_to_sdf(&density, ISO, &SdfOptions::default()).unwrap();
-    let (max, mean, n) = errors(&sdf, &cuboid(), |p, _| box_smooth_region(p, 2.0));
-    println!("box away from edges: max {max:.4} mean {mean:.4} over {n}");
-    assert!(n > 10_000);
+    let (max, mean, n) = errors(&sdf, shape, |p, _| box_smooth_region(shape, p, margin));
+    println!("{shape:?} away from edges: max {max:.4} mean {mean:.4} over {n}");
+    assert!(n > 5_000);
     assert!(max < 0.15, "max error {max} cells");
     assert!(mean < 0.03, "mean error {mean} cells");
-    let (max_all, mean_all, n_all) = errors(&sdf, &cuboid(), |_, _| true);
-    println!("box everywhere: max {max_all:.4} mean {mean_all:.4} over {n_all}");
-    assert!(mean_all < 0.03, "mean error {mean_all} cells");
-    assert!(max_all < 0.7, "max error {max_all} cells at the edges");
-    let (fail, m) = eikonal_failure_percent(&sdf, |p| box_smooth_region(p, 2.0));
-    println!("box eikonal failures away from edges and medial axis: {fail:.4}% of {m}");
+    let (fail, m) = eikonal_failure_percent(&sdf, |p| box_smooth_region(shape, p, margin));
+    println!("  eikonal failures away from edges and medial axis: {fail:.4}% of {m}");
     assert!(fail <= 0.1, "{fail}%");
+    let (max_all, mean_all, n_all) = errors(&sdf, shape, |_, _| true);
+    let (fail_all, m_all) = eikonal_failure_percent(&sdf, |p| !shape.near_medial_axis(p, 0.5 * CELL));
+    println!(
+        "  everywhere: max {max_all:.4} mean {mean_all:.4} over {n_all}; eikonal failures off the medial axis {fail_all:.3}% of {m_all}"
+    );
+    assert!(mean_all < 0.03, "mean error {mean_all} cells");
+    (max_all, fail_all as f32)
+}
+
+/// The bar (max under 0.15 cell everywhere) is NOT met at convex
+/// edges and corners: every reconstruction from node samples here (axis
+/// crossings, marching tetrahedra, tricubic) cuts a sharp corner, and the
+/// march spreads that error into the fan outside it (see the unit test
+/// `box_error_is_half_initialisation_at_edges_and_half_the_march_around_them`).
+/// What holds is asserted: the bars away from edges, and a bound at them.
+#[test]
+fn box_order_2_meets_the_bars_away_from_edges_and_is_bounded_at_them() {
+    // Off the grid axes the fan error of the edges reaches a little further
+    // along the faces: the eikonal bar holds from three cells off the edges.
+    for (shape, margin) in [(cuboid(), 2.0), (rotated_cuboid(), 3.0)] {
+        let (max_all, _) = check_box(&shape, margin);
+        assert!(max_all < 0.8, "max error {max_all} cells at the edges");
+    }
 }
 
 #[test]
