@@ -15,8 +15,18 @@ const TILE: usize = 9;
 const TILE_LEN: usize = TILE * TILE * TILE;
 /// Tile offsets of the 8 cell corners, in `CellPoint::weights` order.
 const CORNER_OFFSETS: [usize; 8] = [0, 1, 9, 10, 81, 82, 90, 91];
-/// Points located and sorted per parallel task.
+/// Points located and sorted per parallel task, about: fewer, larger
+/// chunks cut each block's points into fewer pieces (cheaper to merge and
+/// to stream through), more chunks balance the threads better.
 const CHUNK: usize = 16384;
+
+/// The chunk length for `n` points: about [`CHUNK`], in a number of equal
+/// chunks that is a multiple of 4, so 2 or 4 threads get equal shares (the
+/// chunking depends on `n` only, never on the thread count).
+fn chunk_len(n: usize) -> usize {
+    let k = n.div_ceil(CHUNK).next_multiple_of(4).max(1);
+    n.div_ceil(k).max(1)
+}
 
 /// Bits per axis of a [`sort_key`].
 const KEY_BITS: u32 = 21;
@@ -127,6 +137,8 @@ struct ChunkScratch {
     located: Vec<Local>,
     /// `(sort key, chunk-local bucket)`, by key.
     order: Vec<(u64, u32)>,
+    /// Index of the chunk's first point.
+    first: usize,
     /// Set when a point of the chunk could not be located.
     failed: bool,
 }
@@ -158,6 +170,7 @@ impl ChunkScratch {
         self.counts.clear();
         self.masks.clear();
         self.located.clear();
+        self.first = first;
         self.failed = false;
         // Strand-ordered points mostly stay in one block: skip the hash then.
         let mut last: Option<(BlockCoord, u32)> = None;
@@ -379,17 +392,18 @@ impl Splatter {
         clock: &mut PhaseClock,
     ) -> Result<(), GridError> {
         let n = points.len();
-        let nc = n.div_ceil(CHUNK);
+        let len = chunk_len(n);
+        let nc = n.div_ceil(len);
         if self.chunks.len() < nc {
             self.chunks.resize_with(nc, ChunkScratch::default);
         }
         sorted.resize(n, Rec::default());
         self.chunks[..nc]
             .par_iter_mut()
-            .zip(sorted.par_chunks_mut(CHUNK))
-            .zip(points.par_chunks(CHUNK))
+            .zip(sorted.par_chunks_mut(len))
+            .zip(points.par_chunks(len))
             .enumerate()
-            .for_each(|(ci, ((cs, out), pts))| cs.sort(geometry, pts, ci * CHUNK, payload, out));
+            .for_each(|(ci, ((cs, out), pts))| cs.sort(geometry, pts, ci * len, payload, out));
         clock.lap(&mut self.phases, "locate+sort", true);
         let chunks = &self.chunks[..nc];
         if chunks.iter().any(|c| c.failed) {
@@ -436,81 +450,6 @@ impl Splatter {
         Ok(())
     }
 
-    /// Scatters every bucket into its tile (`C` channels, channel-major).
-    fn scatter_tiles<P: Payload, const C: usize>(&mut self, sorted: &[Rec<P>]) {
-        let nb = self.keys.len();
-        self.tiles.resize(nb * C * TILE_LEN, 0.0);
-        let (first, pieces, chunks) = (&self.first_piece, &self.pieces, &self.chunks);
-        self.tiles[..nb * C * TILE_LEN]
-            .par_chunks_mut(C * TILE_LEN)
-            .enumerate()
-            .for_each(|(b, tile)| {
-                tile.fill(0.0);
-                for p in &pieces[first[b] as usize..first[b + 1] as usize] {
-                    let c = &chunks[p.chunk as usize];
-                    let start = p.chunk as usize * CHUNK + c.begin[p.bucket as usize] as usize;
-                    let count = c.counts[p.bucket as usize] as usize;
-                    for l in &sorted[start..start + count] {
-                        let lx = (l.local & 7) as usize;
-                        let ly = ((l.local >> 3) & 7) as usize;
-                        let lz = (l.local >> 6) as usize;
-                        let base = lx + TILE * (ly + TILE * lz);
-                        let w = crate::CellPoint {
-                            lower: [0; 3],
-                            frac: l.frac,
-                        }
-                        .weights();
-                        let v = l.payload.channels();
-                        for (c, &vc) in v[..C].iter().enumerate() {
-                            let t = &mut tile[c * TILE_LEN..(c + 1) * TILE_LEN];
-                            for k in 0..8 {
-                                t[base + CORNER_OFFSETS[k]] += w[k] * vc;
-                            }
-                        }
-                    }
-                }
-            });
-    }
-
-    /// The destination blocks (canonical order) and, for each, the bucket
-    /// reaching it from each offset: a merge of the 8 bucket lists shifted
-    /// by `d`, each sorted because shifting preserves key order.
-    fn plan_destinations(&mut self) {
-        self.dest.clear();
-        self.sources.clear();
-        let (keys, masks) = (&self.keys, &self.masks);
-        let nb = keys.len();
-        // Cursor into the bucket list per offset, at the next bucket whose
-        // mask has bit d.
-        let next = |d: usize, mut i: usize| {
-            while i < nb && masks[i] & (1 << d) == 0 {
-                i += 1;
-            }
-            i
-        };
-        let mut cur: [usize; 8] = std::array::from_fn(|d| next(d, 0));
-        loop {
-            let mut min = u64::MAX;
-            for (d, &i) in cur.iter().enumerate() {
-                if i < nb {
-                    min = min.min(keys[i] + key_offset(d));
-                }
-            }
-            if min == u64::MAX {
-                break;
-            }
-            let mut src = [u32::MAX; 8];
-            for (d, i) in cur.iter_mut().enumerate() {
-                if *i < nb && keys[*i] + key_offset(d) == min {
-                    src[d] = *i as u32;
-                    *i = next(d, *i + 1);
-                }
-            }
-            self.dest.push(key_block(min));
-            self.sources.push(src);
-        }
-    }
-
     /// Adds `C` channels of per-point values, tent-weighted, to `C` grids.
     fn splat_channels<G: Grid, P: Payload, const C: usize>(
         &mut self,
@@ -531,48 +470,178 @@ impl Splatter {
         let mut clock = PhaseClock::start();
         self.phases.clear();
         let mut sorted = std::mem::take(P::buffer(self));
-        let bucketed = self.bucket(
-            &mut sorted,
-            grids[0].geometry(),
-            points_world,
-            &payload,
-            &mut clock,
-        );
-        if bucketed.is_ok() {
-            self.scatter_tiles::<P, C>(&sorted);
-            clock.lap(&mut self.phases, "scatter", true);
-        }
+        let result = self.splat_into(grids, &mut sorted, points_world, &payload, &mut clock);
         *P::buffer(self) = sorted;
-        bucketed?;
-        self.plan_destinations();
-        clock.lap(&mut self.phases, "dest", false);
+        result
+    }
 
-        let (tiles, dest, sources) = (&self.tiles, &self.dest, &self.sources);
-        let phases = &mut self.phases;
-        for (c, grid) in grids.into_iter().enumerate() {
-            let bg = grid.background();
-            let blocks = grid.activate_blocks(dest)?;
-            clock.lap(phases, "activate", false);
-            blocks
-                .into_par_iter()
-                .zip(sources.par_iter())
-                .for_each(|((out, fresh), src)| {
+    /// [`Splatter::splat_channels`] with the record buffer taken out of `self`.
+    fn splat_into<G: Grid, P: Payload, const C: usize>(
+        &mut self,
+        grids: [&mut G; C],
+        sorted: &mut Vec<Rec<P>>,
+        points_world: &[Vec3],
+        payload: &(impl Fn(usize) -> P + Sync),
+        clock: &mut PhaseClock,
+    ) -> Result<(), GridError> {
+        self.bucket(sorted, grids[0].geometry(), points_world, payload, clock)?;
+        let backgrounds: [f32; C] = std::array::from_fn(|c| grids[c].background());
+        let Splatter {
+            chunks,
+            pieces,
+            keys,
+            first_piece,
+            masks,
+            tiles,
+            dest,
+            sources,
+            phases,
+            ..
+        } = self;
+        // Planning the destinations and activating their blocks is serial
+        // (hash inserts for a sparse grid): do it beside the parallel
+        // scatter, which the other threads start on meanwhile.
+        let (activated, ()) = rayon::join(
+            || {
+                plan_destinations(keys, masks, dest, sources);
+                activate_all(grids, dest)
+            },
+            || scatter_tiles::<P, C>(tiles, first_piece, pieces, chunks, sorted),
+        );
+        clock.lap(phases, "scatter+dest+activate", true);
+        let activated = activated?;
+        let tiles = &*tiles;
+        activated
+            .into_par_iter()
+            .zip(sources.par_iter())
+            .for_each(|(row, src)| {
+                for (c, slot) in row.into_iter().enumerate() {
+                    let Some((out, fresh)) = slot else { continue };
                     // Zeroed here rather than when activated: in parallel,
                     // and while the block is in cache for the adds below.
                     if fresh {
-                        out.fill(bg);
+                        out.fill(backgrounds[c]);
                     }
                     for (d, &s) in src.iter().enumerate() {
-                        if s == u32::MAX {
-                            continue;
+                        if s != u32::MAX {
+                            gather(out, &tiles[(s as usize * C + c) * TILE_LEN..][..TILE_LEN], d);
                         }
-                        let tile = &tiles[(s as usize * C + c) * TILE_LEN..][..TILE_LEN];
-                        gather(out, tile, d);
                     }
-                });
-            clock.lap(phases, "gather", true);
-        }
+                }
+            });
+        clock.lap(phases, "gather", true);
         Ok(())
+    }
+}
+
+/// Activates the destination blocks of every grid, as one row of `C`
+/// blocks (each with its fresh flag) per destination. On an error the
+/// fresh blocks already activated are filled with their background, so no
+/// stale value becomes visible.
+#[allow(clippy::type_complexity)]
+fn activate_all<'g, G: Grid, const C: usize>(
+    grids: [&'g mut G; C],
+    dest: &[BlockCoord],
+) -> Result<Vec<[Option<(&'g mut Block, bool)>; C]>, GridError> {
+    let mut per_grid: Vec<(f32, Vec<(&'g mut Block, bool)>)> = Vec::with_capacity(C);
+    for g in grids {
+        let bg = g.background();
+        match g.activate_blocks(dest) {
+            Ok(blocks) => per_grid.push((bg, blocks)),
+            Err(e) => {
+                for (bg, blocks) in per_grid {
+                    for (b, fresh) in blocks {
+                        if fresh {
+                            b.fill(bg);
+                        }
+                    }
+                }
+                return Err(e);
+            }
+        }
+    }
+    let mut iters: Vec<_> = per_grid.into_iter().map(|(_, b)| b.into_iter()).collect();
+    Ok((0..dest.len())
+        .map(|_| std::array::from_fn(|c| iters.get_mut(c).and_then(Iterator::next)))
+        .collect())
+}
+
+/// Scatters every bucket into its tile (`C` channels, channel-major).
+fn scatter_tiles<P: Payload, const C: usize>(
+    tiles: &mut Vec<f32>,
+    first: &[u32],
+    pieces: &[Piece],
+    chunks: &[ChunkScratch],
+    sorted: &[Rec<P>],
+) {
+    let nb = first.len().saturating_sub(1);
+    tiles.resize(nb * C * TILE_LEN, 0.0);
+    tiles[..nb * C * TILE_LEN]
+        .par_chunks_mut(C * TILE_LEN)
+        .enumerate()
+        .for_each(|(b, tile)| {
+            tile.fill(0.0);
+            for p in &pieces[first[b] as usize..first[b + 1] as usize] {
+                let c = &chunks[p.chunk as usize];
+                let start = c.first + c.begin[p.bucket as usize] as usize;
+                let count = c.counts[p.bucket as usize] as usize;
+                for l in &sorted[start..start + count] {
+                    let lx = (l.local & 7) as usize;
+                    let ly = ((l.local >> 3) & 7) as usize;
+                    let lz = (l.local >> 6) as usize;
+                    let base = lx + TILE * (ly + TILE * lz);
+                    let w = crate::CellPoint {
+                        lower: [0; 3],
+                        frac: l.frac,
+                    }
+                    .weights();
+                    let v = l.payload.channels();
+                    for (c, &vc) in v[..C].iter().enumerate() {
+                        let t = &mut tile[c * TILE_LEN..(c + 1) * TILE_LEN];
+                        for k in 0..8 {
+                            t[base + CORNER_OFFSETS[k]] += w[k] * vc;
+                        }
+                    }
+                }
+            }
+        });
+}
+
+/// The destination blocks (canonical order) and, for each, the bucket
+/// reaching it from each offset: a merge of the 8 bucket lists shifted by
+/// `d`, each sorted because shifting preserves key order.
+fn plan_destinations(keys: &[u64], masks: &[u8], dest: &mut Vec<BlockCoord>, sources: &mut Vec<[u32; 8]>) {
+    dest.clear();
+    sources.clear();
+    let nb = keys.len();
+    // Cursor into the bucket list per offset, at the next bucket whose
+    // mask has bit d.
+    let next = |d: usize, mut i: usize| {
+        while i < nb && masks[i] & (1 << d) == 0 {
+            i += 1;
+        }
+        i
+    };
+    let mut cur: [usize; 8] = std::array::from_fn(|d| next(d, 0));
+    loop {
+        let mut min = u64::MAX;
+        for (d, &i) in cur.iter().enumerate() {
+            if i < nb {
+                min = min.min(keys[i] + key_offset(d));
+            }
+        }
+        if min == u64::MAX {
+            break;
+        }
+        let mut src = [u32::MAX; 8];
+        for (d, i) in cur.iter_mut().enumerate() {
+            if *i < nb && keys[*i] + key_offset(d) == min {
+                src[d] = *i as u32;
+                *i = next(d, *i + 1);
+            }
+        }
+        dest.push(key_block(min));
+        sources.push(src);
     }
 }
 

@@ -217,6 +217,31 @@ fn dense_grid_refuses_points_outside_its_box() {
 }
 
 #[test]
+fn a_failed_dense_splat_after_a_clear_shows_no_old_values() {
+    // Cleared dense blocks keep their old values until reactivated: a splat
+    // that fails part way must not leave activated blocks holding them.
+    let g = GridGeometry::new(Vec3::zeros(), 1.0).unwrap();
+    let mut vg = VelocityGrid::new(DenseGrid::new(g, [0, 0, 0], [15, 15, 15]).unwrap());
+    let fill: Vec<Vec3> = (0..200)
+        .map(|i| Vec3::new(0.5 + (i % 14) as f32, 7.25, 0.5 + (i / 14) as f32))
+        .collect();
+    vg.splat(&fill, &vec![Vec3::new(1.0, 2.0, 3.0); fill.len()])
+        .unwrap();
+    // The first point's blocks are in the box, the second point's are not.
+    let bad = [Vec3::new(3.5, 7.5, 3.5), Vec3::new(15.5, 3.0, 3.0)];
+    assert!(matches!(
+        vg.splat(&bad, &[Vec3::x(); 2]),
+        Err(GridError::OutOfBounds { .. })
+    ));
+    for grid in std::iter::once(&vg.density).chain(&vg.momentum) {
+        for b in grid.active_blocks() {
+            assert!(grid.block(b).unwrap().iter().all(|&x| x == 0.0), "block {b:?}");
+        }
+        assert_eq!(grid.get([8, 7, 8]), 0.0);
+    }
+}
+
+#[test]
 fn coarser_geometry_keeps_the_origin() {
     let g = GridGeometry::new(Vec3::new(0.5, -1.0, 2.0), 0.001).unwrap();
     let c = g.with_cell_size(0.004).unwrap();
