@@ -68,8 +68,6 @@ pub use image::Image;
 pub use interpolate::{InterpolationParams, RenderHairs, interpolate_render_hairs};
 pub use render::{RenderInput, RenderOptions, RenderStats, Rendered, render, render_shell};
 pub use shading::{HairMaterial, ShadingModel, ShadingTerms, kajiya_kay, shade_hair, volumetric_phong};
-pub use shadow::{
-    BakedGridShadow, DeepShadowMap, DeepShadowParams, DensityVolume, GridShadow, ShadowCaster, ShadowMode,
-};
+pub use shadow::{BakedGridShadow, DeepShadowMap, DeepShadowParams, GridShadow, ShadowCaster, ShadowMode};
 pub use transport::TransportedNormals;
 pub use volumetric::{ShellNormals, ShellParams, angles_deg, shell_normals};

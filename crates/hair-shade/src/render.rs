@@ -294,11 +294,16 @@ fn render_impl(
                         .grid_cell
                         .unwrap_or(hair.bounds().extent().max() / 64.0)
                         .max(1e-6);
-                    built = GridShadow::from_hair(&caster, cell);
+                    built = GridShadow::from_hair(&caster, cell)?;
                     &built
                 }
             };
-            Shadows::Grid(lights.iter().map(|l| grid.bake(l.direction)).collect())
+            Shadows::Grid(
+                lights
+                    .iter()
+                    .map(|l| grid.bake(l.direction))
+                    .collect::<Result<_, _>>()?,
+            )
         }
     };
     stats.shadow_s = t0.elapsed().as_secs_f64();

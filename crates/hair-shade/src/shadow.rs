@@ -12,16 +12,20 @@
 //! the point's depth minus a bias, and filters them bilinearly.
 //!
 //! **Grid transmittance.** `T = exp(-integral sigma(x) dx)` along the ray to
-//! the light, with `sigma = k * D(x)` from a tent-splatted density `D`
-//! (DESIGN 1.1) of hair vertices each weighted by its share of strand length,
-//! so that `D / h^3` is the hair length per unit volume `lambda`. A strand of
+//! the light, with `sigma = k * D(x)` from hair-grid's tent-splatted density
+//! `D` (DESIGN 1.1) of points spaced along the strands, each standing for a
+//! fixed length `l` of hair, so that `D l / h^3` is the hair length per unit
+//! volume `lambda`. A strand of
 //! width `w` and opacity `alpha` seen side-on removes `alpha w` of the light
-//! per unit length, so `k = alpha * w / h^3`: on a uniform slab of strands
+//! per unit length, so `k = alpha * w * l / h^3`: on a uniform slab of strands
 //! crossing the light, the grid and the deep map both give Beer-Lambert
 //! `exp(-lambda alpha w z)`.
 
 use hair_core::{Aabb, Groom, TriangleMesh, Vec3};
+use hair_grid::{DenseGrid, Grid, GridGeometry, Vertex, splat_density, strand_samples};
 use rayon::prelude::*;
+
+use crate::ShadeError;
 
 use crate::camera::{Projection, normalize_or};
 use crate::curves::{StrandStyle, tessellate_groom};
@@ -296,156 +300,81 @@ fn compress_transmittance(input: &[(f32, f32)], eps: f32, out: &mut Vec<(f32, f3
     }
 }
 
-/// A dense scalar grid of hair density (points per cell, tent-splatted),
-/// vertex-centred: value `(i, j, k)` sits at `origin + h * (i, j, k)`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DensityVolume {
-    /// World position of vertex `(0, 0, 0)`.
-    pub origin: Vec3,
-    /// Cell size `h` (world units).
-    pub cell_size: f32,
-    /// Vertices along x, y, z.
-    pub dims: [usize; 3],
-    /// Values, x fastest, then y, then z.
-    pub values: Vec<f32>,
+/// Transmittance through a density grid: `exp(-k * integral D ds)` toward the light.
+///
+/// The density is hair-grid's (paper eq. 1: [`splat_density`] of
+/// [`strand_samples`] on a [`DenseGrid`], sampled trilinearly with
+/// [`hair_grid::sample`]); this type adds only the march toward the light.
+#[derive(Debug, Clone)]
+pub struct GridShadow {
+    /// The hair density: tent-splatted points spaced along the strands.
+    pub density: DenseGrid,
+    /// Extinction per unit density per unit length, `k` (see the module docs).
+    pub extinction_per_density: f32,
+    /// Distance moved toward the light before integrating (world units).
+    pub bias: f32,
+    /// The vertex box the density covers (`None` for no hair).
+    vertices: Option<(Vertex, Vertex)>,
 }
 
-impl DensityVolume {
-    /// Splats `points` with tent weights (DESIGN 1.1) onto a grid of cell
-    /// `cell_size` covering their bounds plus two cells.
-    pub fn splat(points: &[Vec3], cell_size: f32) -> Self {
-        Self::splat_weighted(points, None, cell_size)
-    }
-
-    /// Like [`DensityVolume::splat`], each point carrying `weights[i]` (1 when `None`
-    /// or when the weights do not match the points).
-    pub fn splat_weighted(points: &[Vec3], weights: Option<&[f32]>, cell_size: f32) -> Self {
-        let weights = weights.filter(|w| w.len() == points.len());
+impl GridShadow {
+    /// Splats points every quarter cell along the strands of `hair.groom`
+    /// onto a grid of cell `cell_size`. Each point stands for the groom's
+    /// length divided by the number of points (the spacing, up to the
+    /// rounding of each segment's point count), so that
+    /// `D * length_per_point / h^3` is the hair length per unit volume, and
+    /// `k = opacity * mean width * length_per_point / h^3`. Fails on
+    /// non-finite or absurdly distant hair.
+    pub fn from_hair(hair: &ShadowCaster<'_>, cell_size: f32) -> Result<Self, ShadeError> {
         let h = if cell_size.is_finite() && cell_size > 0.0 {
             cell_size
         } else {
             1.0
         };
-        let b = Aabb::from_points(points.iter().filter(|p| p.iter().all(|c| c.is_finite())));
-        if b.is_empty() {
-            return Self {
-                origin: Vec3::zeros(),
-                cell_size: h,
-                dims: [1, 1, 1],
-                values: vec![0.0],
-            };
-        }
-        let origin = b.min.add_scalar(-2.0 * h);
-        let ext = b.extent();
-        let dims = [0, 1, 2].map(|a| (ext[a] / h).ceil() as usize + 5);
-        let mut values = vec![0.0f32; dims[0] * dims[1] * dims[2]];
-        for (n, p) in points.iter().enumerate() {
-            let g = (p - origin) / h;
-            let weight = weights.map_or(1.0, |w| w[n]);
-            if !g.iter().all(|c| c.is_finite()) || !weight.is_finite() {
-                continue;
-            }
-            let (i, j, k) = (g.x.floor() as usize, g.y.floor() as usize, g.z.floor() as usize);
-            let (fx, fy, fz) = (g.x - i as f32, g.y - j as f32, g.z - k as f32);
-            for dk in 0..2 {
-                let wz = if dk == 0 { 1.0 - fz } else { fz };
-                for dj in 0..2 {
-                    let wy = if dj == 0 { 1.0 - fy } else { fy };
-                    let row = ((k + dk) * dims[1] + j + dj) * dims[0] + i;
-                    values[row] += weight * (1.0 - fx) * wy * wz;
-                    values[row + 1] += weight * fx * wy * wz;
-                }
-            }
-        }
-        Self {
-            origin,
-            cell_size: h,
-            dims,
-            values,
-        }
-    }
-
-    /// Trilinear sample at a world point (0 outside).
-    pub fn sample(&self, p_world: Vec3) -> f32 {
-        self.sample_inside(p_world).unwrap_or(0.0)
-    }
-
-    /// Trilinear sample at a world point, `None` outside the grid.
-    pub fn sample_inside(&self, p_world: Vec3) -> Option<f32> {
-        let g = (p_world - self.origin) / self.cell_size;
-        let [nx, ny, nz] = self.dims;
-        if !(g.x >= 0.0 && g.y >= 0.0 && g.z >= 0.0) {
-            return None;
-        }
-        let (i, j, k) = (g.x.floor() as usize, g.y.floor() as usize, g.z.floor() as usize);
-        if i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
-            return None;
-        }
-        let (fx, fy, fz) = (g.x - i as f32, g.y - j as f32, g.z - k as f32);
-        let at = |a: usize, b: usize, c: usize| self.values[((k + c) * ny + j + b) * nx + i + a];
-        let lerp = |a: f32, b: f32, t: f32| a + t * (b - a);
-        let x00 = lerp(at(0, 0, 0), at(1, 0, 0), fx);
-        let x10 = lerp(at(0, 1, 0), at(1, 1, 0), fx);
-        let x01 = lerp(at(0, 0, 1), at(1, 0, 1), fx);
-        let x11 = lerp(at(0, 1, 1), at(1, 1, 1), fx);
-        Some(lerp(lerp(x00, x10, fy), lerp(x01, x11, fy), fz))
-    }
-
-    /// The world-space box of the grid.
-    pub fn bounds(&self) -> Aabb {
-        let far = self.origin
-            + Vec3::new(
-                (self.dims[0] - 1) as f32,
-                (self.dims[1] - 1) as f32,
-                (self.dims[2] - 1) as f32,
-            ) * self.cell_size;
-        Aabb {
-            min: self.origin,
-            max: far,
-        }
-    }
-}
-
-/// Transmittance through a density grid: `exp(-k * integral D ds)` toward the light.
-#[derive(Debug, Clone)]
-pub struct GridShadow {
-    /// The hair density.
-    pub volume: DensityVolume,
-    /// Extinction per unit density per unit length, `k` (see the module docs).
-    pub extinction_per_density: f32,
-    /// Distance moved toward the light before integrating (world units).
-    pub bias: f32,
-}
-
-impl GridShadow {
-    /// Splats the vertices of `hair.groom` on a grid of cell `cell_size`, each
-    /// weighted by its share of its strand's length (half of each adjacent
-    /// segment), so that `D / h^3` is the hair length per unit volume, and sets
-    /// `k = opacity * mean width / h^3`.
-    pub fn from_hair(hair: &ShadowCaster<'_>, cell_size: f32) -> Self {
         let g = hair.groom;
-        let mut weights = vec![0.0f32; g.vertex_count()];
-        for s in g.strands() {
-            let base = g.strand_range(s.index).start;
-            for (k, l) in s.segment_lengths().enumerate() {
-                weights[base + k] += 0.5 * l;
-                weights[base + k + 1] += 0.5 * l;
-            }
-        }
-        let volume = DensityVolume::splat_weighted(g.positions(), Some(&weights), cell_size);
+        let bounds = g.bounds();
+        let origin = if bounds.is_empty() {
+            Vec3::zeros()
+        } else {
+            bounds.min
+        };
+        let geometry = GridGeometry::new(origin, h)?;
+        let points = strand_samples(g, 0.25 * h);
+        let vertices = geometry.vertex_bounds(&points, 2)?;
+        let mut density = DenseGrid::covering(geometry, &points, 2)?;
+        splat_density(&mut density, &points)?;
+        let length: f64 = g
+            .strands()
+            .map(|s| s.segment_lengths().map(f64::from).sum::<f64>())
+            .sum();
+        let length_per_point = if points.is_empty() {
+            0.0
+        } else {
+            (length / points.len() as f64) as f32
+        };
         let mean_width = hair.root_width * 0.5 * (1.0 + hair.tip_ratio);
-        let h = volume.cell_size;
-        Self {
-            extinction_per_density: hair.opacity.clamp(0.0, 1.0) * mean_width / (h * h * h),
+        Ok(Self {
+            extinction_per_density: hair.opacity.clamp(0.0, 1.0) * mean_width * length_per_point
+                / (h * h * h),
             bias: 0.5 * h,
-            volume,
-        }
+            density,
+            vertices,
+        })
+    }
+
+    /// The world box of the density grid's vertices (`None` for no hair).
+    pub fn bounds(&self) -> Option<Aabb> {
+        let geometry = self.density.geometry();
+        self.vertices.map(|(lo, hi)| Aabb {
+            min: geometry.vertex_to_world(lo),
+            max: geometry.vertex_to_world(hi),
+        })
     }
 
     /// Fraction of the light from direction `to_light` reaching `p_world`.
     pub fn transmittance(&self, p_world: Vec3, to_light: Vec3) -> f32 {
+        let Some(b) = self.bounds() else { return 1.0 };
         let l = normalize_or(to_light, Vec3::y());
-        let b = self.volume.bounds();
         // Distance to leave the box along l.
         let mut t_exit = f32::INFINITY;
         for a in 0..3 {
@@ -458,44 +387,60 @@ impl GridShadow {
         if !t_exit.is_finite() || t_exit <= self.bias {
             return 1.0;
         }
-        let step = 0.5 * self.volume.cell_size;
+        let step = 0.5 * self.density.geometry().cell_size();
         let n = ((t_exit - self.bias) / step).ceil() as usize;
         let mut integral = 0.0f32;
         for s in 0..n {
             let t = self.bias + (s as f32 + 0.5) * step;
-            integral += self.volume.sample(p_world + l * t);
+            integral += hair_grid::sample(&self.density, &(p_world + l * t)).unwrap_or(0.0);
         }
         (-self.extinction_per_density * integral * step).exp()
     }
 
     /// The transmittance toward `to_light` precomputed at every grid vertex
     /// (one march each, in parallel), so that a lookup is one trilinear sample.
-    pub fn bake(&self, to_light: Vec3) -> BakedGridShadow {
-        let v = &self.volume;
-        let [nx, ny, nz] = v.dims;
-        let values: Vec<f32> = (0..nz)
-            .into_par_iter()
-            .flat_map_iter(|k| {
-                (0..ny).flat_map(move |j| {
-                    (0..nx).map(move |i| {
-                        let p = v.origin + Vec3::new(i as f32, j as f32, k as f32) * v.cell_size;
-                        self.transmittance(p, to_light)
+    pub fn bake(&self, to_light: Vec3) -> Result<BakedGridShadow, ShadeError> {
+        let geometry = *self.density.geometry();
+        let transmittance = match self.vertices {
+            None => None,
+            Some((lo, hi)) => {
+                let [nx, ny, nz] = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1).max(0) as usize);
+                let values: Vec<f32> = (0..nz * ny * nx)
+                    .into_par_iter()
+                    .map(|i| {
+                        let v = [
+                            lo[0] + (i % nx) as i32,
+                            lo[1] + ((i / nx) % ny) as i32,
+                            lo[2] + (i / (nx * ny)) as i32,
+                        ];
+                        self.transmittance(geometry.vertex_to_world(v), to_light)
                     })
-                })
-            })
-            .collect();
-        BakedGridShadow {
-            transmittance: DensityVolume { values, ..v.clone() },
+                    .collect();
+                let mut grid = DenseGrid::with_background(geometry, lo, hi, 1.0)?;
+                for (i, t) in values.into_iter().enumerate() {
+                    let v = [
+                        lo[0] + (i % nx) as i32,
+                        lo[1] + ((i / nx) % ny) as i32,
+                        lo[2] + (i / (nx * ny)) as i32,
+                    ];
+                    grid.set(v, t)?;
+                }
+                Some((grid, lo, hi))
+            }
+        };
+        Ok(BakedGridShadow {
+            transmittance,
             grid: self.clone(),
             to_light,
-        }
+        })
     }
 }
 
 /// [`GridShadow`] transmittance toward one light, baked on the grid vertices.
 #[derive(Debug, Clone)]
 pub struct BakedGridShadow {
-    transmittance: DensityVolume,
+    /// The baked values and their vertex box.
+    transmittance: Option<(DenseGrid, Vertex, Vertex)>,
     grid: GridShadow,
     to_light: Vec3,
 }
@@ -504,9 +449,13 @@ impl BakedGridShadow {
     /// Fraction of the light reaching `p_world`: trilinear in the baked
     /// values inside the grid, an exact march from points outside it.
     pub fn transmittance(&self, p_world: Vec3) -> f32 {
-        self.transmittance
-            .sample_inside(p_world)
-            .unwrap_or_else(|| self.grid.transmittance(p_world, self.to_light))
+        if let Some((grid, lo, hi)) = &self.transmittance
+            && let Some(c) = grid.geometry().locate(&p_world)
+            && (0..3).all(|a| c.lower[a] >= lo[a] && c.lower[a] < hi[a])
+        {
+            return hair_grid::sample(grid, &p_world).unwrap_or(1.0);
+        }
+        self.grid.transmittance(p_world, self.to_light)
     }
 }
 
@@ -534,15 +483,5 @@ mod tests {
         compress_transmittance(&[(1.0, 1.0), (1.001, 0.0)], 0.01, &mut out);
         assert_eq!(eval_transmittance(&out, 0.5), 1.0);
         assert_eq!(eval_transmittance(&out, 2.0), 0.0);
-    }
-
-    #[test]
-    fn splat_conserves_the_point_count() {
-        let pts: Vec<Vec3> = (0..100)
-            .map(|i| Vec3::new(i as f32 * 0.013, (i % 7) as f32 * 0.02, 0.1))
-            .collect();
-        let v = DensityVolume::splat(&pts, 0.05);
-        let sum: f32 = v.values.iter().sum();
-        assert!((sum - 100.0).abs() < 1e-3);
     }
 }

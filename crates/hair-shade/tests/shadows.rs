@@ -148,7 +148,7 @@ fn compression_shrinks_a_groom_map_and_stays_within_its_tolerance() {
 #[test]
 fn grid_transmittance_through_the_slab_follows_beer_lambert_within_5_percent() {
     let g = slab();
-    let grid = GridShadow::from_hair(&caster(&g), 0.05);
+    let grid = GridShadow::from_hair(&caster(&g), 0.05).unwrap();
     let below = mean_over_plane(-0.1, |p| grid.transmittance(p, Vec3::y()));
     let expected = (-sigma() * THICKNESS).exp();
     println!("below the slab: grid {below:.4}, Beer-Lambert {expected:.4}");
@@ -160,7 +160,7 @@ fn grid_transmittance_through_the_slab_follows_beer_lambert_within_5_percent() {
     assert!(above > 0.99, "{above}");
     // The baked lookup agrees with the exact march inside the slab, up to the
     // trilinear interpolation of T between vertices a quarter of the slab apart.
-    let baked = grid.bake(Vec3::y());
+    let baked = grid.bake(Vec3::y()).unwrap();
     for y in [0.03, 0.1, 0.17] {
         let exact = mean_over_plane(y, |p| grid.transmittance(p, Vec3::y()));
         let fast = mean_over_plane(y, |p| baked.transmittance(p));
