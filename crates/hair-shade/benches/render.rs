@@ -49,21 +49,7 @@ fn bench_render(c: &mut Criterion) {
         if let (Some(a), Some(b)) = (cpu0, process_cpu_s()) {
             println!("process CPU for one interpolation + render: {:.2} s", b - a);
         }
-        let s = report.render;
-        println!(
-            "{name}: {} curves, {threads} threads: total {:.2} s = shadow {:.2} + raster {:.2} + shading {:.2} \
-             (interpolation {:.2} s); {} samples, {} fragments, {} shadow fragments, {} shadow nodes",
-            report.curves,
-            s.total_s,
-            s.shadow_s,
-            s.raster_s,
-            s.shading_s,
-            report.interpolate_s,
-            s.samples,
-            s.fragments,
-            s.shadow_fragments,
-            s.shadow_nodes
-        );
+        println!("{name}: {report}");
         let out = std::env::temp_dir().join("hair-shade-bench.png");
         if r.image.write_png(&out).is_ok() {
             println!("image: {}", out.display());

@@ -36,6 +36,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let (r, report) = time_render(&groom, Some(&normals), Some(&head), per_keyhair, &options, 2)?;
     r.image.write_png(out)?;
-    println!("{out}: {report:?}");
+    println!("{out}: {report}");
     Ok(())
 }

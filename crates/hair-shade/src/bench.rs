@@ -20,6 +20,32 @@ pub struct SpeedReport {
     pub render: RenderStats,
 }
 
+impl std::fmt::Display for SpeedReport {
+    /// One line: the total and its split between shadow map, rasterisation
+    /// and shading, then the interpolation time and the counts.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = &self.render;
+        write!(
+            f,
+            "{} keyhairs -> {} curves, {} threads: render {:.2} s = shadow map {:.2} s + rasterisation {:.2} s \
+             + shading {:.2} s (interpolation {:.2} s); {} samples, {} fragments, {} shadow fragments, \
+             {} shadow nodes",
+            self.keyhairs,
+            self.curves,
+            self.threads,
+            s.total_s,
+            s.shadow_s,
+            s.raster_s,
+            s.shading_s,
+            self.interpolate_s,
+            s.samples,
+            s.fragments,
+            s.shadow_fragments,
+            s.shadow_nodes
+        )
+    }
+}
+
 /// Runs `f` on a fresh rayon pool of `threads` threads.
 pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T, ShadeError> {
     let pool = rayon::ThreadPoolBuilder::new()
