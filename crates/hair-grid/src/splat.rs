@@ -243,29 +243,95 @@ struct Piece {
     bucket: u32,
 }
 
+/// Key ranges merged in parallel when numbering the blocks, at most.
+const RANGES: usize = 16;
+/// Keys sampled per chunk to choose the range boundaries.
+const SAMPLES_PER_CHUNK: usize = 64;
+
+/// The blocks of one key range `[lo, hi)`: every chunk's pieces in the
+/// range, sorted by (block, chunk), and the runs of equal blocks.
+#[derive(Default)]
+struct RangeScratch {
+    pieces: Vec<Piece>,
+    keys: Vec<u64>,
+    /// First piece of each block, within this range.
+    first: Vec<u32>,
+    masks: Vec<u8>,
+}
+
+impl RangeScratch {
+    fn memory_bytes(&self) -> usize {
+        self.pieces.capacity() * std::mem::size_of::<Piece>()
+            + self.keys.capacity() * 8
+            + self.first.capacity() * 4
+            + self.masks.capacity()
+    }
+
+    fn merge(&mut self, chunks: &[ChunkScratch], lo: u64, hi: u64) {
+        self.pieces.clear();
+        for (ci, c) in chunks.iter().enumerate() {
+            let a = c.order.partition_point(|e| e.0 < lo);
+            let b = c.order.partition_point(|e| e.0 < hi);
+            self.pieces
+                .extend(c.order[a..b].iter().map(|&(key, bucket)| Piece {
+                    key,
+                    chunk: ci as u32,
+                    bucket,
+                }));
+        }
+        // Sorted runs, one per chunk: a stable sort merges them, keeping
+        // equal keys in chunk order.
+        self.pieces.sort_by_key(|p| p.key);
+        self.keys.clear();
+        self.first.clear();
+        self.masks.clear();
+        for (i, p) in self.pieces.iter().enumerate() {
+            let m = chunks[p.chunk as usize].masks[p.bucket as usize];
+            match self.keys.last() {
+                Some(&k) if k == p.key => {
+                    if let Some(last) = self.masks.last_mut() {
+                        *last |= m;
+                    }
+                }
+                _ => {
+                    self.keys.push(p.key);
+                    self.first.push(i as u32);
+                    self.masks.push(m);
+                }
+            }
+        }
+    }
+}
+
 /// Reusable scratch memory for splatting (sorted points, per-block tiles,
 /// the merge plan). Splatting through one `Splatter` per simulation avoids
 /// reallocating (and page-faulting) megabytes every step; the free
 /// functions [`splat_density`] and [`splat_momentum`] make a fresh one.
 ///
-/// The method: points are cut into fixed-size chunks; each chunk (in
-/// parallel) locates its points in `f64`, numbers the blocks of their
-/// cells' lower corners, counting-sorts its points by block (input order
-/// within a block) and lists its blocks by key. A stable parallel sort of
-/// the (block, chunk) pieces gives the blocks in canonical order with their
-/// pieces in chunk order, so each block's points are visited in input
-/// order. Each block's points are scattered into a private padded 9^3 tile;
-/// each destination block then gathers the (at most 8) tiles overlapping it
-/// in a fixed order, found by merging the 8 shifted block lists (no hash).
-/// No arithmetic depends on the thread count, so 1 and 2 threads give
-/// bit-identical grids, and both backends give bit-identical grids because
-/// they run the same arithmetic.
+/// The method: points are cut into equal chunks (their number depends on
+/// the point count only); each chunk (in parallel) locates its points in
+/// `f64`, numbers the blocks of their cells' lower corners, counting-sorts
+/// its points by block (input order within a block) and lists its blocks
+/// by key. The (block, chunk) pieces are merged by key range in parallel,
+/// giving the blocks in canonical order with their pieces in chunk order,
+/// so each block's points are visited in input order. Each block's points
+/// are scattered into a private padded 9^3 tile; meanwhile the destination
+/// blocks are planned by merging the 8 shifted block lists (no hashing) and
+/// activated; each destination block then gathers the (at most 8) tiles
+/// overlapping it in a fixed order. The only serial work left is choosing
+/// the key ranges, concatenating them and activating blocks (beside the
+/// scatter). No arithmetic depends on the thread count, so 1 and 2 threads
+/// give bit-identical grids, and both backends give bit-identical grids
+/// because they run the same arithmetic.
 #[derive(Default)]
 pub struct Splatter {
     chunks: Vec<ChunkScratch>,
     /// Points grouped by chunk, then by block, for density and momentum splats.
     sorted_density: Vec<Rec<()>>,
     sorted_momentum: Vec<Rec<[f32; 3]>>,
+    /// Sampled keys and the per-range merges of the chunks' blocks.
+    splitters: Vec<u64>,
+    ranges: Vec<RangeScratch>,
     /// Every chunk's blocks, sorted by (block, chunk).
     pieces: Vec<Piece>,
     /// Per bucket (distinct block, canonical order): sort key, first piece
@@ -340,6 +406,8 @@ impl Splatter {
             + self.chunks.capacity() * std::mem::size_of::<ChunkScratch>()
             + self.sorted_density.capacity() * std::mem::size_of::<Rec<()>>()
             + self.sorted_momentum.capacity() * std::mem::size_of::<Rec<[f32; 3]>>()
+            + self.splitters.capacity() * 8
+            + self.ranges.iter().map(RangeScratch::memory_bytes).sum::<usize>()
             + self.pieces.capacity() * std::mem::size_of::<Piece>()
             + self.keys.capacity() * 8
             + self.first_piece.capacity() * 4
@@ -417,36 +485,41 @@ impl Splatter {
                 .err()
                 .unwrap_or(GridError::BadVertex([0; 3])));
         }
-        // Every chunk's blocks, by key; a stable sort then puts equal keys
-        // in chunk order (the chunks' lists are sorted runs, which the merge
-        // sort takes advantage of).
-        self.pieces.clear();
-        for (ci, c) in chunks.iter().enumerate() {
-            self.pieces.extend(c.order.iter().map(|&(key, bucket)| Piece {
-                key,
-                chunk: ci as u32,
-                bucket,
-            }));
+        // Cut the key space into ranges at sampled keys and merge each
+        // range's pieces from every chunk in parallel (by key, then chunk).
+        self.splitters.clear();
+        for c in chunks {
+            let step = c.order.len().div_ceil(SAMPLES_PER_CHUNK).max(1);
+            self.splitters.extend(c.order.iter().step_by(step).map(|e| e.0));
         }
-        self.pieces.par_sort_by_key(|p| p.key);
-        // Runs of equal keys are the buckets.
+        self.splitters.sort_unstable();
+        let step = self.splitters.len().div_ceil(RANGES).max(1);
+        let mut cuts: Vec<u64> = self.splitters.iter().copied().step_by(step).skip(1).collect();
+        cuts.dedup();
+        cuts.push(u64::MAX);
+        if self.ranges.len() < cuts.len() {
+            self.ranges.resize_with(cuts.len(), RangeScratch::default);
+        }
+        let ranges = &mut self.ranges[..cuts.len()];
+        ranges.par_iter_mut().enumerate().for_each(|(r, rs)| {
+            let lo = if r == 0 { 0 } else { cuts[r - 1] };
+            rs.merge(chunks, lo, cuts[r]);
+        });
+        clock.lap(&mut self.phases, "merge", true);
+        // Concatenate the ranges (in key order).
+        self.pieces.clear();
         self.keys.clear();
         self.first_piece.clear();
         self.masks.clear();
-        for (i, p) in self.pieces.iter().enumerate() {
-            let m = chunks[p.chunk as usize].masks[p.bucket as usize];
-            if self.keys.last() == Some(&p.key) {
-                if let Some(last) = self.masks.last_mut() {
-                    *last |= m;
-                }
-            } else {
-                self.keys.push(p.key);
-                self.first_piece.push(i as u32);
-                self.masks.push(m);
-            }
+        for rs in ranges.iter() {
+            let base = self.pieces.len() as u32;
+            self.first_piece.extend(rs.first.iter().map(|&f| f + base));
+            self.pieces.extend_from_slice(&rs.pieces);
+            self.keys.extend_from_slice(&rs.keys);
+            self.masks.extend_from_slice(&rs.masks);
         }
         self.first_piece.push(self.pieces.len() as u32);
-        clock.lap(&mut self.phases, "number", false);
+        clock.lap(&mut self.phases, "concat", false);
         Ok(())
     }
 

@@ -59,3 +59,55 @@ fn sintel_density_at_2mm_sums_to_the_vertex_count_on_both_backends() {
     // Sparse memory is a fraction of the dense box.
     assert!(s.memory_bytes() < d.memory_bytes());
 }
+
+/// Every active block's values as bits, in canonical order.
+fn block_bits<G: Grid>(g: &G) -> Vec<(BlockCoord, Vec<u32>)> {
+    g.active_blocks()
+        .into_iter()
+        .map(|b| {
+            (
+                b,
+                g.block(b).map_or_else(Vec::new, |x| x.map(f32::to_bits).to_vec()),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn sintel_splats_are_bit_identical_on_1_and_2_threads_with_reused_scratch_and_grids() {
+    let Some(points) = sintel() else { return };
+    let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
+    let vel: Vec<Vec3> = points
+        .iter()
+        .map(|p| Vec3::new(p.y.sin(), p.z.cos(), 0.5 * p.x))
+        .collect();
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            // Each grid and the splatter are used twice: the second splat
+            // runs on recycled blocks and scratch memory, as in a simulation.
+            let mut splatter = Splatter::new();
+            let mut vg = VelocityGrid::new(SparseGrid::new(g));
+            vg.splat_with(&mut splatter, &points[..50_000], &vel[..50_000])
+                .unwrap();
+            vg.splat_with(&mut splatter, &points, &vel).unwrap();
+            let mut d = DenseGrid::covering(g, &points, 1).unwrap();
+            splatter.density(&mut d, &points[1000..]).unwrap();
+            d.clear();
+            splatter.density(&mut d, &points).unwrap();
+            let mut s = SparseGrid::new(g);
+            splat_density(&mut s, &points).unwrap();
+            let mut out = vec![block_bits(&vg.density), block_bits(&d), block_bits(&s)];
+            out.extend(vg.momentum.iter().map(block_bits));
+            out
+        })
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    // Density alone, density with momentum, sparse and dense: one result.
+    assert_eq!(one[0], one[1]);
+    assert_eq!(one[0], one[2]);
+}
