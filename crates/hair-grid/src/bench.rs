@@ -165,9 +165,9 @@ fn median_ms(mut samples: Vec<f64>) -> f64 {
 }
 
 /// Times clearing the grids and then `splat`, `reps` times (plus one
-/// warm-up). Clearing is timed because a simulation pays it every step, and
-/// the backends split the cost of zeroing differently (dense in `clear`,
-/// sparse when blocks are re-activated).
+/// warm-up). Clearing is timed because a simulation pays it every step
+/// (both backends now keep cleared blocks and zero them in the splat's
+/// parallel gather, so `clear` itself is cheap).
 fn time_reps<G: Grid>(
     grids: &mut [G],
     reps: usize,

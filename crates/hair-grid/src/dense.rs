@@ -10,7 +10,9 @@ use hair_core::Vec3;
 /// All memory is allocated at construction; blocks still become *active*
 /// when first written, so [`Grid::active_blocks`] and every algorithm behave
 /// exactly as on [`crate::SparseGrid`]. Writes outside the box are refused
-/// with [`GridError::OutOfBounds`].
+/// with [`GridError::OutOfBounds`]. [`Grid::clear`] only deactivates blocks;
+/// their values are reset when they are activated again (in parallel by the
+/// splat), so clearing costs no pass over memory.
 #[derive(Clone, Debug)]
 pub struct DenseGrid {
     geometry: GridGeometry,

@@ -67,24 +67,29 @@ pub fn filter_121_into<G: Grid>(input: &G, axis: usize, out: &mut G) -> Result<(
     }
     dest.sort_unstable_by_key(block_order);
     dest.dedup();
-    let blocks = out.blocks_mut(&dest)?;
+    // Every value of every destination block is written below, so fresh
+    // blocks need no filling first.
+    let blocks = out.activate_blocks(&dest)?;
     let background: Block = [bg; 512];
-    blocks.into_par_iter().zip(dest.par_iter()).for_each(|(o, &b)| {
-        let cur = input.block(b).unwrap_or(&background);
-        let prev = input.block(step(b, -1)).unwrap_or(&background);
-        let next = input.block(step(b, 1)).unwrap_or(&background);
-        for &l in &starts {
-            let mut line = [0f32; 10];
-            line[0] = prev[l + 7 * s];
-            for k in 0..8 {
-                line[k + 1] = cur[l + k * s];
+    blocks
+        .into_par_iter()
+        .zip(dest.par_iter())
+        .for_each(|((o, _), &b)| {
+            let cur = input.block(b).unwrap_or(&background);
+            let prev = input.block(step(b, -1)).unwrap_or(&background);
+            let next = input.block(step(b, 1)).unwrap_or(&background);
+            for &l in &starts {
+                let mut line = [0f32; 10];
+                line[0] = prev[l + 7 * s];
+                for k in 0..8 {
+                    line[k + 1] = cur[l + k * s];
+                }
+                line[9] = next[l];
+                for k in 0..8 {
+                    o[l + k * s] = (0.25 * line[k] + 0.5 * line[k + 1]) + 0.25 * line[k + 2];
+                }
             }
-            line[9] = next[l];
-            for k in 0..8 {
-                o[l + k * s] = (0.25 * line[k] + 0.5 * line[k + 1]) + 0.25 * line[k + 2];
-            }
-        }
-    });
+        });
     Ok(())
 }
 
