@@ -1,6 +1,6 @@
 //! `hair bench accuracy` and `hair bench speed` end to end: each writes its
 //! report with a machine header, markdown tables with measured numeric rows
-//! and (accuracy) one SVG per knob; a bad output directory is a clear error.
+//! and (accuracy) one SVG and one PNG plot per knob; a bad output directory is a clear error.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -150,20 +150,36 @@ fn accuracy_report_has_a_measured_table_per_knob_and_plots() {
             r[0]
         );
     }
-    for svg in [
-        "grid_cell_size.svg",
-        "level_set.svg",
-        "time_step.svg",
-        "integrator.svg",
-        "solver.svg",
-        "density_target.svg",
-        "figure4_crossings.svg",
+    // The step, not how it is cut into frames and substeps, sets the result.
+    let (h, body) = table_with(&all, "frames per 1/24 s");
+    let col = h.iter().position(|c| c.starts_with("RMS gap")).unwrap();
+    assert_eq!(body.len(), 3, "{body:?}");
+    for r in body {
+        let gap: f64 = r[col].parse().unwrap();
+        assert!(gap < 1e-9, "same step, other split: {gap} m apart");
+    }
+    for plot in [
+        "grid_cell_size",
+        "level_set",
+        "time_step",
+        "time_step_order",
+        "integrator",
+        "solver",
+        "density_target",
+        "figure4_crossings",
     ] {
-        let s = std::fs::read_to_string(dir.join(svg)).unwrap();
+        let s = std::fs::read_to_string(dir.join(format!("{plot}.svg"))).unwrap();
         assert!(
             s.starts_with("<svg") && s.contains("<circle"),
-            "{svg} has no data points"
+            "{plot}.svg has no data points"
         );
+        // The PNG twin decodes to the SVG's size.
+        let file = std::fs::File::open(dir.join(format!("{plot}.png"))).unwrap();
+        let reader = png::Decoder::new(std::io::BufReader::new(file))
+            .read_info()
+            .unwrap();
+        let info = reader.info();
+        assert_eq!((info.width, info.height), (640, 440), "{plot}.png");
     }
 }
 

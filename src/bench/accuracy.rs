@@ -34,7 +34,7 @@ use hair_grid::{Grid, GridGeometry, SparseGrid, Splatter};
 use hair_levelset::{AccuracyRow, Init, Order, SdfOptions, accuracy_rows, measure_accuracy, report_sphere};
 use hair_sim::{Scene, SimError, Simulation, V3};
 
-use super::plot::{Series, loglog_svg};
+use super::plot::{Figure, Series};
 use super::{Effort, Machine, Table, best_of, create_out_dir, find_data_dir, ms, sig, write_text};
 
 /// What [`run`] wrote.
@@ -55,90 +55,121 @@ pub fn run(out: &Path, effort: Effort) -> Result<AccuracyReport> {
     md += "Every error below is measured in this run against a reference also computed in this run; \
            times are wall-clock on the global pool (best of the repetitions where stated).\n\n";
     let mut files = Vec::new();
-    let mut plot = |name: &str, title: &str, x: &str, y: &str, series: &[Series]| -> Result<()> {
-        let path = out.join(name);
-        write_text(&path, &loglog_svg(title, x, y, series))?;
-        files.push(path);
+    let mut plot = |stem: &str, title: &str, x: &str, y: &str, series: Labelled| -> Result<()> {
+        let figure = Figure {
+            guides: series
+                .iter()
+                .enumerate()
+                .filter(|(_, (s, _))| s.label.starts_with("slope"))
+                .map(|(i, _)| i)
+                .collect(),
+            point_labels: series.iter().map(|(_, l)| l.clone()).collect(),
+            ..Figure::new(title, x, y, series.into_iter().map(|(s, _)| s).collect())
+        };
+        files.extend(figure.write(&out.join(stem))?);
         Ok(())
     };
 
     let (text, series) = grid_cell_size(effort)?;
     md += &text;
     plot(
-        "grid_cell_size.svg",
+        "grid_cell_size",
         "Density error vs splat time",
         "splat time, s",
         "relative L1 error",
-        &series,
+        series,
     )?;
 
     let (text, series) = level_set(effort)?;
     md += &text;
     plot(
-        "level_set.svg",
+        "level_set",
         "SDF error vs time (analytic sphere)",
         "SDF build time, s",
         "max |S - exact|, cells",
-        &series,
+        series,
     )?;
 
     let swing = SwingScene::for_effort(effort);
-    let reference = swing.run(swing.reference_substeps, "implicit", "banded")?;
-    let outcome = reference.outcome.clone();
-    if let Some(e) = outcome {
-        anyhow::bail!(
-            "the reference run ({} substeps) failed: {e}",
-            swing.reference_substeps
-        );
-    }
-    let (text, series, implicit) = time_step(&swing, &reference)?;
+    let reference = swing.reference()?;
+    let (text, series, by_step, implicit) = time_step(&swing, &reference)?;
     md += &text;
     plot(
-        "time_step.svg",
+        "time_step",
         "Trajectory error vs time (implicit)",
-        "simulation time, s",
+        "simulation wall time, s",
         "RMS position error, m",
-        &series,
+        series,
+    )?;
+    plot(
+        "time_step_order",
+        "Trajectory error vs step (implicit)",
+        "step h, s",
+        "RMS position error, m",
+        by_step,
     )?;
 
     let (text, series) = explicit_vs_implicit(&swing, &reference, &implicit)?;
     md += &text;
     plot(
-        "integrator.svg",
+        "integrator",
         "Implicit vs explicit: error vs time",
-        "simulation time, s",
+        "simulation wall time, s",
         "RMS position error, m",
-        &series,
+        series,
     )?;
 
     let (text, series) = solver_choice(&swing, &reference)?;
     md += &text;
     plot(
-        "solver.svg",
+        "solver",
         "Banded vs sparse: error vs time",
-        "simulation time, s",
+        "simulation wall time, s",
         "RMS position error, m",
-        &series,
+        series,
     )?;
 
     let (text, series) = super::volumetric::density_target(effort)?;
+    let labels = first_column(&text);
     md += &text;
     plot(
-        "density_target.svg",
+        "density_target",
         "Density target: final E vs time",
-        "simulation time, s",
+        "simulation wall time, s",
         "final E / start",
-        &series,
+        label_rows(series, &labels, |l| {
+            if l.starts_with("single") {
+                "1 level".into()
+            } else {
+                l.split(", ")
+                    .nth(1)
+                    .unwrap_or(l)
+                    .split(" (")
+                    .next()
+                    .unwrap_or(l)
+                    .to_string()
+            }
+        }),
     )?;
 
     let (text, series) = super::volumetric::smoothing_crossings(effort)?;
+    let labels = first_column(&text);
     md += &text;
     plot(
-        "figure4_crossings.svg",
-        "Figure 4 crossings vs time",
-        "simulation time, s",
-        "crossings",
-        &series,
+        "figure4_crossings",
+        "Figure 4: lock crossings vs time",
+        "simulation wall time, s",
+        "crossings (sum over frames)",
+        {
+            let mut split = split_first(label_rows(series, &labels, |l| match l.parse::<f64>() {
+                Ok(mm) => format!("{mm} mm"),
+                Err(_) => "no smoothing".into(),
+            }));
+            if split.len() == 2 {
+                split[0].0.label = "smoothing (grid cell)".into();
+            }
+            split
+        },
     )?;
 
     let _ = writeln!(
@@ -150,6 +181,72 @@ pub fn run(out: &Path, effort: Effort) -> Result<AccuracyReport> {
     write_text(&path, &md)?;
     files.insert(0, path);
     Ok(AccuracyReport { markdown: md, files })
+}
+
+/// Series with one label per point.
+type Labelled = Vec<(Series, Vec<String>)>;
+
+/// The first cells of the body rows of the first markdown table in `md`.
+fn first_column(md: &str) -> Vec<String> {
+    md.lines()
+        .skip_while(|l| !l.starts_with("|---"))
+        .skip(1)
+        .take_while(|l| l.starts_with('|'))
+        .filter_map(|l| {
+            l.trim_matches('|')
+                .split('|')
+                .next()
+                .map(|c| c.trim().to_string())
+        })
+        .collect()
+}
+
+/// Labels each series' points with the table's row names (shortened by
+/// `short`) when there is one row per point; otherwise no labels.
+fn label_rows(series: Vec<Series>, rows: &[String], short: impl Fn(&str) -> String) -> Labelled {
+    series
+        .into_iter()
+        .map(|s| {
+            let labels = if s.points.len() == rows.len() {
+                rows.iter().map(|r| short(r)).collect()
+            } else {
+                Vec::new()
+            };
+            (s, labels)
+        })
+        .collect()
+}
+
+/// The first point of a single labelled series as a series of its own,
+/// named by its label (the setting without the effect, not a point of the
+/// sweep); anything else unchanged.
+fn split_first(series: Labelled) -> Labelled {
+    match <[(Series, Vec<String>); 1]>::try_from(series) {
+        Ok([(s, labels)]) if s.points.len() >= 2 && labels.len() == s.points.len() => {
+            let head = (
+                Series {
+                    label: labels[0].clone(),
+                    points: vec![s.points[0]],
+                },
+                Vec::new(),
+            );
+            let rest = (
+                Series {
+                    label: s.label,
+                    points: s.points[1..].to_vec(),
+                },
+                labels[1..].to_vec(),
+            );
+            vec![rest, head]
+        }
+        Ok(one) => one.into(),
+        Err(many) => many,
+    }
+}
+
+/// `n=<substeps>` labels of runs.
+fn substep_labels<'a>(runs: impl IntoIterator<Item = &'a SimRun>) -> Vec<String> {
+    runs.into_iter().map(|r| format!("n={}", r.substeps)).collect()
 }
 
 /// The groom of the grid knob: Sintel when the shared data is present (full
@@ -227,7 +324,7 @@ fn l1_difference(a: &SparseGrid, sa: f64, b: &SparseGrid, sb: f64) -> (f64, f64)
     (diff, norm)
 }
 
-fn grid_cell_size(effort: Effort) -> Result<(String, Vec<Series>)> {
+fn grid_cell_size(effort: Effort) -> Result<(String, Labelled)> {
     let (groom, source) = grid_groom(effort)?;
     let cells_mm: Vec<f32> = effort.pick(
         vec![1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0],
@@ -312,19 +409,25 @@ fn grid_cell_size(effort: Effort) -> Result<(String, Vec<Series>)> {
     Ok((
         text,
         vec![
-            Series {
-                label: "aliasing (same h)".into(),
-                points: alias,
-            },
-            Series {
-                label: "vs finest density".into(),
-                points: total,
-            },
+            (
+                Series {
+                    label: "aliasing (same h)".into(),
+                    points: alias,
+                },
+                cells_mm.iter().map(|h| format!("{h} mm")).collect(),
+            ),
+            (
+                Series {
+                    label: "vs finest density".into(),
+                    points: total,
+                },
+                Vec::new(),
+            ),
         ],
     ))
 }
 
-fn level_set(effort: Effort) -> Result<(String, Vec<Series>)> {
+fn level_set(effort: Effort) -> Result<(String, Labelled)> {
     let rows: Vec<AccuracyRow> = if effort == Effort::Smoke {
         let (shape, n, cell) = report_sphere();
         [Order::First, Order::Second]
@@ -355,6 +458,7 @@ fn level_set(effort: Effort) -> Result<(String, Vec<Series>)> {
         "ns / band voxel",
     ]);
     let (mut first, mut second) = (Vec::new(), Vec::new());
+    let (mut first_bands, mut second_bands) = (Vec::new(), Vec::new());
     for r in &rows {
         table.row(vec![
             r.setting.clone(),
@@ -366,9 +470,20 @@ fn level_set(effort: Effort) -> Result<(String, Vec<Series>)> {
             sig(r.seconds * 1e9 / r.band_voxels.max(1) as f64),
         ]);
         if r.init == Init::Refined {
+            let band = r
+                .setting
+                .split(", ")
+                .find(|p| p.starts_with("K="))
+                .map_or_else(String::new, |k| format!("band {}", &k[2..]));
             match r.order {
-                Order::First => first.push((r.seconds, r.max_error_cells)),
-                Order::Second => second.push((r.seconds, r.max_error_cells)),
+                Order::First => {
+                    first.push((r.seconds, r.max_error_cells));
+                    first_bands.push(band);
+                }
+                Order::Second => {
+                    second.push((r.seconds, r.max_error_cells));
+                    second_bands.push(band);
+                }
             }
         }
     }
@@ -380,14 +495,20 @@ fn level_set(effort: Effort) -> Result<(String, Vec<Series>)> {
     Ok((
         text,
         vec![
-            Series {
-                label: "order 1, refined".into(),
-                points: first,
-            },
-            Series {
-                label: "order 2, refined".into(),
-                points: second,
-            },
+            (
+                Series {
+                    label: "order 1, refined init".into(),
+                    points: first,
+                },
+                first_bands,
+            ),
+            (
+                Series {
+                    label: "order 2, refined init".into(),
+                    points: second,
+                },
+                second_bands,
+            ),
         ],
     ))
 }
@@ -399,14 +520,25 @@ struct SwingScene {
     strands: usize,
     vertices: usize,
     frames: u64,
+    /// Substeps of the finer of the two reference runs (the other has half).
     reference_substeps: u32,
     implicit_substeps: Vec<u32>,
     explicit_substeps: Vec<u32>,
 }
 
+/// How the swing scene's time is cut: frames of `1 / (24 frames_per_24th)`
+/// s, each of `substeps` steps (the step is `1 / (24 frames_per_24th
+/// substeps)` s).
+#[derive(Debug, Clone, Copy)]
+struct Split {
+    frames_per_24th: u32,
+    substeps: u32,
+}
+
 /// One run of the swing scene.
 #[derive(Debug, Clone)]
 struct SimRun {
+    /// Steps per 1/24 s.
     substeps: u32,
     positions: Vec<V3>,
     wall_s: f64,
@@ -419,25 +551,25 @@ struct SimRun {
 impl SwingScene {
     fn for_effort(effort: Effort) -> Self {
         Self {
-            strands: effort.pick(100, 40, 10),
+            strands: effort.pick(100, 20, 10),
             vertices: effort.pick(16, 16, 10),
-            frames: effort.pick(12, 12, 6),
+            frames: effort.pick(12, 6, 6),
             reference_substeps: effort.pick(4096, 1024, 128),
             implicit_substeps: effort.pick(
+                (0..=9).map(|k| 1 << k).collect(),
                 (0..=8).map(|k| 1 << k).collect(),
-                (0..=7).map(|k| 1 << k).collect(),
                 vec![2, 4, 8],
             ),
             // Doubling from 8 until the first stable one.
             explicit_substeps: effort.pick(
                 (3..=17).map(|k| 1 << k).collect(),
-                (3..=13).map(|k| 1 << k).collect(),
+                (3..=14).map(|k| 1 << k).collect(),
                 vec![8, 32, 128],
             ),
         }
     }
 
-    fn toml(&self, substeps: u32, integrator: &str, linear_solver: &str) -> String {
+    fn toml(&self, split: Split, integrator: &str, linear_solver: &str) -> String {
         format!(
             r#"frames = {frames}
 [groom.generator]
@@ -445,7 +577,7 @@ seed = 3
 strand_count = {strands}
 vertices_per_strand = {vertices}
 [solver]
-dt_s = 0.041666666666666664
+dt_s = {dt:?}
 substeps = {substeps}
 integrator = "{integrator}"
 linear_solver = "{linear_solver}"
@@ -463,15 +595,29 @@ translation = [0.06, 0.0, 0.0]
 [[head.keyframes]]
 time_s = 0.5
 "#,
-            frames = self.frames,
+            frames = self.frames * u64::from(split.frames_per_24th),
+            dt = 1.0 / 24.0 / f64::from(split.frames_per_24th),
+            substeps = split.substeps,
             strands = self.strands,
             vertices = self.vertices,
         )
     }
 
     fn run(&self, substeps: u32, integrator: &str, linear_solver: &str) -> Result<SimRun> {
+        self.run_split(
+            Split {
+                frames_per_24th: 1,
+                substeps,
+            },
+            integrator,
+            linear_solver,
+        )
+    }
+
+    /// One run with the frame and step split of `split` (same end time).
+    fn run_split(&self, split: Split, integrator: &str, linear_solver: &str) -> Result<SimRun> {
         let scene = Scene::from_toml_str(
-            &self.toml(substeps, integrator, linear_solver),
+            &self.toml(split, integrator, linear_solver),
             "<bench swing scene>",
         )?;
         let groom = scene
@@ -480,7 +626,7 @@ time_s = 0.5
         let mut sim = Simulation::new(&scene, &groom, &[])?;
         let (mut steps, mut outcome) = (0u64, None);
         let clock = Instant::now();
-        for _ in 0..self.frames {
+        for _ in 0..self.frames * u64::from(split.frames_per_24th) {
             match sim.step_frame() {
                 Ok(s) => steps += u64::from(s.steps),
                 Err(e @ SimError::BlowUp { .. }) => {
@@ -492,7 +638,7 @@ time_s = 0.5
         }
         let wall_s = clock.elapsed().as_secs_f64();
         Ok(SimRun {
-            substeps,
+            substeps: split.substeps * split.frames_per_24th,
             positions: sim.positions_f64().to_vec(),
             wall_s,
             steps,
@@ -501,13 +647,52 @@ time_s = 0.5
         })
     }
 
+    /// The reference: Richardson extrapolation `2 x(N) - x(N/2)` of two
+    /// fine runs (backward Euler is first order, so this cancels the
+    /// reference's own O(h) error), with the RMS gap between the two runs.
+    fn reference(&self) -> Result<Reference> {
+        let n = self.reference_substeps;
+        let fine = self.run(n, "implicit", "banded")?;
+        let half = self.run(n / 2, "implicit", "banded")?;
+        for r in [&fine, &half] {
+            if let Some(e) = &r.outcome {
+                anyhow::bail!("the reference run ({} substeps) failed: {e}", r.substeps);
+            }
+        }
+        let (gap, _) = position_error(&fine.positions, &half.positions);
+        let positions = fine
+            .positions
+            .iter()
+            .zip(&half.positions)
+            .map(|(a, b)| 2.0 * a - b)
+            .collect();
+        Ok(Reference {
+            wall_s: fine.wall_s + half.wall_s,
+            positions,
+            gap_m: gap,
+        })
+    }
+
     fn describe(&self) -> String {
         format!(
             "a generated groom of {} strands x {} vertices whose head swings 6 cm sideways and back over 0.5 s \
-             (gravity, springs, drag, no collider), {} frames of 1/24 s",
-            self.strands, self.vertices, self.frames
+             (gravity, springs, drag, no collider), {} frames of 1/24 s (positions compared at t = {} s)",
+            self.strands,
+            self.vertices,
+            self.frames,
+            sig(self.frames as f64 / 24.0)
         )
     }
+}
+
+/// The extrapolated reference of the time-step knobs.
+#[derive(Debug, Clone)]
+struct Reference {
+    positions: Vec<V3>,
+    /// Wall time of both runs, seconds.
+    wall_s: f64,
+    /// RMS distance between the two runs (about the finer run's own error), metres.
+    gap_m: f64,
 }
 
 /// Wall microseconds per completed step (`-` when no frame completed).
@@ -533,7 +718,17 @@ fn position_error(a: &[V3], b: &[V3]) -> (f64, f64) {
 /// Runs with their RMS error against the reference, metres.
 type ScoredRuns = Vec<(SimRun, f64)>;
 
-fn time_step(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Series>, ScoredRuns)> {
+/// `log2(e(coarse) / e(fine))` per halving of the step, over runs `i < j`
+/// whose substeps differ by a power of two.
+fn observed_order(coarse: &(SimRun, f64), fine: &(SimRun, f64)) -> Option<f64> {
+    let ratio = f64::from(fine.0.substeps) / f64::from(coarse.0.substeps);
+    (coarse.0.outcome.is_none() && fine.0.outcome.is_none() && ratio > 1.0 && fine.1 > 0.0)
+        .then(|| (coarse.1 / fine.1).log2() / ratio.log2())
+}
+
+/// Time-step table and plots: error against wall time and against the
+/// step, and the scored runs (for the explicit comparison).
+fn time_step(swing: &SwingScene, reference: &Reference) -> Result<(String, Labelled, Labelled, ScoredRuns)> {
     let mut table = Table::new(&[
         "substeps",
         "step (ms of sim time)",
@@ -551,11 +746,12 @@ fn time_step(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Seri
         runs.push((run, rms));
     }
     let doubled = |i: usize, j: usize| runs[j].0.substeps == 2 * runs[i].0.substeps;
-    let ok = |i: usize| runs[i].0.outcome.is_none();
     for (i, (run, rms)) in runs.iter().enumerate() {
         let (_, max) = position_error(&run.positions, &reference.positions);
         // log2(e(n/2) / e(n)) against the reference.
-        let order = (i >= 1 && doubled(i - 1, i) && ok(i - 1) && ok(i)).then(|| (runs[i - 1].1 / rms).log2());
+        let order = (i >= 1 && doubled(i - 1, i))
+            .then(|| observed_order(&runs[i - 1], &runs[i]))
+            .flatten();
         // log2(|x(n/2) - x(n)| / |x(n) - x(2n)|): needs no reference.
         let successive =
             (i >= 1 && i + 1 < runs.len() && doubled(i - 1, i) && doubled(i, i + 1)).then(|| {
@@ -575,35 +771,126 @@ fn time_step(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Seri
             us_per_step(run),
         ]);
     }
-    let series = vec![Series {
-        label: "implicit (banded)".into(),
-        points: runs
-            .iter()
-            .filter(|(r, _)| r.outcome.is_none())
-            .map(|(r, e)| (r.wall_s, *e))
-            .collect(),
-    }];
+    // The asymptotic order: over the finest 4x range of steps.
+    let k = runs.len();
+    let fine_order = (k >= 3 && doubled(k - 3, k - 2) && doubled(k - 2, k - 1))
+        .then(|| observed_order(&runs[k - 3], &runs[k - 1]))
+        .flatten();
+    // Where the error starts to fall like h: the coarsest step from which
+    // every further halving shows an order of at least 0.75.
+    let mut onset = None;
+    for i in (1..k).rev() {
+        match observed_order(&runs[i - 1], &runs[i]) {
+            Some(o) if o >= 0.75 => onset = Some(runs[i - 1].0.substeps),
+            _ => break,
+        }
+    }
+    // The same step cut into frames and substeps differently.
+    let mid = swing
+        .implicit_substeps
+        .iter()
+        .copied()
+        .filter(|&n| n >= 8)
+        .nth(2)
+        .unwrap_or(8);
+    let mut splits = Table::new(&[
+        "frames per 1/24 s",
+        "substeps per frame",
+        "step (ms)",
+        "RMS error (mm)",
+        "RMS gap to the first row (m)",
+        "wall time (ms)",
+    ]);
+    let mut first: Option<Vec<V3>> = None;
+    for per in [1u32, 2, 4] {
+        let run = swing.run_split(
+            Split {
+                frames_per_24th: per,
+                substeps: mid / per,
+            },
+            "implicit",
+            "banded",
+        )?;
+        let (rms, _) = position_error(&run.positions, &reference.positions);
+        let gap = first
+            .as_ref()
+            .map_or(0.0, |f| position_error(f, &run.positions).0);
+        splits.row(vec![
+            per.to_string(),
+            (mid / per).to_string(),
+            sig(1e3 / 24.0 / f64::from(mid)),
+            if run.outcome.is_some() {
+                "blew up".into()
+            } else {
+                sig(rms * 1e3)
+            },
+            sig(gap),
+            ms(run.wall_s),
+        ]);
+        first.get_or_insert(run.positions);
+    }
+    let ok: Vec<&(SimRun, f64)> = runs.iter().filter(|(r, _)| r.outcome.is_none()).collect();
+    let labels = substep_labels(ok.iter().map(|(r, _)| r));
+    let series = vec![(
+        Series {
+            label: "implicit (banded)".into(),
+            points: ok.iter().map(|(r, e)| (r.wall_s, *e)).collect(),
+        },
+        labels.clone(),
+    )];
+    let step_s = |r: &SimRun| 1.0 / 24.0 / f64::from(r.substeps);
+    let mut by_step = vec![(
+        Series {
+            label: "measured (n substeps)".into(),
+            points: ok.iter().map(|(r, e)| (step_s(r), *e)).collect(),
+        },
+        labels,
+    )];
+    if let Some((r, e)) = ok.last() {
+        // A first-order guide through the finest run, over a 16x range.
+        let h = step_s(r);
+        by_step.push((
+            Series {
+                label: "slope 1 (first order)".into(),
+                points: vec![(h, *e), (16.0 * h, 16.0 * e)],
+            },
+            Vec::new(),
+        ));
+    }
     let text = format!(
-        "## Time step and substeps (implicit, banded)\n\nScene: {}. Error: distance of every vertex's final \
-         position from a reference run with {} substeps per frame ({} ms of wall time; backward Euler is first \
-         order, so row n carries about n/{} of its own size as the reference's error). Observed order: log2 of \
-         the error ratio when the step halves, against the reference and, needing no reference, from the \
-         differences of successive runs. Expect 1 once the step resolves the motion; below that, backward \
-         Euler's numerical damping dominates and the order reads lower.\n\n{}\n",
+        "## Time step and substeps (implicit, banded)\n\nScene: {}. The step is the knob: h = (1/24 s) / \
+         substeps. Error: distance of every vertex's final position (f64 state, not the f32 log) from a \
+         reference, the Richardson extrapolation 2 x({n}) - x({half}) of two runs with {n} and {half} substeps \
+         per frame ({} ms of wall time; the two differ by {} mm RMS, about the {n}-substep run's own error, \
+         which the extrapolation cancels to first order). Observed order: log2 of the error ratio when the \
+         step halves, against the reference and, needing no reference, from the differences of successive \
+         runs.\n\n**Reading the order.** Backward Euler is first order only once the step resolves the \
+         hair's fast bending oscillations (periods of a few ms for these light strands). With coarser steps it \
+         damps them out instead of following them, so the error is about the size of the motion itself \
+         (the 6 cm swing) and falls slowly: the order reads 0.1-0.5 there. So the order measured depends on \
+         where the sweep stops; it approaches 1 only for steps well under 1 ms. Measured here: the \
+         order over the finest 4x range of steps is {}, and every halving from {} substeps on shows an order \
+         of at least 0.75. The scene has no collider or strain limit, so nothing non-smooth acts.\n\n{}\n\
+         The same step cut into frames and substeps differently (the head keys are in seconds): the error \
+         depends on the step only.\n\n{}\n",
         swing.describe(),
-        swing.reference_substeps,
         ms(reference.wall_s),
-        swing.reference_substeps,
-        table.to_markdown()
+        sig(reference.gap_m * 1e3),
+        fine_order.map_or("not measured".to_string(), sig),
+        onset.map_or("-".to_string(), |n| n.to_string()),
+        table.to_markdown(),
+        splits.to_markdown(),
+        n = swing.reference_substeps,
+        half = swing.reference_substeps / 2,
     );
-    Ok((text, series, runs))
+    Ok((text, series, by_step, runs))
 }
 
 fn explicit_vs_implicit(
     swing: &SwingScene,
-    reference: &SimRun,
+    reference: &Reference,
     implicit: &[(SimRun, f64)],
-) -> Result<(String, Vec<Series>)> {
+) -> Result<(String, Labelled)> {
     let mut table = Table::new(&[
         "substeps",
         "RMS error (mm)",
@@ -702,28 +989,26 @@ fn explicit_vs_implicit(
             pairs.to_markdown()
         }
     );
-    let ok = |runs: &[(SimRun, f64)]| -> Vec<(f64, f64)> {
-        runs.iter()
-            .filter(|(r, _)| r.outcome.is_none())
-            .map(|(r, e)| (r.wall_s, *e))
-            .collect()
+    let ok = |label: &str, runs: &[(SimRun, f64)]| {
+        let runs: Vec<&(SimRun, f64)> = runs.iter().filter(|(r, _)| r.outcome.is_none()).collect();
+        (
+            Series {
+                label: label.into(),
+                points: runs.iter().map(|(r, e)| (r.wall_s, *e)).collect(),
+            },
+            substep_labels(runs.iter().map(|(r, _)| r)),
+        )
     };
     Ok((
         text,
         vec![
-            Series {
-                label: "implicit (banded)".into(),
-                points: ok(implicit),
-            },
-            Series {
-                label: "explicit".into(),
-                points: ok(explicit.as_slice()),
-            },
+            ok("implicit (banded)", implicit),
+            ok("explicit", explicit.as_slice()),
         ],
     ))
 }
 
-fn solver_choice(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<Series>)> {
+fn solver_choice(swing: &SwingScene, reference: &Reference) -> Result<(String, Labelled)> {
     let substeps: Vec<u32> = swing
         .implicit_substeps
         .iter()
@@ -771,14 +1056,20 @@ fn solver_choice(swing: &SwingScene, reference: &SimRun) -> Result<(String, Vec<
     Ok((
         text,
         vec![
-            Series {
-                label: "banded".into(),
-                points: banded_pts,
-            },
-            Series {
-                label: "sparse (faer)".into(),
-                points: sparse_pts,
-            },
+            (
+                Series {
+                    label: "banded".into(),
+                    points: banded_pts,
+                },
+                substeps.iter().map(|n| format!("n={n}")).collect(),
+            ),
+            (
+                Series {
+                    label: "sparse (faer)".into(),
+                    points: sparse_pts,
+                },
+                Vec::new(),
+            ),
         ],
     ))
 }
