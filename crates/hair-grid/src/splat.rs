@@ -800,3 +800,116 @@ pub fn splat_density_direct<G: Grid>(density: &mut G, points_world: &[Vec3]) -> 
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Block coordinates a splat can meet: located points lie within
+    /// `MAX_GRID_COORD` cells, their blocks within `2^19`, destinations one more.
+    const EDGE: i32 = (1 << 19) + 1;
+
+    #[test]
+    fn sort_keys_follow_canonical_order_and_shift_by_offsets() {
+        let coords = [-EDGE, -EDGE + 1, -7, -1, 0, 1, 5, EDGE - 2, EDGE - 1];
+        let mut blocks = Vec::new();
+        for &z in &coords {
+            for &y in &coords {
+                for &x in &coords {
+                    blocks.push([x, y, z]);
+                }
+            }
+        }
+        for &b in &blocks {
+            assert_eq!(key_block(sort_key(b)), b);
+            for d in 0..8 {
+                let n = [
+                    b[0] + (d as i32 & 1),
+                    b[1] + ((d as i32 >> 1) & 1),
+                    b[2] + (d as i32 >> 2),
+                ];
+                if n.iter().all(|&c| c < EDGE) {
+                    assert_eq!(sort_key(n), sort_key(b) + key_offset(d), "{b:?} + {d}");
+                }
+            }
+        }
+        let mut by_key = blocks.clone();
+        by_key.sort_unstable_by_key(|&b| sort_key(b));
+        let mut canonical = blocks;
+        canonical.sort_unstable_by_key(crate::block_order);
+        assert_eq!(by_key, canonical);
+    }
+
+    #[test]
+    fn reach_masks_are_the_blocks_the_cell_corners_fall_in() {
+        for local in 0..512usize {
+            let l = [local & 7, (local >> 3) & 7, local >> 6];
+            let mut want = 0u8;
+            for corner in 0..8usize {
+                let d: usize = (0..3)
+                    .map(|a| usize::from(l[a] + ((corner >> a) & 1) == 8) << a)
+                    .sum();
+                want |= 1 << d;
+            }
+            assert_eq!(reach_mask(local), want, "local {l:?}");
+        }
+    }
+
+    #[test]
+    fn destination_plan_matches_a_brute_force_search() {
+        // Buckets of a small shell with assorted reach masks.
+        let mut buckets: Vec<(BlockCoord, u8)> = Vec::new();
+        let mut state = 12345u32;
+        for z in -3..3 {
+            for y in -3..3 {
+                for x in -3..3 {
+                    state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                    if (x * x + y * y + z * z) % 3 == 0 {
+                        buckets.push(([x, y, z], reach_mask((state >> 16) as usize % 512)));
+                    }
+                }
+            }
+        }
+        buckets.sort_unstable_by_key(|b| sort_key(b.0));
+        let keys: Vec<u64> = buckets.iter().map(|b| sort_key(b.0)).collect();
+        let masks: Vec<u8> = buckets.iter().map(|b| b.1).collect();
+        let (mut dest, mut sources) = (Vec::new(), Vec::new());
+        plan_destinations(&keys, &masks, &mut dest, &mut sources);
+        let mut want: Vec<BlockCoord> = Vec::new();
+        for &(b, m) in &buckets {
+            for d in 0..8i32 {
+                if m & (1 << d) != 0 {
+                    want.push([b[0] + (d & 1), b[1] + ((d >> 1) & 1), b[2] + (d >> 2)]);
+                }
+            }
+        }
+        want.sort_unstable_by_key(crate::block_order);
+        want.dedup();
+        assert_eq!(dest, want);
+        for (t, src) in dest.iter().zip(&sources) {
+            for d in 0..8i32 {
+                let from = [t[0] - (d & 1), t[1] - ((d >> 1) & 1), t[2] - (d >> 2)];
+                let expect = buckets
+                    .iter()
+                    .position(|&(b, m)| b == from && m & (1 << d) != 0)
+                    .map_or(u32::MAX, |i| i as u32);
+                assert_eq!(src[d as usize], expect, "{t:?} from {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn chunks_are_equal_and_a_multiple_of_four() {
+        assert_eq!(chunk_len(0), 1);
+        assert_eq!(chunk_len(3), 1);
+        for n in [100usize, 16_384, 65_536, 65_537, 182_400, 1_000_000] {
+            let len = chunk_len(n);
+            let k = n.div_ceil(len);
+            assert!(len <= CHUNK, "n {n}: len {len}");
+            assert_eq!(k % 4, 0, "n {n}: {k} chunks of {len}");
+            // Only the last chunk is shorter, by less than one point per chunk.
+            assert!(n - (k - 1) * len + k >= len, "n {n}: {k} chunks of {len}");
+        }
+        assert_eq!(chunk_len(182_400), 15_200);
+    }
+}
