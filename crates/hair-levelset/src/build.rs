@@ -9,7 +9,8 @@ use crate::blocks::{BLOCK_LEN, join, split, step};
 use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, PENDING, TRIAL, march};
 use crate::refine::Patch;
 use crate::sdf::SdfGrid;
-use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell};
+use crate::sharp::{CellRec, FEATURE_NONLINEARITY, nonlinearity, sharpen, subcell_crossing};
+use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell_ids};
 use crate::{Init, LevelSetError, SdfOptions};
 
 /// Largest node coordinate whose packed cell key is unique.
@@ -175,14 +176,15 @@ fn init_triangulated(
         mark(arena, e.hi(), KNOWN, !e.lo_inside)?;
     }
     let mut tris: Vec<Tri> = Vec::new();
-    let mut cell_tris: BlockMap<(u32, u32)> = BlockMap::default();
+    let mut cells: Vec<CellRec> = Vec::new();
+    let mut cell_index: BlockMap<u32> = BlockMap::default();
     for e in edges {
         let (b, c) = ((e.axis + 1) % 3, (e.axis + 2) % 3);
         for o in 0..4 {
             let mut cell = e.lo;
             cell[b] -= o & 1;
             cell[c] -= o >> 1;
-            let hashbrown::hash_map::Entry::Vacant(slot) = cell_tris.entry(BlockKey::new(cell)) else {
+            let hashbrown::hash_map::Entry::Vacant(slot) = cell_index.entry(BlockKey::new(cell)) else {
                 continue;
             };
             let mut f = [0.0f32; 8];
@@ -192,9 +194,74 @@ fn init_triangulated(
                 *fk = grid.get(ijk) - iso;
                 mark(arena, ijk, TRIAL, *fk > 0.0)?;
             }
-            let start = tris.len() as u32;
-            triangulate_cell(&f, &mut tris);
-            slot.insert((start, tris.len() as u32));
+            slot.insert(cells.len() as u32);
+            cells.push(CellRec { cell, f });
+        }
+    }
+    // Crossings: linear, except on grid edges next to a cell with a kink,
+    // where subcell resolution locates the face past the kink. Every cell
+    // around an edge sees the same crossing.
+    let nl: Vec<f32> = cells.iter().map(|c| nonlinearity(&c.f)).collect();
+    let is_feature = |c: [i32; 3]| {
+        cell_index
+            .get(&BlockKey::new(c))
+            .is_some_and(|&j| nl[j as usize] > FEATURE_NONLINEARITY)
+    };
+    let pos = |i: usize, a: usize, b: usize| -> Vec3 {
+        let rec = &cells[i];
+        let (oa, ob) = (corner_offset(a), corner_offset(b));
+        let pa = Vec3::new(oa[0] as f32, oa[1] as f32, oa[2] as f32);
+        let pb = Vec3::new(ob[0] as f32, ob[1] as f32, ob[2] as f32);
+        let diff: Vec<usize> = (0..3).filter(|&k| oa[k] != ob[k]).collect();
+        let lin = || pa + (pb - pa) * (rec.f[a] / (rec.f[a] - rec.f[b])).clamp(0.0, 1.0);
+        if diff.len() != 1 {
+            return lin();
+        }
+        let axis = diff[0];
+        let lo = if oa[axis] < ob[axis] { oa } else { ob };
+        let node = [rec.cell[0] + lo[0], rec.cell[1] + lo[1], rec.cell[2] + lo[2]];
+        let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+        let feature = (0..4).any(|o| {
+            let mut c = node;
+            c[u] -= o & 1;
+            c[w] -= o >> 1;
+            is_feature(c)
+        });
+        if !feature {
+            return lin();
+        }
+        let na = [rec.cell[0] + oa[0], rec.cell[1] + oa[1], rec.cell[2] + oa[2]];
+        let nb = [rec.cell[0] + ob[0], rec.cell[1] + ob[1], rec.cell[2] + ob[2]];
+        let mut na2 = na;
+        na2[axis] += na[axis] - nb[axis];
+        let mut nc = nb;
+        nc[axis] += nb[axis] - na[axis];
+        let t = subcell_crossing(grid.get(na2) - iso, rec.f[a], rec.f[b], grid.get(nc) - iso);
+        pa + (pb - pa) * t
+    };
+    let mut ids = Vec::new();
+    let mut ranges = Vec::with_capacity(cells.len());
+    for (i, rec) in cells.iter().enumerate() {
+        ids.clear();
+        triangulate_cell_ids(&rec.f, &mut ids);
+        let start = tris.len() as u32;
+        tris.extend(ids.iter().map(|t| t.map(|(a, b)| pos(i, a, b))));
+        ranges.push((start, tris.len() as u32));
+    }
+    // Sharp edges and corners: feature cells get their own triangles, and
+    // the tricubic refinement (which rounds kinks) is skipped near them.
+    let sharp = sharpen(&cells, &cell_index, &nl, &pos);
+    let mut feature_tris: BlockMap<usize> = BlockMap::default();
+    let mut near_feature: BlockMap<()> = BlockMap::default();
+    for (k, (i, _)) in sharp.iter().enumerate() {
+        let cell = cells[*i as usize].cell;
+        feature_tris.insert(BlockKey::new(cell), k);
+        for z in -2..=3 {
+            for y in -2..=3 {
+                for x in -2..=3 {
+                    near_feature.insert(BlockKey::new([cell[0] + x, cell[1] + y, cell[2] + z]), ());
+                }
+            }
         }
     }
     let mut patch = Patch::new();
@@ -212,11 +279,17 @@ fn init_triangulated(
             for c in 0..8 {
                 let o = corner_offset(c);
                 let cell = [ijk[0] - o[0], ijk[1] - o[1], ijk[2] - o[2]];
-                let Some(&(s, e)) = cell_tris.get(&BlockKey::new(cell)) else {
+                let ck = BlockKey::new(cell);
+                let list: &[Tri] = if let Some(&k) = feature_tris.get(&ck) {
+                    &sharp[k].1
+                } else if let Some(&i) = cell_index.get(&ck) {
+                    let (s, e) = ranges[i as usize];
+                    &tris[s as usize..e as usize]
+                } else {
                     continue;
                 };
                 let p = Vec3::new(o[0] as f32, o[1] as f32, o[2] as f32);
-                for t in &tris[s as usize..e as usize] {
+                for t in list {
                     let q = closest_on_triangle(&p, t);
                     let d2 = (p - q).norm_squared();
                     if d2 < best.0 {
@@ -225,7 +298,7 @@ fn init_triangulated(
                 }
             }
             let mut dist = best.0.sqrt();
-            if refine && dist > 0.0 {
+            if refine && dist > 0.0 && !near_feature.contains_key(&BlockKey::new(ijk)) {
                 patch.load(grid, key, iso);
                 if let Some(d) = patch.refine(ijk, &best.1) {
                     dist = d;
@@ -392,24 +465,22 @@ mod tests {
     }
 
     #[test]
-    fn box_error_is_half_initialisation_at_edges_and_half_the_march_around_them() {
+    fn box_initialisation_at_sharp_edges_is_as_good_as_exact_values() {
         let own = box_error_with_exact_values_within(-1.0);
         let seeds = box_error_with_exact_values_within(0.0);
         let thick = box_error_with_exact_values_within(2.5);
         println!(
             "box max/mean error (cells): own init {own:?}, exact seeds {seeds:?}, exact within 2.5 cells {thick:?}"
         );
-        // Exact initial values remove about half of the error: the rest is
-        // the march in the fans outside convex edges and at inside corners,
-        // which shrinks as more of the band starts exact.
-        assert!(
-            own.0 > 0.5 && seeds.0 < 0.6 * own.0 && thick.0 < seeds.0,
-            "{own:?} {seeds:?} {thick:?}"
-        );
-        assert!(
-            seeds.1 < own.1 && thick.1 < seeds.1,
-            "{own:?} {seeds:?} {thick:?}"
-        );
+        // The sharp-feature initialisation leaves little error of its own at
+        // the edges and corners: exact initial values gain only 0.02 cell.
+        // What remains is the march around them (second-order stencils
+        // across the kink at the edge of a corner's fan, inside corners
+        // where fronts from three faces meet), which shrinks when more of
+        // the band starts exact.
+        assert!(own.0 < 0.4 && own.0 <= seeds.0 + 0.03, "{own:?} {seeds:?}");
+        assert!(own.1 < 0.014 && own.1 <= seeds.1 + 0.001, "{own:?} {seeds:?}");
+        assert!(thick.0 < seeds.0 && thick.1 < seeds.1, "{thick:?} {seeds:?}");
     }
 
     #[test]

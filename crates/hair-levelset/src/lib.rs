@@ -23,7 +23,10 @@
 //!    the crossings (marching tetrahedra) and takes exact point-triangle
 //!    distances; [`Init::Refined`] (default) then moves each closest point
 //!    onto the iso surface of a tricubic interpolant of `D` by Chopp's
-//!    Newton iteration, removing the chord error of flat triangles.
+//!    Newton iteration, removing the chord error of flat triangles. Cells
+//!    holding a kink of the density (a sharp edge or corner of the shell)
+//!    are rebuilt from subcell crossings and a feature point instead, and
+//!    are not refined (rounding is what the tricubic would do there).
 //! 2. **Fast marching** (Sethian) from those frozen nodes, both sides at
 //!    once; the queue is exact (same pop order as one binary heap) but keeps
 //!    only the current 1/16-cell bucket as a heap, so it stays in cache. Per axis the upwind difference is first order,
@@ -41,10 +44,14 @@
 //! maximum error of about 0.004 cell and a mean of 0.001 (scikit-fmm: 0.4
 //! cell maximum), with every band voxel passing the eikonal check; see
 //! [`accuracy_rows`] for the table against order, band width and
-//! initialisation. On a box the error stays under 0.001 cell away from its
-//! edges, but reaches about 0.6 cell next to convex edges and corners: a
-//! reconstruction from node samples cuts sharp corners, and the fast march
-//! spreads that error outward. Hair shells have no sharp edges.
+//! initialisation. On a box the error stays under 0.01 cell away from its
+//! edges. At convex edges and corners a reconstruction from node samples
+//! cuts the corner (0.64 cell); cells whose trilinear interpolant is
+//! strongly non-linear are treated as sharp features instead (subcell
+//! crossings past the kink, a feature point from the crossings' tangent
+//! planes, fan triangles with flipped edges between feature cells; see
+//! `sharp.rs`), which brings the maximum to about 0.36 cell (0.43 for a box
+//! turned off the grid axes); the rest is the march around the edges.
 //!
 //! The march is sequential, and so deterministic; because every grid
 //! backend walks its blocks in the same canonical order, dense and sparse
@@ -77,6 +84,7 @@ mod march;
 mod npy;
 mod refine;
 mod sdf;
+mod sharp;
 mod shell;
 
 use hair_grid::Grid;

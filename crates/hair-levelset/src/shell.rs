@@ -17,6 +17,7 @@ pub(crate) fn corner_offset(c: usize) -> [i32; 3] {
     [(c & 1) as i32, ((c >> 1) & 1) as i32, (c >> 2) as i32]
 }
 
+#[cfg(test)]
 fn corner_pos(c: usize) -> Vec3 {
     let o = corner_offset(c);
     Vec3::new(o[0] as f32, o[1] as f32, o[2] as f32)
@@ -33,15 +34,22 @@ const TETS: [[usize; 4]; 6] = [
     [0, 5, 1, 7],
 ];
 
-/// Appends the shell triangles of one cell given `f = density - iso` at its
-/// eight corners; a corner is inside when `f > 0`.
-pub(crate) fn triangulate_cell(f: &[f32; 8], out: &mut Vec<Tri>) {
-    // Crossing on the edge from an inside corner `a` to an outside corner `b`:
+/// The crossing on the edge from an inside corner `a` (`f > 0`) to an
+/// outside corner `b`, by linear interpolation (cell-local).
+#[cfg(test)]
+pub(crate) fn cross_point(f: &[f32; 8], a: usize, b: usize) -> Vec3 {
     // f(a) > 0 >= f(b), so the denominator is positive.
-    let cross = |a: usize, b: usize| {
-        let t = (f[a] / (f[a] - f[b])).clamp(0.0, 1.0);
-        corner_pos(a) + (corner_pos(b) - corner_pos(a)) * t
-    };
+    let t = (f[a] / (f[a] - f[b])).clamp(0.0, 1.0);
+    corner_pos(a) + (corner_pos(b) - corner_pos(a)) * t
+}
+
+/// A triangle vertex as the (inside, outside) corner pair of the tetrahedron
+/// edge it lies on.
+pub(crate) type VertexId = (usize, usize);
+
+/// Appends the shell triangles of one cell given `f = density - iso` at its
+/// eight corners, as corner pairs; a corner is inside when `f > 0`.
+pub(crate) fn triangulate_cell_ids(f: &[f32; 8], out: &mut Vec<[VertexId; 3]>) {
     for tet in TETS {
         let (mut ins, mut outs) = ([0usize; 4], [0usize; 4]);
         let (mut ni, mut no) = (0, 0);
@@ -55,22 +63,14 @@ pub(crate) fn triangulate_cell(f: &[f32; 8], out: &mut Vec<Tri>) {
             }
         }
         match ni {
-            1 => out.push([
-                cross(ins[0], outs[0]),
-                cross(ins[0], outs[1]),
-                cross(ins[0], outs[2]),
-            ]),
-            3 => out.push([
-                cross(ins[0], outs[0]),
-                cross(ins[1], outs[0]),
-                cross(ins[2], outs[0]),
-            ]),
+            1 => out.push([(ins[0], outs[0]), (ins[0], outs[1]), (ins[0], outs[2])]),
+            3 => out.push([(ins[0], outs[0]), (ins[1], outs[0]), (ins[2], outs[0])]),
             2 => {
                 let (a, b, c, d) = (
-                    cross(ins[0], outs[0]),
-                    cross(ins[0], outs[1]),
-                    cross(ins[1], outs[1]),
-                    cross(ins[1], outs[0]),
+                    (ins[0], outs[0]),
+                    (ins[0], outs[1]),
+                    (ins[1], outs[1]),
+                    (ins[1], outs[0]),
                 );
                 out.push([a, b, c]);
                 out.push([a, c, d]);
@@ -78,6 +78,15 @@ pub(crate) fn triangulate_cell(f: &[f32; 8], out: &mut Vec<Tri>) {
             _ => {}
         }
     }
+}
+
+/// Appends the shell triangles of one cell given `f = density - iso` at its
+/// eight corners; a corner is inside when `f > 0`.
+#[cfg(test)]
+pub(crate) fn triangulate_cell(f: &[f32; 8], out: &mut Vec<Tri>) {
+    let mut ids = Vec::with_capacity(12);
+    triangulate_cell_ids(f, &mut ids);
+    out.extend(ids.iter().map(|t| t.map(|(a, b)| cross_point(f, a, b))));
 }
 
 /// The point of a segment closest to `p` (an end if the segment is a point).

@@ -150,18 +150,18 @@ fn check_box(shape: &Shape, margin: f32) -> (f32, f32) {
 }
 
 /// The bar (max under 0.15 cell everywhere) is NOT met at convex
-/// edges and corners: every reconstruction from node samples here (axis
-/// crossings, marching tetrahedra, tricubic) cuts a sharp corner, and the
-/// march spreads that error into the fan outside it (see the unit test
-/// `box_error_is_half_initialisation_at_edges_and_half_the_march_around_them`).
-/// What holds is asserted: the bars away from edges, and a bound at them.
+/// edges and corners: the sharp-feature initialisation (`sharp.rs`) brings
+/// the error from 0.64 to about 0.36 cell (0.43 rotated), and what remains
+/// is the march around the edges (see the unit test
+/// `box_initialisation_at_sharp_edges_is_as_good_as_exact_values`). What
+/// holds is asserted: the bars away from edges, and a bound at them.
 #[test]
 fn box_order_2_meets_the_bars_away_from_edges_and_is_bounded_at_them() {
     // Off the grid axes the fan error of the edges reaches a little further
     // along the faces: the eikonal bar holds from three cells off the edges.
     for (shape, margin) in [(cuboid(), 2.0), (rotated_cuboid(), 3.0)] {
         let (max_all, _) = check_box(&shape, margin);
-        assert!(max_all < 0.8, "max error {max_all} cells at the edges");
+        assert!(max_all < 0.5, "max error {max_all} cells at the edges");
     }
 }
 

@@ -1,0 +1,381 @@
+//! Sharp edges and corners of the shell (Kobbelt et al. 2001, "Feature
+//! sensitive surface extraction from volume data"; Ju et al. 2002, dual
+//! contouring).
+//!
+//! Where the density has a kink (the shell's convex edges and corners), the
+//! triangles interpolated from node samples cut the corner by up to half a
+//! cell. Such cells are recognised by the non-linear part of their
+//! trilinear interpolant; each crossing on their edges gets the normal of
+//! the most linear cell around that edge, the feature point minimises the
+//! squared distances to the tangent planes of the crossings (a quadric error
+//! function solved by a truncated eigen decomposition), and the cell's patch
+//! is replaced by a fan from the feature point to its boundary. Fan edges on
+//! a face shared by two feature cells are flipped to join the two feature
+//! points, so the reconstructed edge runs through them rather than sagging
+//! to the cut corner on the grid faces.
+
+use hair_core::Vec3;
+use hair_grid::hash::{BlockKey, BlockMap};
+
+use crate::shell::{Tri, corner_offset, triangulate_cell_ids};
+
+/// A cell whose corners straddle the iso value.
+pub(crate) struct CellRec {
+    /// Lowest node.
+    pub cell: [i32; 3],
+    /// `density - iso` at the corners.
+    pub f: [f32; 8],
+}
+
+/// Cells whose trilinear interpolant has a non-linear part above this share
+/// of its gradient hold a kink. A smooth distance-like density of curvature
+/// radius `R` cells gives about `1 / R`.
+pub(crate) const FEATURE_NONLINEARITY: f32 = 0.6;
+
+/// Largest mean squared distance (cells^2) of the crossings from the planes
+/// through the feature point: beyond it the normals disagree (noise, or a
+/// cell holding two patches) and the cell keeps its triangles.
+const QEF_RESIDUAL: f32 = 5e-2;
+
+/// Trilinear coefficients `[c, cx, cy, cz, cxy, cxz, cyz, cxyz]`.
+fn coefficients(f: &[f32; 8]) -> [f32; 8] {
+    [
+        f[0],
+        f[1] - f[0],
+        f[2] - f[0],
+        f[4] - f[0],
+        f[3] - f[2] - f[1] + f[0],
+        f[5] - f[4] - f[1] + f[0],
+        f[6] - f[4] - f[2] + f[0],
+        f[7] - f[6] - f[5] + f[4] - f[3] + f[2] + f[1] - f[0],
+    ]
+}
+
+fn gradient(c: &[f32; 8], p: &Vec3) -> Vec3 {
+    Vec3::new(
+        c[1] + c[4] * p.y + c[5] * p.z + c[7] * p.y * p.z,
+        c[2] + c[4] * p.x + c[6] * p.z + c[7] * p.x * p.z,
+        c[3] + c[5] * p.x + c[6] * p.y + c[7] * p.x * p.y,
+    )
+}
+
+/// Non-linear part of a cell's trilinear interpolant relative to its
+/// gradient at the centre (infinite for a flat cell).
+pub(crate) fn nonlinearity(f: &[f32; 8]) -> f32 {
+    let c = coefficients(f);
+    let g = gradient(&c, &Vec3::repeat(0.5)).norm();
+    let nl = c[4].abs() + c[5].abs() + c[6].abs() + c[7].abs();
+    if g > 0.0 { nl / g } else { f32::INFINITY }
+}
+
+/// Eigen decomposition of a symmetric 3x3 matrix by cyclic Jacobi rotations:
+/// (eigenvalues, eigenvectors as columns).
+#[allow(clippy::needless_range_loop)]
+fn symmetric_eigen(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _ in 0..20 {
+        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
+        if off < 1e-14 {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            if a[p][q].abs() < 1e-18 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let t = if theta == 0.0 { 1.0 } else { t };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            for k in 0..3 {
+                let (akp, akq) = (a[k][p], a[k][q]);
+                a[k][p] = c * akp - s * akq;
+                a[k][q] = s * akp + c * akq;
+            }
+            for k in 0..3 {
+                let (apk, aqk) = (a[p][k], a[q][k]);
+                a[p][k] = c * apk - s * aqk;
+                a[q][k] = s * apk + c * aqk;
+            }
+            for row in &mut v {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = c * vp - s * vq;
+                row[q] = s * vp + c * vq;
+            }
+        }
+    }
+    ([a[0][0], a[1][1], a[2][2]], v)
+}
+
+/// The point minimising `sum (n_i . (x - p_i))^2`, nearest the mass point
+/// along directions the planes do not fix; with the mean squared residual.
+#[allow(clippy::needless_range_loop)]
+fn solve_qef(planes: &[(Vec3, Vec3)]) -> Option<(Vec3, f32)> {
+    if planes.len() < 2 {
+        return None;
+    }
+    let m = planes.iter().fold(Vec3::zeros(), |s, (p, _)| s + p) / planes.len() as f32;
+    let mut a = [[0.0f64; 3]; 3];
+    let mut r = [0.0f64; 3];
+    for (p, n) in planes {
+        let d = f64::from(n.dot(&(p - m)));
+        for i in 0..3 {
+            for j in 0..3 {
+                a[i][j] += f64::from(n[i] * n[j]);
+            }
+            r[i] += f64::from(n[i]) * d;
+        }
+    }
+    let (lambda, v) = symmetric_eigen(a);
+    let lmax = lambda.iter().cloned().fold(0.0, f64::max);
+    let mut x = [0.0f64; 3];
+    for k in 0..3 {
+        if lambda[k] < 0.1 * lmax || lambda[k] <= 0.0 {
+            continue;
+        }
+        let u = [v[0][k], v[1][k], v[2][k]];
+        let c = (u[0] * r[0] + u[1] * r[1] + u[2] * r[2]) / lambda[k];
+        for i in 0..3 {
+            x[i] += c * u[i];
+        }
+    }
+    let x = m + Vec3::new(x[0] as f32, x[1] as f32, x[2] as f32);
+    let residual = planes.iter().map(|(p, n)| n.dot(&(x - p)).powi(2)).sum::<f32>() / planes.len() as f32;
+    x.iter().all(|c| c.is_finite()).then_some((x, residual))
+}
+
+/// The crossing on the grid edge from inside node `a` (`fa > 0`) to the
+/// outside node `b` next to it, as a fraction of the edge, when the density
+/// has a kink between them (Harten's subcell resolution): the lines
+/// extrapolated from beyond either end (`fa2` before `a`, `fc` after `b`)
+/// meet in the edge, the density is their minimum or maximum, and its zero
+/// is taken; linear interpolation when neither model fits.
+pub(crate) fn subcell_crossing(fa2: f32, fa: f32, fb: f32, fc: f32) -> f32 {
+    let lin = (fa / (fa - fb)).clamp(0.0, 1.0);
+    if !(fa2.is_finite() && fc.is_finite()) {
+        return lin;
+    }
+    let l = |x: f32| fa + (fa - fa2) * x;
+    let r = |x: f32| fb + (fc - fb) * (x - 1.0);
+    let model: fn(f32, f32) -> f32 = if l(0.0) <= r(0.0) && r(1.0) <= l(1.0) {
+        f32::min
+    } else if l(0.0) >= r(0.0) && r(1.0) >= l(1.0) {
+        f32::max
+    } else {
+        return lin;
+    };
+    let mut roots = [f32::NAN; 2];
+    if fa != fa2 {
+        roots[0] = -fa / (fa - fa2);
+    }
+    if fc != fb {
+        roots[1] = 1.0 - fb / (fc - fb);
+    }
+    let tol = 1e-5 * (fa.abs() + fb.abs());
+    roots
+        .into_iter()
+        .filter(|x| (0.0..=1.0).contains(x) && model(l(*x), r(*x)).abs() <= tol)
+        .min_by(f32::total_cmp)
+        .unwrap_or(lin)
+}
+
+/// Cube edges as corner pairs.
+const CUBE_EDGES: [(usize, usize); 12] = [
+    (0, 1),
+    (2, 3),
+    (4, 5),
+    (6, 7),
+    (0, 2),
+    (1, 3),
+    (4, 6),
+    (5, 7),
+    (0, 4),
+    (1, 5),
+    (2, 6),
+    (3, 7),
+];
+
+fn add(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn to_vec(a: [i32; 3]) -> Vec3 {
+    Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32)
+}
+
+/// Replacement triangles (cell-local) for the feature cells among `cells`,
+/// as `(index into cells, triangles)`, in the order of `cells`.
+pub(crate) fn sharpen(
+    cells: &[CellRec],
+    index: &BlockMap<u32>,
+    nl: &[f32],
+    pos: &dyn Fn(usize, usize, usize) -> Vec3,
+) -> Vec<(u32, Vec<Tri>)> {
+    // Fans: (cell index, triangle, key of its boundary edge).
+    let mut fans: Vec<(u32, Tri, [i32; 12])> = Vec::new();
+    let mut points: Vec<(u32, Vec3)> = Vec::new();
+    let mut ids = Vec::new();
+    for (i, rec) in cells.iter().enumerate() {
+        if nl[i].is_nan() || nl[i] <= FEATURE_NONLINEARITY {
+            continue;
+        }
+        let mut planes: Vec<(Vec3, Vec3)> = Vec::with_capacity(12);
+        for &(a, b) in &CUBE_EDGES {
+            let (fa, fb) = (rec.f[a], rec.f[b]);
+            if (fa > 0.0) == (fb > 0.0) {
+                continue;
+            }
+            let (ins, outs) = if fa > 0.0 { (a, b) } else { (b, a) };
+            let p = pos(i, ins, outs);
+            // The grid segment from corner a along its axis, and the four cells around it.
+            let oa = corner_offset(a);
+            let axis = (0..3).find(|&k| corner_offset(b)[k] != oa[k]).unwrap_or(0);
+            let node = add(rec.cell, oa);
+            let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+            let mut best: Option<(f32, Vec3)> = None;
+            for o in 0..4 {
+                let mut c = node;
+                c[u] -= o & 1;
+                c[w] -= o >> 1;
+                let Some(&j) = index.get(&BlockKey::new(c)) else {
+                    continue;
+                };
+                let j = j as usize;
+                if best.is_none_or(|(v, _)| nl[j] < v) {
+                    let local = p + to_vec(rec.cell) - to_vec(c);
+                    let g = gradient(&coefficients(&cells[j].f), &local);
+                    best = Some((nl[j], g));
+                }
+            }
+            if let Some((_, g)) = best
+                && g.norm() > 1e-12
+            {
+                planes.push((p, g.normalize()));
+            }
+        }
+        let Some((x, residual)) = solve_qef(&planes) else {
+            continue;
+        };
+        if residual > QEF_RESIDUAL || x.iter().any(|&c| !(-0.5..=1.5).contains(&c)) {
+            continue;
+        }
+        ids.clear();
+        triangulate_cell_ids(&rec.f, &mut ids);
+        let key = |v: (usize, usize)| {
+            let (a, b) = (
+                add(rec.cell, corner_offset(v.0)),
+                add(rec.cell, corner_offset(v.1)),
+            );
+            [a[0], a[1], a[2], b[0], b[1], b[2]]
+        };
+        points.push((i as u32, x));
+        for t in ids.iter() {
+            for e in 0..3 {
+                let (v0, v1) = (t[e], t[(e + 1) % 3]);
+                // A patch edge on a cell face: all four corners share a coordinate.
+                let on_face = (0..3).any(|k| {
+                    let c = [v0.0, v0.1, v1.0, v1.1].map(|q| corner_offset(q)[k]);
+                    c.iter().all(|&x| x == c[0])
+                });
+                if !on_face {
+                    continue;
+                }
+                let (k0, k1) = (key(v0), key(v1));
+                let (lo, hi) = if k0 <= k1 { (k0, k1) } else { (k1, k0) };
+                let mut edge = [0i32; 12];
+                edge[..6].copy_from_slice(&lo);
+                edge[6..].copy_from_slice(&hi);
+                fans.push((i as u32, [x, pos(i, v0.0, v0.1), pos(i, v1.0, v1.1)], edge));
+            }
+        }
+    }
+    // Flip fan edges shared by two feature cells.
+    let mut first: std::collections::HashMap<[i32; 12], usize> = std::collections::HashMap::new();
+    let mut partner = vec![usize::MAX; fans.len()];
+    for (j, f) in fans.iter().enumerate() {
+        match first.get(&f.2) {
+            Some(&i) if fans[i].0 != f.0 && partner[i] == usize::MAX => {
+                partner[i] = j;
+                partner[j] = i;
+            }
+            Some(_) => {}
+            None => {
+                first.insert(f.2, j);
+            }
+        }
+    }
+    let slot: BlockMap<usize> = points
+        .iter()
+        .enumerate()
+        .map(|(k, (i, _))| (BlockKey::new(cells[*i as usize].cell), k))
+        .collect();
+    let mut out: Vec<(u32, Vec<Tri>)> = points.iter().map(|(i, _)| (*i, Vec::new())).collect();
+    for (j, (ci, tri, _)) in fans.iter().enumerate() {
+        let k = slot[&BlockKey::new(cells[*ci as usize].cell)];
+        let p = partner[j];
+        if p == usize::MAX {
+            out[k].1.push(*tri);
+            continue;
+        }
+        if p < j {
+            continue;
+        }
+        let (cj, tri_j) = (fans[p].0, fans[p].1);
+        let shift = to_vec(cells[cj as usize].cell) - to_vec(cells[*ci as usize].cell);
+        let xj = tri_j[0] + shift;
+        let (a, b) = (tri[1], tri[2]);
+        let t1 = [tri[0], xj, a];
+        let t2 = [tri[0], xj, b];
+        out[k].1.push(t1);
+        out[k].1.push(t2);
+        let kj = slot[&BlockKey::new(cells[cj as usize].cell)];
+        out[kj].1.push(t1.map(|v| v - shift));
+        out[kj].1.push(t2.map(|v| v - shift));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn qef_finds_the_corner_of_three_planes_and_the_edge_point_nearest_the_mass_point() {
+        let planes = [
+            (Vec3::new(0.7, 0.2, 0.1), Vec3::x()),
+            (Vec3::new(0.1, 0.6, 0.3), Vec3::y()),
+            (Vec3::new(0.3, 0.1, 0.4), Vec3::z()),
+        ];
+        let (x, r) = solve_qef(&planes).unwrap();
+        assert!((x - Vec3::new(0.7, 0.6, 0.4)).norm() < 1e-5 && r < 1e-10, "{x}");
+        // Two planes: the edge x = 0.7, y = 0.6, z at the mass point's.
+        let (x, _) = solve_qef(&planes[..2]).unwrap();
+        assert!((x - Vec3::new(0.7, 0.6, 0.2)).norm() < 1e-5, "{x}");
+    }
+
+    #[test]
+    fn subcell_crossing_finds_the_face_past_a_kink_and_keeps_linear_data() {
+        // Inside a box corner: constant 0.16 (another face is nearer) until
+        // the kink, then the face at 0.39; outside, slope -1.
+        assert!((subcell_crossing(0.16, 0.16, -0.61, -1.61) - 0.39).abs() < 1e-6);
+        // Linear data: the same as interpolation.
+        assert!((subcell_crossing(1.3, 0.3, -0.7, -1.7) - 0.3).abs() < 1e-6);
+        // Missing neighbours: linear interpolation.
+        assert!((subcell_crossing(f32::NAN, 0.16, -0.61, -1.61) - 0.16 / 0.77).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_plane_is_linear_and_a_kink_is_not() {
+        let plane: [f32; 8] = std::array::from_fn(|c| {
+            let o = corner_offset(c);
+            0.3 - 0.2 * o[0] as f32 - 0.5 * o[1] as f32 - 0.4 * o[2] as f32
+        });
+        assert!(nonlinearity(&plane) < 1e-6);
+        // f = 0.5 - max(x, y): the inside of a box edge through the cell.
+        let kink: [f32; 8] = std::array::from_fn(|c| {
+            let o = corner_offset(c);
+            0.5 - (o[0].max(o[1]) as f32)
+        });
+        assert!(nonlinearity(&kink) > FEATURE_NONLINEARITY);
+    }
+}
