@@ -35,7 +35,7 @@ use std::time::Instant;
 
 use hair_core::Vec3;
 use hair_grid::{
-    Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
+    BlockReader, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
     density_target_forces, filter_121_into, sample,
 };
 use rayon::prelude::*;
@@ -170,6 +170,8 @@ pub(crate) struct Volume {
     density: SparseGrid,
     x32: Vec<Vec3>,
     v32: Vec<Vec3>,
+    /// (block key, particle) pairs of the last smoothing step, re-sorted each step.
+    sample_order: Vec<(u64, u32)>,
     fields: VolumeFields,
     counters: GridCounters,
 }
@@ -267,6 +269,7 @@ impl Volume {
             density: SparseGrid::new(g),
             x32: Vec::new(),
             v32: Vec::new(),
+            sample_order: Vec::new(),
             fields: VolumeFields {
                 smoothing_guard: 1.0,
                 ..VolumeFields::default()
@@ -366,12 +369,7 @@ impl Volume {
             smooth_into(&self.velocity, passes, &mut self.smooth, &mut self.scratch)
                 .map_err(|e| grid_error("smoothing", e))?;
             let smooth = if passes == 0 { &self.velocity } else { &self.smooth };
-            let sampled: Vec<V3> = self
-                .x32
-                .par_iter()
-                .zip(v.par_iter())
-                .map(|(p, vi)| smooth.sample_velocity(p).map_or(*vi, |u| u.cast()))
-                .collect();
+            let sampled = sample_in_block_order(smooth, &self.x32, v, &mut self.sample_order);
             let (targets, guard) = momentum_conserving_targets(sampled, v, mass);
             self.fields.smoothing_target = targets;
             self.fields.smoothing_guard = guard;
@@ -515,6 +513,92 @@ fn smooth_into(
     Ok(())
 }
 
+/// Sort key of the 8^3 block holding `p` (z, then y, then x; points off the
+/// grid last).
+fn block_key(g: &GridGeometry, p: &Vec3) -> u64 {
+    g.locate(p).map_or(u64::MAX, |c| {
+        let b = hair_grid::block_of(c.lower).map(|k| (i64::from(k) + (1 << 20)) as u64 & 0x1f_ffff);
+        (b[2] << 42) | (b[1] << 21) | b[0]
+    })
+}
+
+/// The smoothed grid velocity at every particle (its own velocity where the
+/// grid has no density around it), sampled in block order: the particles are
+/// sorted by the 8^3 block they fall in, so the four grids' blocks are read
+/// once per block from cache instead of once per particle from memory
+/// (consecutive vertices of a strand are cells apart: Sintel's 1 cm segments
+/// at 2 mm cells), then the samples are scattered back. `order` keeps the
+/// previous step's order, which is nearly sorted again after a step. Each
+/// sample is the same pure function of its particle, so the result does not
+/// depend on the order or the thread count.
+fn sample_in_block_order(
+    grid: &VelocityGrid<SparseGrid>,
+    x: &[Vec3],
+    v: &[V3],
+    order: &mut Vec<(u64, u32)>,
+) -> Vec<V3> {
+    let geometry = *grid.density.geometry();
+    if order.len() != x.len() {
+        order.clear();
+        order.extend((0..x.len() as u32).map(|i| (0, i)));
+    }
+    order
+        .par_iter_mut()
+        .for_each(|(k, i)| *k = block_key(&geometry, &x[*i as usize]));
+    order.par_sort_unstable();
+    let samples: Vec<Option<Vec3>> = order
+        .par_iter()
+        .map_init(
+            || VelocitySampler::new(grid),
+            |s, &(_, i)| s.sample(&x[i as usize]),
+        )
+        .collect();
+    let mut out = vec![V3::zeros(); x.len()];
+    for (&(_, i), u) in order.iter().zip(samples) {
+        let i = i as usize;
+        out[i] = u.map_or(v[i], |u| u.cast());
+    }
+    out
+}
+
+/// [`VelocityGrid::sample_velocity`] for points visited in block order,
+/// through one-block caches ([`BlockReader`]) on the density and the three
+/// momentum grids, so consecutive samples in one block skip the four hash
+/// lookups (up to 32 when a cell straddles blocks). Same arithmetic,
+/// bit-identical.
+struct VelocitySampler<'a> {
+    geometry: GridGeometry,
+    density: BlockReader<'a, SparseGrid>,
+    momentum: [BlockReader<'a, SparseGrid>; 3],
+}
+
+impl<'a> VelocitySampler<'a> {
+    fn new(grid: &'a VelocityGrid<SparseGrid>) -> Self {
+        Self {
+            geometry: *grid.density.geometry(),
+            density: BlockReader::new(&grid.density),
+            momentum: grid.momentum.each_ref().map(BlockReader::new),
+        }
+    }
+
+    #[inline]
+    fn sample(&mut self, p_world: &Vec3) -> Option<Vec3> {
+        let c = self.geometry.locate(p_world)?;
+        let w = c.weights();
+        let d = self.density.cell_values(c.lower);
+        let m = self.momentum.each_mut().map(|r| r.cell_values(c.lower));
+        let mut sum = Vec3::zeros();
+        let mut wsum = 0.0f32;
+        for k in 0..8 {
+            if d[k] > 0.0 {
+                sum += (Vec3::new(m[0][k], m[1][k], m[2][k]) / d[k]) * w[k];
+                wsum += w[k];
+            }
+        }
+        (wsum > 0.0).then(|| sum / wsum)
+    }
+}
+
 /// Clears `grid` for geometry `g`, keeping its memory when the geometry is unchanged.
 fn reuse(grid: &mut SparseGrid, g: GridGeometry) {
     if *grid.geometry() == g {
@@ -632,6 +716,81 @@ mod tests {
         assert!((p(&u) - p(&v)).norm() < 1e-9 * p(&v).norm().max(1.0));
         let ke = |w: &[V3]| -> f64 { w.iter().zip(&mass).map(|(x, m)| m * x.norm_squared()).sum() };
         assert!(ke(&u) <= ke(&v) * (1.0 + 1e-12));
+    }
+
+    #[test]
+    fn cached_sampler_equals_the_grid_crate_sampler_bit_for_bit() {
+        // Points in strand order across many blocks, some on block faces, some
+        // outside every active block.
+        let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
+        let pts: Vec<Vec3> = (0..4000)
+            .map(|i| {
+                let t = i as f32 * 0.37;
+                Vec3::new(0.05 * t.sin(), 0.0007 * i as f32 % 0.09, 0.04 * (0.7 * t).cos())
+            })
+            .collect();
+        let vel: Vec<Vec3> = (0..4000)
+            .map(|i| Vec3::new((i % 7) as f32 - 3.0, 0.1 * (i % 11) as f32, -0.2))
+            .collect();
+        let mut grid = VelocityGrid::new(SparseGrid::new(g));
+        grid.splat_with(&mut Splatter::new(), &pts[..3000], &vel[..3000])
+            .unwrap();
+        let mut sampler = VelocitySampler::new(&grid);
+        let mut found = 0;
+        let mut on_face = 0;
+        for p in pts
+            .iter()
+            .chain([Vec3::new(0.015, 0.015, 0.015), Vec3::new(1.0, 1.0, 1.0)].iter())
+        {
+            let a = sampler.sample(p);
+            let b = grid.sample_velocity(p);
+            assert_eq!(
+                a.map(|v| v.map(f32::to_bits)),
+                b.map(|v| v.map(f32::to_bits)),
+                "{p:?}"
+            );
+            found += usize::from(a.is_some());
+            on_face += usize::from(g.locate(p).is_some_and(|c| c.lower.iter().any(|&l| l & 7 == 7)));
+        }
+        assert!(
+            found > 3000 && on_face > 100,
+            "{found} found, {on_face} on block faces"
+        );
+    }
+
+    #[test]
+    fn block_order_sampling_equals_sampling_in_particle_order() {
+        let g = GridGeometry::new(Vec3::new(0.0, 0.0, 0.0), 0.002).unwrap();
+        let pts: Vec<Vec3> = (0..5000)
+            .map(|i| {
+                let t = i as f32 * 0.77;
+                Vec3::new(0.06 * t.sin(), 0.00003 * i as f32, 0.05 * (1.3 * t).cos())
+            })
+            .collect();
+        let vel: Vec<Vec3> = (0..5000)
+            .map(|i| Vec3::new(0.01 * (i % 13) as f32, -0.5, 0.2))
+            .collect();
+        let mut grid = VelocityGrid::new(SparseGrid::new(g));
+        grid.splat_with(&mut Splatter::new(), &pts[..4000], &vel[..4000])
+            .unwrap();
+        let v64: Vec<V3> = (0..5000).map(|i| V3::new(0.0, 1.0 + i as f64, 0.0)).collect();
+        let mut order = Vec::new();
+        for shift in [0.0, 0.004] {
+            // The second pass reuses (and re-sorts) the first pass's order.
+            let moved: Vec<Vec3> = pts.iter().map(|p| p + Vec3::new(shift, 0.0, 0.0)).collect();
+            let got = sample_in_block_order(&grid, &moved, &v64, &mut order);
+            let want: Vec<V3> = moved
+                .iter()
+                .zip(&v64)
+                .map(|(p, vi)| grid.sample_velocity(p).map_or(*vi, |u| u.cast()))
+                .collect();
+            assert_eq!(got, want);
+            assert!(
+                got.iter().zip(&v64).any(|(a, b)| a == b),
+                "some particles see no density"
+            );
+            assert!(order.windows(2).all(|w| w[0] < w[1]));
+        }
     }
 
     #[test]
