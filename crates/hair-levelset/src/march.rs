@@ -264,8 +264,28 @@ fn update(arena: &Arena, id: u32, order: Order) -> f32 {
             count += 1;
         }
     }
+    axes[..count].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    if order == Order::Second && count > 1 {
+        // Colliding fronts (inside a corner, on the medial axis): each axis's
+        // upwind pair `t1 - t2` is the slope of the front that reached it.
+        // One front has `sum_a (t1 - t2)^2 ~ 1`; axes that would push the
+        // sum well past it come from another front and are left out, so the
+        // node takes the nearer front instead of a blend that cuts the corner.
+        let mut kept = 1;
+        let slope2 = |a: &(f32, f32)| if a.1.is_finite() { (a.0 - a.1).powi(2) } else { 0.0 };
+        let mut sum = slope2(&axes[0]);
+        for m in 1..count {
+            let s2 = slope2(&axes[m]);
+            if axes[m].1.is_finite() && sum + s2 > FRONT_SLOPE2 {
+                continue;
+            }
+            sum += s2;
+            axes[kept] = axes[m];
+            kept += 1;
+        }
+        count = kept;
+    }
     let axes = &mut axes[..count];
-    axes.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
     if order == Order::Second
         && axes.iter().any(|a| a.1.is_finite())
         && let Some(t) = solve_sorted_checked(axes)
@@ -274,6 +294,10 @@ fn update(arena: &Arena, id: u32, order: Order) -> f32 {
     }
     solve_sorted(axes, false).unwrap_or(f32::INFINITY)
 }
+
+/// Largest `sum_a (t1 - t2)^2` over the axes of one update: a single front
+/// has about 1 (its `|grad S|^2`).
+const FRONT_SLOPE2: f32 = 1.5;
 
 /// Adds axes in increasing `t1` until the root no longer exceeds the next one.
 fn solve_sorted(axes: &[(f32, f32)], second: bool) -> Option<f32> {
@@ -474,6 +498,29 @@ mod tests {
         }
         assert_eq!(popped, reference);
         assert!(popped.iter().all(|&(t, _)| f32::from_bits(t) < band));
+    }
+
+    #[test]
+    fn fronts_from_three_faces_of_an_inside_corner_are_not_blended() {
+        // A node inside a box corner, 1.39, 1.44 and 1.296 cells from its
+        // x, y and z faces: each axis sees its own face (unit slope across
+        // the shell). Blending them gives 0.95; the distance is 1.296.
+        let mut a = Arena::new();
+        for (axis, d) in [(0, 1.39f32), (1, 1.44), (2, 1.296)] {
+            let mut p = [0; 3];
+            p[axis] = -1;
+            let id = a.node(p).unwrap();
+            a.set_dist(id, d - 1.0);
+            a.set_flag(id, KNOWN | HAS_SIGN | INSIDE);
+            p[axis] = -2;
+            let id = a.node(p).unwrap();
+            a.set_dist(id, 2.0 - d);
+            a.set_flag(id, KNOWN | HAS_SIGN);
+        }
+        let id = a.node([0, 0, 0]).unwrap();
+        a.set_flag(id, HAS_SIGN | INSIDE);
+        let t = update(&a, id, Order::Second);
+        assert!((t - 1.296).abs() < 1e-4, "{t}");
     }
 
     #[test]
