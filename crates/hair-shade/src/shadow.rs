@@ -318,10 +318,11 @@ pub struct GridShadow {
 }
 
 impl GridShadow {
-    /// Splats points every quarter cell along the strands of `hair.groom`
+    /// Splats points at most a cell apart along the strands of `hair.groom`
     /// onto a grid of cell `cell_size`. Each point stands for the groom's
-    /// length divided by the number of points (the spacing, up to the
-    /// rounding of each segment's point count), so that
+    /// length divided by the number of points on segments (the tips are
+    /// extra; about the spacing, up to the rounding of each segment's point
+    /// count), so that
     /// `D * length_per_point / h^3` is the hair length per unit volume, and
     /// `k = opacity * mean width * length_per_point / h^3`. Fails on
     /// non-finite or absurdly distant hair.
@@ -339,7 +340,7 @@ impl GridShadow {
             bounds.min
         };
         let geometry = GridGeometry::new(origin, h)?;
-        let points = strand_samples(g, 0.25 * h);
+        let points = strand_samples(g, h);
         let vertices = geometry.vertex_bounds(&points, 2)?;
         let mut density = DenseGrid::covering(geometry, &points, 2)?;
         splat_density(&mut density, &points)?;
@@ -347,10 +348,15 @@ impl GridShadow {
             .strands()
             .map(|s| s.segment_lengths().map(f64::from).sum::<f64>())
             .sum();
-        let length_per_point = if points.is_empty() {
+        // `strand_samples` puts `ceil(l / spacing)` points on each segment and
+        // adds each strand's last vertex: the segment points carry the length.
+        let segment_points = points
+            .len()
+            .saturating_sub(g.strands().filter(|s| !s.is_empty()).count());
+        let length_per_point = if segment_points == 0 {
             0.0
         } else {
-            (length / points.len() as f64) as f32
+            (length / segment_points as f64) as f32
         };
         let mean_width = hair.root_width * 0.5 * (1.0 + hair.tip_ratio);
         Ok(Self {
