@@ -776,15 +776,14 @@ fn time_step(swing: &SwingScene, reference: &Reference) -> Result<(String, Label
     let fine_order = (k >= 3 && doubled(k - 3, k - 2) && doubled(k - 2, k - 1))
         .then(|| observed_order(&runs[k - 3], &runs[k - 1]))
         .flatten();
-    // Where the error starts to fall like h: the coarsest step from which
-    // every further halving shows an order of at least 0.75.
-    let mut onset = None;
-    for i in (1..k).rev() {
-        match observed_order(&runs[i - 1], &runs[i]) {
-            Some(o) if o >= 0.75 => onset = Some(runs[i - 1].0.substeps),
-            _ => break,
-        }
-    }
+    // The same order without a reference: successive differences of the
+    // three finest runs.
+    let fine_successive = (k >= 3 && doubled(k - 3, k - 2) && doubled(k - 2, k - 1)).then(|| {
+        let a = position_error(&runs[k - 3].0.positions, &runs[k - 2].0.positions).0;
+        let b = position_error(&runs[k - 2].0.positions, &runs[k - 1].0.positions).0;
+        (a / b).log2()
+    });
+    let coarse = runs.first().map_or(f64::NAN, |(_, e)| *e);
     // The same step cut into frames and substeps differently.
     let mid = swing
         .implicit_substeps
@@ -864,20 +863,25 @@ fn time_step(swing: &SwingScene, reference: &Reference) -> Result<(String, Label
          per frame ({} ms of wall time; the two differ by {} mm RMS, about the {n}-substep run's own error, \
          which the extrapolation cancels to first order). Observed order: log2 of the error ratio when the \
          step halves, against the reference and, needing no reference, from the differences of successive \
-         runs.\n\n**Reading the order.** Backward Euler is first order only once the step resolves the \
-         hair's fast bending oscillations (periods of a few ms for these light strands). With coarser steps it \
-         damps them out instead of following them, so the error is about the size of the motion itself \
-         (the 6 cm swing) and falls slowly: the order reads 0.1-0.5 there. So the order measured depends on \
-         where the sweep stops; it approaches 1 only for steps well under 1 ms. Measured here: the \
-         order over the finest 4x range of steps is {}, and every halving from {} substeps on shows an order \
-         of at least 0.75. The scene has no collider or strain limit, so nothing non-smooth acts.\n\n{}\n\
+         runs.\n\n**Reading the order.** Backward Euler is first order, but the observed order reaches 1 only \
+         once the step resolves the hair's fastest excited motion. With coarser steps backward Euler damps \
+         that motion out instead of following it, so the error is about the size of the motion itself (row 1: \
+         {} mm RMS against a 60 mm swing) and falls slowly: the order reads 0.1-0.5 there, and a sweep that \
+         stops in the transition reads 0.7-0.8. Measured here over the finest 4x range of steps: order {} \
+         against the reference, {} from successive runs (no reference). Where the two agree the reference \
+         is not what limits the order. Nothing in the scene is non-smooth on purpose: no collider, no strain \
+         limit, the head's velocity jumps (at 0, 0.25 and 0.5 s) fall on step boundaries, and positions are \
+         compared in f64. An order that stays below 1 at the finest steps, with both measures agreeing, is \
+         therefore a property of the simulated strands at these steps, not of the measurement; its cause \
+         inside the step is not yet identified.\n\n{}\n\
          The same step cut into frames and substeps differently (the head keys are in seconds): the error \
          depends on the step only.\n\n{}\n",
         swing.describe(),
         ms(reference.wall_s),
         sig(reference.gap_m * 1e3),
+        sig(coarse * 1e3),
         fine_order.map_or("not measured".to_string(), sig),
-        onset.map_or("-".to_string(), |n| n.to_string()),
+        fine_successive.map_or("not measured".to_string(), sig),
         table.to_markdown(),
         splits.to_markdown(),
         n = swing.reference_substeps,

@@ -440,8 +440,9 @@ impl Figure {
                     let r = (x0, ty - h + 1.0, x0 + w, ty + 2.0);
                     let inside =
                         r.0 >= plot_box.0 && r.1 >= plot_box.1 && r.2 <= plot_box.2 && r.3 <= plot_box.3;
-                    let clear = !taken.iter().any(|t| overlap(t, &r))
-                        && !(avoid_lines && segments.iter().any(|s| crosses(s, &r)));
+                    let on_label = taken.iter().any(|t| overlap(t, &r));
+                    let on_line = avoid_lines && segments.iter().any(|s| crosses(s, &r));
+                    let clear = !on_label && !on_line;
                     (inside && clear).then_some((tx, ty, anchor, r))
                 })
             };
