@@ -46,9 +46,7 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 use serde::Deserialize;
 
-use crate::effects::{
-    Collisions, DensityTarget, Drag, Effect, Gravity, Smoothing, Springs, StrainLimit, Wind,
-};
+use crate::effects::{Collisions, Drag, Effect, Gravity, Springs, StrainLimit, Wind};
 use crate::model::StrandParams;
 use crate::solver::SolverKind;
 use crate::transform::{HeadMotion, Keyframe, RigidTransform, V3};
@@ -659,6 +657,13 @@ fn check(ok: bool, path: Vec<Seg>, reason: impl FnOnce() -> String) -> Result<()
     }
 }
 
+/// Volumetric effects exist only in a build with the `volumetric` feature.
+fn volumetric_built(path: Vec<Seg>) -> Result<(), Invalid> {
+    check(cfg!(feature = "volumetric"), path, || {
+        "is a volumetric effect: hair-sim was built without its `volumetric` feature".into()
+    })
+}
+
 fn positive(v: f64, path: Vec<Seg>) -> Result<(), Invalid> {
     check(v.is_finite() && v > 0.0, path, || {
         format!("must be finite and > 0, got {v}")
@@ -882,6 +887,7 @@ impl Scene {
                 }
                 EffectSpec::StrainLimit(l) => positive(l.max_strain, at("max_strain"))?,
                 EffectSpec::Smoothing(s) => {
+                    volumetric_built(at("kind"))?;
                     check(
                         s.cell_size_m.is_finite() && (1e-4..=1.0).contains(&s.cell_size_m),
                         at("cell_size_m"),
@@ -900,6 +906,7 @@ impl Scene {
                     }
                 }
                 EffectSpec::DensityTarget(d) => {
+                    volumetric_built(at("kind"))?;
                     let src = |f| vec![K("effects"), I(i), K("source"), K(f)];
                     let s = &d.source;
                     match (&s.groom, &s.log) {
@@ -1029,12 +1036,15 @@ impl Scene {
         }
     }
 
-    /// The effects, built from their specs, in scene order.
+    /// The effects, built from their specs, in scene order (without the
+    /// `volumetric` feature, the volumetric ones, which `validate` refuses,
+    /// are left out).
+    #[cfg_attr(feature = "volumetric", allow(clippy::unnecessary_filter_map))]
     pub fn build_effects(&self) -> Vec<Box<dyn Effect>> {
         self.effects
             .iter()
-            .map(|e| -> Box<dyn Effect> {
-                match e {
+            .filter_map(|e| -> Option<Box<dyn Effect>> {
+                Some(match e {
                     EffectSpec::Gravity(g) => Box::new(Gravity {
                         acceleration: v3(&g.acceleration),
                     }),
@@ -1066,18 +1076,23 @@ impl Scene {
                     EffectSpec::StrainLimit(l) => Box::new(StrainLimit {
                         max_strain: l.max_strain,
                     }),
-                    EffectSpec::Smoothing(s) => Box::new(Smoothing {
+                    #[cfg(feature = "volumetric")]
+                    EffectSpec::Smoothing(s) => Box::new(crate::effects::Smoothing {
                         cell_size_m: s.cell_size_m,
                         rate_per_s: s.rate_per_s,
                         passes: s.filter_passes(),
                     }),
-                    EffectSpec::DensityTarget(d) => Box::new(DensityTarget {
+                    #[cfg(feature = "volumetric")]
+                    EffectSpec::DensityTarget(d) => Box::new(crate::effects::DensityTarget {
                         strength: d.strength,
                         cell_size_m: d.cell_size_m,
                         coarse_to_fine: d.coarse_to_fine,
                         levels: d.levels,
                     }),
-                }
+                    // Refused by `validate` in this build.
+                    #[cfg(not(feature = "volumetric"))]
+                    EffectSpec::Smoothing(_) | EffectSpec::DensityTarget(_) => return None,
+                })
             })
             .collect()
     }

@@ -1,6 +1,7 @@
 //! The volumetric effects of issue 5: velocity smoothing (paper 5.1,
 //! Figure 4) and density targets (paper 5.2, Figure 5), and the stepper
 //! building their grids only when asked, once per step.
+#![cfg(feature = "volumetric")]
 
 mod common;
 

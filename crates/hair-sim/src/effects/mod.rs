@@ -9,18 +9,22 @@
 //! effects correct positions and velocities after it (collisions).
 
 mod collisions;
+#[cfg(feature = "volumetric")]
 mod density_target;
 mod drag;
 mod gravity;
+#[cfg(feature = "volumetric")]
 mod smoothing;
 mod springs;
 mod strain_limit;
 mod wind;
 
 pub use collisions::Collisions;
+#[cfg(feature = "volumetric")]
 pub use density_target::DensityTarget;
 pub use drag::Drag;
 pub use gravity::Gravity;
+#[cfg(feature = "volumetric")]
 pub use smoothing::Smoothing;
 pub use springs::Springs;
 pub use strain_limit::StrainLimit;

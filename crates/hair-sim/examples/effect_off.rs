@@ -1,0 +1,70 @@
+//! The springs-only step (springs and gravity, banded implicit, 2 substeps
+//! per frame) of the Sintel groom (a generated Sintel-sized groom without
+//! ../shared/data), timed: median wall time per step over `frames` frames
+//! after one warm-up frame. Prints whether this build has the `volumetric`
+//! feature; `benches/effect_off.sh` runs it from builds with and without it
+//! back to back and prints the ratio (issue 5: switching an effect off
+//! removes its cost).
+//!
+//! `cargo run -p hair-sim --release --example effect_off [frames] [threads]`
+
+use std::path::PathBuf;
+
+use hair_sim::scene::{EffectSpec, GravitySpec, GroomSpec, SpringsSpec};
+use hair_sim::{Scene, Simulation, fixtures};
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let frames: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(10);
+    let threads: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(0);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/sintel/SintelHairOriginal-sintel_hair.16points.tfx");
+    let (groom, name) = match hair_io::load_groom(&path) {
+        Ok(g) => (g, "Sintel"),
+        Err(_) => (fixtures::sintel_like(11_400, 16), "generated Sintel-sized"),
+    };
+    let mut scene = Scene::generated(hair_core::GroomParams::default());
+    scene.groom = GroomSpec {
+        path: Some("supplied".into()),
+        procedural: None,
+        generator: None,
+    };
+    scene.effects = vec![
+        EffectSpec::Gravity(GravitySpec::default()),
+        EffectSpec::Springs(SpringsSpec::default()),
+    ];
+    scene.solver.substeps = 2;
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("thread pool: {e}");
+            std::process::exit(1)
+        }
+    };
+    let result = pool.install(|| -> Result<Vec<f64>, hair_sim::SimError> {
+        let mut sim = Simulation::new(&scene, &groom, &[])?;
+        sim.step_frame()?;
+        let mut t = Vec::with_capacity(frames);
+        for _ in 0..frames {
+            t.push(sim.step_frame()?.step_time_s);
+        }
+        Ok(t)
+    });
+    let mut t = match result {
+        Ok(t) if !t.is_empty() => t,
+        Ok(_) => return,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(1)
+        }
+    };
+    t.sort_by(f64::total_cmp);
+    println!(
+        "volumetric={} {name} groom, {} vertices, springs only: median {:.3} ms/step (min {:.3}, {} frames x 2 steps)",
+        cfg!(feature = "volumetric"),
+        groom.vertex_count(),
+        1e3 * t[t.len() / 2],
+        1e3 * t[0],
+        t.len()
+    );
+}
