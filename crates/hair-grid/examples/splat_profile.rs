@@ -15,6 +15,20 @@ use std::time::Instant;
 use hair_core::Vec3;
 use hair_grid::*;
 
+/// Phase kinds as printed: on the pool, on one thread, on one thread beside
+/// a parallel phase (whose wall time includes it, so it is not summed).
+const PARALLEL: &str = "yes";
+const SERIAL: &str = "no";
+const BESIDE: &str = "no, beside the previous phase";
+
+fn kind(p: &SplatPhase) -> &'static str {
+    match (p.overlapped, p.parallel) {
+        (true, _) => BESIDE,
+        (false, true) => PARALLEL,
+        (false, false) => SERIAL,
+    }
+}
+
 /// FNV-1a over the active blocks (coordinates and value bits) in canonical order.
 fn digest<G: Grid>(grids: &[G], h: &mut u64) {
     let mut eat = |x: u32| {
@@ -32,7 +46,7 @@ fn digest<G: Grid>(grids: &[G], h: &mut u64) {
 
 /// Per-phase minima over the repetitions (ms) in phase order, the fastest total, and the digest.
 struct Profile {
-    phases: Vec<(&'static str, bool, f64)>,
+    phases: Vec<(&'static str, &'static str, f64)>,
     total_ms: f64,
     digest: u64,
 }
@@ -54,7 +68,7 @@ fn profile<G: Grid>(
     let mut splatter = Splatter::new();
     let mut density = make();
     let mut momentum = (channels == 4).then(|| [make(), make(), make()]);
-    let mut per_phase: Vec<(&'static str, bool, Vec<f64>)> = Vec::new();
+    let mut per_phase: Vec<(&'static str, &'static str, Vec<f64>)> = Vec::new();
     let mut totals = Vec::new();
     for rep in 0..=reps {
         let t = Instant::now();
@@ -70,15 +84,15 @@ fn profile<G: Grid>(
             continue;
         }
         totals.push(total);
-        let mut phases = vec![("clear", false, clear_ms)];
+        let mut phases = vec![("clear", SERIAL, clear_ms)];
         phases.extend(
             splatter
                 .last_phases()
                 .iter()
-                .map(|p| (p.name, p.parallel, p.seconds * 1e3)),
+                .map(|p| (p.name, kind(p), p.seconds * 1e3)),
         );
         // Repeated names (one activate/gather per channel) are summed.
-        let mut merged: Vec<(&'static str, bool, f64)> = Vec::new();
+        let mut merged: Vec<(&'static str, &'static str, f64)> = Vec::new();
         for (n, par, ms) in phases {
             match merged.iter_mut().find(|m| m.0 == n) {
                 Some(m) => m.2 += ms,
@@ -141,24 +155,33 @@ fn main() -> Result<(), GridError> {
             println!(
                 "{backend}, {channels} channel(s)\n\n| phase | parallel | 1 T ms | 2 T ms |\n|---|---|---|---|"
             );
-            for (i, (n, par, ms)) in one.phases.iter().enumerate() {
+            for (i, (n, k, ms)) in one.phases.iter().enumerate() {
                 let ms2 = two.phases.get(i).map_or(f64::NAN, |p| p.2);
-                println!(
-                    "| {n} | {} | {ms:.3} | {ms2:.3} |",
-                    if *par { "yes" } else { "no" }
-                );
+                println!("| {n} | {k} | {ms:.3} | {ms2:.3} |");
             }
-            let serial: f64 = one.phases.iter().filter(|p| !p.1).map(|p| p.2).sum();
-            let sum1: f64 = one.phases.iter().map(|p| p.2).sum();
-            let sum2: f64 = two.phases.iter().map(|p| p.2).sum();
+            let of = |kind: &str| {
+                one.phases
+                    .iter()
+                    .filter(|p| p.1 == kind)
+                    .map(|p| p.2)
+                    .sum::<f64>()
+            };
+            let (serial, beside) = (of(SERIAL), of(BESIDE));
+            let counted = |p: &&(&str, &str, f64)| p.1 != BESIDE;
+            let sum1: f64 = one.phases.iter().filter(counted).map(|p| p.2).sum();
+            let sum2: f64 = two.phases.iter().filter(counted).map(|p| p.2).sum();
             println!("| sum of phases | | {sum1:.3} | {sum2:.3} |");
             let s = serial / sum1;
             println!(
-                "| fastest splat | | {:.3} | {:.3} |\n\nserial on 1 T: {serial:.3} ms = {:.1}% of the phase sum (Amdahl bound on 2 T: {:.2}x); 2 T / 1 T: {:.2}x (phase sums), {:.2}x (fastest splats); digest {:016x} {}\n",
+                "| fastest splat | | {:.3} | {:.3} |\n\nserial on 1 T: {serial:.3} ms = {:.1}% of the phase sum (Amdahl bound on 2 T: {:.2}x), plus {beside:.3} ms serial beside parallel work ({:.2}x if it were not hidden); 2 T / 1 T: {:.2}x (phase sums), {:.2}x (fastest splats); digest {:016x} {}\n",
                 one.total_ms,
                 two.total_ms,
                 100.0 * s,
                 1.0 / (s + (1.0 - s) / 2.0),
+                {
+                    let s = (serial + beside) / sum1;
+                    1.0 / (s + (1.0 - s) / 2.0)
+                },
                 sum1 / sum2,
                 one.total_ms / two.total_ms,
                 one.digest,

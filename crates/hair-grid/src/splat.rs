@@ -355,6 +355,9 @@ pub struct SplatPhase {
     /// Whether the phase runs on the rayon pool (false: on the calling
     /// thread only, the serial part that bounds the 2-thread speed-up).
     pub parallel: bool,
+    /// Serial work run beside a parallel phase (whose wall time includes
+    /// it): it delays the splat only when no other thread is free.
+    pub overlapped: bool,
     /// Wall time, seconds.
     pub seconds: f64,
 }
@@ -376,6 +379,7 @@ impl PhaseClock {
         out.push(SplatPhase {
             name,
             parallel,
+            overlapped: false,
             seconds: (now - self.last).as_secs_f64(),
         });
         self.last = now;
@@ -574,14 +578,22 @@ impl Splatter {
         // Planning the destinations and activating their blocks is serial
         // (hash inserts for a sparse grid): do it beside the parallel
         // scatter, which the other threads start on meanwhile.
-        let (activated, ()) = rayon::join(
+        let ((activated, beside), ()) = rayon::join(
             || {
+                let t = std::time::Instant::now();
                 plan_destinations(keys, masks, dest, sources);
-                activate_all(grids, dest)
+                let activated = activate_all(grids, dest);
+                (activated, t.elapsed().as_secs_f64())
             },
             || scatter_tiles::<P, C>(tiles, first_piece, pieces, chunks, sorted),
         );
         clock.lap(phases, "scatter+dest+activate", true);
+        phases.push(SplatPhase {
+            name: "dest+activate",
+            parallel: false,
+            overlapped: true,
+            seconds: beside,
+        });
         let activated = activated?;
         let tiles = &*tiles;
         activated
