@@ -22,6 +22,7 @@ pub use hair_shade as shade;
 pub use hair_sim as sim;
 
 pub mod bench;
+pub mod checkpoint;
 pub mod picture;
 pub mod pipeline;
 

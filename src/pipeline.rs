@@ -8,9 +8,11 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use hair_core::{Groom, TriangleMesh, Vec3};
-use hair_io::log::{FrameLogReader, FrameLogWriter, LogOptions};
+use hair_io::log::{FrameLogReader, FrameLogWriter, FrameRecord, LogOptions, diff_scenes};
 use hair_sim::scene::TargetSourceSpec;
 use hair_sim::{FrameStats, Scene, SimError, Simulation, StageTimes};
+
+use crate::checkpoint;
 
 /// Log metadata record naming the directory the scene file was read from.
 pub const SOURCE_METADATA: &str = "hair.source";
@@ -98,6 +100,18 @@ fn load_target(
     }
 }
 
+/// What a resumed run recovered and kept.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResumeInfo {
+    /// Complete frames read back from the log (all of them for a finished log).
+    pub frames_read: u64,
+    /// Why the log had to be recovered (no summary: the run was killed), if it did.
+    pub recovered: Option<String>,
+    /// The frame of the checkpoint the run continued from; frames after it
+    /// were simulated again.
+    pub checkpoint_frame: u64,
+}
+
 /// What a run did.
 #[derive(Debug, Clone)]
 pub struct RunReport {
@@ -124,6 +138,10 @@ pub struct RunReport {
     /// The blow-up or other simulation error that stopped the run early; the
     /// log holds every frame before it.
     pub stopped_by: Option<SimError>,
+    /// Set for a run resumed with [`resume_log`].
+    pub resumed: Option<ResumeInfo>,
+    /// Checkpoints written, and their total bytes.
+    pub checkpoints: (u64, u64),
 }
 
 fn add_times(a: &mut StageTimes, b: &StageTimes) {
@@ -136,22 +154,36 @@ fn add_times(a: &mut StageTimes, b: &StageTimes) {
     a.wall_s += b.wall_s;
 }
 
+/// Log metadata record of the run's plan: `frames` (the last frame number)
+/// and `checkpoint_every`, which a resume follows.
+pub const RUN_METADATA: &str = "hair.run";
+
+/// The simulation of `loaded`, with its density target set.
+fn new_simulation(loaded: &LoadedScene) -> Result<Simulation> {
+    let mut sim = Simulation::new(&loaded.scene, &loaded.groom, &loaded.meshes)?;
+    if let Some(points) = &loaded.target_points {
+        sim.set_density_target(points)?;
+    }
+    Ok(sim)
+}
+
 /// Simulates `frames` frames of `loaded` and logs them to `out`; calls
 /// `progress(frame_done)` after each frame. A simulation that blows up stops
 /// the run: the log is finished with every good frame and the error is
 /// returned in the report, not as `Err`.
+///
+/// Every [`LogOptions::checkpoint_every`]-th frame and the last carry the
+/// exact simulation state ([`crate::checkpoint`]), from which
+/// [`resume_log`] continues a killed run.
 pub fn simulate_to_log(
     loaded: &LoadedScene,
     frames: u64,
     out: &Path,
     options: &LogOptions,
-    mut progress: impl FnMut(u64),
+    progress: impl FnMut(u64),
 ) -> Result<RunReport> {
     let wall = Instant::now();
-    let mut sim = Simulation::new(&loaded.scene, &loaded.groom, &loaded.meshes)?;
-    if let Some(points) = &loaded.target_points {
-        sim.set_density_target(points)?;
-    }
+    let sim = new_simulation(loaded)?;
     let mut log = FrameLogWriter::create(out, options, &loaded.text, &loaded.groom)?;
     let effects = sim.effect_names();
     let mut stage_map = BTreeMap::new();
@@ -169,70 +201,227 @@ pub fn simulate_to_log(
         let source = BTreeMap::from([("scene_dir".to_string(), dir.display().to_string())]);
         log.write_metadata(SOURCE_METADATA, &source)?;
     }
-    let mut logging_s = 0.0;
+    let plan = BTreeMap::from([
+        ("frames".to_string(), frames.to_string()),
+        (
+            "checkpoint_every".to_string(),
+            options.checkpoint_every.to_string(),
+        ),
+    ]);
+    log.write_metadata(RUN_METADATA, &plan)?;
+    let mut run = Run::new(&sim, options, frames);
     let t = Instant::now();
-    log.write_frame(0, 0.0, sim.positions(), sim.velocities())?;
-    logging_s += t.elapsed().as_secs_f64();
-    let mut times = StageTimes::default();
-    let mut stages: Vec<&'static str> = Vec::new();
-    let mut last: Option<FrameStats> = None;
-    let mut first_target_energy = None;
-    let mut stopped_by = None;
-    for _ in 0..frames {
-        let stats = match sim.step_frame() {
-            Ok(s) => s,
-            Err(e) => {
-                stopped_by = Some(e);
-                break;
-            }
-        };
-        add_times(&mut times, &stats.times);
-        for s in &stats.stages {
-            if !stages.contains(&s.name()) {
-                stages.push(s.name());
-            }
-        }
-        let t = Instant::now();
-        let mut values = vec![
-            ("kinetic_energy_j", stats.kinetic_energy_j),
-            ("potential_energy_j", stats.potential_energy_j),
-            ("max_speed_m_s", stats.max_speed_m_s),
-            ("max_strain", stats.max_strain),
-            ("contacts", stats.contacts as f64),
-            ("max_penetration_m", stats.max_penetration_m),
-        ];
-        if let Some(e) = stats.density_target_energy {
-            values.push(("density_target_energy", e));
-        }
-        if let Some(h) = stats.density_target_cell_m {
-            values.push(("density_target_cell_m", h));
-        }
-        log.write_frame_with_stats(
-            stats.frame + 1,
-            stats.time_s,
-            sim.positions(),
-            sim.velocities(),
-            &values,
-        )?;
-        logging_s += t.elapsed().as_secs_f64();
-        progress(stats.frame + 1);
-        if last.is_none() {
-            first_target_energy = stats.density_target_energy;
-        }
-        last = Some(stats);
+    let ckpt = options
+        .checkpoint_due(0, frames)
+        .then(|| checkpoint::encode(&sim.state()));
+    if let Some(c) = &ckpt {
+        run.checkpoints.0 += 1;
+        run.checkpoints.1 += c.len() as u64;
     }
-    log.finish()?;
-    Ok(RunReport {
-        frames: last.as_ref().map_or(0, |s| s.frame + 1),
-        vertices: loaded.groom.vertex_count(),
-        steps_per_frame: last.as_ref().map_or(0, |s| s.steps),
-        times,
-        logging_s,
-        wall_s: wall.elapsed().as_secs_f64(),
-        stages,
-        effects,
-        last,
-        first_target_energy,
-        stopped_by,
-    })
+    log.write_record(&FrameRecord {
+        checkpoint: ckpt.as_deref(),
+        ..FrameRecord::new(0, 0.0, sim.positions(), sim.velocities())
+    })?;
+    run.logging_s += t.elapsed().as_secs_f64();
+    run.finish(sim, log, wall, effects, None, progress)
+}
+
+/// Continues the run logged in `log` (typically killed mid-way, then a file
+/// with no summary) up to frame `frames` (default: the plan recorded in the
+/// log, else the scene's `frames`): the newest checkpoint at or before the
+/// last complete frame is restored, the log is kept up to that frame and
+/// the rest is simulated again, so the finished log is the one an
+/// uninterrupted run writes (byte for byte with the same options).
+///
+/// Refuses a log written from another scene text, or one without a
+/// checkpoint, naming the file.
+pub fn resume_log(
+    loaded: &LoadedScene,
+    frames: Option<u64>,
+    log_path: &Path,
+    options: &LogOptions,
+    progress: impl FnMut(u64),
+) -> Result<RunReport> {
+    let wall = Instant::now();
+    let name = log_path.display();
+    let mut reader = FrameLogReader::open(log_path)?;
+    let summary = reader.summary().clone();
+    match summary.scene_toml.as_deref() {
+        None => bail!("{name}: the log holds no scene, so it cannot be resumed"),
+        Some(text) if text != loaded.text => {
+            let keys: Vec<String> = diff_scenes(text, &loaded.text)
+                .into_iter()
+                .map(|d| d.key)
+                .collect();
+            bail!(
+                "{name} was written from a different scene text (differs at: {}); resume with the scene it was run from",
+                if keys.is_empty() {
+                    "formatting or comments".to_string()
+                } else {
+                    keys.join(", ")
+                }
+            );
+        }
+        Some(_) => {}
+    }
+    let plan = summary.metadata.get(RUN_METADATA);
+    let planned = |key: &str| plan.and_then(|m| m.get(key)).and_then(|v| v.parse::<u64>().ok());
+    let frames = frames
+        .or_else(|| planned("frames"))
+        .unwrap_or(loaded.scene.frames);
+    let mut options = options.clone();
+    if let Some(k) = planned("checkpoint_every").and_then(|k| u32::try_from(k).ok()) {
+        options.checkpoint_every = k;
+    }
+    let Some(first) = summary.first_frame else {
+        bail!("{name}: no complete frame could be read back; run again without --resume");
+    };
+    let last = first + summary.frames - 1;
+    let Some((ck_frame, bytes)) = reader.latest_checkpoint(last.min(frames))? else {
+        bail!(
+            "{name}: no checkpoint at or before frame {} (the run was logged with checkpoints off, or by an older hair); run again without --resume",
+            last.min(frames)
+        );
+    };
+    drop(reader);
+    let state = checkpoint::decode(&bytes, loaded.groom.vertex_count())
+        .with_context(|| format!("{name}: checkpoint of frame {ck_frame}"))?;
+    if state.frame != ck_frame {
+        bail!(
+            "{name}: the checkpoint logged at frame {ck_frame} holds the state after frame {}",
+            state.frame
+        );
+    }
+    let mut sim = new_simulation(loaded)?;
+    sim.restore(&state)
+        .with_context(|| format!("{name}: checkpoint of frame {ck_frame}"))?;
+    let t = Instant::now();
+    let (log, _) = FrameLogWriter::resume_through(log_path, &options, Some(ck_frame))?;
+    let effects = sim.effect_names();
+    let mut run = Run::new(&sim, &options, frames);
+    run.logging_s += t.elapsed().as_secs_f64();
+    let info = ResumeInfo {
+        frames_read: summary.frames,
+        recovered: summary.recovered.map(|r| r.reason),
+        checkpoint_frame: ck_frame,
+    };
+    run.finish(sim, log, wall, effects, Some(info), progress)
+}
+
+/// The frame loop shared by a fresh and a resumed run.
+struct Run {
+    options: LogOptions,
+    frames: u64,
+    vertices: usize,
+    logging_s: f64,
+    checkpoints: (u64, u64),
+}
+
+impl Run {
+    fn new(sim: &Simulation, options: &LogOptions, frames: u64) -> Self {
+        Self {
+            options: options.clone(),
+            frames,
+            vertices: sim.positions().len(),
+            logging_s: 0.0,
+            checkpoints: (0, 0),
+        }
+    }
+
+    /// Steps `sim` from its current frame to `self.frames`, logging each
+    /// frame, then finishes the log.
+    fn finish(
+        mut self,
+        mut sim: Simulation,
+        mut log: FrameLogWriter,
+        wall: Instant,
+        effects: Vec<&'static str>,
+        resumed: Option<ResumeInfo>,
+        mut progress: impl FnMut(u64),
+    ) -> Result<RunReport> {
+        let mut times = StageTimes::default();
+        let mut stages: Vec<&'static str> = Vec::new();
+        let mut last: Option<FrameStats> = None;
+        let mut first_target_energy = None;
+        let mut stopped_by = None;
+        let start = sim.frame();
+        for _ in start..self.frames {
+            let stats = match sim.step_frame() {
+                Ok(s) => s,
+                Err(e) => {
+                    stopped_by = Some(e);
+                    break;
+                }
+            };
+            add_times(&mut times, &stats.times);
+            for s in &stats.stages {
+                if !stages.contains(&s.name()) {
+                    stages.push(s.name());
+                }
+            }
+            let t = Instant::now();
+            let mut values = vec![
+                ("kinetic_energy_j", stats.kinetic_energy_j),
+                ("potential_energy_j", stats.potential_energy_j),
+                ("max_speed_m_s", stats.max_speed_m_s),
+                ("max_strain", stats.max_strain),
+                ("contacts", stats.contacts as f64),
+                ("max_penetration_m", stats.max_penetration_m),
+            ];
+            if let Some(e) = stats.density_target_energy {
+                values.push(("density_target_energy", e));
+            }
+            if let Some(h) = stats.density_target_cell_m {
+                values.push(("density_target_cell_m", h));
+            }
+            // Wall-clock values go to the timing channel only (never digested).
+            let st = &stats.times;
+            let timing = [
+                ("step_wall_s", st.wall_s),
+                ("forces_s", st.forces_s),
+                ("assembly_s", st.assembly_s),
+                ("factorisation_s", st.factorisation_s),
+                ("solve_s", st.solve_s),
+                ("collisions_s", st.collisions_s),
+                ("grids_s", st.grids_s),
+            ];
+            let frame = stats.frame + 1;
+            let ckpt = self
+                .options
+                .checkpoint_due(frame, self.frames)
+                .then(|| checkpoint::encode(&sim.state()));
+            if let Some(c) = &ckpt {
+                self.checkpoints.0 += 1;
+                self.checkpoints.1 += c.len() as u64;
+            }
+            log.write_record(&FrameRecord {
+                stats: &values,
+                timing: &timing,
+                checkpoint: ckpt.as_deref(),
+                ..FrameRecord::new(frame, stats.time_s, sim.positions(), sim.velocities())
+            })?;
+            self.logging_s += t.elapsed().as_secs_f64();
+            progress(frame);
+            if last.is_none() {
+                first_target_energy = stats.density_target_energy;
+            }
+            last = Some(stats);
+        }
+        log.finish()?;
+        Ok(RunReport {
+            frames: last.as_ref().map_or(start, |s| s.frame + 1),
+            vertices: self.vertices,
+            steps_per_frame: last.as_ref().map_or(0, |s| s.steps),
+            times,
+            logging_s: self.logging_s,
+            wall_s: wall.elapsed().as_secs_f64(),
+            stages,
+            effects,
+            last,
+            first_target_energy,
+            stopped_by,
+            resumed,
+            checkpoints: self.checkpoints,
+        })
+    }
 }

@@ -99,10 +99,10 @@ fn diff_exits_one_when_runs_differ_and_names_the_scene_change() {
     let dir = scratch("differ");
     let scene =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/procedural.toml")).unwrap();
-    let windier = format!("{scene}\n[[effects]]\nkind = \"wind\"\nvelocity_m_s = [4.0, 0.0, 0.5]\n");
+    let wind = |v: &str| format!("{scene}\n[[effects]]\nkind = \"wind\"\nvelocity_m_s = {v}\n");
     let (sa, sb) = (dir.join("a.toml"), dir.join("b.toml"));
-    std::fs::write(&sa, &scene).unwrap();
-    std::fs::write(&sb, &windier).unwrap();
+    std::fs::write(&sa, wind("[1.0, 0.0, 0.5]")).unwrap();
+    std::fs::write(&sb, wind("[4.0, 0.0, 0.5]")).unwrap();
     let (a, b) = (dir.join("a.mcap"), dir.join("b.mcap"));
     for (s, out) in [(&sa, &a), (&sb, &b)] {
         let o = hair(&[
@@ -119,14 +119,33 @@ fn diff_exits_one_when_runs_differ_and_names_the_scene_change() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["max"].as_f64().unwrap() > 0.0);
-    let keys: Vec<&str> = v["scene_differences"]
+    let diffs: Vec<(&str, &str, &str)> = v["scene_differences"]
         .as_array()
         .unwrap()
         .iter()
-        .filter_map(|d| d["key"].as_str())
+        .map(|d| {
+            let s = |k: &str| d[k].as_str().unwrap_or("");
+            (s("key"), s("a"), s("b"))
+        })
         .collect();
-    // Arrays of tables (the effect list) are compared as a whole.
-    assert!(keys.contains(&"effects"), "{keys:?}");
+    // Effects are compared one by one, parameter by parameter.
+    assert_eq!(
+        diffs,
+        vec![(
+            "effects[kind=wind].velocity_m_s",
+            "[1.0, 0.0, 0.5]",
+            "[4.0, 0.0, 0.5]"
+        )],
+        "{}",
+        text(&o)
+    );
+    let o = hair(&["diff", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("effects[kind=wind].velocity_m_s: [1.0, 0.0, 0.5] -> [4.0, 0.0, 0.5]"),
+        "{}",
+        text(&o)
+    );
 }
 
 #[test]
@@ -158,4 +177,311 @@ fn bad_inputs_give_clear_errors_and_exit_two() {
 
     let o = hair(&["grid", truncated.to_str().unwrap(), "--cell", "-1"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// A small scene where all resumable state matters: collisions (allowed
+/// depth), velocity smoothing and a coarse-to-fine density target (its
+/// schedule), on a nodding head. The target is a frame of a shorter run,
+/// made first. Returns the scene path.
+fn resume_scene(dir: &Path) -> PathBuf {
+    let base = r#"frames = 4
+[groom.procedural]
+strands = 120
+vertices = 10
+
+[solver]
+dt_s = 0.041666666666666664
+substeps = 4
+
+[[colliders]]
+kind = "sphere"
+center = [0.0, 1.5, 0.0]
+radius_m = 0.09
+
+[[effects]]
+kind = "gravity"
+[[effects]]
+kind = "springs"
+[[effects]]
+kind = "drag"
+[[effects]]
+kind = "wind"
+velocity_m_s = [2.0, 0.0, 0.5]
+turbulence = 0.5
+[[effects]]
+kind = "strain_limit"
+[[effects]]
+kind = "collisions"
+
+[head]
+pivot = [0.0, 1.45, 0.0]
+[[head.keyframes]]
+time_s = 0.0
+[[head.keyframes]]
+time_s = 0.5
+rotation = [0.9659258, 0.258819, 0.0, 0.0]
+[[head.keyframes]]
+time_s = 1.0
+"#;
+    let base_path = dir.join("base.toml");
+    std::fs::write(&base_path, base).unwrap();
+    let o = hair(&[
+        "simulate",
+        base_path.to_str().unwrap(),
+        "--out",
+        dir.join("target.mcap").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let scene = format!(
+        "{base}\n[[effects]]\nkind = \"smoothing\"\ncell_size_m = 0.02\nrate_per_s = 10.0\npasses = 1\n\
+         [[effects]]\nkind = \"density_target\"\nsource = {{ log = \"target.mcap\", frame = 4 }}\n\
+         strength = 0.5\ncell_size_m = 0.02\ncoarse_to_fine = true\nlevels = 2\n"
+    )
+    .replace("frames = 4\n", "frames = 14\n");
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, scene).unwrap();
+    path
+}
+
+fn json_of(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(o)))
+}
+
+/// `hair diff` says the two logs are identical (exit 0, deviation exactly 0).
+fn assert_identical_runs(a: &Path, b: &Path) {
+    let o = hair(&["diff", a.to_str().unwrap(), b.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let v = json_of(&o);
+    assert_eq!(v["max"].as_f64(), Some(0.0), "{v}");
+    assert_eq!(v["identical"], true, "{v}");
+    assert_eq!(v["frames"][0], v["frames"][1], "{v}");
+}
+
+#[test]
+fn resume_after_a_cut_at_any_byte_equals_the_uninterrupted_run() {
+    let dir = scratch("resume_cut");
+    let scene = resume_scene(&dir);
+    let full = dir.join("full.mcap");
+    let o = hair(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--checkpoint-every",
+        "4",
+        "--out",
+        full.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let v = json_of(&hair(&["inspect", full.to_str().unwrap(), "--json"]));
+    assert_eq!(v["frames"], 15);
+    let effects = v["stages"]["effects"].as_str().unwrap();
+    for e in ["collisions", "smoothing", "density_target"] {
+        assert!(effects.contains(e), "{effects}");
+    }
+    let checkpoints = v["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["topic"] == "/hair/checkpoint")
+        .map(|c| c["messages"].clone());
+    // Frames 0, 4, 8, 12 and the last, 14.
+    assert_eq!(checkpoints, Some(serde_json::json!(5)), "{v}");
+    let bytes = std::fs::read(&full).unwrap();
+    let cut_path = dir.join("cut.mcap");
+    let mut resumed_from = Vec::new();
+    for fraction in [0.3, 0.55, 0.77, 0.97] {
+        let cut = (bytes.len() as f64 * fraction) as usize;
+        std::fs::write(&cut_path, &bytes[..cut]).unwrap();
+        let v = json_of(&hair(&["inspect", cut_path.to_str().unwrap(), "--json"]));
+        let recovered = v["recovered"]["frames_recovered"]
+            .as_u64()
+            .expect("a recovered log");
+        assert!(recovered < 15, "{v}");
+        let o = hair(&["replay", cut_path.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(
+            text(&o).contains(&format!("recovered {recovered} complete frames")),
+            "{}",
+            text(&o)
+        );
+        let o = hair(&[
+            "simulate",
+            scene.to_str().unwrap(),
+            "--resume",
+            cut_path.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(
+            text(&o).contains(&format!("{recovered} frames recovered from the damaged log")),
+            "{}",
+            text(&o)
+        );
+        let from = text(&o)
+            .split("checkpoint at frame ")
+            .nth(1)
+            .and_then(|t| t.split(';').next())
+            .and_then(|t| t.parse::<u64>().ok())
+            .expect("the resume names its checkpoint");
+        resumed_from.push(from);
+        assert_identical_runs(&full, &cut_path);
+        assert!(
+            std::fs::read(&cut_path).unwrap() == bytes,
+            "cut at {cut} of {}: the resumed log is not byte-identical",
+            bytes.len()
+        );
+    }
+    assert!(resumed_from.iter().any(|&f| f > 0), "{resumed_from:?}");
+
+    // Resuming a finished log from its last checkpoint changes nothing, and
+    // extending it with --frames equals a longer uninterrupted run.
+    let o = hair(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--resume",
+        full.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(std::fs::read(&full).unwrap() == bytes);
+    let longer = dir.join("longer.mcap");
+    let args = ["--checkpoint-every", "4", "--frames", "18"];
+    let o = hair(
+        &[
+            &["simulate", scene.to_str().unwrap()][..],
+            &args,
+            &["--out", longer.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = hair(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--frames",
+        "18",
+        "--resume",
+        full.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_identical_runs(&longer, &full);
+}
+
+#[test]
+fn resume_after_sigkill_equals_the_uninterrupted_run() {
+    let dir = scratch("resume_kill");
+    let scene = resume_scene(&dir);
+    let (full, killed) = (dir.join("full.mcap"), dir.join("killed.mcap"));
+    let args = |out: &Path| {
+        vec![
+            "simulate".to_string(),
+            scene.display().to_string(),
+            "--frames".into(),
+            "90".into(),
+            "--checkpoint-every".into(),
+            "5".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ]
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hair"))
+        .args(args(&killed))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it (SIGKILL) once a few frames are on disk.
+    let mut finished_first = false;
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            finished_first = true;
+            break;
+        }
+        let frames = hair_io::log::FrameLogReader::open(&killed).map_or(0, |r| r.frame_count());
+        if frames >= 8 {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let o = hair(
+        &[
+            &["simulate"][..],
+            &args(&full).iter().skip(1).map(String::as_str).collect::<Vec<_>>(),
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    if !finished_first {
+        let v = json_of(&hair(&["inspect", killed.to_str().unwrap(), "--json"]));
+        let recovered = v["recovered"]["frames_recovered"]
+            .as_u64()
+            .expect("a killed run leaves no summary");
+        assert!((8..91).contains(&recovered), "{v}");
+    } else {
+        eprintln!("note: the run finished before it could be killed");
+    }
+    let o = hair(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--resume",
+        killed.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_identical_runs(&full, &killed);
+    assert!(
+        std::fs::read(&full).unwrap() == std::fs::read(&killed).unwrap(),
+        "bytes differ"
+    );
+}
+
+#[test]
+fn resume_refuses_another_scene_and_a_log_without_checkpoints() {
+    let dir = scratch("resume_refuse");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/procedural.toml");
+    let log = dir.join("none.mcap");
+    let o = hair(&[
+        "simulate",
+        scene,
+        "--frames",
+        "3",
+        "--checkpoint-every",
+        "0",
+        "--out",
+        log.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = hair(&["simulate", scene, "--resume", log.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("none.mcap") && text(&o).contains("no checkpoint"),
+        "{}",
+        text(&o)
+    );
+
+    let other = dir.join("other.toml");
+    let edited = std::fs::read_to_string(scene)
+        .unwrap()
+        .replace("strands = 400", "strands = 300");
+    std::fs::write(&other, edited).unwrap();
+    let o = hair(&[
+        "simulate",
+        other.to_str().unwrap(),
+        "--resume",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let msg = text(&o);
+    assert!(
+        msg.contains("none.mcap")
+            && msg.contains("different scene")
+            && msg.contains("groom.procedural.strands"),
+        "{msg}"
+    );
+    let o = hair(&[
+        "simulate",
+        scene,
+        "--resume",
+        dir.join("missing.mcap").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("missing.mcap"), "{}", text(&o));
 }

@@ -101,7 +101,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     for p in &d.scene {
         println!(
-            "scene differs: {} = {} vs {}",
+            "scene differs: {}: {} -> {}",
             p.key,
             p.a.as_deref().unwrap_or("(absent)"),
             p.b.as_deref().unwrap_or("(absent)")

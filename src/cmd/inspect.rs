@@ -112,6 +112,19 @@ pub fn log_summary(path: &Path) -> Result<Value> {
     }))
 }
 
+/// The sentence `hair inspect` and `hair replay` print for a log read back
+/// by recovery (a run killed mid-way), from [`log_summary`]'s JSON.
+pub fn recovery_line(summary: &Value) -> Option<String> {
+    let r = summary.get("recovered").filter(|r| !r.is_null())?;
+    Some(format!(
+        "recovered {} complete frames from a damaged log ({} valid bytes of {}): {}",
+        r["frames_recovered"],
+        r["valid_bytes"],
+        summary["file_bytes"],
+        r["reason"].as_str().unwrap_or("")
+    ))
+}
+
 /// What a scene file asks for (it is parsed and validated, files are not loaded).
 pub fn scene_summary(path: &Path) -> Result<Value> {
     let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
@@ -167,6 +180,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         print_text(&summary, 0);
+        if let Some(line) = recovery_line(&summary) {
+            println!("{line}");
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

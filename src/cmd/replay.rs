@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Result, bail};
 use hair_io::log::FrameLogReader;
 
-use super::inspect::{log_summary, print_text};
+use super::inspect::{log_summary, print_text, recovery_line};
 use super::render::{numbered, parse_range};
 
 /// Arguments of `hair replay`.
@@ -28,7 +28,11 @@ pub struct Args {
 
 /// Runs `hair replay`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    print_text(&log_summary(&args.log)?, 0);
+    let summary = log_summary(&args.log)?;
+    print_text(&summary, 0);
+    if let Some(line) = recovery_line(&summary) {
+        println!("{line}");
+    }
     let mut log = FrameLogReader::open(&args.log)?;
     let s = log.summary().clone();
     let Some(first) = s.first_frame else {

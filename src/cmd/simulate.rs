@@ -1,10 +1,11 @@
-//! `hair simulate SCENE.toml [--frames N] [--out RUN.mcap]`.
+//! `hair simulate SCENE.toml [--frames N] [--out RUN.mcap | --resume RUN.mcap]
+//! [--checkpoint-every K] [--timing]`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Result, bail};
-use hair::pipeline::{LoadedScene, RunReport, simulate_to_log};
+use hair::pipeline::{LoadedScene, RunReport, resume_log, simulate_to_log};
 use hair_io::log::LogOptions;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -17,8 +18,22 @@ pub struct Args {
     #[arg(long)]
     frames: Option<u64>,
     /// Output log (default: the scene's `output`, else run.mcap).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     out: Option<PathBuf>,
+    /// Continue the run logged in RUN.mcap (killed mid-way, or finished and
+    /// to be extended with --frames) from its newest checkpoint; the scene
+    /// must be the one it was run from. The finished log equals an
+    /// uninterrupted run's.
+    #[arg(long, value_name = "RUN.mcap")]
+    resume: Option<PathBuf>,
+    /// Store the exact simulation state every K frames and at the last, for
+    /// --resume (0: never). A resume follows the interval of the log.
+    #[arg(long, value_name = "K", default_value_t = LogOptions::DEFAULT_CHECKPOINT_EVERY)]
+    checkpoint_every: u32,
+    /// Also log per-frame wall-clock stage times on /hair/timing (makes the
+    /// files of identical runs differ; `hair diff` ignores the channel).
+    #[arg(long)]
+    timing: bool,
 }
 
 /// A progress bar for `frames` frames (drawn only on a terminal).
@@ -35,11 +50,29 @@ pub fn progress_bar(frames: u64) -> ProgressBar {
 
 /// Prints what a run did, stage by stage.
 pub fn print_report(r: &RunReport, out: &std::path::Path) {
-    let steps = r.frames * u64::from(r.steps_per_frame);
+    let start = r.resumed.as_ref().map_or(0, |i| i.checkpoint_frame);
+    if let Some(i) = &r.resumed {
+        match &i.recovered {
+            Some(why) => println!(
+                "resumed {}: {} frames recovered from the damaged log ({why})",
+                out.display(),
+                i.frames_read
+            ),
+            None => println!("resumed {}: {} frames read back", out.display(), i.frames_read),
+        }
+        println!(
+            "continued from the checkpoint at frame {}; simulated frames {}..={}",
+            i.checkpoint_frame,
+            i.checkpoint_frame + 1,
+            r.frames
+        );
+    }
+    let simulated = r.frames.saturating_sub(start);
+    let steps = simulated * u64::from(r.steps_per_frame);
     let vsteps = steps as f64 * r.vertices as f64;
     println!(
         "simulated {} frames x {} steps of {} vertices in {:.2} s ({:.2} M vertex-steps/s)",
-        r.frames,
+        simulated,
         r.steps_per_frame,
         r.vertices,
         r.wall_s,
@@ -68,25 +101,41 @@ pub fn print_report(r: &RunReport, out: &std::path::Path) {
         );
     }
     println!(
-        "log: {} ({} frames incl. the rest pose)",
+        "log: {} ({} frames incl. the rest pose; {} checkpoints, {:.2} MB)",
         out.display(),
-        r.frames + 1
+        r.frames + 1,
+        r.checkpoints.0,
+        r.checkpoints.1 as f64 / 1e6
     );
 }
 
 /// Runs `hair simulate`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let loaded = LoadedScene::load(&args.scene)?;
-    let frames = args.frames.unwrap_or(loaded.scene.frames);
-    let out = args
-        .out
-        .or_else(|| loaded.scene.output.as_ref().map(PathBuf::from))
-        .unwrap_or_else(|| PathBuf::from("run.mcap"));
-    let bar = progress_bar(frames);
-    let report = simulate_to_log(&loaded, frames, &out, &LogOptions::default(), |f| {
-        bar.set_position(f)
-    })?;
-    bar.finish_and_clear();
+    let options = LogOptions {
+        checkpoint_every: args.checkpoint_every,
+        timing: args.timing,
+        ..LogOptions::default()
+    };
+    let (report, out) = match &args.resume {
+        Some(log) => {
+            let bar = progress_bar(args.frames.unwrap_or(loaded.scene.frames));
+            let report = resume_log(&loaded, args.frames, log, &options, |f| bar.set_position(f))?;
+            bar.finish_and_clear();
+            (report, log.clone())
+        }
+        None => {
+            let frames = args.frames.unwrap_or(loaded.scene.frames);
+            let out = args
+                .out
+                .or_else(|| loaded.scene.output.as_ref().map(PathBuf::from))
+                .unwrap_or_else(|| PathBuf::from("run.mcap"));
+            let bar = progress_bar(frames);
+            let report = simulate_to_log(&loaded, frames, &out, &options, |f| bar.set_position(f))?;
+            bar.finish_and_clear();
+            (report, out)
+        }
+    };
     print_report(&report, &out);
     if let Some(e) = &report.stopped_by {
         bail!(

@@ -665,7 +665,10 @@ fn write_checkpointed(g: &Groom, frames: u64, options: &LogOptions, clock: f64) 
     for f in 0..frames {
         let (p, v) = state(g, f);
         let ckpt: Vec<u8> = (0..(f as u8 + 5)).map(|i| i ^ f as u8).collect();
-        let stats = [("energy", f as f64)];
+        let stats = [
+            ("energy", f as f64),
+            ("awkward", 0.1 + f as f64 * 1.234_567_890_123_456_7e-7),
+        ];
         let timing = [("step_s", clock * (f + 1) as f64)];
         w.write_record(&hair_io::log::FrameRecord {
             stats: &stats,
@@ -685,6 +688,7 @@ fn checkpoints_and_timings_round_trip_resume_and_stay_out_of_diffs() {
         compression: LogCompression::Lz4,
         frames_per_chunk: 2,
         checkpoint_every: 3,
+        timing: true,
         ..Default::default()
     };
     assert!(options.checkpoint_due(0, 8) && options.checkpoint_due(6, 8) && options.checkpoint_due(8, 8));
@@ -719,6 +723,20 @@ fn checkpoints_and_timings_round_trip_resume_and_stay_out_of_diffs() {
     let mut b = FrameLogReader::from_bytes(other, Path::new("b.mcap")).unwrap();
     let d = diff_readers(&mut a, &mut b, 0.0).unwrap();
     assert!(d.identical && d.matches() && d.scene.is_empty());
+    // With timing off the channel is not written at all.
+    let untimed = LogOptions {
+        timing: false,
+        ..options.clone()
+    };
+    let quiet = write_checkpointed(&g, 9, &untimed, 0.5);
+    assert_eq!(quiet, write_checkpointed(&g, 9, &untimed, 0.25));
+    let r = FrameLogReader::from_bytes(quiet, Path::new("q.mcap")).unwrap();
+    assert!(
+        r.summary()
+            .channels
+            .iter()
+            .all(|c| c.topic != hair_io::log::TIMING_TOPIC)
+    );
 
     // Cut mid-way, resume from the newest checkpoint, write the rest: same bytes.
     let dir = std::env::temp_dir().join(format!("hair-io-ckpt-{}", std::process::id()));
@@ -742,7 +760,10 @@ fn checkpoints_and_timings_round_trip_resume_and_stay_out_of_diffs() {
             let ckpt: Vec<u8> = (0..(f as u8 + 5)).map(|i| i ^ f as u8).collect();
             let timing = [("step_s", 0.5 * (f + 1) as f64)];
             w.write_record(&hair_io::log::FrameRecord {
-                stats: &[("energy", f as f64)],
+                stats: &[
+                    ("energy", f as f64),
+                    ("awkward", 0.1 + f as f64 * 1.234_567_890_123_456_7e-7),
+                ],
                 timing: &timing,
                 checkpoint: options.checkpoint_due(f, 8).then_some(&ckpt[..]),
                 ..hair_io::log::FrameRecord::new(f, f as f64 / 24.0, &p, &v)

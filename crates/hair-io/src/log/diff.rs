@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::{FrameLogReader, Topology};
+use super::{Frame, FrameLogReader, Topology};
 use crate::IoError;
 
 /// Position deviation between the two logs at one frame. Deviations are
@@ -103,53 +103,75 @@ pub fn diff_readers(a: &mut FrameLogReader, b: &mut FrameLogReader, tol: f64) ->
         b.summary().first_frame.unwrap_or(0),
     );
     let start = fa.max(fb);
-    let mut ia = a.frames().skip((start - fa) as usize);
-    let mut ib = b.frames().skip((start - fb) as usize);
-    while let (Some(x), Some(y)) = (ia.next(), ib.next()) {
-        let (x, y) = (x?, y?);
-        let (mut max, mut sum, mut sum2, mut max_v, mut argmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
-        for (i, (p, q)) in x.positions.iter().zip(&y.positions).enumerate() {
-            let d = (p.cast::<f64>() - q.cast::<f64>()).norm();
-            if d > max || d.is_nan() {
-                max = if d.is_nan() { f64::INFINITY } else { d };
-                argmax = i;
-            }
-            sum += d;
-            sum2 += d * d;
+    // Each log is decoded on its own thread (two chunks in flight each),
+    // the comparison runs here in frame order, so the result does not
+    // depend on the scheduling.
+    std::thread::scope(|scope| -> Result<(), IoError> {
+        let ra = feed(scope, a, start - fa);
+        let rb = feed(scope, b, start - fb);
+        while let (Ok(x), Ok(y)) = (ra.recv(), rb.recv()) {
+            let (x, y) = (x?, y?);
+            compare_frame(&x, &y, &topology, &mut diff);
         }
-        for (p, q) in x.velocities.iter().zip(&y.velocities) {
-            max_v = max_v.max((p.cast::<f64>() - q.cast::<f64>()).norm());
-        }
-        let bits = |v: &[hair_core::Vec3]| {
-            v.iter()
-                .flat_map(|p| p.iter().map(|c| c.to_bits()))
-                .collect::<Vec<_>>()
-        };
-        if diff.identical
-            && (bits(&x.positions) != bits(&y.positions) || bits(&x.velocities) != bits(&y.velocities))
-        {
-            diff.identical = false;
-        }
-        let n = x.positions.len().max(1) as f64;
-        let strand = topology.strand_of(argmax);
-        let vertex = argmax - topology.strand_offsets.get(strand).map_or(0, |&o| o as usize);
-        if max > tol && diff.first_exceeding.is_none() {
-            diff.first_exceeding = Some((x.frame, strand, vertex, max));
-        }
-        diff.max = diff.max.max(max);
-        diff.per_frame.push(FrameDeviation {
-            frame: x.frame,
-            max,
-            mean: sum / n,
-            rms: (sum2 / n).sqrt(),
-            max_velocity: max_v,
-            max_at: (strand, vertex),
-        });
-    }
+        Ok(())
+    })?;
     if diff.frames.0 != diff.frames.1 {
         diff.identical = false;
     }
     Ok(diff)
+}
+
+/// The frames of `reader` after the first `skip`, decoded on a thread of `scope`.
+fn feed<'scope>(
+    scope: &'scope std::thread::Scope<'scope, '_>,
+    reader: &'scope mut FrameLogReader,
+    skip: u64,
+) -> std::sync::mpsc::Receiver<Result<Frame, IoError>> {
+    let (tx, rx) = std::sync::mpsc::sync_channel(2);
+    scope.spawn(move || {
+        for f in reader.frames().skip(skip as usize) {
+            if tx.send(f).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// Adds the deviation of frame `x` from `y` to `diff`.
+fn compare_frame(x: &Frame, y: &Frame, topology: &Topology, diff: &mut LogDiff) {
+    let (mut max, mut sum, mut sum2, mut max_v, mut argmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
+    let mut same = true;
+    for (i, (p, q)) in x.positions.iter().zip(&y.positions).enumerate() {
+        same &= p.iter().zip(q.iter()).all(|(a, b)| a.to_bits() == b.to_bits());
+        let d = (p.cast::<f64>() - q.cast::<f64>()).norm();
+        if d > max || d.is_nan() {
+            max = if d.is_nan() { f64::INFINITY } else { d };
+            argmax = i;
+        }
+        sum += d;
+        sum2 += d * d;
+    }
+    for (p, q) in x.velocities.iter().zip(&y.velocities) {
+        same &= p.iter().zip(q.iter()).all(|(a, b)| a.to_bits() == b.to_bits());
+        max_v = max_v.max((p.cast::<f64>() - q.cast::<f64>()).norm());
+    }
+    diff.identical &= same;
+    let n = x.positions.len().max(1) as f64;
+    let strand = topology.strand_of(argmax);
+    let vertex = argmax - topology.strand_offsets.get(strand).map_or(0, |&o| o as usize);
+    if max > diff.tol && diff.first_exceeding.is_none() {
+        diff.first_exceeding = Some((x.frame, strand, vertex, max));
+    }
+    diff.max = diff.max.max(max);
+    diff.per_frame.push(FrameDeviation {
+        frame: x.frame,
+        max,
+        mean: sum / n,
+        rms: (sum2 / n).sqrt(),
+        max_velocity: max_v,
+        max_at: (strand, vertex),
+    });
 }
 
 /// Differences between two scene files, key by key: dotted keys of the

@@ -52,6 +52,11 @@ pub struct LogOptions {
     /// plus the last; 0 writes none. The writer itself never decides: it
     /// stores whatever [`FrameRecord::checkpoint`] holds.
     pub checkpoint_every: u32,
+    /// Record [`FrameRecord::timing`] on [`TIMING_TOPIC`](super::TIMING_TOPIC).
+    /// Off by default: wall-clock values make the files of two identical
+    /// runs differ (the frames, stats and checkpoints still match, and
+    /// `hair diff` ignores the channel). When off, timings are dropped.
+    pub timing: bool,
 }
 
 impl LogOptions {
@@ -78,6 +83,7 @@ impl Default for LogOptions {
             frames_per_chunk: 1,
             foxglove_points_every: 0,
             checkpoint_every: Self::DEFAULT_CHECKPOINT_EVERY,
+            timing: false,
         }
     }
 }
@@ -93,6 +99,7 @@ pub struct FrameLogWriter<W: Write + Seek = BufWriter<File>> {
     checkpoint_channel: Option<u16>,
     timing_channel: Option<u16>,
     points_every: u64,
+    timing: bool,
     vertex_count: usize,
     frames_per_chunk: u64,
     /// Frames written, and the number the next one must have.
@@ -264,6 +271,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             checkpoint_channel: None,
             timing_channel: None,
             points_every: u64::from(options.foxglove_points_every),
+            timing: options.timing,
             vertex_count: groom.vertex_count(),
             frames_per_chunk: u64::from(options.frames_per_chunk.max(1)),
             written: 0,
@@ -389,7 +397,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         if let Some(bytes) = checkpoint {
             self.write_checkpoint(frame, time_ns, bytes)?;
         }
-        if !timing.is_empty() {
+        if self.timing && !timing.is_empty() {
             self.write_json_values(true, frame, time_s, time_ns, timing)?;
         }
         self.written += 1;
