@@ -185,11 +185,7 @@ fn tick_label(v: f64) -> String {
         format!("{m:.1}")
     };
     if (-4.0..5.0).contains(&d) {
-        let digits = if d < 0.0 {
-            (-d) as usize + usize::from(mant.contains('.'))
-        } else {
-            0
-        };
+        let digits = (usize::from(mant.contains('.')) as i64 - d as i64).max(0) as usize;
         let s = format!("{:.*}", digits, v);
         if s.contains('.') {
             s.trim_end_matches('0').trim_end_matches('.').to_string()
