@@ -1,6 +1,6 @@
 //! `hair bench (accuracy|speed) [--out DIR] [--quick]`: the user-facing
-//! reports. `accuracy` writes `DIR/accuracy.md` and one SVG of error against
-//! time per knob; `speed` writes `DIR/speed.md`.
+//! reports. `accuracy` writes `DIR/accuracy.md` and one SVG and one PNG of error against
+//! time (or step) per knob; `speed` writes `DIR/speed.md`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
