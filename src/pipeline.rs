@@ -360,31 +360,11 @@ impl Run {
                 }
             }
             let t = Instant::now();
-            let mut values = vec![
-                ("kinetic_energy_j", stats.kinetic_energy_j),
-                ("potential_energy_j", stats.potential_energy_j),
-                ("max_speed_m_s", stats.max_speed_m_s),
-                ("max_strain", stats.max_strain),
-                ("contacts", stats.contacts as f64),
-                ("max_penetration_m", stats.max_penetration_m),
-            ];
-            if let Some(e) = stats.density_target_energy {
-                values.push(("density_target_energy", e));
-            }
-            if let Some(h) = stats.density_target_cell_m {
-                values.push(("density_target_cell_m", h));
-            }
-            // Wall-clock values go to the timing channel only (never digested).
-            let st = &stats.times;
-            let timing = [
-                ("step_wall_s", st.wall_s),
-                ("forces_s", st.forces_s),
-                ("assembly_s", st.assembly_s),
-                ("factorisation_s", st.factorisation_s),
-                ("solve_s", st.solve_s),
-                ("collisions_s", st.collisions_s),
-                ("grids_s", st.grids_s),
-            ];
+            // Reproducible statistics go to the stats channel; wall-clock
+            // ones to the timing channel only (never digested; written with
+            // LogOptions::timing).
+            let values = stats.reproducible_values();
+            let timing = stats.wall_clock_values();
             let frame = stats.frame + 1;
             let ckpt = self
                 .options

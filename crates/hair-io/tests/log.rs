@@ -779,3 +779,31 @@ fn checkpoints_and_timings_round_trip_resume_and_stay_out_of_diffs() {
     assert!(from.iter().any(|&f| f > 0), "{from:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A checkpoint of 56 bytes per vertex (the f64 state the `hair` crate
+/// stores) is far larger than the frame's state; the reader's record limit
+/// must admit it on a groom big enough for the fixed allowance not to.
+#[test]
+fn full_size_checkpoints_of_a_large_groom_read_back() {
+    let g = groom(5000, 10); // 50,000 vertices: 2.8 MB checkpoints
+    let p = g.positions().to_vec();
+    let v = vec![Vec3::zeros(); p.len()];
+    let ckpt: Vec<u8> = (0..56 * p.len()).map(|i| (i % 251) as u8).collect();
+    let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), &LogOptions::default(), SCENE, &g).unwrap();
+    for f in 0..2 {
+        w.write_record(&hair_io::log::FrameRecord {
+            checkpoint: Some(&ckpt),
+            ..hair_io::log::FrameRecord::new(f, f as f64, &p, &v)
+        })
+        .unwrap();
+    }
+    let bytes = w.finish().unwrap().into_inner();
+    let mut r = FrameLogReader::from_bytes(bytes.clone(), Path::new("big.mcap")).unwrap();
+    assert_eq!(r.read_frame(1).unwrap().checkpoint.as_deref(), Some(&ckpt[..]));
+    assert_eq!(r.latest_checkpoint(1).unwrap(), Some((1, ckpt.clone())));
+    // The same through recovery of the file without its summary.
+    let cut = bytes.len() - 200;
+    let mut r = FrameLogReader::from_bytes(bytes[..cut].to_vec(), Path::new("big.mcap")).unwrap();
+    assert!(r.summary().recovered.is_some());
+    assert_eq!(r.latest_checkpoint(1).unwrap().map(|c| c.0), Some(1));
+}

@@ -28,11 +28,12 @@ const MAX_CHUNK_RATIO: u64 = 1024;
 const MIN_CHUNK_BOUND: u64 = 16 << 20;
 
 /// The largest record inside a chunk of a log of `vertices` vertices: the
-/// state (24 bytes per vertex) or point cloud (16), plus room for stats.
+/// state (24 bytes per vertex), point cloud (16, base64) or a checkpoint
+/// (the `hair` crate's f64 state: 56), plus room for stats.
 /// Chunks are decoded record by record under this limit, so a corrupt length
 /// cannot make the reader allocate far beyond what the log can hold.
 fn record_limit(vertices: usize) -> u64 {
-    (1 << 20) + 32 * vertices as u64
+    (1 << 20) + 64 * vertices as u64
 }
 
 /// A channel of the log.

@@ -61,9 +61,10 @@ pub struct LogOptions {
 
 impl LogOptions {
     /// Default [`checkpoint_every`](Self::checkpoint_every): a resume
-    /// re-simulates at most 9 frames, and on Sintel a checkpoint (56 bytes
-    /// per vertex, f64) costs about a tenth of the state channel per frame
-    /// (see the crate README).
+    /// re-simulates at most 9 frames. A checkpoint of the `hair` crate is
+    /// 56 bytes per vertex (f64, hardly compressible), so on Sintel every
+    /// 10 frames adds about 27% to an lz4 log (3.88 -> 4.93 MB per frame,
+    /// `examples/log_speed.rs`); raise it for long runs of big grooms.
     pub const DEFAULT_CHECKPOINT_EVERY: u32 = 10;
 
     /// Whether `frame` gets a checkpoint in a run whose last frame is
