@@ -251,3 +251,188 @@ pub fn smoothing_crossings(effort: Effort) -> Result<(String, Vec<Series>)> {
         }],
     ))
 }
+
+/// One row of [`effect_costs`]: label and the effects of its scene.
+type CostCase = (&'static str, Vec<EffectSpec>);
+
+/// Cost per step of each effect next to the springs-only step (issue 5,
+/// "must reach"): the springs-only scene, then springs plus one effect at a
+/// time (gravity, drag, wind, collisions with `mesh` when given, velocity
+/// smoothing and a density target at `cell_m` cells), each timed on 2
+/// threads, banded implicit, 2 steps per frame: the median of the
+/// per-step wall time (`FrameStats::step_time_s`) over the frames after a
+/// warm-up frame. The density target is the rest groom shifted 1 cm along x.
+pub fn effect_costs(
+    groom: &Groom,
+    mesh: Option<&hair_core::TriangleMesh>,
+    cell_m: f64,
+    effort: Effort,
+) -> Result<String> {
+    use hair_sim::scene::{ColliderSpec, CollisionsSpec, GravitySpec};
+    let frames = effort.pick(6, 3, 1);
+    let springs = EffectSpec::Springs(SpringsSpec::default());
+    let with = |e: EffectSpec| vec![springs.clone(), e];
+    let mut cases: Vec<CostCase> = vec![
+        ("springs only", vec![springs.clone()]),
+        ("+ gravity", with(EffectSpec::Gravity(GravitySpec::default()))),
+        ("+ drag", with(drag(2.0))),
+        (
+            "+ wind (turbulent)",
+            with(EffectSpec::Wind(WindSpec {
+                velocity_m_s: [2.0, 0.0, 0.0],
+                turbulence: 0.5,
+                ..WindSpec::default()
+            })),
+        ),
+    ];
+    if mesh.is_some() {
+        cases.push((
+            "+ collisions (mesh SDF)",
+            with(EffectSpec::Collisions(CollisionsSpec::default())),
+        ));
+    }
+    cases.push((
+        "+ velocity smoothing",
+        with(EffectSpec::Smoothing(SmoothingSpec {
+            cell_size_m: cell_m,
+            rate_per_s: 10.0,
+            passes: 1,
+            radius_cells: None,
+        })),
+    ));
+    cases.push((
+        "+ density target",
+        with(EffectSpec::DensityTarget(DensityTargetSpec {
+            source: TargetSourceSpec {
+                groom: Some("<rest groom shifted 1 cm>".into()),
+                log: None,
+                frame: None,
+            },
+            strength: 1.0,
+            cell_size_m: cell_m,
+            coarse_to_fine: false,
+            levels: 1,
+        })),
+    ));
+    let goal: Vec<Vec3> = groom
+        .positions()
+        .iter()
+        .map(|p| p + Vec3::new(0.01, 0.0, 0.0))
+        .collect();
+    let mut table = Table::new(&[
+        "effects",
+        "stages",
+        "ms/step",
+        "extra ms/step vs springs only",
+        "grids ms/step (CPU)",
+        "solve residual",
+    ]);
+    let mut base = None;
+    for (label, effects) in cases {
+        let mut s = scene(effects);
+        s.solver.substeps = 2;
+        let collides = s.effects.iter().any(|e| matches!(e, EffectSpec::Collisions(_)));
+        let meshes: Vec<hair_core::TriangleMesh> = match mesh {
+            Some(m) if collides => {
+                s.colliders = vec![ColliderSpec::Mesh {
+                    path: "<groom mesh>".into(),
+                    sdf_resolution: 64,
+                    exact: false,
+                }];
+                vec![m.clone()]
+            }
+            _ => Vec::new(),
+        };
+        let run = super::with_threads(2, || -> Result<(Vec<f64>, f64, Vec<&'static str>, f64)> {
+            let mut sim = Simulation::new(&s, groom, &meshes)?;
+            if sim.has_density_target() {
+                sim.set_density_target(&goal)?;
+            }
+            sim.step_frame()?;
+            let (mut t, mut grids, mut stages, mut residual) = (Vec::new(), 0.0, Vec::new(), 0.0f64);
+            for _ in 0..frames {
+                let f = sim.step_frame()?;
+                t.push(f.step_time_s);
+                grids += f.times.grids_s / f64::from(f.steps);
+                residual = residual.max(f.solve_residual.unwrap_or(0.0));
+                stages = f.stages.iter().map(|s| s.name()).collect();
+            }
+            Ok((t, grids / frames as f64, stages, residual))
+        })?;
+        let row = match run {
+            Ok((mut t, grids, stages, residual)) => {
+                t.sort_by(f64::total_cmp);
+                let step = t[t.len() / 2];
+                let extra = base.map_or_else(|| "-".to_string(), |b: f64| ms(step - b));
+                base.get_or_insert(step);
+                vec![
+                    label.into(),
+                    stages.join(", "),
+                    ms(step),
+                    extra,
+                    ms(grids),
+                    format!("{residual:.1e}"),
+                ]
+            }
+            Err(e) => vec![label.into(), format!("error: {e}")],
+        };
+        table.row(row);
+    }
+    Ok(format!(
+        "## Cost per step of each effect\n\n`hair_bench::volumetric::effect_costs`: {} strands, {} vertices; springs \
+         plus one effect, banded implicit, 2 threads, 2 steps per frame, median step wall time over {frames} \
+         frame(s) after a warm-up frame; smoothing and density target at {} mm cells. \"extra\" is the \
+         difference to the springs-only row of the same run.\n\n{}\n",
+        groom.strand_count(),
+        groom.vertex_count(),
+        sig(cell_m * 1e3),
+        table.to_markdown()
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn effect_costs_has_a_row_per_effect_and_grids_only_where_listed() {
+        let groom = hair_core::generate_groom(&hair_core::GroomParams {
+            strand_count: 30,
+            vertices_per_strand: 8,
+            ..hair_core::GroomParams::default()
+        })
+        .unwrap();
+        let mesh = hair_sim::fixtures::sphere_mesh(V3::new(0.0, 0.0, 0.0), 0.08, 12);
+        let md = effect_costs(&groom, Some(&mesh), 0.004, Effort::Smoke).unwrap();
+        let rows: Vec<&str> = md
+            .lines()
+            .filter(|l| l.starts_with("| ") && !l.contains("---"))
+            .collect();
+        // Header plus springs only, gravity, drag, wind, collisions, smoothing, density target.
+        assert_eq!(rows.len(), 8, "{md}");
+        assert!(!md.contains("error"), "{md}");
+        for r in &rows[1..] {
+            let grids = r.contains("velocity_grid") || r.contains("density_grid");
+            let volumetric = r.contains("smoothing") || r.contains("density target");
+            assert_eq!(grids, volumetric, "{r}");
+            assert_eq!(r.contains("solve, collisions"), r.contains("(mesh SDF)"), "{r}");
+        }
+    }
+
+    /// The figures of the report: Sintel at 2 mm cells, with its collider.
+    #[test]
+    #[ignore = "benchmark: cargo test --release -p hair --lib effect_costs_on_sintel -- --ignored --nocapture"]
+    fn effect_costs_on_sintel() {
+        let Some(dir) = super::super::find_data_dir() else {
+            println!("skipped: no real data");
+            return;
+        };
+        let groom =
+            hair_io::load_groom(dir.join("sintel/SintelHairOriginal-sintel_hair.16points.tfx")).unwrap();
+        let mesh = hair_io::load_mesh(dir.join("sintel/sintel-collider.obj")).unwrap();
+        println!(
+            "{}",
+            effect_costs(&groom, Some(&mesh), 0.002, Effort::Full).unwrap()
+        );
+    }
+}
