@@ -324,7 +324,7 @@ pub fn effect_costs(
         "stages",
         "ms/step",
         "extra ms/step vs springs only",
-        "grids ms/step (CPU)",
+        "grids ms/step",
         "solve residual",
     ]);
     let mut base = None;
