@@ -485,3 +485,40 @@ fn resume_refuses_another_scene_and_a_log_without_checkpoints() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("missing.mcap"), "{}", text(&o));
 }
+
+#[test]
+fn timing_channel_is_optional_and_ignored_by_diff() {
+    let dir = scratch("timing");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/procedural.toml");
+    let (plain, timed) = (dir.join("plain.mcap"), dir.join("timed.mcap"));
+    for (out, extra) in [(&plain, None), (&timed, Some("--timing"))] {
+        let mut args = vec!["simulate", scene, "--frames", "3", "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        let o = hair(&args);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let topics = |p: &Path| -> Vec<(String, u64)> {
+        let v = json_of(&hair(&["inspect", p.to_str().unwrap(), "--json"]));
+        v["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                (
+                    c["topic"].as_str().unwrap().to_string(),
+                    c["messages"].as_u64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    assert!(!topics(&plain).iter().any(|(t, _)| t == "/hair/timing"));
+    assert!(
+        topics(&timed).contains(&("/hair/timing".to_string(), 3)),
+        "{:?}",
+        topics(&timed)
+    );
+    // Same frames, stats and checkpoints: the diff sees identical runs.
+    assert_identical_runs(&plain, &timed);
+    let o = hair(&["replay", timed.to_str().unwrap(), "--frame", "2"]);
+    assert!(text(&o).contains("solve_residual"), "{}", text(&o));
+}
