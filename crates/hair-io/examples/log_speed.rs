@@ -11,7 +11,7 @@
 //!
 //! Logs go to the temp directory and are deleted afterwards. Run with
 //! `cargo run -p hair-io --release --example log_speed [LONG [SHORT]]`
-//! (defaults 1000 and 40).
+//! (defaults 1000 and 40; a third argument `seek` skips the second log and the diff).
 
 use std::path::Path;
 use std::time::Instant;
@@ -176,8 +176,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (a, b) = (dir.join("hair-io-speed-a.mcap"), dir.join("hair-io-speed-b.mcap"));
     let options = LogOptions::default();
     let write_a = write_log(&a, &groom, &options, long, 10, false)?;
-    let write_b = write_log(&b, &groom, &options, long, 10, true)?;
-    let bytes = std::fs::metadata(&a)?.len() + std::fs::metadata(&b)?.len();
+    let seek_only = std::env::args().nth(3).is_some_and(|a| a == "seek");
+    let write_b = if seek_only {
+        0.0
+    } else {
+        write_log(&b, &groom, &options, long, 10, true)?
+    };
+    let bytes = std::fs::metadata(&a)?.len() + std::fs::metadata(&b).map_or(0, |m| m.len());
     println!(
         "wrote {:.2} GB in all, {:.1} / {:.1} ms per frame",
         bytes as f64 / 1e9,
@@ -191,6 +196,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         first * 1e3,
         best * 1e3
     );
+    if seek_only {
+        std::fs::remove_file(&a)?;
+        return Ok(());
+    }
     let (read_a, _) = stream(&a)?;
     let (read_b, _) = stream(&b)?;
     let t = Instant::now();
