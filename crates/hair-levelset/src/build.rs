@@ -6,12 +6,13 @@ use hair_grid::Grid;
 use hair_grid::hash::{BlockKey, BlockMap};
 
 use crate::blocks::{BLOCK_LEN, join, split, step};
-use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, PENDING, TRIAL, march};
+use crate::exact::{Seeds, propagate, refine_band};
+use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, NONE, PENDING, TRIAL, march};
 use crate::refine::Patch;
 use crate::sdf::SdfGrid;
 use crate::sharp::{CellRec, FEATURE_NONLINEARITY, nonlinearity, sharpen, subcell_crossing};
 use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell_ids};
-use crate::{Init, LevelSetError, SdfOptions};
+use crate::{Init, LevelSetError, SdfOptions, Solver};
 
 /// Largest node coordinate whose packed cell key is unique.
 const MAX_NODE_COORD: i32 = 1 << 20;
@@ -170,6 +171,7 @@ fn init_triangulated(
     iso: f32,
     edges: &[Edge],
     refine: bool,
+    mut seeds: Option<&mut Seeds>,
 ) -> Result<(), LevelSetError> {
     for e in edges {
         mark(arena, e.lo, KNOWN, e.lo_inside)?;
@@ -264,6 +266,43 @@ fn init_triangulated(
             }
         }
     }
+    // Global triangle ids (those of `Seeds::tris`): the cells' own
+    // triangles, except in feature cells, whose fans follow.
+    let mut cell_base = Vec::with_capacity(cells.len());
+    let mut next = 0u32;
+    for (rec, &(s, e)) in cells.iter().zip(&ranges) {
+        cell_base.push(next);
+        if !feature_tris.contains_key(&BlockKey::new(rec.cell)) {
+            next += e - s;
+        }
+    }
+    let mut fan_base = Vec::with_capacity(sharp.len());
+    for (_, list) in &sharp {
+        fan_base.push(next);
+        next += list.len() as u32;
+    }
+    if let Some(seeds) = seeds.as_deref_mut() {
+        seeds.tris.reserve(next as usize);
+        for (rec, &(s, e)) in cells.iter().zip(&ranges) {
+            if !feature_tris.contains_key(&BlockKey::new(rec.cell)) {
+                let start = seeds.tris.len() as u32;
+                seeds
+                    .tris
+                    .extend(tris[s as usize..e as usize].iter().map(|t| (rec.cell, *t)));
+                seeds
+                    .cells
+                    .insert(BlockKey::new(rec.cell), (start, seeds.tris.len() as u32));
+            }
+        }
+        for (i, list) in &sharp {
+            let cell = cells[*i as usize].cell;
+            let start = seeds.tris.len() as u32;
+            seeds.tris.extend(list.iter().map(|t| (cell, *t)));
+            seeds
+                .cells
+                .insert(BlockKey::new(cell), (start, seeds.tris.len() as u32));
+        }
+    }
     let mut patch = Patch::new();
     for b in 0..arena.keys.len() {
         let key = arena.keys[b];
@@ -276,28 +315,33 @@ fn init_triangulated(
             // The node is corner `c` of the cell at `ijk - offset(c)`; in that
             // cell's local frame it sits at `offset(c)`.
             let mut best = (f32::INFINITY, Vec3::zeros());
+            let mut best_id = NONE;
             for c in 0..8 {
                 let o = corner_offset(c);
                 let cell = [ijk[0] - o[0], ijk[1] - o[1], ijk[2] - o[2]];
                 let ck = BlockKey::new(cell);
-                let list: &[Tri] = if let Some(&k) = feature_tris.get(&ck) {
-                    &sharp[k].1
+                let (list, base): (&[Tri], u32) = if let Some(&k) = feature_tris.get(&ck) {
+                    (&sharp[k].1, fan_base[k])
                 } else if let Some(&i) = cell_index.get(&ck) {
                     let (s, e) = ranges[i as usize];
-                    &tris[s as usize..e as usize]
+                    (&tris[s as usize..e as usize], cell_base[i as usize])
                 } else {
                     continue;
                 };
                 let p = Vec3::new(o[0] as f32, o[1] as f32, o[2] as f32);
-                for t in list {
+                for (j, t) in list.iter().enumerate() {
                     let q = closest_on_triangle(&p, t);
                     let d2 = (p - q).norm_squared();
                     if d2 < best.0 {
                         best = (d2, q + Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32));
+                        best_id = base + j as u32;
                     }
                 }
             }
             let mut dist = best.0.sqrt();
+            if let Some(seeds) = seeds.as_deref_mut() {
+                seeds.set(b, l, best_id, dist);
+            }
             if refine && dist > 0.0 && !near_feature.contains_key(&BlockKey::new(ijk)) {
                 patch.load(grid, key, iso);
                 if let Some(d) = patch.refine(ijk, &best.1) {
@@ -306,6 +350,9 @@ fn init_triangulated(
             }
             arena.dist[b][l] = dist;
         }
+    }
+    if let Some(seeds) = seeds {
+        seeds.near_feature = near_feature;
     }
     Ok(())
 }
@@ -321,14 +368,20 @@ fn mark(arena: &mut Arena, ijk: [i32; 3], state: u8, inside: bool) -> Result<(),
     Ok(())
 }
 
-pub(crate) fn build(grid: &dyn Grid, iso: f32, options: &SdfOptions) -> Result<SdfGrid, LevelSetError> {
-    build_with(grid, iso, options, &mut |_| {})
+pub(crate) fn build(
+    grid: &dyn Grid,
+    iso: f32,
+    options: &SdfOptions,
+    solver: Solver,
+) -> Result<SdfGrid, LevelSetError> {
+    build_with(grid, iso, options, solver, &mut |_| {})
 }
 
 pub(crate) fn build_with(
     grid: &dyn Grid,
     iso: f32,
     options: &SdfOptions,
+    solver: Solver,
     hook: &mut dyn FnMut(&mut Arena),
 ) -> Result<SdfGrid, LevelSetError> {
     if !(iso >= 0.0 && iso.is_finite()) {
@@ -356,16 +409,32 @@ pub(crate) fn build_with(
     let Scan { edges, inside_blocks } = scan(grid, iso)?;
 
     let mut arena = Arena::new();
-    match options.init {
-        Init::AxisCrossings => init_axes(&mut arena, &edges)?,
-        Init::Triangulated => init_triangulated(&mut arena, grid, iso, &edges, false)?,
-        Init::Refined => init_triangulated(&mut arena, grid, iso, &edges, true)?,
-    }
-    drop(edges);
-    hook(&mut arena);
-
     let band = options.band_cells as f32;
-    march(&mut arena, band, options.order)?;
+    match solver {
+        Solver::FastMarching => {
+            match options.init {
+                Init::AxisCrossings => init_axes(&mut arena, &edges)?,
+                Init::Triangulated => init_triangulated(&mut arena, grid, iso, &edges, false, None)?,
+                Init::Refined => init_triangulated(&mut arena, grid, iso, &edges, true, None)?,
+            }
+            drop(edges);
+            hook(&mut arena);
+            march(&mut arena, band, options.order)?;
+        }
+        Solver::ClosestTriangle => {
+            // The per-axis initialisation has no triangles: it is read as
+            // the triangulated one, the closest triangles being the point.
+            let refine = options.init == Init::Refined;
+            let mut seeds = Seeds::default();
+            init_triangulated(&mut arena, grid, iso, &edges, refine, Some(&mut seeds))?;
+            drop(edges);
+            hook(&mut arena);
+            propagate(&mut arena, &mut seeds, band)?;
+            if refine {
+                refine_band(&mut arena, &seeds, grid, iso, band);
+            }
+        }
+    }
 
     // Blocks without band nodes have one sign throughout: a block holding
     // both signs has an adjacent pair of opposite sign, i.e. interface nodes.
@@ -437,22 +506,28 @@ mod tests {
         let density = dense_density(&shape, 64, cell, 8.0).unwrap();
         let geo = *density.geometry();
         let exact = |ijk: [i32; 3]| shape.exact_sdf(&geo.vertex_to_world(ijk)) / cell;
-        let sdf = build_with(&density, 8.0, &SdfOptions::default(), &mut |a: &mut Arena| {
-            if radius < 0.0 {
-                return;
-            }
-            for b in 0..a.keys.len() {
-                for l in 0..BLOCK_LEN {
-                    let e = exact(join(a.keys[b], l));
-                    if a.flags[b][l] & 3 != 0 {
-                        a.dist[b][l] = e.abs();
-                    } else if e.abs() < radius {
-                        a.dist[b][l] = e.abs();
-                        a.flags[b][l] = KNOWN | HAS_SIGN | if e < 0.0 { INSIDE } else { 0 };
+        let sdf = build_with(
+            &density,
+            8.0,
+            &SdfOptions::default(),
+            Solver::FastMarching,
+            &mut |a: &mut Arena| {
+                if radius < 0.0 {
+                    return;
+                }
+                for b in 0..a.keys.len() {
+                    for l in 0..BLOCK_LEN {
+                        let e = exact(join(a.keys[b], l));
+                        if a.flags[b][l] & 3 != 0 {
+                            a.dist[b][l] = e.abs();
+                        } else if e.abs() < radius {
+                            a.dist[b][l] = e.abs();
+                            a.flags[b][l] = KNOWN | HAS_SIGN | if e < 0.0 { INSIDE } else { 0 };
+                        }
                     }
                 }
-            }
-        })
+            },
+        )
         .unwrap();
         let (mut max, mut sum, mut n) = (0.0f32, 0.0f64, 0usize);
         sdf.for_each_band_node(|ijk, s| {

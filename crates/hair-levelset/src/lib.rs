@@ -79,6 +79,7 @@ mod blocks;
 mod build;
 mod diagnose;
 mod error;
+mod exact;
 pub mod fixtures;
 mod march;
 mod npy;
@@ -145,7 +146,35 @@ pub enum Init {
 /// naming the first bad node. Deterministic, and the same on either grid
 /// backend.
 pub fn density_to_sdf(density: &impl Grid, iso: f32, options: &SdfOptions) -> Result<SdfGrid, LevelSetError> {
-    build::build(density, iso, options)
+    build::build(density, iso, options, Solver::default())
+}
+
+/// How the band beyond the initialised nodes is filled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum Solver {
+    /// Fast marching from the initialised nodes ([`SdfOptions::order`]
+    /// chooses the upwind order). What [`density_to_sdf`] uses.
+    #[default]
+    FastMarching,
+    /// The exact distance to the shell's triangles (marching tetrahedra with
+    /// the sharp-feature fans), found for every band node by closest-triangle
+    /// propagation as in Batty's SDFGen; [`SdfOptions::order`] is unused, and
+    /// [`Init::AxisCrossings`] is read as [`Init::Triangulated`]. Exact at
+    /// sharp edges and corners and where fronts meet, where the march
+    /// rounds; the nodes next to the shell keep the refined distance under
+    /// [`Init::Refined`].
+    ClosestTriangle,
+}
+
+/// [`density_to_sdf`] with a choice of [`Solver`]; same errors, same sparse
+/// storage and clamping, also deterministic.
+pub fn density_to_sdf_with(
+    density: &impl Grid,
+    iso: f32,
+    options: &SdfOptions,
+    solver: Solver,
+) -> Result<SdfGrid, LevelSetError> {
+    build::build(density, iso, options, solver)
 }
 
 /// [`density_to_sdf`] followed by [`diagnose`]: the eikonal check of the

@@ -22,19 +22,31 @@ use crate::blocks::{BLOCK_DIM, join};
 /// a node needs cells down to -2 and nodes down to -3, up to +3 (+10 past
 /// the block's first node).
 const LO: i32 = 3;
-const SIDE: i32 = BLOCK_DIM + 2 * LO;
 
 /// `f` on one block plus margins, in x-fastest order.
 pub(crate) struct Patch {
     origin: [i32; 3],
     f: Vec<f32>,
+    /// Margin (nodes) around the block, [`LO`] unless made wider.
+    lo: i32,
+    side: i32,
 }
 
 impl Patch {
     pub(crate) fn new() -> Self {
+        Self::with_margin(LO)
+    }
+
+    /// A patch whose margin reaches closest points `lo - 1` cells below the
+    /// block and `lo - 2` above its last node (at most 8).
+    pub(crate) fn with_margin(lo: i32) -> Self {
+        let lo = lo.clamp(LO, BLOCK_DIM);
+        let side = BLOCK_DIM + 2 * lo;
         Self {
             origin: [i32::MIN; 3],
-            f: vec![0.0; (SIDE * SIDE * SIDE) as usize],
+            f: vec![0.0; (side * side * side) as usize],
+            lo,
+            side,
         }
     }
 
@@ -42,16 +54,16 @@ impl Patch {
     /// already holds it; copies from the 27 blocks around, one lookup each.
     pub(crate) fn load(&mut self, grid: &dyn Grid, key: [i32; 3], iso: f32) {
         let origin = [
-            key[0] * BLOCK_DIM - LO,
-            key[1] * BLOCK_DIM - LO,
-            key[2] * BLOCK_DIM - LO,
+            key[0] * BLOCK_DIM - self.lo,
+            key[1] * BLOCK_DIM - self.lo,
+            key[2] * BLOCK_DIM - self.lo,
         ];
         if origin == self.origin {
             return;
         }
         self.origin = origin;
         self.f.fill(grid.background() - iso);
-        let s = SIDE as usize;
+        let (side, s) = (self.side, self.side as usize);
         for bz in -1..=1 {
             for by in -1..=1 {
                 for bx in -1..=1 {
@@ -60,7 +72,7 @@ impl Patch {
                     for (l, &d) in block.iter().enumerate() {
                         let v = join(nb, l);
                         let r = [v[0] - origin[0], v[1] - origin[1], v[2] - origin[2]];
-                        if r.iter().all(|&c| (0..SIDE).contains(&c)) {
+                        if r.iter().all(|&c| (0..side).contains(&c)) {
                             self.f[(r[2] as usize * s + r[1] as usize) * s + r[0] as usize] = d - iso;
                         }
                     }
@@ -77,7 +89,7 @@ impl Patch {
         let mut dw = [[0.0f32; 4]; 3];
         for a in 0..3 {
             let c = x[a].floor();
-            if !(c >= 1.0 && c <= (SIDE - 3) as f32) {
+            if !(c >= 1.0 && c <= (self.side - 3) as f32) {
                 return None;
             }
             base[a] = c as usize - 1;
@@ -96,7 +108,7 @@ impl Patch {
                 0.5 * (3.0 * t2 - 2.0 * t),
             ];
         }
-        let s = SIDE as usize;
+        let s = self.side as usize;
         let (mut v, mut gx, mut gy, mut gz) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
         for k in 0..4 {
             for j in 0..4 {

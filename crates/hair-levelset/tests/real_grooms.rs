@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use hair_core::Vec3;
 use hair_grid::{GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density, strand_samples};
-use hair_levelset::{SdfOptions, diagnose_density, mean_positive_density};
+use hair_levelset::{SdfOptions, Solver, density_to_sdf_with, diagnose, mean_positive_density};
 
 fn data_dir() -> Option<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
@@ -41,10 +41,17 @@ fn eikonal_holds_on_90_percent_of_the_band_on_sintel_and_ratboy() {
         splat_density(&mut splat, &points).unwrap();
         let density = smooth(&splat, passes_for_radius(5.0)).unwrap();
         let iso = 0.3 * mean_positive_density(&density) as f32;
-        let d = diagnose_density(&density, iso, &SdfOptions::default()).unwrap();
-        println!("{file} at {} mm, iso {iso:.4}:\n{d}", cell * 1e3);
-        assert_eq!(d.non_finite, 0);
-        assert!(d.band_voxels > 10_000);
-        assert!(d.eikonal_failure_percent <= 10.0, "{file} at {cell}: {d}");
+        // Both solvers on the same density (the splat and smoothing dominate).
+        for solver in [Solver::FastMarching, Solver::ClosestTriangle] {
+            let sdf = density_to_sdf_with(&density, iso, &SdfOptions::default(), solver).unwrap();
+            let d = diagnose(&sdf);
+            println!("{file} at {} mm, iso {iso:.4}, {solver:?}:\n{d}", cell * 1e3);
+            assert_eq!(d.non_finite, 0);
+            assert!(d.band_voxels > 10_000);
+            assert!(
+                d.eikonal_failure_percent <= 10.0,
+                "{file} at {cell}, {solver:?}: {d}"
+            );
+        }
     }
 }

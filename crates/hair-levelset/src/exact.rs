@@ -1,0 +1,227 @@
+//! The exact distance to the reconstructed shell by closest-triangle
+//! propagation (Batty's SDFGen, `make_level_set3`), the second solver.
+//!
+//! The triangles are those of the initialisation (marching tetrahedra, with
+//! the sharp-feature fans of `sharp.rs`). The nodes next to the shell know
+//! their closest triangle; from there each node offers its triangle to its
+//! 26 neighbours, which keep it when it is nearer than the one they have.
+//! The waves run until no node changes (a fixed point of SDFGen's sweeps,
+//! however many passes that takes), only while the distance stays within
+//! one cell beyond the band, so the work follows the band. Distances are to
+//! the triangles themselves, so away from the initialised nodes they carry
+//! no error from a discrete update, only the shell's reconstruction error.
+//!
+//! The waves are processed in a fixed order (seeds in arena order, each wave
+//! in the order its nodes were reached), ties keep the triangle already
+//! held: the result does not depend on the thread count.
+
+use hair_core::Vec3;
+use hair_grid::hash::{BlockKey, BlockMap};
+
+use hair_grid::Grid;
+
+use crate::LevelSetError;
+use crate::blocks::{BLOCK_LEN, join, step};
+use crate::march::{Arena, KNOWN, NONE, PENDING};
+use crate::refine::Patch;
+use crate::shell::{Tri, closest_on_triangle};
+
+/// Triangles of the shell and each arena node's closest one so far.
+#[derive(Default)]
+pub(crate) struct Seeds {
+    /// Triangles in the frame of their cell (its lowest node).
+    pub tris: Vec<([i32; 3], Tri)>,
+    /// Global id range of the triangles of each cell holding some.
+    pub cells: BlockMap<(u32, u32)>,
+    /// Cells within a few cells of a sharp-feature cell: closest points on
+    /// triangles of these cells are not refined (the tricubic rounds kinks).
+    pub near_feature: BlockMap<()>,
+    /// Closest triangle of each node of each arena block (`NONE` if none).
+    owner: Vec<[u32; BLOCK_LEN]>,
+    /// Distance in cells from each node to its closest triangle.
+    tdist: Vec<[f32; BLOCK_LEN]>,
+}
+
+impl Seeds {
+    fn grow(&mut self, blocks: usize) {
+        while self.owner.len() < blocks {
+            self.owner.push([NONE; BLOCK_LEN]);
+            self.tdist.push([f32::INFINITY; BLOCK_LEN]);
+        }
+    }
+
+    /// Records the closest triangle `tri` of node `l` of block `b`, at `dist` cells.
+    pub(crate) fn set(&mut self, b: usize, l: usize, tri: u32, dist: f32) {
+        self.grow(b + 1);
+        self.owner[b][l] = tri;
+        self.tdist[b][l] = dist;
+    }
+
+    /// Distance in cells from node `ijk` to triangle `t`.
+    #[inline]
+    fn distance(&self, ijk: [i32; 3], t: u32) -> f32 {
+        let (cell, tri) = &self.tris[t as usize];
+        let p = Vec3::new(
+            (ijk[0] - cell[0]) as f32,
+            (ijk[1] - cell[1]) as f32,
+            (ijk[2] - cell[2]) as f32,
+        );
+        (p - closest_on_triangle(&p, tri)).norm()
+    }
+}
+
+/// Propagates closest triangles from the seeded nodes to every node within
+/// `band` cells of the shell (and a cell beyond, as a path for the waves),
+/// and marks every node reached as known at its distance to its triangle.
+/// Seeds keep the (possibly refined) distance of the initialisation unless
+/// a nearer triangle turns up.
+pub(crate) fn propagate(arena: &mut Arena, seeds: &mut Seeds, band: f32) -> Result<(), LevelSetError> {
+    let limit = band + 1.0;
+    seeds.grow(arena.keys.len());
+    let mut wave: Vec<u32> = Vec::new();
+    for (b, owner) in seeds.owner.iter().enumerate() {
+        for (l, &t) in owner.iter().enumerate() {
+            if t != NONE {
+                arena.flags[b][l] |= PENDING;
+                wave.push((b as u32) << 9 | l as u32);
+            }
+        }
+    }
+    let mut next: Vec<u32> = Vec::new();
+    while !wave.is_empty() {
+        for &id in &wave {
+            let (b, l) = ((id >> 9) as usize, (id & 511) as usize);
+            arena.flags[b][l] &= !PENDING;
+            let t = seeds.owner[b][l];
+            if seeds.tdist[b][l] >= limit {
+                continue;
+            }
+            let ijk = join(arena.keys[b], l);
+            for dir in 0..6 {
+                let q = step(ijk, dir);
+                let d = seeds.distance(q, t);
+                if d >= limit {
+                    continue;
+                }
+                let m = arena.node(q)?;
+                seeds.grow(arena.keys.len());
+                let (mb, ml) = ((m >> 9) as usize, (m & 511) as usize);
+                if seeds.owner[mb][ml] == t || d >= seeds.tdist[mb][ml] {
+                    continue;
+                }
+                seeds.owner[mb][ml] = t;
+                seeds.tdist[mb][ml] = d;
+                arena.dist[mb][ml] = d;
+                if arena.flags[mb][ml] & PENDING == 0 {
+                    arena.flags[mb][ml] |= PENDING;
+                    next.push(m);
+                }
+            }
+        }
+        std::mem::swap(&mut wave, &mut next);
+        next.clear();
+    }
+    // Polish: a node's closest triangle need not be any neighbour's (on a
+    // finely cut shell the neighbours' feet are a cell apart, and many
+    // triangles are nobody's closest), so each node also searches the
+    // triangles of the 27 cells around its triangle's cell, moving on until
+    // nothing nearer is found. Those lists are gathered once per cell.
+    let mut near: Vec<u32> = Vec::new();
+    let mut near_range: Vec<(u32, u32)> = Vec::with_capacity(seeds.tris.len());
+    let mut last_cell = None;
+    for k in 0..seeds.tris.len() {
+        let cell = seeds.tris[k].0;
+        if last_cell != Some(cell) {
+            last_cell = Some(cell);
+            let start = near.len() as u32;
+            for n in 0..27 {
+                let c = [
+                    cell[0] + n % 3 - 1,
+                    cell[1] + (n / 3) % 3 - 1,
+                    cell[2] + n / 9 - 1,
+                ];
+                if let Some(&(s, e)) = seeds.cells.get(&BlockKey::new(c)) {
+                    near.extend(s..e);
+                }
+            }
+            near_range.push((start, near.len() as u32));
+        } else {
+            let r = near_range[k - 1];
+            near_range.push(r);
+        }
+    }
+    for b in 0..seeds.owner.len() {
+        for l in 0..BLOCK_LEN {
+            let t = seeds.owner[b][l];
+            if t == NONE || seeds.tdist[b][l] >= band {
+                continue;
+            }
+            let ijk = join(arena.keys[b], l);
+            let (mut t, mut d) = (t, seeds.tdist[b][l]);
+            let start = d;
+            for _ in 0..4 {
+                let (s, e) = near_range[t as usize];
+                let mut moved = false;
+                for &u in &near[s as usize..e as usize] {
+                    let du = seeds.distance(ijk, u);
+                    if du < d {
+                        (t, d, moved) = (u, du, true);
+                    }
+                }
+                if !moved {
+                    break;
+                }
+            }
+            if d < start {
+                seeds.owner[b][l] = t;
+                seeds.tdist[b][l] = d;
+                arena.dist[b][l] = d;
+            }
+        }
+    }
+    for (b, owner) in seeds.owner.iter().enumerate() {
+        for (l, &t) in owner.iter().enumerate() {
+            if t != NONE {
+                let f = &mut arena.flags[b][l];
+                *f = (*f & !3) | KNOWN;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Chopp's refinement (see `refine.rs`) of every band node not refined at
+/// initialisation: its closest point on its triangle is moved onto the iso
+/// surface of the tricubic interpolant, removing the chord error of flat
+/// triangles on a curved shell, except for triangles near sharp features.
+pub(crate) fn refine_band(arena: &mut Arena, seeds: &Seeds, grid: &dyn Grid, iso: f32, band: f32) {
+    // Closest points lie within `band + 0.5` cells of their node.
+    let mut patch = Patch::with_margin(band.ceil() as i32 + 3);
+    for b in 0..seeds.owner.len().min(arena.keys.len()) {
+        let key = arena.keys[b];
+        for l in 0..BLOCK_LEN {
+            let t = seeds.owner[b][l];
+            let d = seeds.tdist[b][l];
+            // A seed already refined holds a distance other than its triangle's.
+            if t == NONE || d >= band || d == 0.0 || arena.dist[b][l].to_bits() != d.to_bits() {
+                continue;
+            }
+            let (cell, tri) = &seeds.tris[t as usize];
+            if seeds.near_feature.contains_key(&BlockKey::new(*cell)) {
+                continue;
+            }
+            let ijk = join(key, l);
+            let p = Vec3::new(
+                (ijk[0] - cell[0]) as f32,
+                (ijk[1] - cell[1]) as f32,
+                (ijk[2] - cell[2]) as f32,
+            );
+            let start =
+                closest_on_triangle(&p, tri) + Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32);
+            patch.load(grid, key, iso);
+            if let Some(r) = patch.refine(ijk, &start) {
+                arena.dist[b][l] = r;
+            }
+        }
+    }
+}
