@@ -218,6 +218,8 @@ fn minimal_procedural_and_generator_grooms_both_build() {
 #[test]
 fn a_build_without_the_volumetric_feature_refuses_smoothing_by_name() {
     let text = "[groom.generator]\nstrand_count = 4\n[[effects]]\nkind = \"springs\"\n[[effects]]\nkind = \"smoothing\"\n";
-    let err = hair_sim::Scene::from_toml_str(text, "s.toml").unwrap_err().to_string();
+    let err = hair_sim::Scene::from_toml_str(text, "s.toml")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("volumetric") && err.contains("effects"), "{err}");
 }
