@@ -192,9 +192,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let target = long * 9 / 10;
     let (first, best) = seek(&a, target)?;
     println!(
-        "open + read_frame({target}): {:.2} ms the first time, best of 5 {:.2} ms",
+        "open + read_frame({target}) (a checkpoint frame): {:.2} ms the first time, best of 5 {:.2} ms",
         first * 1e3,
         best * 1e3
+    );
+    let (_, best_next) = seek(&a, target + 1)?;
+    let mut open = f64::INFINITY;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let r = FrameLogReader::open(&a)?;
+        open = open.min(t.elapsed().as_secs_f64());
+        assert_eq!(r.frame_count(), long);
+    }
+    println!(
+        "open alone: best of 5 {:.2} ms; open + read_frame({}) (no checkpoint): best of 5 {:.2} ms",
+        open * 1e3,
+        target + 1,
+        best_next * 1e3
     );
     if seek_only {
         std::fs::remove_file(&a)?;
