@@ -2,11 +2,20 @@
 //! and 2 at band widths 2, 3 and 5 (default refined initialisation), with
 //! the time of each build: `cargo run -p hair-levelset --release --example
 //! accuracy_table`. Errors are over every band voxel, edges and corners
-//! included.
+//! included; then the closest-triangle solver at the same band widths.
 
 use hair_core::Vec3;
 use hair_levelset::fixtures::Shape;
-use hair_levelset::{Order, SdfOptions, measure_accuracy, report_sphere};
+use hair_levelset::{
+    AccuracyRow, Order, SdfOptions, Solver, measure_accuracy, measure_accuracy_with, report_sphere,
+};
+
+fn print_row(r: &AccuracyRow) {
+    println!(
+        "| {} | {:.4} | {:.4} | {:.3} | {} | {:.4} |",
+        r.setting, r.max_error_cells, r.mean_error_cells, r.eikonal_failure_percent, r.band_voxels, r.seconds
+    );
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (sphere, n, cell) = report_sphere();
@@ -34,17 +43,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     order,
                     ..SdfOptions::default()
                 };
-                let r = measure_accuracy(shape, n, cell, &options)?;
-                println!(
-                    "| {} | {:.4} | {:.4} | {:.3} | {} | {:.4} |",
-                    r.setting,
-                    r.max_error_cells,
-                    r.mean_error_cells,
-                    r.eikonal_failure_percent,
-                    r.band_voxels,
-                    r.seconds
-                );
+                print_row(&measure_accuracy(shape, n, cell, &options)?);
             }
+        }
+        // The closest-triangle solver (no upwind order) at the same band widths.
+        for band_cells in [2, 3, 5] {
+            let options = SdfOptions {
+                band_cells,
+                ..SdfOptions::default()
+            };
+            print_row(&measure_accuracy_with(
+                shape,
+                n,
+                cell,
+                &options,
+                Solver::ClosestTriangle,
+            )?);
         }
     }
     Ok(())

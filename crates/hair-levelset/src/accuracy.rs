@@ -8,7 +8,7 @@ use hair_grid::Grid;
 use serde::Serialize;
 
 use crate::fixtures::{Shape, dense_density};
-use crate::{Init, LevelSetError, Order, SdfOptions, density_to_sdf, diagnose};
+use crate::{Init, LevelSetError, Order, SdfOptions, Solver, density_to_sdf_with, diagnose};
 
 /// One setting of the solver measured on an analytic shape.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -21,6 +21,8 @@ pub struct AccuracyRow {
     pub band_cells: u32,
     /// Initialisation of the nodes next to the shell.
     pub init: Init,
+    /// Solver filling the band.
+    pub solver: Solver,
     /// Largest `|S - exact|` over the band, in cells.
     pub max_error_cells: f64,
     /// Mean `|S - exact|` over the band, in cells.
@@ -29,7 +31,7 @@ pub struct AccuracyRow {
     pub band_voxels: usize,
     /// Share of interior band voxels with `|grad S|` outside `[0.99, 1.01]`.
     pub eikonal_failure_percent: f64,
-    /// Wall time of [`density_to_sdf`] (best of three runs), in seconds.
+    /// Wall time of [`crate::density_to_sdf_with`] (best of three runs), in seconds.
     pub seconds: f64,
 }
 
@@ -42,13 +44,24 @@ pub fn measure_accuracy(
     cell_size: f32,
     options: &SdfOptions,
 ) -> Result<AccuracyRow, LevelSetError> {
+    measure_accuracy_with(shape, n, cell_size, options, Solver::FastMarching)
+}
+
+/// [`measure_accuracy`] with a choice of [`Solver`].
+pub fn measure_accuracy_with(
+    shape: &Shape,
+    n: i32,
+    cell_size: f32,
+    options: &SdfOptions,
+    solver: Solver,
+) -> Result<AccuracyRow, LevelSetError> {
     const ISO: f32 = 8.0;
     let density = dense_density(shape, n, cell_size, ISO)?;
     let mut seconds = f64::INFINITY;
     let mut sdf = None;
     for _ in 0..3 {
         let t = Instant::now();
-        let s = density_to_sdf(&density, ISO, options)?;
+        let s = density_to_sdf_with(&density, ISO, options, solver)?;
         seconds = seconds.min(t.elapsed().as_secs_f64());
         sdf = Some(s);
     }
@@ -62,9 +75,10 @@ pub fn measure_accuracy(
         sum += e;
         count += 1;
     });
-    let order_txt = match options.order {
-        Order::First => 1,
-        Order::Second => 2,
+    let method = match (solver, options.order) {
+        (Solver::FastMarching, Order::First) => "order 1".to_string(),
+        (Solver::FastMarching, Order::Second) => "order 2".to_string(),
+        (Solver::ClosestTriangle, _) => "closest triangle".to_string(),
     };
     let shape_txt = match shape {
         Shape::Sphere { radius, .. } => format!("sphere r={:.1}", radius / cell_size),
@@ -74,12 +88,13 @@ pub fn measure_accuracy(
     };
     Ok(AccuracyRow {
         setting: format!(
-            "{shape_txt}, order {order_txt}, K={}, {:?}",
+            "{shape_txt}, {method}, K={}, {:?}",
             options.band_cells, options.init
         ),
         order: options.order,
         band_cells: options.band_cells,
         init: options.init,
+        solver,
         max_error_cells: max,
         mean_error_cells: if count == 0 { 0.0 } else { sum / count as f64 },
         band_voxels: count,

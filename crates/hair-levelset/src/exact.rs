@@ -57,6 +57,17 @@ impl Seeds {
         self.tdist[b][l] = dist;
     }
 
+    /// The point of triangle `t` closest to node `ijk`, in grid coordinates.
+    fn closest_point(&self, ijk: [i32; 3], t: u32) -> Vec3 {
+        let (cell, tri) = &self.tris[t as usize];
+        let p = Vec3::new(
+            (ijk[0] - cell[0]) as f32,
+            (ijk[1] - cell[1]) as f32,
+            (ijk[2] - cell[2]) as f32,
+        );
+        closest_on_triangle(&p, tri) + Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32)
+    }
+
     /// Distance in cells from node `ijk` to triangle `t`.
     #[inline]
     fn distance(&self, ijk: [i32; 3], t: u32) -> f32 {
@@ -124,48 +135,40 @@ pub(crate) fn propagate(arena: &mut Arena, seeds: &mut Seeds, band: f32) -> Resu
     // Polish: a node's closest triangle need not be any neighbour's (on a
     // finely cut shell the neighbours' feet are a cell apart, and many
     // triangles are nobody's closest), so each node also searches the
-    // triangles of the 27 cells around its triangle's cell, moving on until
-    // nothing nearer is found. Those lists are gathered once per cell.
-    let mut near: Vec<u32> = Vec::new();
-    let mut near_range: Vec<(u32, u32)> = Vec::with_capacity(seeds.tris.len());
-    let mut last_cell = None;
-    for k in 0..seeds.tris.len() {
-        let cell = seeds.tris[k].0;
-        if last_cell != Some(cell) {
-            last_cell = Some(cell);
-            let start = near.len() as u32;
-            for n in 0..27 {
-                let c = [
-                    cell[0] + n % 3 - 1,
-                    cell[1] + (n / 3) % 3 - 1,
-                    cell[2] + n / 9 - 1,
-                ];
-                if let Some(&(s, e)) = seeds.cells.get(&BlockKey::new(c)) {
-                    near.extend(s..e);
-                }
-            }
-            near_range.push((start, near.len() as u32));
-        } else {
-            let r = near_range[k - 1];
-            near_range.push(r);
-        }
-    }
+    // triangles of the eight cells around its closest point, moving on
+    // until nothing nearer is found.
     for b in 0..seeds.owner.len() {
         for l in 0..BLOCK_LEN {
             let t = seeds.owner[b][l];
-            if t == NONE || seeds.tdist[b][l] >= band {
+            // Within a cell of the shell the closest point lies in one of the
+            // node's eight cells, all of which the initialisation searched.
+            if t == NONE || seeds.tdist[b][l] >= band || seeds.tdist[b][l] < 1.0 {
                 continue;
             }
             let ijk = join(arena.keys[b], l);
             let (mut t, mut d) = (t, seeds.tdist[b][l]);
             let start = d;
+            let mut searched = None;
             for _ in 0..4 {
-                let (s, e) = near_range[t as usize];
+                // The eight cells around the grid node nearest the closest
+                // point (searched once: a move within them changes nothing).
+                let q = seeds.closest_point(ijk, t);
+                let g = [q.x.round() as i32, q.y.round() as i32, q.z.round() as i32];
+                if searched == Some(g) {
+                    break;
+                }
+                searched = Some(g);
                 let mut moved = false;
-                for &u in &near[s as usize..e as usize] {
-                    let du = seeds.distance(ijk, u);
-                    if du < d {
-                        (t, d, moved) = (u, du, true);
+                for n in 0..8 {
+                    let c = [g[0] - (n & 1), g[1] - ((n >> 1) & 1), g[2] - (n >> 2)];
+                    let Some(&(s, e)) = seeds.cells.get(&BlockKey::new(c)) else {
+                        continue;
+                    };
+                    for u in s..e {
+                        let du = seeds.distance(ijk, u);
+                        if du < d {
+                            (t, d, moved) = (u, du, true);
+                        }
                     }
                 }
                 if !moved {

@@ -90,7 +90,7 @@ mod shell;
 
 use hair_grid::Grid;
 
-pub use accuracy::{AccuracyRow, accuracy_rows, measure_accuracy, report_sphere};
+pub use accuracy::{AccuracyRow, accuracy_rows, measure_accuracy, measure_accuracy_with, report_sphere};
 pub use diagnose::{EIKONAL_TOLERANCE, KINK_CELLS, SdfDiagnostics, diagnose};
 pub use error::LevelSetError;
 pub use march::Order;
