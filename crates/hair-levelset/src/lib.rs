@@ -51,9 +51,23 @@
 //! crossings past the kink, a feature point from the crossings' tangent
 //! planes, fan triangles with flipped edges between feature cells; see
 //! `sharp.rs`), which brings the maximum to about 0.36 cell (0.43 for a box
-//! turned off the grid axes); the rest is the march around the edges.
+//! turned off the grid axes).
 //!
-//! The march is sequential, and so deterministic; because every grid
+//! **Second solver** ([`Solver::ClosestTriangle`], through
+//! [`density_to_sdf_with`]): instead of marching, every band node gets the
+//! exact distance to the same triangles (Batty's SDFGen: closest triangles
+//! propagated between face neighbours to a fixed point, then each node
+//! searches the cells around its closest point), with the closest point
+//! refined onto the tricubic iso surface away from sharp features. On the
+//! sphere it reaches 0.0001 cell maximum with no eikonal failure; on the
+//! boxes it halves the mean error and the eikonal failures of the march,
+//! but its maximum (0.34, 0.39 cell) is the distance to the reconstructed
+//! edges themselves, which are still chamfered where a face lies within a
+//! hundredth of a cell of a grid plane: the box bar is a reconstruction
+//! problem, not a march problem. About 2x the time per band voxel of the
+//! march; fast marching stays the default.
+//!
+//! Both solvers are sequential, and so deterministic; because every grid
 //! backend walks its blocks in the same canonical order, dense and sparse
 //! densities give bit-identical fields.
 //!
