@@ -168,7 +168,7 @@ fn resampled_stub_with_near_zero_segments_stays_finite() {
     let groom = resample_groom(&Groom::from_strands([stub, hair]).unwrap(), 32).unwrap();
     let shortest = segment_lengths(&groom).into_iter().fold(f32::MAX, f32::min);
     assert!(
-        shortest < 4e-7 && shortest >= Groom::DEFAULT_MIN_SEGMENT,
+        (Groom::DEFAULT_MIN_SEGMENT..4e-7).contains(&shortest),
         "{shortest}"
     );
     for (min_dynamic, substeps) in [

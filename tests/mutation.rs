@@ -261,7 +261,10 @@ fn vm_peak_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
-fn frame_key(f: &Frame) -> (u64, u64, Vec<u32>, Vec<u32>, Vec<(String, u64)>) {
+/// A frame as bits: number, time, positions, velocities, statistics.
+type FrameKey = (u64, u64, Vec<u32>, Vec<u32>, Vec<(String, u64)>);
+
+fn frame_key(f: &Frame) -> FrameKey {
     let bits = |v: &[hair::core::Vec3]| v.iter().flat_map(|p| p.iter().map(|c| c.to_bits())).collect();
     (
         f.frame,
