@@ -703,9 +703,26 @@ fn checkpoints_and_timings_round_trip_resume_and_stay_out_of_diffs() {
     let full = write_checkpointed(&g, 9, &options, 0.5);
     let mut r = FrameLogReader::from_bytes(full.clone(), Path::new("ck.mcap")).unwrap();
     let f6 = r.read_frame(6).unwrap();
-    assert_eq!(f6.checkpoint, Some((0..11u8).map(|i| i ^ 6).collect::<Vec<_>>()));
+    // Checkpoints live in chunks of their own: read_frame leaves them out.
+    assert_eq!(f6.checkpoint, None);
+    assert_eq!(
+        r.checkpoint(6).unwrap(),
+        Some((0..11u8).map(|i| i ^ 6).collect::<Vec<_>>())
+    );
     assert_eq!(f6.timing, vec![("step_s".to_string(), 3.5)]);
-    assert_eq!(r.read_frame(7).unwrap().checkpoint, None);
+    assert_eq!(r.checkpoint(7).unwrap(), None);
+    let with: Vec<_> = r.frames_with_checkpoints().map(Result::unwrap).collect();
+    let ck_frames: Vec<u64> = with
+        .iter()
+        .filter(|f| f.checkpoint.is_some())
+        .map(|f| f.frame)
+        .collect();
+    assert_eq!(ck_frames, [0, 3, 6, 8]);
+    assert_eq!(
+        with[3].checkpoint,
+        Some((0..8u8).map(|i| i ^ 3).collect::<Vec<_>>())
+    );
+    assert!(r.frames().all(|f| f.unwrap().checkpoint.is_none()));
     assert_eq!(r.latest_checkpoint(8).unwrap().map(|c| c.0), Some(8));
     assert_eq!(r.latest_checkpoint(7).unwrap().map(|c| c.0), Some(6));
     assert_eq!(r.latest_checkpoint(2).unwrap().map(|c| c.0), Some(0));
@@ -799,11 +816,167 @@ fn full_size_checkpoints_of_a_large_groom_read_back() {
     }
     let bytes = w.finish().unwrap().into_inner();
     let mut r = FrameLogReader::from_bytes(bytes.clone(), Path::new("big.mcap")).unwrap();
-    assert_eq!(r.read_frame(1).unwrap().checkpoint.as_deref(), Some(&ckpt[..]));
+    assert_eq!(r.checkpoint(1).unwrap().as_deref(), Some(&ckpt[..]));
     assert_eq!(r.latest_checkpoint(1).unwrap(), Some((1, ckpt.clone())));
     // The same through recovery of the file without its summary.
     let cut = bytes.len() - 200;
     let mut r = FrameLogReader::from_bytes(bytes[..cut].to_vec(), Path::new("big.mcap")).unwrap();
     assert!(r.summary().recovered.is_some());
     assert_eq!(r.latest_checkpoint(1).unwrap().map(|c| c.0), Some(1));
+}
+
+/// A log of `frames` frames with a checkpoint of 56 bytes per vertex every
+/// 2 frames (and at the last), as the `hair` crate writes them.
+fn write_big_checkpoints(g: &Groom, frames: u64, options: &LogOptions) -> Vec<u8> {
+    let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), options, SCENE, g).unwrap();
+    for f in 0..frames {
+        let (p, v) = state(g, f);
+        let ckpt: Vec<u8> = (0..56 * p.len()).map(|i| (i as u64 * 7 + f) as u8).collect();
+        w.write_record(&hair_io::log::FrameRecord {
+            checkpoint: options.checkpoint_due(f, frames - 1).then_some(&ckpt[..]),
+            ..hair_io::log::FrameRecord::new(f, f as f64 / 24.0, &p, &v)
+        })
+        .unwrap();
+    }
+    w.finish().unwrap().into_inner()
+}
+
+/// Each checkpoint is in a chunk of its own: with the middle of every
+/// checkpoint chunk overwritten, every frame (those with a checkpoint too)
+/// still reads and streams, while reading a checkpoint reports the damage.
+#[test]
+fn reading_frames_never_touches_checkpoint_chunks() {
+    let g = groom(40, 10);
+    for (compression, frames_per_chunk) in [(LogCompression::Lz4, 1), (LogCompression::None, 3)] {
+        let options = LogOptions {
+            compression,
+            frames_per_chunk,
+            checkpoint_every: 2,
+            ..Default::default()
+        };
+        let mut bytes = write_big_checkpoints(&g, 7, &options);
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let ck_channel = summary
+            .channels
+            .values()
+            .find(|c| c.topic == hair_io::log::CHECKPOINT_TOPIC)
+            .unwrap()
+            .id;
+        let state_channel = summary
+            .channels
+            .values()
+            .find(|c| c.topic == hair_io::log::STATE_TOPIC)
+            .unwrap()
+            .id;
+        let ck_chunks: Vec<_> = summary
+            .chunk_indexes
+            .iter()
+            .filter(|c| c.message_index_offsets.contains_key(&ck_channel))
+            .collect();
+        assert_eq!(ck_chunks.len(), 4, "frames 0, 2, 4, 6 have checkpoints");
+        for c in &ck_chunks {
+            assert_eq!(
+                c.message_index_offsets.len(),
+                1,
+                "a checkpoint chunk holds nothing else"
+            );
+            assert!(!c.message_index_offsets.contains_key(&state_channel));
+            let mid = (c.chunk_start_offset + c.chunk_length / 2) as usize;
+            for b in &mut bytes[mid..mid + 16] {
+                *b ^= 0x5a;
+            }
+        }
+        let mut r = FrameLogReader::from_bytes(bytes.clone(), Path::new("ck.mcap")).unwrap();
+        assert!(r.summary().recovered.is_none(), "the summary is intact");
+        for f in 0..7 {
+            let frame = r.read_frame(f).unwrap();
+            assert_eq!(bits(&frame.positions), bits(&state(&g, f).0), "frame {f}");
+        }
+        assert_eq!(
+            r.frames().map(|f| f.unwrap().frame).collect::<Vec<_>>(),
+            (0..7).collect::<Vec<_>>()
+        );
+        assert!(
+            r.latest_checkpoint(5).is_err(),
+            "the damage is in the checkpoint chunks"
+        );
+        assert!(r.checkpoint(4).is_err());
+        assert!(r.frames_with_checkpoints().any(|f| f.is_err()));
+
+        // Undamaged, the same reader calls give the checkpoints back.
+        let clean = write_big_checkpoints(&g, 7, &options);
+        let mut r = FrameLogReader::from_bytes(clean, Path::new("ck.mcap")).unwrap();
+        let expect = |f: u64| -> Vec<u8> { (0..56 * 400).map(|i| (i as u64 * 7 + f) as u8).collect() };
+        assert_eq!(r.latest_checkpoint(5).unwrap(), Some((4, expect(4))));
+        assert_eq!(r.checkpoint(6).unwrap(), Some(expect(6)));
+        assert_eq!(r.checkpoint(5).unwrap(), None);
+        let with: Vec<_> = r.frames_with_checkpoints().map(Result::unwrap).collect();
+        for f in &with {
+            assert_eq!(
+                f.checkpoint,
+                (f.frame % 2 == 0).then(|| expect(f.frame)),
+                "frame {}",
+                f.frame
+            );
+        }
+    }
+}
+
+/// A file cut inside a checkpoint chunk keeps every complete frame chunk
+/// before it, the cut checkpoint's frame included; the newest checkpoint is
+/// then the previous one, and a resume from it gives the uninterrupted log.
+#[test]
+fn truncation_inside_a_checkpoint_chunk_keeps_the_frames_before_it() {
+    let g = groom(40, 10);
+    let options = LogOptions {
+        frames_per_chunk: 2,
+        checkpoint_every: 2,
+        ..Default::default()
+    };
+    let full = write_big_checkpoints(&g, 7, &options);
+    let summary = mcap::Summary::read(&full).unwrap().unwrap();
+    let ck_channel = summary
+        .channels
+        .values()
+        .find(|c| c.topic == hair_io::log::CHECKPOINT_TOPIC)
+        .unwrap()
+        .id;
+    let mut ck_chunks: Vec<_> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| c.message_index_offsets.contains_key(&ck_channel))
+        .collect();
+    ck_chunks.sort_by_key(|c| c.chunk_start_offset);
+    // The checkpoint of frame 4 (third checkpoint chunk), cut in its middle.
+    let c = ck_chunks[2];
+    let cut = (c.chunk_start_offset + c.chunk_length / 2) as usize;
+    let mut r = FrameLogReader::from_bytes(full[..cut].to_vec(), Path::new("cut.mcap")).unwrap();
+    let rec = r.summary().recovered.clone().unwrap();
+    assert_eq!(rec.frames_recovered, 5, "{rec:?}");
+    assert_eq!(
+        r.frames().map(|f| f.unwrap().frame).collect::<Vec<_>>(),
+        [0, 1, 2, 3, 4]
+    );
+    assert_eq!(bits(&r.read_frame(4).unwrap().positions), bits(&state(&g, 4).0));
+    assert_eq!(r.latest_checkpoint(4).unwrap().map(|c| c.0), Some(2));
+    assert_eq!(r.checkpoint(4).unwrap(), None);
+
+    let dir = std::env::temp_dir().join(format!("hair-io-ckcut-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    std::fs::write(&path, &full[..cut]).unwrap();
+    let (mut w, kept) = FrameLogWriter::resume_through(&path, &options, Some(2)).unwrap();
+    assert_eq!(kept.map(|f| f.frame), Some(2));
+    for f in 3..7 {
+        let (p, v) = state(&g, f);
+        let ckpt: Vec<u8> = (0..56 * p.len()).map(|i| (i as u64 * 7 + f) as u8).collect();
+        w.write_record(&hair_io::log::FrameRecord {
+            checkpoint: options.checkpoint_due(f, 6).then_some(&ckpt[..]),
+            ..hair_io::log::FrameRecord::new(f, f as f64 / 24.0, &p, &v)
+        })
+        .unwrap();
+    }
+    w.finish().unwrap();
+    assert!(std::fs::read(&path).unwrap() == full, "resumed log differs");
+    std::fs::remove_dir_all(&dir).ok();
 }

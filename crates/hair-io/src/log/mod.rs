@@ -42,8 +42,14 @@
 //! [`FrameLogReader::read_frame`] find its chunk from the message indexes
 //! alone.
 //!
-//! All messages of a frame (state, stats, points, checkpoint, timing) share
-//! its chunk. Everything but [`TIMING_TOPIC`] is a function of the run, so
+//! The messages of a frame (state, stats, points, timing) share its chunk;
+//! a checkpoint closes that chunk and follows in a chunk of its own, so that
+//! reading or streaming frames never decompresses one (a `hair` checkpoint
+//! is 56 bytes per vertex, 2.3x the state): [`FrameLogReader::read_frame`]
+//! and [`FrameLogReader::frames`] leave [`Frame::checkpoint`] empty, and
+//! [`FrameLogReader::latest_checkpoint`], [`FrameLogReader::checkpoint`] and
+//! [`FrameLogReader::frames_with_checkpoints`] read the checkpoint chunks.
+//! `hair.chunks` counts the frame chunks only. Everything but [`TIMING_TOPIC`] is a function of the run, so
 //! determinism checks (the golden test, `hair diff`) ignore that channel:
 //! see [`DETERMINISTIC_TOPICS`].
 //!

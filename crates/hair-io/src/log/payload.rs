@@ -70,7 +70,9 @@ pub struct Frame {
     /// The frame's wall-clock timings (name, seconds) from
     /// [`TIMING_TOPIC`](super::TIMING_TOPIC), sorted by name; empty when none.
     pub timing: Vec<(String, f64)>,
-    /// The frame's checkpoint bytes ([`CHECKPOINT_TOPIC`](super::CHECKPOINT_TOPIC)), if one was written.
+    /// The frame's checkpoint bytes ([`CHECKPOINT_TOPIC`](super::CHECKPOINT_TOPIC)), if one was
+    /// written, as read by [`FrameLogReader::frames_with_checkpoints`](super::FrameLogReader::frames_with_checkpoints);
+    /// `read_frame` and `frames` leave it `None` (checkpoints live in chunks of their own).
     pub checkpoint: Option<Vec<u8>>,
 }
 

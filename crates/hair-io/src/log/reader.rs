@@ -109,6 +109,44 @@ struct ChunkRef {
     count: u64,
 }
 
+/// A chunk holding checkpoints: one of its own (the writer puts each
+/// checkpoint in a chunk after its frame's), or, in a log of an older
+/// layout, a frame chunk.
+#[derive(Debug, Clone, Copy)]
+struct CheckpointChunk {
+    offset: u64,
+    length: u64,
+    /// The smallest ordinal of a frame whose checkpoint it may hold: the
+    /// frame before it (a chunk of its own) or the chunk's first frame.
+    min_ordinal: u64,
+    /// Whether it is also a frame chunk (older layout).
+    holds_frames: bool,
+}
+
+impl CheckpointChunk {
+    /// `offset`/`length` of a chunk with checkpoints, placed among the frame
+    /// chunks `frames` (sorted by offset).
+    fn new(offset: u64, length: u64, frames: &[ChunkRef]) -> Self {
+        let i = frames.partition_point(|c| c.offset < offset);
+        match frames.get(i) {
+            Some(c) if c.offset == offset => Self {
+                offset,
+                length,
+                min_ordinal: c.first,
+                holds_frames: true,
+            },
+            _ => Self {
+                offset,
+                length,
+                min_ordinal: i
+                    .checked_sub(1)
+                    .map_or(0, |p| (frames[p].first + frames[p].count).saturating_sub(1)),
+                holds_frames: false,
+            },
+        }
+    }
+}
+
 /// Read + Seek over a file or bytes in memory.
 enum Source {
     File(File),
@@ -148,6 +186,8 @@ pub struct FrameLogReader {
     summary: LogSummary,
     topology: Topology,
     chunks: Vec<ChunkRef>,
+    /// Chunks holding checkpoints, by offset.
+    checkpoint_chunks: Vec<CheckpointChunk>,
     state_channel: u16,
     stats_channel: Option<u16>,
     checkpoint_channel: Option<u16>,
@@ -250,6 +290,7 @@ impl FrameLogReader {
                 thickness: None,
             },
             chunks: Vec::new(),
+            checkpoint_chunks: Vec::new(),
             state_channel: 0,
             stats_channel: None,
             checkpoint_channel: None,
@@ -264,6 +305,7 @@ impl FrameLogReader {
             Err(e) => {
                 // Forget whatever the indexed path gathered before it failed.
                 reader.chunks.clear();
+                reader.checkpoint_chunks.clear();
                 reader.summary.metadata.clear();
                 reader.summary.metadata_order.clear();
                 reader.summary.channels.clear();
@@ -439,7 +481,14 @@ impl FrameLogReader {
                 format!("statistics count {n} frames but the message indexes {total}"),
             ));
         }
-        // Chunks holding frames hold only that frame's messages, so their
+        if let Some(ck) = self.checkpoint_channel {
+            self.checkpoint_chunks = indexes
+                .iter()
+                .filter(|ci| ci.message_index_offsets.contains_key(&ck))
+                .map(|ci| CheckpointChunk::new(ci.chunk_start_offset, ci.chunk_length, &self.chunks))
+                .collect();
+        }
+        // Chunks holding frames hold only their frames' messages, so their
         // time bounds are the frames'.
         let times = (
             frame_chunks.first().map(|c| c.message_start_time),
@@ -637,6 +686,14 @@ impl FrameLogReader {
                             });
                             frames += chunk_frames;
                         }
+                        let ck = reg.channel(CHECKPOINT_TOPIC);
+                        if msgs.iter().any(|m| Some(m.channel) == ck) {
+                            self.checkpoint_chunks.push(CheckpointChunk::new(
+                                at,
+                                9 + body.len() as u64,
+                                &self.chunks,
+                            ));
+                        }
                         valid = at + 9 + body.len() as u64;
                     }
                     if opcode != op::CHUNK {
@@ -764,7 +821,8 @@ impl FrameLogReader {
 
     /// Frame number `frame` (between `first_frame` and `first_frame +
     /// frames - 1`), located through the chunk and message indexes: only
-    /// its chunk is read.
+    /// its chunk is read, so its [`checkpoint`](Frame::checkpoint) is left
+    /// empty (read it with [`checkpoint`](Self::checkpoint)).
     pub fn read_frame(&mut self, frame: u64) -> Result<Frame, IoError> {
         let first = self.summary.first_frame.unwrap_or(0);
         let ordinal = frame
@@ -781,7 +839,7 @@ impl FrameLogReader {
             })?;
         let ci = self.chunks.partition_point(|c| c.first + c.count <= ordinal);
         let c = self.chunks[ci];
-        let mut frames = self.decode_frames(ci, Some(ordinal - c.first))?;
+        let mut frames = self.decode_frames(ci, Some(ordinal - c.first), false)?;
         frames.pop().ok_or_else(|| {
             self.log_err(
                 Location::Byte(c.offset),
@@ -792,28 +850,22 @@ impl FrameLogReader {
 
     /// The newest checkpoint at or before frame `at_or_before`: its frame
     /// number and bytes ([`CHECKPOINT_TOPIC`](super::CHECKPOINT_TOPIC)),
-    /// `None` when the log holds none that early. Chunks are read from that
-    /// frame's backwards until one holds a checkpoint.
+    /// `None` when the log holds none that early. Only checkpoint chunks are
+    /// read, from that frame's backwards until one holds a checkpoint.
     pub fn latest_checkpoint(&mut self, at_or_before: u64) -> Result<Option<(u64, Vec<u8>)>, IoError> {
-        let Some(channel) = self.checkpoint_channel else {
-            return Ok(None);
-        };
         let first = self.summary.first_frame.unwrap_or(0);
         let Some(ordinal) = at_or_before.checked_sub(first) else {
             return Ok(None);
         };
-        let end = self.chunks.partition_point(|c| c.first <= ordinal);
-        for ci in (0..end).rev() {
-            let c = self.chunks[ci];
-            let msgs = self.chunk_messages(c.offset, c.length, |ch, _| ch == channel)?;
-            let mut best: Option<(u64, Vec<u8>)> = None;
-            for m in msgs {
-                let (frame, bytes) =
-                    decode_checkpoint(&m.data).map_err(|e| self.log_err(Location::Byte(c.offset), e))?;
-                if frame <= at_or_before && best.as_ref().is_none_or(|(b, _)| frame > *b) {
-                    best = Some((frame, bytes.to_vec()));
-                }
-            }
+        let end = self
+            .checkpoint_chunks
+            .partition_point(|c| c.min_ordinal <= ordinal);
+        for i in (0..end).rev() {
+            let best = self
+                .checkpoints_in(i)?
+                .into_iter()
+                .filter(|(frame, _)| *frame <= at_or_before)
+                .max_by_key(|(frame, _)| *frame);
             if best.is_some() {
                 return Ok(best);
             }
@@ -821,14 +873,62 @@ impl FrameLogReader {
         Ok(None)
     }
 
+    /// The checkpoint written with frame `frame`, `None` when it has none.
+    /// Reads only the checkpoint chunks that may hold it (one, for a log
+    /// of this writer).
+    pub fn checkpoint(&mut self, frame: u64) -> Result<Option<Vec<u8>>, IoError> {
+        let first = self.summary.first_frame.unwrap_or(0);
+        let Some(ordinal) = frame.checked_sub(first) else {
+            return Ok(None);
+        };
+        let end = self
+            .checkpoint_chunks
+            .partition_point(|c| c.min_ordinal <= ordinal);
+        for i in (0..end).rev() {
+            // A chunk of its own holds the checkpoint of the frame before
+            // it, so one further back holds an earlier frame's.
+            let c = self.checkpoint_chunks[i];
+            if !c.holds_frames && c.min_ordinal < ordinal {
+                break;
+            }
+            if let Some((_, bytes)) = self.checkpoints_in(i)?.into_iter().find(|(f, _)| *f == frame) {
+                return Ok(Some(bytes));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The checkpoints (frame, bytes) of checkpoint chunk `i`.
+    fn checkpoints_in(&mut self, i: usize) -> Result<Vec<(u64, Vec<u8>)>, IoError> {
+        let Some(channel) = self.checkpoint_channel else {
+            return Ok(Vec::new());
+        };
+        let c = self.checkpoint_chunks[i];
+        let msgs = self.chunk_messages(c.offset, c.length, |ch, _| ch == channel)?;
+        msgs.into_iter()
+            .map(|m| {
+                decode_checkpoint(&m.data)
+                    .map(|(frame, bytes)| (frame, bytes.to_vec()))
+                    .map_err(|e| self.log_err(Location::Byte(c.offset), e))
+            })
+            .collect()
+    }
+
     /// The frames of chunk `ci` (only its `only`-th when given), with their
-    /// stats, checked against the frame numbers the index implies. States
+    /// stats (and, with `with_checkpoints`, checkpoints stored in the chunk
+    /// by the older layout), checked against the frame numbers the index implies. States
     /// are decoded straight from the decompressed chunk, without a copy.
-    fn decode_frames(&mut self, ci: usize, only: Option<u64>) -> Result<Vec<Frame>, IoError> {
+    fn decode_frames(
+        &mut self,
+        ci: usize,
+        only: Option<u64>,
+        with_checkpoints: bool,
+    ) -> Result<Vec<Frame>, IoError> {
         let c = self.chunks[ci];
         let at = Location::Byte(c.offset);
         let (state, stats) = (self.state_channel, self.stats_channel);
-        let (checkpoint, timing) = (self.checkpoint_channel, self.timing_channel);
+        let checkpoint = self.checkpoint_channel.filter(|_| with_checkpoints);
+        let timing = self.timing_channel;
         let vertices = self.topology.vertex_count();
         let bytes = self.read_chunk(c.offset, c.length)?;
         let first = self.summary.first_frame.unwrap_or(0) + c.first + only.unwrap_or(0);
@@ -894,14 +994,52 @@ impl FrameLogReader {
             .map_err(|e| self.err(Location::File, e.into()))
     }
 
-    /// Iterates over every frame in order, one chunk in memory at a time.
+    /// Iterates over every frame in order, one chunk in memory at a time,
+    /// without their checkpoints (no checkpoint chunk is read).
     pub fn frames(&mut self) -> FrameIter<'_> {
         FrameIter {
             reader: self,
             next_chunk: 0,
+            next_checkpoint: None,
             pending: VecDeque::new(),
             failed: false,
         }
+    }
+
+    /// [`frames`](Self::frames) with each frame's
+    /// [`checkpoint`](Frame::checkpoint) filled in (the checkpoint chunks are
+    /// read too): what copying a log takes.
+    pub fn frames_with_checkpoints(&mut self) -> FrameIter<'_> {
+        FrameIter {
+            reader: self,
+            next_chunk: 0,
+            next_checkpoint: Some(0),
+            pending: VecDeque::new(),
+            failed: false,
+        }
+    }
+
+    /// Frame chunk `ci` with the checkpoints of the chunks of their own that
+    /// follow it (before the next frame chunk), starting the search of
+    /// the checkpoint chunks at `*next`.
+    fn frames_and_checkpoints(&mut self, ci: usize, next: &mut usize) -> Result<Vec<Frame>, IoError> {
+        let mut frames = self.decode_frames(ci, None, true)?;
+        let from = self.chunks[ci].offset;
+        let to = self.chunks.get(ci + 1).map_or(u64::MAX, |c| c.offset);
+        while let Some(c) = self.checkpoint_chunks.get(*next).copied()
+            && c.offset < to
+        {
+            *next += 1;
+            if c.holds_frames || c.offset < from {
+                continue;
+            }
+            for (frame, bytes) in self.checkpoints_in(*next - 1)? {
+                if let Some(f) = frames.iter_mut().find(|f| f.frame == frame) {
+                    f.checkpoint = Some(bytes);
+                }
+            }
+        }
+        Ok(frames)
     }
 }
 
@@ -921,6 +1059,8 @@ impl std::fmt::Debug for FrameLogReader {
 pub struct FrameIter<'a> {
     reader: &'a mut FrameLogReader,
     next_chunk: usize,
+    /// With checkpoints: the next checkpoint chunk to look at.
+    next_checkpoint: Option<usize>,
     pending: VecDeque<Frame>,
     failed: bool,
 }
@@ -936,7 +1076,11 @@ impl Iterator for FrameIter<'_> {
             if self.next_chunk >= self.reader.chunks.len() {
                 return None;
             }
-            match self.reader.decode_frames(self.next_chunk, None) {
+            let got = match self.next_checkpoint.as_mut() {
+                Some(next) => self.reader.frames_and_checkpoints(self.next_chunk, next),
+                None => self.reader.decode_frames(self.next_chunk, None, false),
+            };
+            match got {
                 Ok(f) => self.pending.extend(f),
                 Err(e) => {
                     self.failed = true;

@@ -40,7 +40,8 @@ pub struct LogOptions {
     /// Chunk compression.
     pub compression: LogCompression,
     /// Frames per chunk; the file is flushed after each chunk, so a killed run
-    /// loses at most this many frames. At least 1.
+    /// loses at most this many frames. At least 1. A frame with a checkpoint
+    /// ends its chunk early (the checkpoint follows in a chunk of its own).
     pub frames_per_chunk: u32,
     /// Also write every `k`-th frame's positions as a `foxglove.PointCloud`
     /// (JSON, base64 points) on [`POINTS_TOPIC`](super::POINTS_TOPIC), so the
@@ -170,7 +171,7 @@ impl FrameLogWriter<BufWriter<File>> {
             }
         }
         let mut last = None;
-        for frame in reader.frames() {
+        for frame in reader.frames_with_checkpoints() {
             let f = frame?;
             if last_kept.is_some_and(|l| f.frame > l) {
                 break;
@@ -338,9 +339,11 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         })
     }
 
-    /// Appends one frame with everything logged for it, in one chunk: the
-    /// state, then the stats, the Foxglove points (when due), the checkpoint
-    /// and the timings. The rules of [`write_frame`](Self::write_frame) apply.
+    /// Appends one frame with everything logged for it: in the current
+    /// chunk the state, then the stats, the Foxglove points (when due) and
+    /// the timings; a checkpoint closes that chunk and is written in a chunk
+    /// of its own, so that reading the frame never decompresses it. The
+    /// rules of [`write_frame`](Self::write_frame) apply.
     pub fn write_record(&mut self, r: &FrameRecord<'_>) -> Result<(), IoError> {
         let FrameRecord {
             frame,
@@ -395,9 +398,6 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         if self.points_every > 0 && self.written.is_multiple_of(self.points_every) {
             self.write_points(frame, time_ns, positions)?;
         }
-        if let Some(bytes) = checkpoint {
-            self.write_checkpoint(frame, time_ns, bytes)?;
-        }
         if self.timing && !timing.is_empty() {
             self.write_json_values(true, frame, time_s, time_ns, timing)?;
         }
@@ -405,7 +405,16 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         self.next_frame = Some(frame + 1);
         self.last_time_ns = time_ns;
         self.in_chunk += 1;
-        if self.in_chunk >= self.frames_per_chunk {
+        if let Some(bytes) = checkpoint {
+            // The checkpoint gets a chunk of its own, right after its frame's
+            // (closed early if need be): reading a frame never decompresses
+            // a checkpoint, which on a big groom is 2-3x the frame's state.
+            self.close_chunk()?;
+            self.write_checkpoint(frame, time_ns, bytes)?;
+            self.mcap
+                .flush()
+                .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
+        } else if self.in_chunk >= self.frames_per_chunk {
             self.close_chunk()?;
         }
         Ok(())
