@@ -3,6 +3,7 @@
 //! same shell inside a grid padded with active empty blocks (cost must follow
 //! the band, not the box); and the accuracy-versus-time rows on the analytic
 //! sphere (order 1 vs 2, band widths 2, 3, 5), printed before the timings.
+//! The closest-triangle solver is timed on the same sparse shells.
 
 use std::hint::black_box;
 
@@ -10,7 +11,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use hair_core::Vec3;
 use hair_grid::{DenseGrid, Grid, GridGeometry, SparseGrid};
 use hair_levelset::fixtures::{Shape, density_grid};
-use hair_levelset::{Order, SdfOptions, accuracy_rows, density_to_sdf};
+use hair_levelset::{Order, SdfOptions, Solver, accuracy_rows, density_to_sdf, density_to_sdf_with};
 
 const ISO: f32 = 2.0;
 
@@ -57,6 +58,12 @@ fn bench_shell(c: &mut Criterion) {
                 b.iter(|| density_to_sdf(black_box(&sparse), ISO, &options).unwrap())
             });
         }
+        let options = SdfOptions::default();
+        group.bench_function(format!("{cell_mm}mm/ClosestTriangle/sparse"), |b| {
+            b.iter(|| {
+                density_to_sdf_with(black_box(&sparse), ISO, &options, Solver::ClosestTriangle).unwrap()
+            })
+        });
         if cell_mm == 2.0 {
             // The same shell in a dense grid whose box is padded by 60 cells
             // of active, empty blocks on every side (about 5x the volume).
