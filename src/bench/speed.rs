@@ -138,6 +138,9 @@ pub fn run(out: &Path, effort: Effort) -> Result<SpeedReport> {
     md += &splatting(&subjects, effort)?;
     md += &sdf(&subjects, effort)?;
     md += &simulation(&subjects, effort)?;
+    if let Some(s) = subjects.first() {
+        md += &super::volumetric::effect_costs(&s.groom, s.mesh.as_ref(), 0.002, effort)?;
+    }
     md += &logging(&subjects, out, effort)?;
     md += &rendering(&subjects, effort)?;
     let _ = writeln!(

@@ -1,5 +1,5 @@
 //! `hair grid GROOM --cell H [--density D.npy] [--sdf S.npy (--iso X |
-//! --iso-rel F) [--band K] [--normals N.npy] [--order 1|2]] [--json]`: splat a
+//! --iso-rel F) [--band K] [--normals N.npy] [--order 1|2] [--solver fmm|exact]] [--json]`: splat a
 //! groom's vertices into a sparse density grid (paper eq. 1), optionally build
 //! the hair shell's narrow-band signed distance (DESIGN 1.4), and report both.
 
@@ -11,7 +11,7 @@ use hair_core::Vec3;
 use hair_grid::{
     Grid, GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density, strand_samples, to_dense,
 };
-use hair_levelset::{Order, SdfOptions, density_to_sdf, diagnose, mean_positive_density};
+use hair_levelset::{Order, SdfOptions, Solver, density_to_sdf_with, diagnose, mean_positive_density};
 use serde_json::json;
 
 use super::inspect::print_text;
@@ -54,6 +54,11 @@ pub struct Args {
     /// Upwind order of the fast-marching update.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(1..=2))]
     order: u8,
+    /// How the band is filled: `fmm` (fast marching, the default) or `exact`
+    /// (the distance to the shell's triangles by closest-triangle propagation:
+    /// exact on smooth shells, about 2x the time).
+    #[arg(long, default_value = "fmm", value_parser = ["fmm", "exact"])]
+    solver: String,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -137,7 +142,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
             ..SdfOptions::default()
         };
         let start = std::time::Instant::now();
-        let sdf = density_to_sdf(&density, iso, &options)?;
+        let solver = if args.solver == "exact" {
+            Solver::ClosestTriangle
+        } else {
+            Solver::FastMarching
+        };
+        let sdf = density_to_sdf_with(&density, iso, &options, solver)?;
         let seconds = start.elapsed().as_secs_f64();
         let d = diagnose(&sdf);
         // Export over the density's box grown by the band, so the whole band fits.
@@ -156,6 +166,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "iso": iso,
             "band_cells": args.band,
             "order": args.order,
+            "solver": args.solver,
             "export_vertex_min": vmin,
             "export_vertex_max": vmax,
             "seconds": seconds,
