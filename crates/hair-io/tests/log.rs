@@ -922,9 +922,9 @@ fn reading_frames_never_touches_checkpoint_chunks() {
     }
 }
 
-/// A file cut inside a checkpoint chunk keeps every complete frame chunk
-/// before it, the cut checkpoint's frame included; the newest checkpoint is
-/// then the previous one, and a resume from it gives the uninterrupted log.
+/// A file cut inside a checkpoint chunk (or just after it) keeps every
+/// complete frame chunk before it; the newest usable checkpoint is then the
+/// previous one, and a resume from it gives the uninterrupted log.
 #[test]
 fn truncation_inside_a_checkpoint_chunk_keeps_the_frames_before_it() {
     let g = groom(40, 10);
@@ -947,36 +947,49 @@ fn truncation_inside_a_checkpoint_chunk_keeps_the_frames_before_it() {
         .filter(|c| c.message_index_offsets.contains_key(&ck_channel))
         .collect();
     ck_chunks.sort_by_key(|c| c.chunk_start_offset);
-    // The checkpoint of frame 4 (third checkpoint chunk), cut in its middle.
+    // The checkpoint of frame 4 (third checkpoint chunk), cut in its middle
+    // and just after it (before frame 4's chunk).
     let c = ck_chunks[2];
-    let cut = (c.chunk_start_offset + c.chunk_length / 2) as usize;
-    let mut r = FrameLogReader::from_bytes(full[..cut].to_vec(), Path::new("cut.mcap")).unwrap();
-    let rec = r.summary().recovered.clone().unwrap();
-    assert_eq!(rec.frames_recovered, 5, "{rec:?}");
-    assert_eq!(
-        r.frames().map(|f| f.unwrap().frame).collect::<Vec<_>>(),
-        [0, 1, 2, 3, 4]
-    );
-    assert_eq!(bits(&r.read_frame(4).unwrap().positions), bits(&state(&g, 4).0));
-    assert_eq!(r.latest_checkpoint(4).unwrap().map(|c| c.0), Some(2));
-    assert_eq!(r.checkpoint(4).unwrap(), None);
-
     let dir = std::env::temp_dir().join(format!("hair-io-ckcut-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.mcap");
-    std::fs::write(&path, &full[..cut]).unwrap();
-    let (mut w, kept) = FrameLogWriter::resume_through(&path, &options, Some(2)).unwrap();
-    assert_eq!(kept.map(|f| f.frame), Some(2));
-    for f in 3..7 {
-        let (p, v) = state(&g, f);
-        let ckpt: Vec<u8> = (0..56 * p.len()).map(|i| (i as u64 * 7 + f) as u8).collect();
-        w.write_record(&hair_io::log::FrameRecord {
-            checkpoint: options.checkpoint_due(f, 6).then_some(&ckpt[..]),
-            ..hair_io::log::FrameRecord::new(f, f as f64 / 24.0, &p, &v)
-        })
-        .unwrap();
+    for cut in [
+        c.chunk_start_offset + c.chunk_length / 2,
+        c.chunk_start_offset + c.chunk_length,
+    ] {
+        let cut = cut as usize;
+        let mut r = FrameLogReader::from_bytes(full[..cut].to_vec(), Path::new("cut.mcap")).unwrap();
+        let rec = r.summary().recovered.clone().unwrap();
+        assert_eq!(rec.frames_recovered, 4, "cut at {cut}: {rec:?}");
+        assert_eq!(
+            r.frames().map(|f| f.unwrap().frame).collect::<Vec<_>>(),
+            [0, 1, 2, 3]
+        );
+        assert_eq!(bits(&r.read_frame(3).unwrap().positions), bits(&state(&g, 3).0));
+        assert_eq!(r.latest_checkpoint(3).unwrap().map(|c| c.0), Some(2));
+        let with: Vec<_> = r.frames_with_checkpoints().map(Result::unwrap).collect();
+        assert_eq!(
+            with.iter().map(|f| f.checkpoint.is_some()).collect::<Vec<_>>(),
+            [true, false, true, false]
+        );
+
+        std::fs::write(&path, &full[..cut]).unwrap();
+        let (mut w, kept) = FrameLogWriter::resume_through(&path, &options, Some(2)).unwrap();
+        assert_eq!(kept.map(|f| f.frame), Some(2));
+        for f in 3..7 {
+            let (p, v) = state(&g, f);
+            let ckpt: Vec<u8> = (0..56 * p.len()).map(|i| (i as u64 * 7 + f) as u8).collect();
+            w.write_record(&hair_io::log::FrameRecord {
+                checkpoint: options.checkpoint_due(f, 6).then_some(&ckpt[..]),
+                ..hair_io::log::FrameRecord::new(f, f as f64 / 24.0, &p, &v)
+            })
+            .unwrap();
+        }
+        w.finish().unwrap();
+        assert!(
+            std::fs::read(&path).unwrap() == full,
+            "cut at {cut}: resumed log differs"
+        );
     }
-    w.finish().unwrap();
-    assert!(std::fs::read(&path).unwrap() == full, "resumed log differs");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -43,7 +43,8 @@
 //! alone.
 //!
 //! The messages of a frame (state, stats, points, timing) share its chunk;
-//! a checkpoint closes that chunk and follows in a chunk of its own, so that
+//! a checkpoint is written just before, in a chunk of its own (the frame
+//! then starts a chunk), so that
 //! reading or streaming frames never decompresses one (a `hair` checkpoint
 //! is 56 bytes per vertex, 2.3x the state): [`FrameLogReader::read_frame`]
 //! and [`FrameLogReader::frames`] leave [`Frame::checkpoint`] empty, and

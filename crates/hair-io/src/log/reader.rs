@@ -110,14 +110,15 @@ struct ChunkRef {
 }
 
 /// A chunk holding checkpoints: one of its own (the writer puts each
-/// checkpoint in a chunk after its frame's), or, in a log of an older
-/// layout, a frame chunk.
+/// checkpoint in a chunk just before the chunk its frame starts), or, in a
+/// log of an older layout, a frame chunk.
 #[derive(Debug, Clone, Copy)]
 struct CheckpointChunk {
     offset: u64,
     length: u64,
-    /// The smallest ordinal of a frame whose checkpoint it may hold: the
-    /// frame before it (a chunk of its own) or the chunk's first frame.
+    /// The ordinal of the frame whose checkpoint it holds (a chunk of its
+    /// own: the frame after it, possibly not in a file cut short), or the
+    /// chunk's first frame (which any of its frames' it may hold).
     min_ordinal: u64,
     /// Whether it is also a frame chunk (older layout).
     holds_frames: bool,
@@ -138,9 +139,7 @@ impl CheckpointChunk {
             _ => Self {
                 offset,
                 length,
-                min_ordinal: i
-                    .checked_sub(1)
-                    .map_or(0, |p| (frames[p].first + frames[p].count).saturating_sub(1)),
+                min_ordinal: i.checked_sub(1).map_or(0, |p| frames[p].first + frames[p].count),
                 holds_frames: false,
             },
         }
@@ -885,8 +884,8 @@ impl FrameLogReader {
             .checkpoint_chunks
             .partition_point(|c| c.min_ordinal <= ordinal);
         for i in (0..end).rev() {
-            // A chunk of its own holds the checkpoint of the frame before
-            // it, so one further back holds an earlier frame's.
+            // A chunk of its own holds the checkpoint of the frame after it,
+            // so one further back holds an earlier frame's.
             let c = self.checkpoint_chunks[i];
             if !c.holds_frames && c.min_ordinal < ordinal {
                 break;
@@ -1019,18 +1018,17 @@ impl FrameLogReader {
         }
     }
 
-    /// Frame chunk `ci` with the checkpoints of the chunks of their own that
-    /// follow it (before the next frame chunk), starting the search of
-    /// the checkpoint chunks at `*next`.
+    /// Frame chunk `ci` with the checkpoints of the chunks of their own
+    /// between it and the frame chunk before, starting the search of the
+    /// checkpoint chunks at `*next`.
     fn frames_and_checkpoints(&mut self, ci: usize, next: &mut usize) -> Result<Vec<Frame>, IoError> {
         let mut frames = self.decode_frames(ci, None, true)?;
-        let from = self.chunks[ci].offset;
-        let to = self.chunks.get(ci + 1).map_or(u64::MAX, |c| c.offset);
+        let to = self.chunks[ci].offset;
         while let Some(c) = self.checkpoint_chunks.get(*next).copied()
             && c.offset < to
         {
             *next += 1;
-            if c.holds_frames || c.offset < from {
+            if c.holds_frames {
                 continue;
             }
             for (frame, bytes) in self.checkpoints_in(*next - 1)? {

@@ -41,7 +41,8 @@ pub struct LogOptions {
     pub compression: LogCompression,
     /// Frames per chunk; the file is flushed after each chunk, so a killed run
     /// loses at most this many frames. At least 1. A frame with a checkpoint
-    /// ends its chunk early (the checkpoint follows in a chunk of its own).
+    /// starts a new chunk (after the checkpoint's chunk of its own), so with
+    /// `checkpoint_every` a multiple of this the chunks stay this long.
     pub frames_per_chunk: u32,
     /// Also write every `k`-th frame's positions as a `foxglove.PointCloud`
     /// (JSON, base64 points) on [`POINTS_TOPIC`](super::POINTS_TOPIC), so the
@@ -339,10 +340,10 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         })
     }
 
-    /// Appends one frame with everything logged for it: in the current
-    /// chunk the state, then the stats, the Foxglove points (when due) and
-    /// the timings; a checkpoint closes that chunk and is written in a chunk
-    /// of its own, so that reading the frame never decompresses it. The
+    /// Appends one frame with everything logged for it: a checkpoint first,
+    /// in a chunk of its own (closing the current chunk), so that reading
+    /// the frame never decompresses it; then, in the frame's chunk, the
+    /// state, the stats, the Foxglove points (when due) and the timings. The
     /// rules of [`write_frame`](Self::write_frame) apply.
     pub fn write_record(&mut self, r: &FrameRecord<'_>) -> Result<(), IoError> {
         let FrameRecord {
@@ -382,6 +383,18 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             m.insert("first_frame".to_string(), frame.to_string());
             self.write_metadata(FRAMES_METADATA, &m)?;
         }
+        if let Some(bytes) = checkpoint {
+            // The checkpoint gets a chunk of its own, just before the chunk
+            // its frame starts (the current one is closed early if need be):
+            // reading a frame never decompresses a checkpoint, which on a big
+            // groom is 2-3x the frame's state. A run killed between the two
+            // leaves a checkpoint without its frame, which readers ignore.
+            self.close_chunk()?;
+            self.write_checkpoint(frame, time_ns, bytes)?;
+            self.mcap
+                .flush()
+                .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
+        }
         encode_state(&mut self.buf, frame, time_s, positions, velocities);
         let header = MessageHeader {
             channel_id: self.state_channel,
@@ -405,16 +418,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         self.next_frame = Some(frame + 1);
         self.last_time_ns = time_ns;
         self.in_chunk += 1;
-        if let Some(bytes) = checkpoint {
-            // The checkpoint gets a chunk of its own, right after its frame's
-            // (closed early if need be): reading a frame never decompresses
-            // a checkpoint, which on a big groom is 2-3x the frame's state.
-            self.close_chunk()?;
-            self.write_checkpoint(frame, time_ns, bytes)?;
-            self.mcap
-                .flush()
-                .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
-        } else if self.in_chunk >= self.frames_per_chunk {
+        if self.in_chunk >= self.frames_per_chunk {
             self.close_chunk()?;
         }
         Ok(())
