@@ -106,3 +106,102 @@ fn golden_log_size_and_channel_digests() {
     }
     assert!(changed.is_empty(), "golden log changed:\n{}", changed.join("\n"));
 }
+
+/// The fixed log with checkpoints at frames 0, 2 (every 2) and 3 (the last).
+fn fixed_checkpointed_log() -> Vec<u8> {
+    let g = Groom::from_strands((0..3).map(|s| {
+        (0..4)
+            .map(|i| Vec3::new(s as f32 * 0.25, -(i as f32) * 0.125, 0.5))
+            .collect::<Vec<_>>()
+    }))
+    .unwrap();
+    let options = LogOptions {
+        compression: LogCompression::None,
+        frames_per_chunk: 2,
+        checkpoint_every: 2,
+        ..Default::default()
+    };
+    let mut w = FrameLogWriter::new(Cursor::new(Vec::new()), &options, "[solver]\ndt = 0.125\n", &g).unwrap();
+    for f in 0..4u64 {
+        let p: Vec<Vec3> = g
+            .positions()
+            .iter()
+            .map(|p| p + Vec3::new(0.0, -0.0625 * f as f32, 0.0))
+            .collect();
+        let v = vec![Vec3::new(0.0, -0.5, 0.0); p.len()];
+        let ckpt: Vec<u8> = (0..56 * p.len() as u64).map(|i| (i * 3 + f) as u8).collect();
+        w.write_record(&hair_io::log::FrameRecord {
+            stats: &[("energy", 1.5 * f as f64)],
+            checkpoint: options.checkpoint_due(f, 3).then_some(&ckpt[..]),
+            ..hair_io::log::FrameRecord::new(f, f as f64 * 0.125, &p, &v)
+        })
+        .unwrap();
+    }
+    w.finish().unwrap().into_inner()
+}
+
+/// The chunk layout with checkpoints: each checkpoint in a chunk of its own
+/// just before the chunk its frame starts (so reading a frame never
+/// decompresses a checkpoint), and the file pinned whole.
+#[test]
+fn golden_checkpoint_layout() {
+    let bytes = fixed_checkpointed_log();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut chunks = summary.chunk_indexes.clone();
+    chunks.sort_by_key(|c| c.chunk_start_offset);
+    let layout: Vec<Vec<String>> = chunks
+        .iter()
+        .map(|c| {
+            let mut topics: Vec<String> = c
+                .message_index_offsets
+                .keys()
+                .map(|id| summary.channels[id].topic.clone())
+                .collect();
+            topics.sort();
+            topics
+        })
+        .collect();
+    let frame_chunk = vec!["/hair/state".to_string(), "/hair/stats".to_string()];
+    let checkpoint_chunk = vec!["/hair/checkpoint".to_string()];
+    // Frames 0 and 2 have checkpoints (every 2), and 3 (the last): a
+    // checkpoint frame starts a chunk, so frame 2's chunk ends early.
+    assert_eq!(
+        layout,
+        [
+            vec!["/hair/topology".to_string()],
+            checkpoint_chunk.clone(),
+            frame_chunk.clone(), // frames 0, 1
+            checkpoint_chunk.clone(),
+            frame_chunk.clone(), // frame 2
+            checkpoint_chunk,
+            frame_chunk, // frame 3
+        ]
+    );
+    let chunks_record = mcap::read::LinearReader::new(&bytes)
+        .unwrap()
+        .filter_map(|r| match r.unwrap() {
+            mcap::records::Record::Metadata(m) if m.name == "hair.chunks" => {
+                m.metadata.get("frames").cloned()
+            }
+            _ => None,
+        })
+        .collect::<Vec<_>>();
+    assert_eq!(
+        chunks_record,
+        ["1*2,2*1"],
+        "hair.chunks counts the frame chunks only"
+    );
+    let checkpoints = channel_digests(&bytes)["/hair/checkpoint"];
+    println!("{checkpoints:?} ({}, {:#x})", bytes.len(), fnv1a(&bytes));
+    assert_eq!(
+        checkpoints,
+        (2076, 0xf5a1_080d_dede_caa2),
+        "checkpoint channel digest"
+    );
+    // Like the file of the test above, this holds the crate version.
+    assert_eq!(
+        (bytes.len(), fnv1a(&bytes)),
+        (8064, 0xff5f_6d4a_a210_d95b),
+        "file size and digest"
+    );
+}
