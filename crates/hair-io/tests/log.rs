@@ -993,3 +993,86 @@ fn truncation_inside_a_checkpoint_chunk_keeps_the_frames_before_it() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A log of the earlier layout, each checkpoint in its frame's chunk,
+/// written with the `mcap` crate from the documented layouts: 2 strands of
+/// 2 vertices, frames 0..4 one per chunk, checkpoints of frames 0 and 2.
+fn legacy_log(with_summary: bool) -> Vec<u8> {
+    use mcap::records::MessageHeader;
+    let mut w = mcap::WriteOptions::new()
+        .compression(None)
+        .chunk_size(None)
+        .create(Cursor::new(Vec::new()))
+        .unwrap();
+    let none = BTreeMap::new();
+    let topo_schema = w.add_schema("hair.Topology", "x-hair-le", b"").unwrap();
+    let state_schema = w.add_schema("hair.State", "x-hair-le", b"").unwrap();
+    let ck_schema = w.add_schema("hair.Checkpoint", "x-hair-le", b"").unwrap();
+    let topo = w
+        .add_channel(topo_schema, "/hair/topology", "x-hair-le", &none)
+        .unwrap();
+    let state = w
+        .add_channel(state_schema, "/hair/state", "x-hair-le", &none)
+        .unwrap();
+    let ck = w
+        .add_channel(ck_schema, "/hair/checkpoint", "x-hair-le", &none)
+        .unwrap();
+    let header = |channel_id, frame: u64| MessageHeader {
+        channel_id,
+        sequence: frame as u32,
+        log_time: frame * 1_000_000_000,
+        publish_time: frame * 1_000_000_000,
+    };
+    let mut t = Vec::new();
+    for v in [1u32, 2, 4, 0, 0, 2, 4] {
+        t.extend_from_slice(&v.to_le_bytes());
+    }
+    t.extend_from_slice(&[1, 0, 1, 0]);
+    w.write_to_known_channel(&header(topo, 0), &t).unwrap();
+    w.flush().unwrap();
+    for f in 0..4u64 {
+        let mut s = Vec::new();
+        s.extend_from_slice(&f.to_le_bytes());
+        s.extend_from_slice(&(f as f64).to_le_bytes());
+        s.extend_from_slice(&4u32.to_le_bytes());
+        s.extend_from_slice(&0u32.to_le_bytes());
+        for i in 0..24 {
+            s.extend_from_slice(&((f * 100 + i) as f32).to_le_bytes());
+        }
+        w.write_to_known_channel(&header(state, f), &s).unwrap();
+        if f % 2 == 0 {
+            let mut c = f.to_le_bytes().to_vec();
+            c.extend_from_slice(&[f as u8; 7]);
+            w.write_to_known_channel(&header(ck, f), &c).unwrap();
+        }
+        w.flush().unwrap();
+    }
+    if with_summary {
+        w.finish().unwrap();
+    }
+    w.into_inner().into_inner()
+}
+
+/// Logs of the earlier layout (checkpoints inside frame chunks) still give
+/// their checkpoints, indexed and recovered.
+#[test]
+fn checkpoints_inside_frame_chunks_of_the_earlier_layout_still_read() {
+    for with_summary in [true, false] {
+        let mut r = FrameLogReader::from_bytes(legacy_log(with_summary), Path::new("old.mcap")).unwrap();
+        assert_eq!(r.summary().recovered.is_none(), with_summary);
+        assert_eq!(r.frame_count(), 4);
+        assert_eq!(
+            r.read_frame(3).unwrap().positions[1],
+            Vec3::new(303.0, 304.0, 305.0)
+        );
+        assert_eq!(r.latest_checkpoint(3).unwrap(), Some((2, vec![2; 7])));
+        assert_eq!(r.latest_checkpoint(1).unwrap(), Some((0, vec![0; 7])));
+        assert_eq!(r.checkpoint(2).unwrap(), Some(vec![2; 7]));
+        assert_eq!(r.checkpoint(3).unwrap(), None);
+        let with: Vec<_> = r.frames_with_checkpoints().map(Result::unwrap).collect();
+        assert_eq!(
+            with.iter().map(|f| f.checkpoint.clone()).collect::<Vec<_>>(),
+            [Some(vec![0; 7]), None, Some(vec![2; 7]), None]
+        );
+    }
+}
