@@ -566,6 +566,10 @@ fn iso_at_the_exact_maximum_density() {
         }
     });
     println!("iso one ulp below the maximum: {inside} nodes inside, {at_max} at the maximum");
+    assert_eq!(
+        inside, at_max,
+        "every node holding the maximum density is inside the shell"
+    );
     let n = sdf.geometry().cell_size();
     sdf.for_each_band_node(|ijk, s| {
         if s < 0.0 {

@@ -455,7 +455,13 @@ pub(crate) fn build_with(
             } else {
                 background
             };
-            *out = if inside { -magnitude } else { magnitude };
+            // A node inside by less than the f32 resolution of the distance
+            // still reads as inside (`s < 0`), never as a signed zero.
+            *out = if inside {
+                -magnitude.max(f32::MIN_POSITIVE)
+            } else {
+                magnitude
+            };
         }
         values.push(v);
     }
