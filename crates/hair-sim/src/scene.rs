@@ -437,7 +437,8 @@ fn default_target_levels() -> usize {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StrainLimitSpec {
-    /// Largest edge strain left after a step.
+    /// Largest edge stretch `(l - L) / L` left after a step (compression is
+    /// not limited).
     pub max_strain: f64,
 }
 
@@ -605,7 +606,8 @@ impl EventSpec {
 pub struct Limits {
     /// Largest particle speed, m/s.
     pub max_speed_m_s: f64,
-    /// Largest edge strain `(l - L) / L`.
+    /// Largest edge strain magnitude `|l - L| / L` (stretch or
+    /// compression, as [`crate::FrameStats::max_strain`]) before a step is a blow-up.
     pub max_strain: f64,
 }
 

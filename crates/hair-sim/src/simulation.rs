@@ -103,7 +103,10 @@ pub struct FrameStats {
     pub potential_energy_j: f64,
     /// Largest vertex speed at the end of the frame, m/s.
     pub max_speed_m_s: f64,
-    /// Largest edge strain `|l - L| / L` at the end of the frame.
+    /// Largest edge strain magnitude `|l - L| / L` at the end of the frame:
+    /// compression counts as well as stretch (a folded or crushed edge with
+    /// `l = L / 2` reports 0.5), unlike the strain limiter, which bounds
+    /// stretch `(l - L) / L` only.
     pub max_strain: f64,
     /// Vertex contacts summed over the frame's steps.
     pub contacts: u64,

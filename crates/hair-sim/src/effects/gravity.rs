@@ -30,6 +30,12 @@ impl Effect for Gravity {
         }
     }
 
+    fn add_potential_force(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, force: &mut [V3]) {
+        for (f, m) in force.iter_mut().zip(s.mass) {
+            *f += self.acceleration * *m;
+        }
+    }
+
     fn potential_energy(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>) -> f64 {
         s.x.iter()
             .zip(s.mass)

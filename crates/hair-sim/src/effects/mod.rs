@@ -192,6 +192,13 @@ pub trait Effect: Send + Sync + std::fmt::Debug {
         0.0
     }
 
+    /// Adds the conservative part of the force, `-∂U/∂x` of
+    /// [`Effect::potential_energy`], to `force` (one entry per strand vertex).
+    /// The backward-Euler line search holds the rest of the force (damping,
+    /// drag, wind, volumetric terms) fixed at its start-of-step value; an
+    /// effect with a potential must implement both or neither.
+    fn add_potential_force(&self, _ctx: &StepContext<'_>, _strand: &StrandView<'_>, _force: &mut [V3]) {}
+
     /// Contact distance of a collision effect, metres (used to find the
     /// vertices that start inside a collider).
     fn contact_thickness_m(&self) -> Option<f64> {

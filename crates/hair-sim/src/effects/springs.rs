@@ -17,6 +17,7 @@
 
 use super::{Effect, StepContext, StrandView};
 use crate::system::StrandSystem;
+use crate::transform::V3;
 
 /// Spring stiffness and damping per spring kind.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,6 +89,28 @@ impl Effect for Springs {
                 sys.force[j] -= f;
                 let transverse = (1.0 - rest * inv_l).max(0.0);
                 sys.add_spring(i, j, &u, k, c, transverse, &(s.v[i] - s.v[j]));
+            }
+        }
+    }
+
+    fn add_potential_force(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, force: &mut [V3]) {
+        let n = s.x.len();
+        for (o0, (stiff, _)) in self.per_reach().into_iter().enumerate() {
+            if stiff == 0.0 {
+                continue;
+            }
+            let o = o0 + 1;
+            for i in 0..n.saturating_sub(o) {
+                let j = i + o;
+                let rest = s.rest_length[i][o0];
+                let d = s.x[j] - s.x[i];
+                let l = d.norm();
+                if l < 1e-12 || rest <= 0.0 {
+                    continue;
+                }
+                let f = d * (stiff * s.inv_rest_length[i][o0] * (l - rest) / l);
+                force[i] += f;
+                force[j] -= f;
             }
         }
     }

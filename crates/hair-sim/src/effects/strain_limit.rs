@@ -2,7 +2,12 @@
 //! "follow the leader"): an edge longer than `(1 + max_strain) L` has its
 //! outer vertex pulled back along the edge, and the part of its velocity
 //! that still separates it from its parent along the edge is removed (an
-//! inelastic constraint), so the limiter only ever takes energy out.
+//! inelastic constraint). That removes kinetic energy, but moving the vertex
+//! can raise the potential: pulling it back along its edge lifts it against
+//! gravity when the edge hangs downward from its parent (and it changes the
+//! bending and torsion springs' lengths), so the limiter does not always take
+//! energy out. It bounds stretch only (`l > (1 + max_strain) L`); compressed
+//! edges are left alone.
 //!
 //! One linearised backward-Euler step lets a fast-turning stiff strand
 //! stretch (a spring at rest has no transverse stiffness); this bounds it.

@@ -9,8 +9,8 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::{
-    CHUNK_STRANDS, ChunkState, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate,
-    kinematic_dv, strand_view, update_strand,
+    CHUNK_STRANDS, ChunkState, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind,
+    accumulate, kinematic_dv, strand_view, update_strand,
 };
 use crate::system::{BlockBand, ResidualSums, StrandSystem, assemble_blocks, strand_residual};
 use crate::transform::V3;
@@ -25,6 +25,7 @@ struct Scratch {
     /// The right-hand side of the strand being solved, kept for its residual.
     b: Vec<V3>,
     dv_kinematic: Vec<V3>,
+    line_search: LineSearch,
 }
 
 impl Scratch {
@@ -37,6 +38,7 @@ impl Scratch {
             rhs: vec![vec![V3::zeros(); max_len]; CHUNK_STRANDS],
             b: vec![V3::zeros(); max_len],
             dv_kinematic: Vec::with_capacity(max_len),
+            line_search: LineSearch::with_capacity(max_len),
         }
     }
 }
@@ -69,7 +71,7 @@ impl Solver for BandedImplicit {
         let model = input.ctx.model;
         let h = input.ctx.dt_s;
         let max_len = self.max_len;
-        let results: Vec<Result<(SolveTimes, ResidualSums), SimError>> = parts
+        let results: Vec<Result<(SolveTimes, ResidualSums, u64, u64), SimError>> = parts
             .par_iter_mut()
             .map_init(
                 || Scratch::new(max_len),
@@ -119,6 +121,8 @@ impl Solver for BandedImplicit {
                     }
                     let t3 = Instant::now();
                     let mut residual = ResidualSums::default();
+                    let mut halvings = 0u64;
+                    let mut guarded = 0u64;
                     for (k, s) in strands.enumerate() {
                         let l = local(s);
                         let r = model.range(s);
@@ -132,7 +136,24 @@ impl Solver for BandedImplicit {
                             &sc.rhs[k],
                             &sc.b,
                         ));
-                        update_strand(input, s, &mut part.x[l.clone()], &mut part.v[l], &sc.rhs[k]);
+                        let g = sc.line_search.globalise(
+                            input,
+                            s,
+                            &part.x[l.clone()],
+                            &part.v[l.clone()],
+                            &mut sc.rhs[k][..n],
+                            &sc.systems[k].force[..n],
+                        )?;
+                        halvings += u64::from(g.halvings);
+                        guarded += u64::from(g.velocity_scale != 1.0);
+                        update_strand(
+                            input,
+                            s,
+                            &mut part.x[l.clone()],
+                            &mut part.v[l],
+                            &sc.rhs[k],
+                            g.velocity_scale,
+                        );
                     }
                     let t4 = Instant::now();
                     let times = SolveTimes {
@@ -141,19 +162,20 @@ impl Solver for BandedImplicit {
                         factorisation_s: (t3 - t2).as_secs_f64(),
                         solve_s: (t4 - t3).as_secs_f64(),
                     };
-                    Ok((times, residual))
+                    Ok((times, residual, halvings, guarded))
                 },
             )
             .collect();
         // Summed in chunk order: the same on any number of threads.
-        let (times, residual) = results
-            .into_iter()
-            .try_fold((SolveTimes::default(), ResidualSums::default()), |(t, r), x| {
-                x.map(|(tx, rx)| (t.plus(tx), r.plus(rx)))
-            })?;
+        let (times, residual, halvings, guarded) = results.into_iter().try_fold(
+            (SolveTimes::default(), ResidualSums::default(), 0, 0),
+            |(t, r, c, g), x| x.map(|(tx, rx, cx, gx)| (t.plus(tx), r.plus(rx), c + cx, g + gx)),
+        )?;
         Ok(SolveReport {
             times,
             residual: Some(residual),
+            line_search_halvings: halvings,
+            energy_guarded_strands: guarded,
         })
     }
 }

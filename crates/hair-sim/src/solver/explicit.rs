@@ -70,6 +70,8 @@ impl Solver for SymplecticEuler {
         Ok(SolveReport {
             times: times.into_iter().fold(SolveTimes::default(), SolveTimes::plus),
             residual: None,
+            line_search_halvings: 0,
+            energy_guarded_strands: 0,
         })
     }
 }

@@ -23,8 +23,8 @@ use faer::{Conj, MatMut, Par, Side};
 use rayon::prelude::*;
 
 use super::{
-    ChunkState, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate, kinematic_dv,
-    strand_view, update_strand,
+    ChunkState, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate,
+    kinematic_dv, strand_view, update_strand,
 };
 use crate::system::{Band, BlockBand, HALF_BANDWIDTH, ResidualSums, StrandSystem, assemble_blocks};
 use crate::transform::V3;
@@ -264,13 +264,22 @@ impl Solver for SparseImplicit {
             MemStack::new(&mut self.scratch),
         );
         let (rhs, b, values) = (&self.rhs, &self.b, &self.values);
-        let residuals: Vec<ResidualSums> = parts
+        let residuals: Vec<Result<(ResidualSums, u64, u64), SimError>> = parts
             .par_iter_mut()
             .map_init(
-                || (Vec::new(), Vec::new()),
-                |(dv, y), part| {
+                || {
+                    (
+                        Vec::new(),
+                        Vec::new(),
+                        StrandSystem::with_capacity(max_len),
+                        LineSearch::with_capacity(max_len),
+                    )
+                },
+                |(dv, y, sys, ls), part| {
                     let base = part.chunk.vertices.start;
                     let mut residual = ResidualSums::default();
+                    let mut halvings = 0u64;
+                    let mut guarded = 0u64;
                     for s in part.chunk.strands.clone() {
                         let r = model.range(s);
                         let l = r.start - base..r.end - base;
@@ -284,21 +293,51 @@ impl Solver for SparseImplicit {
                         ));
                         dv.clear();
                         dv.extend(rhs[dofs].chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])));
-                        update_strand(input, s, &mut part.x[l.clone()], &mut part.v[l], dv);
+                        // The global matrix is block diagonal by strand, so Φ is a sum
+                        // over strands and the line search runs strand by strand. The
+                        // start-of-step force was not kept: evaluate it again (no Jacobians).
+                        accumulate(
+                            input,
+                            &strand_view(input, s, l.clone(), part.x, part.v),
+                            sys,
+                            false,
+                        );
+                        let g = ls.globalise(
+                            input,
+                            s,
+                            &part.x[l.clone()],
+                            &part.v[l.clone()],
+                            dv,
+                            &sys.force[..l.len()],
+                        )?;
+                        halvings += u64::from(g.halvings);
+                        guarded += u64::from(g.velocity_scale != 1.0);
+                        update_strand(
+                            input,
+                            s,
+                            &mut part.x[l.clone()],
+                            &mut part.v[l],
+                            dv,
+                            g.velocity_scale,
+                        );
                     }
-                    residual
+                    Ok((residual, halvings, guarded))
                 },
             )
             .collect();
-        let residual = residuals
+        let (residual, halvings, guarded) = residuals
             .into_iter()
-            .fold(ResidualSums::default(), ResidualSums::plus);
+            .try_fold((ResidualSums::default(), 0, 0), |(r, c, g), x| {
+                x.map(|(rx, cx, gx)| (r.plus(rx), c + cx, g + gx))
+            })?;
         let t2 = Instant::now();
         times.factorisation_s += (t1 - t0).as_secs_f64();
         times.solve_s += (t2 - t1).as_secs_f64();
         Ok(SolveReport {
             times,
             residual: Some(residual),
+            line_search_halvings: halvings,
+            energy_guarded_strands: guarded,
         })
     }
 }
