@@ -45,6 +45,7 @@ fn scene(effects: Vec<EffectSpec>) -> Scene {
         substeps: 4,
         integrator: Integrator::Implicit,
         linear_solver: LinearSolver::Banded,
+        energy_guard: false,
     };
     s
 }

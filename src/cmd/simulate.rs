@@ -34,6 +34,10 @@ pub struct Args {
     /// files of identical runs differ; `hair diff` ignores the channel).
     #[arg(long)]
     timing: bool,
+    /// Also log every K-th frame's positions as a `foxglove.PointCloud` on
+    /// /hair/points, for Foxglove's 3D panel (0 = none).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    foxglove_every: u32,
 }
 
 /// A progress bar for `frames` frames (drawn only on a terminal).
@@ -115,6 +119,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let options = LogOptions {
         checkpoint_every: args.checkpoint_every,
         timing: args.timing,
+        foxglove_points_every: args.foxglove_every,
         ..LogOptions::default()
     };
     let (report, out) = match &args.resume {

@@ -86,6 +86,7 @@ pub fn benchmark_scene(solver: SolverKind, substeps: u32, colliders: Vec<Collide
         } else {
             crate::scene::LinearSolver::Banded
         },
+        energy_guard: false,
     };
     scene.colliders = colliders;
     scene

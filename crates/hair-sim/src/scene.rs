@@ -22,6 +22,7 @@
 //! substeps = 8
 //! integrator = "implicit"  # or "explicit"
 //! linear_solver = "banded" # or "sparse"
+//! energy_guard = false     # true: undriven strands never gain energy (slower)
 //!
 //! [[colliders]]
 //! kind = "mesh"
@@ -196,6 +197,12 @@ pub struct SolverSettings {
     pub integrator: Integrator,
     /// Linear solver of the implicit integrator.
     pub linear_solver: LinearSolver,
+    /// Globalise the implicit step so undriven strands never gain energy
+    /// (line search on the incremental potential, a second Newton iteration,
+    /// a kinetic-energy guard as last resort; see
+    /// [`crate::solver`]). Off by default: it costs 25-120% of the Sintel
+    /// step when many strands need it.
+    pub energy_guard: bool,
 }
 
 impl Default for SolverSettings {
@@ -205,6 +212,7 @@ impl Default for SolverSettings {
             substeps: 8,
             integrator: Integrator::Implicit,
             linear_solver: LinearSolver::Banded,
+            energy_guard: false,
         }
     }
 }

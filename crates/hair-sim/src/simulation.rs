@@ -227,6 +227,8 @@ pub struct Simulation {
     kinematic_target: Vec<V3>,
     pinned_list: Vec<usize>,
     frame_dt_s: f64,
+    /// `[solver] energy_guard`.
+    energy_guard: bool,
     substeps: u32,
     frame: u64,
     time_s: f64,
@@ -322,6 +324,7 @@ impl Simulation {
             pinned_list,
             frame_dt_s: scene.solver.dt_s,
             substeps: scene.solver.substeps,
+            energy_guard: scene.solver.energy_guard,
             frame: 0,
             time_s: 0.0,
             limits: scene.limits,
@@ -681,6 +684,7 @@ impl Simulation {
             kinematic_target: &self.kinematic_target,
             frame,
             step,
+            energy_guard: self.energy_guard,
         };
         let mut states: Vec<ChunkState<'_>> = parts
             .iter_mut()

@@ -6,7 +6,8 @@
 //! One linearised backward-Euler step alone gains energy on these strands
 //! at coarse steps (25-170x the rest-pose energy at one step per frame, see
 //! docs/hard_cases.md); the line search on the incremental potential
-//! (`solver::LineSearch`) is what keeps them monotone.
+//! (`solver::LineSearch`, `[solver] energy_guard = true`) is what keeps
+//! them monotone; the last test checks that without it they do gain.
 
 mod common;
 
@@ -38,7 +39,7 @@ fn strands() -> Vec<(&'static str, Vec<V3>)> {
 
 /// Gravity, the default damped springs and drag, at `steps` steps per frame
 /// (one step per reported frame, so every step's energy is seen).
-fn undriven(steps: u32, solver: LinearSolver) -> hair_sim::Scene {
+fn undriven(steps: u32, solver: LinearSolver, energy_guard: bool) -> hair_sim::Scene {
     let mut s = scene(
         vec![gravity(), EffectSpec::Springs(SpringsSpec::default()), drag(0.5)],
         FRAME_S / f64::from(steps),
@@ -46,16 +47,25 @@ fn undriven(steps: u32, solver: LinearSolver) -> hair_sim::Scene {
         Integrator::Implicit,
     );
     s.solver.linear_solver = solver;
+    s.solver.energy_guard = energy_guard;
     s.strands.kinematic_vertices = 1;
     s
 }
 
 /// Steps `seconds` of simulated time and returns the largest rise of the
 /// total energy from one step to the next, relative to the tolerance
-/// `1e-12 |E| + 1e-15 J` (so a value <= 1 passes), and the final energy.
-fn worst_rise(name: &str, strand: &[V3], steps: u32, solver: LinearSolver, seconds: f64) -> (f64, f64, f64) {
+/// `1e-12 |E| + 1e-15 J` (so a value <= 1 passes), and the first and final
+/// energies; with `energy_guard` every step is asserted within the tolerance.
+fn worst_rise(
+    name: &str,
+    strand: &[V3],
+    steps: u32,
+    solver: LinearSolver,
+    seconds: f64,
+    energy_guard: bool,
+) -> (f64, f64, f64) {
     let groom = Groom::from_strands([strand.iter().map(|p| p.cast::<f32>()).collect::<Vec<_>>()]).unwrap();
-    let mut sim = Simulation::new(&undriven(steps, solver), &groom, &[]).unwrap();
+    let mut sim = Simulation::new(&undriven(steps, solver, energy_guard), &groom, &[]).unwrap();
     let mut prev = sim.step_frame().unwrap().total_energy_j();
     let first = prev;
     let n = (seconds / FRAME_S * f64::from(steps)).round() as u32;
@@ -70,7 +80,7 @@ fn worst_rise(name: &str, strand: &[V3], steps: u32, solver: LinearSolver, secon
         let tol = 1e-12 * prev.abs() + 1e-15;
         worst = worst.max((e - prev) / tol);
         assert!(
-            e <= prev + tol,
+            !energy_guard || e <= prev + tol,
             "{name}, {steps} steps/frame, {solver:?}, step {step}: energy rose from {prev:e} to {e:e} J"
         );
         prev = e;
@@ -84,7 +94,7 @@ fn undriven_strands_never_gain_energy_at_any_step_length() {
         for (name, strand) in strands() {
             for steps in [1, 2, 8, 100] {
                 let seconds = if steps == 100 { 0.5 } else { 2.0 };
-                let (worst, first, last) = worst_rise(name, &strand, steps, solver, seconds);
+                let (worst, first, last) = worst_rise(name, &strand, steps, solver, seconds, true);
                 // Something happened: gravity pulled the strand down.
                 assert!(last < first, "{name}, {steps} steps/frame: nothing moved");
                 println!(
@@ -93,4 +103,15 @@ fn undriven_strands_never_gain_energy_at_any_step_length() {
             }
         }
     }
+}
+
+/// The guard is what bounds the energy: the plain linearised step (the
+/// default, `energy_guard = false`) gains energy on the horizontal strand
+/// at one step per frame.
+#[test]
+fn without_the_guard_the_linearised_step_gains_energy_at_one_step_per_frame() {
+    let (name, strand) = &strands()[0];
+    let (worst, first, last) = worst_rise(name, strand, 1, LinearSolver::Banded, 2.0, false);
+    println!("unguarded {name} 1 step/frame: worst rise {worst:.3e} tol, E {first:e} -> {last:e} J");
+    assert!(worst > 1.0, "the unguarded step never gained energy: {worst}");
 }

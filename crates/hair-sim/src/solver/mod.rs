@@ -138,6 +138,9 @@ pub struct SolveInput<'a> {
     pub frame: u64,
     /// Substep within the frame.
     pub step: u32,
+    /// Run [`LineSearch::globalise`] after each strand's linear solve
+    /// (`[solver] energy_guard`); otherwise the linearised step is taken as is.
+    pub energy_guard: bool,
 }
 
 /// An integrator.
@@ -455,6 +458,9 @@ impl LineSearch {
         dv: &mut [V3],
         force: &[V3],
     ) -> Result<Globalised, SimError> {
+        if !input.energy_guard {
+            return Ok(Globalised::FULL_STEP);
+        }
         let n = x.len();
         if self.y.len() < n {
             *self = Self::with_capacity(n);

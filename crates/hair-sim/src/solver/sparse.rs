@@ -23,7 +23,7 @@ use faer::{Conj, MatMut, Par, Side};
 use rayon::prelude::*;
 
 use super::{
-    ChunkState, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate,
+    ChunkState, Globalised, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate,
     kinematic_dv, strand_view, update_strand,
 };
 use crate::system::{Band, BlockBand, HALF_BANDWIDTH, ResidualSums, StrandSystem, assemble_blocks};
@@ -296,20 +296,24 @@ impl Solver for SparseImplicit {
                         // The global matrix is block diagonal by strand, so Φ is a sum
                         // over strands and the line search runs strand by strand. The
                         // start-of-step force was not kept: evaluate it again (no Jacobians).
-                        accumulate(
-                            input,
-                            &strand_view(input, s, l.clone(), part.x, part.v),
-                            sys,
-                            false,
-                        );
-                        let g = ls.globalise(
-                            input,
-                            s,
-                            &part.x[l.clone()],
-                            &part.v[l.clone()],
-                            dv,
-                            &sys.force[..l.len()],
-                        )?;
+                        let g = if input.energy_guard {
+                            accumulate(
+                                input,
+                                &strand_view(input, s, l.clone(), part.x, part.v),
+                                sys,
+                                false,
+                            );
+                            ls.globalise(
+                                input,
+                                s,
+                                &part.x[l.clone()],
+                                &part.v[l.clone()],
+                                dv,
+                                &sys.force[..l.len()],
+                            )?
+                        } else {
+                            Globalised::FULL_STEP
+                        };
                         halvings += u64::from(g.halvings);
                         guarded += u64::from(g.velocity_scale != 1.0);
                         update_strand(

@@ -21,6 +21,7 @@ pub fn scene(effects: Vec<EffectSpec>, dt_s: f64, substeps: u32, integrator: Int
         substeps,
         integrator,
         linear_solver: LinearSolver::Banded,
+        energy_guard: false,
     };
     s
 }
