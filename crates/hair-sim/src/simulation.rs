@@ -93,9 +93,10 @@ pub struct FrameStats {
     /// Elapsed seconds per step (the frame's substeps, mean), grids,
     /// solve and projections included. **Wall-clock**: not reproducible.
     pub step_time_s: f64,
-    /// Relative residual `‖A Δv - b‖ / ‖b‖` of the implicit linear solve,
-    /// largest over the frame's substeps (free rows; `None` for the
-    /// explicit integrator). Reproducible.
+    /// Relative residual `‖A Δv - b‖ / ‖b‖` of the implicit linear solve
+    /// of the frame's last substep (free rows; `None` for the explicit
+    /// integrator). Measured on one substep per frame to keep its cost
+    /// small. Reproducible.
     pub solve_residual: Option<f64>,
     /// Kinetic energy at the end of the frame, J.
     pub kinetic_energy_j: f64,
@@ -685,6 +686,7 @@ impl Simulation {
             frame,
             step,
             energy_guard: self.energy_guard,
+            measure_residual: energies,
         };
         let mut states: Vec<ChunkState<'_>> = parts
             .iter_mut()

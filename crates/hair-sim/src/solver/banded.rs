@@ -127,15 +127,19 @@ impl Solver for BandedImplicit {
                         let l = local(s);
                         let r = model.range(s);
                         let n = l.len();
-                        sc.b[..n].copy_from_slice(&sc.rhs[k][..n]);
+                        if input.measure_residual {
+                            sc.b[..n].copy_from_slice(&sc.rhs[k][..n]);
+                        }
                         sc.bands[k].solve_in_place(&mut sc.rhs[k]);
-                        residual = residual.plus(strand_residual(
-                            &sc.systems[k],
-                            &model.mass[r.clone()],
-                            &model.pinned[r],
-                            &sc.rhs[k],
-                            &sc.b,
-                        ));
+                        if input.measure_residual {
+                            residual = residual.plus(strand_residual(
+                                &sc.systems[k],
+                                &model.mass[r.clone()],
+                                &model.pinned[r],
+                                &sc.rhs[k],
+                                &sc.b,
+                            ));
+                        }
                         let g = sc.line_search.globalise(
                             input,
                             s,
@@ -173,7 +177,7 @@ impl Solver for BandedImplicit {
         )?;
         Ok(SolveReport {
             times,
-            residual: Some(residual),
+            residual: input.measure_residual.then_some(residual),
             line_search_halvings: halvings,
             energy_guarded_strands: guarded,
         })

@@ -141,6 +141,10 @@ pub struct SolveInput<'a> {
     /// Run [`LineSearch::globalise`] after each strand's linear solve
     /// (`[solver] energy_guard`); otherwise the linearised step is taken as is.
     pub energy_guard: bool,
+    /// Measure the residual of this step's linear solve
+    /// ([`SolveReport::residual`] stays `None` otherwise): the frame's last
+    /// substep only.
+    pub measure_residual: bool,
 }
 
 /// An integrator.

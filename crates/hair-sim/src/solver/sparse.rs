@@ -284,13 +284,15 @@ impl Solver for SparseImplicit {
                         let r = model.range(s);
                         let l = r.start - base..r.end - base;
                         let dofs = 3 * r.start..3 * r.end;
-                        residual = residual.plus(csc_band_residual(
-                            &values[offsets[s]..offsets[s + 1]],
-                            &model.pinned[r.clone()],
-                            &rhs[dofs.clone()],
-                            &b[dofs.clone()],
-                            y,
-                        ));
+                        if input.measure_residual {
+                            residual = residual.plus(csc_band_residual(
+                                &values[offsets[s]..offsets[s + 1]],
+                                &model.pinned[r.clone()],
+                                &rhs[dofs.clone()],
+                                &b[dofs.clone()],
+                                y,
+                            ));
+                        }
                         dv.clear();
                         dv.extend(rhs[dofs].chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])));
                         // The global matrix is block diagonal by strand, so Φ is a sum
@@ -339,7 +341,7 @@ impl Solver for SparseImplicit {
         times.solve_s += (t2 - t1).as_secs_f64();
         Ok(SolveReport {
             times,
-            residual: Some(residual),
+            residual: input.measure_residual.then_some(residual),
             line_search_halvings: halvings,
             energy_guarded_strands: guarded,
         })
