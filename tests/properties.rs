@@ -106,7 +106,10 @@ proptest! {
 
     /// From the rest pose with random velocities (energy all kinetic), no
     /// gravity, wind or strain limit: each implicit step of damped springs
-    /// ends with no more energy than it started with.
+    /// ends with no more energy than it started with. This is what
+    /// `[solver] energy_guard` guarantees; the plain linearised step (the
+    /// default) can gain a few percent here, e.g. a straight 3-vertex strand
+    /// at h = 1/576 s (see crates/hair-sim/tests/energy_stability.rs).
     #[test]
     fn implicit_step_never_adds_energy_without_forcing(c in energy_case()) {
         let text = format!(
@@ -119,6 +122,7 @@ proptest! {
             [solver]
             dt_s = {dt}
             substeps = 1
+            energy_guard = true
             [[effects]]
             kind = "springs"
             stretch = {s}
