@@ -86,4 +86,4 @@ pub use sparse::SparseGrid;
 pub use splat::{SplatPhase, Splatter, splat_density, splat_density_direct, splat_momentum};
 pub use strands::strand_samples;
 pub use target::{density_target_energy, density_target_forces};
-pub use velocity::VelocityGrid;
+pub use velocity::{VelocityGrid, corner_velocity};

@@ -18,6 +18,24 @@ pub struct VelocityGrid<G> {
     pub momentum: [G; 3],
 }
 
+/// The velocity at a point from its cell's 8 corners: the trilinear
+/// weights `w` renormalised over the corners with density (`d > 0`), each
+/// corner's velocity its momentum `m` over its density. `None` when no corner
+/// carries density. What [`VelocityGrid::sample_velocity`] computes, for
+/// callers that read the corner values themselves.
+#[inline]
+pub fn corner_velocity(w: &[f32; 8], d: &[f32; 8], m: &[[f32; 8]; 3]) -> Option<Vec3> {
+    let mut sum = Vec3::zeros();
+    let mut wsum = 0.0f32;
+    for k in 0..8 {
+        if d[k] > 0.0 {
+            sum += (Vec3::new(m[0][k], m[1][k], m[2][k]) / d[k]) * w[k];
+            wsum += w[k];
+        }
+    }
+    (wsum > 0.0).then(|| sum / wsum)
+}
+
 impl<G: Grid> VelocityGrid<G> {
     /// Empty grids of the same backend and geometry as `density` (which is
     /// cleared).
@@ -76,15 +94,7 @@ impl<G: Grid> VelocityGrid<G> {
         let w = c.weights();
         let d = self.density.cell_values(c.lower);
         let m = [0, 1, 2].map(|k| self.momentum[k].cell_values(c.lower));
-        let mut sum = Vec3::zeros();
-        let mut wsum = 0.0f32;
-        for k in 0..8 {
-            if d[k] > 0.0 {
-                sum += (Vec3::new(m[0][k], m[1][k], m[2][k]) / d[k]) * w[k];
-                wsum += w[k];
-            }
-        }
-        (wsum > 0.0).then(|| sum / wsum)
+        corner_velocity(&w, &d, &m)
     }
 
     /// [`VelocityGrid::sample_velocity`] at many points in parallel. An error

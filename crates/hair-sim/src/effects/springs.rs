@@ -49,7 +49,54 @@ impl Default for Springs {
     }
 }
 
+/// One spring of a strand as [`Springs::for_each_spring`] visits it.
+struct SpringAt {
+    i: usize,
+    j: usize,
+    stiff: f64,
+    damp: f64,
+    rest: f64,
+    inv_rest: f64,
+    /// `x_j - x_i` and its length (above 1e-12).
+    d: V3,
+    l: f64,
+}
+
 impl Springs {
+    /// Calls `f` for every spring (i, i+1), (i, i+2), (i, i+3) with a
+    /// positive rest length and a non-degenerate current length, skipping
+    /// reaches without stiffness (`stiffness_only`) or without stiffness
+    /// and damping.
+    #[inline]
+    fn for_each_spring(&self, s: &StrandView<'_>, stiffness_only: bool, mut f: impl FnMut(SpringAt)) {
+        let n = s.x.len();
+        for (o0, (stiff, damp)) in self.per_reach().into_iter().enumerate() {
+            if stiff == 0.0 && (stiffness_only || damp == 0.0) {
+                continue;
+            }
+            let o = o0 + 1;
+            for i in 0..n.saturating_sub(o) {
+                let j = i + o;
+                let rest = s.rest_length[i][o0];
+                let d = s.x[j] - s.x[i];
+                let l = d.norm();
+                if l < 1e-12 || rest <= 0.0 {
+                    continue;
+                }
+                f(SpringAt {
+                    i,
+                    j,
+                    stiff,
+                    damp,
+                    rest,
+                    inv_rest: s.inv_rest_length[i][o0],
+                    d,
+                    l,
+                });
+            }
+        }
+    }
+
     fn per_reach(&self) -> [(f64, f64); 3] {
         [
             (self.stretch, self.stretch_damping),
@@ -65,54 +112,26 @@ impl Effect for Springs {
     }
 
     fn add_forces(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {
-        let n = s.x.len();
-        for (o0, (stiff, damp)) in self.per_reach().into_iter().enumerate() {
-            if stiff == 0.0 && damp == 0.0 {
-                continue;
-            }
-            let o = o0 + 1;
-            for i in 0..n.saturating_sub(o) {
-                let j = i + o;
-                let rest = s.rest_length[i][o0];
-                let d = s.x[j] - s.x[i];
-                let l = d.norm();
-                if l < 1e-12 || rest <= 0.0 {
-                    continue;
-                }
-                // One division per spring: divisions dominated the profile.
-                let inv_l = 1.0 / l;
-                let inv_rest = s.inv_rest_length[i][o0];
-                let u = d * inv_l;
-                let (k, c) = (stiff * inv_rest, damp * inv_rest);
-                let f = u * (k * (l - rest) + c * u.dot(&(s.v[j] - s.v[i])));
-                sys.force[i] += f;
-                sys.force[j] -= f;
-                let transverse = (1.0 - rest * inv_l).max(0.0);
-                sys.add_spring(i, j, &u, k, c, transverse, &(s.v[i] - s.v[j]));
-            }
-        }
+        self.for_each_spring(s, false, |sp| {
+            // One division per spring: divisions dominated the profile.
+            let inv_l = 1.0 / sp.l;
+            let u = sp.d * inv_l;
+            let (k, c) = (sp.stiff * sp.inv_rest, sp.damp * sp.inv_rest);
+            let (i, j) = (sp.i, sp.j);
+            let f = u * (k * (sp.l - sp.rest) + c * u.dot(&(s.v[j] - s.v[i])));
+            sys.force[i] += f;
+            sys.force[j] -= f;
+            let transverse = (1.0 - sp.rest * inv_l).max(0.0);
+            sys.add_spring(i, j, &u, k, c, transverse, &(s.v[i] - s.v[j]));
+        });
     }
 
     fn add_potential_force(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, force: &mut [V3]) {
-        let n = s.x.len();
-        for (o0, (stiff, _)) in self.per_reach().into_iter().enumerate() {
-            if stiff == 0.0 {
-                continue;
-            }
-            let o = o0 + 1;
-            for i in 0..n.saturating_sub(o) {
-                let j = i + o;
-                let rest = s.rest_length[i][o0];
-                let d = s.x[j] - s.x[i];
-                let l = d.norm();
-                if l < 1e-12 || rest <= 0.0 {
-                    continue;
-                }
-                let f = d * (stiff * s.inv_rest_length[i][o0] * (l - rest) / l);
-                force[i] += f;
-                force[j] -= f;
-            }
-        }
+        self.for_each_spring(s, true, |sp| {
+            let f = sp.d * (sp.stiff * sp.inv_rest * (sp.l - sp.rest) / sp.l);
+            force[sp.i] += f;
+            force[sp.j] -= f;
+        });
     }
 
     fn potential_energy(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>) -> f64 {

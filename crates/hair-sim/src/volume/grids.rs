@@ -477,15 +477,7 @@ impl<'a> VelocitySampler<'a> {
         let w = c.weights();
         let d = self.density.cell_values(c.lower);
         let m = self.momentum.each_mut().map(|r| r.cell_values(c.lower));
-        let mut sum = Vec3::zeros();
-        let mut wsum = 0.0f32;
-        for k in 0..8 {
-            if d[k] > 0.0 {
-                sum += (Vec3::new(m[0][k], m[1][k], m[2][k]) / d[k]) * w[k];
-                wsum += w[k];
-            }
-        }
-        (wsum > 0.0).then(|| sum / wsum)
+        hair_grid::corner_velocity(&w, &d, &m)
     }
 }
 
