@@ -66,6 +66,7 @@ mod error;
 pub mod fixtures;
 pub mod interpenetration;
 mod model;
+pub mod packed;
 mod parry_glam;
 pub mod scene;
 mod simulation;

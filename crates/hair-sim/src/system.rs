@@ -445,7 +445,7 @@ impl BlockBand {
 /// that the effects accumulate `K v`, and kept for the signature), with the kinematic vertices' `Δv` (`dv_kinematic`, read only where
 /// `pinned`) eliminated: their rows become identity rows whose solution is
 /// the prescribed `Δv`.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // blocks, masses and flags by vertex
 pub fn assemble_blocks(
     sys: &StrandSystem,
     mass: &[f64],
@@ -458,9 +458,7 @@ pub fn assemble_blocks(
 ) {
     let n = sys.len();
     a.reset(n);
-    let h2 = h * h;
     for i in 0..n {
-        rhs[i] = sys.force[i] * h - sys.kv[i] * h2;
         a.blocks[i] = sys.jacobian[i];
         let d = &mut a.blocks[i][0];
         d[(0, 0)] += mass[i];
@@ -471,6 +469,32 @@ pub fn assemble_blocks(
         }
     }
     let _ = v;
+    assemble_rhs(sys, pinned, dv_kinematic, h, rhs);
+    for i in 0..n {
+        if pinned[i] {
+            a.blocks[i] = [M3::zeros(); BLOCKS];
+            a.blocks[i][0] = M3::identity();
+            if i > 0 {
+                for o in 1..BLOCKS.min(i + 1) {
+                    a.blocks[i - o][o] = M3::zeros();
+                }
+            }
+        }
+    }
+}
+
+/// The right-hand side `b = h f - h² K v` of [`assemble_blocks`] alone, with
+/// the kinematic vertices' known `Δv` moved over from the left (their rows
+/// hold the prescribed `Δv`): what the lane-packed path
+/// ([`PackedBand`](crate::packed::PackedBand)) pairs with its own packing of
+/// the blocks.
+#[allow(clippy::needless_range_loop)] // forces, kv, flags and rhs by vertex
+pub fn assemble_rhs(sys: &StrandSystem, pinned: &[bool], dv_kinematic: &[V3], h: f64, rhs: &mut [V3]) {
+    let n = sys.len();
+    let h2 = h * h;
+    for i in 0..n {
+        rhs[i] = sys.force[i] * h - sys.kv[i] * h2;
+    }
     // Move the known Δv of kinematic vertices to the right-hand side.
     for i in 0..n {
         for o in 1..BLOCKS.min(n - i) {
@@ -478,7 +502,7 @@ pub fn assemble_blocks(
             if pinned[i] == pinned[j] {
                 continue;
             }
-            let b = a.blocks[i][o];
+            let b = &sys.jacobian[i][o];
             if pinned[i] {
                 rhs[j] -= b * dv_kinematic[i];
             } else {
@@ -488,14 +512,7 @@ pub fn assemble_blocks(
     }
     for i in 0..n {
         if pinned[i] {
-            a.blocks[i] = [M3::zeros(); BLOCKS];
-            a.blocks[i][0] = M3::identity();
             rhs[i] = dv_kinematic[i];
-            if i > 0 {
-                for o in 1..BLOCKS.min(i + 1) {
-                    a.blocks[i - o][o] = M3::zeros();
-                }
-            }
         }
     }
 }

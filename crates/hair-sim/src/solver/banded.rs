@@ -12,15 +12,31 @@ use super::{
     CHUNK_STRANDS, ChunkState, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind,
     accumulate, kinematic_dv, strand_view, update_strand,
 };
-use crate::system::{BlockBand, ResidualSums, StrandSystem, assemble_blocks, strand_residual};
+use crate::packed::PackedBand;
+use crate::system::{BlockBand, ResidualSums, StrandSystem, assemble_blocks, assemble_rhs, strand_residual};
 use crate::transform::V3;
 use crate::{SimError, StrandModel};
+
+/// Strands factorised together, one per lane ([`PackedBand`]).
+pub const LANES: usize = 2;
+
+/// How a chunk's strands are factorised: consecutive strands of the same
+/// length share a [`PackedBand`] (lane-packed), the others go alone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Group {
+    /// `LANES` strands from this chunk-local index, packed.
+    Packed(usize),
+    /// One strand, through its [`BlockBand`].
+    Single(usize),
+}
 
 /// Per-thread scratch for one chunk.
 #[derive(Debug)]
 struct Scratch {
     systems: Vec<StrandSystem>,
     bands: Vec<BlockBand>,
+    packed: Vec<PackedBand<LANES>>,
+    groups: Vec<Group>,
     rhs: Vec<Vec<V3>>,
     /// The right-hand side of the strand being solved, kept for its residual.
     b: Vec<V3>,
@@ -35,6 +51,8 @@ impl Scratch {
                 .map(|_| StrandSystem::with_capacity(max_len))
                 .collect(),
             bands: vec![BlockBand::default(); CHUNK_STRANDS],
+            packed: vec![PackedBand::default(); CHUNK_STRANDS],
+            groups: Vec::with_capacity(CHUNK_STRANDS),
             rhs: vec![vec![V3::zeros(); max_len]; CHUNK_STRANDS],
             b: vec![V3::zeros(); max_len],
             dv_kinematic: Vec::with_capacity(max_len),
@@ -88,6 +106,22 @@ impl Solver for BandedImplicit {
                         accumulate(input, &view, &mut sc.systems[k], true);
                     }
                     let t1 = Instant::now();
+                    // Group consecutive strands of the same length into lanes.
+                    let count = strands.len();
+                    sc.groups.clear();
+                    let mut k = 0;
+                    while k < count {
+                        let len = model.range(strands.start + k).len();
+                        if k + LANES <= count
+                            && (1..LANES).all(|l| model.range(strands.start + k + l).len() == len)
+                        {
+                            sc.groups.push(Group::Packed(k));
+                            k += LANES;
+                        } else {
+                            sc.groups.push(Group::Single(k));
+                            k += 1;
+                        }
+                    }
                     for (k, s) in strands.clone().enumerate() {
                         let l = local(s);
                         let r = model.range(s);
@@ -98,24 +132,61 @@ impl Solver for BandedImplicit {
                             &part.v[l.clone()],
                             &mut sc.dv_kinematic,
                         );
-                        assemble_blocks(
+                        assemble_rhs(
                             &sc.systems[k],
-                            &model.mass[r.clone()],
                             &model.pinned[r],
-                            &part.v[l],
                             &sc.dv_kinematic,
                             h,
-                            &mut sc.bands[k],
                             &mut sc.rhs[k],
                         );
                     }
+                    for (gi, g) in sc.groups.iter().enumerate() {
+                        match *g {
+                            Group::Packed(k0) => {
+                                let systems = &sc.systems;
+                                sc.packed[gi].assemble(std::array::from_fn(|l| {
+                                    let r = model.range(strands.start + k0 + l);
+                                    (&systems[k0 + l], &model.mass[r.clone()], &model.pinned[r])
+                                }));
+                            }
+                            Group::Single(k) => {
+                                let s = strands.start + k;
+                                let l = local(s);
+                                let r = model.range(s);
+                                kinematic_dv(
+                                    input,
+                                    s,
+                                    &part.x[l.clone()],
+                                    &part.v[l.clone()],
+                                    &mut sc.dv_kinematic,
+                                );
+                                assemble_blocks(
+                                    &sc.systems[k],
+                                    &model.mass[r.clone()],
+                                    &model.pinned[r],
+                                    &part.v[l],
+                                    &sc.dv_kinematic,
+                                    h,
+                                    &mut sc.bands[k],
+                                    &mut sc.rhs[k],
+                                );
+                            }
+                        }
+                    }
                     let t2 = Instant::now();
-                    for (k, s) in strands.clone().enumerate() {
-                        if !sc.bands[k].factorize() {
+                    for (gi, g) in sc.groups.iter().enumerate() {
+                        let failed = match *g {
+                            Group::Packed(k0) => {
+                                let ok = sc.packed[gi].factorize();
+                                ok.iter().position(|&ok| !ok).map(|l| k0 + l)
+                            }
+                            Group::Single(k) => (!sc.bands[k].factorize()).then_some(k),
+                        };
+                        if let Some(k) = failed {
                             return Err(SimError::NotPositiveDefinite {
                                 frame: input.frame,
                                 step: input.step,
-                                strand: s,
+                                strand: strands.start + k,
                             });
                         }
                     }
@@ -123,41 +194,58 @@ impl Solver for BandedImplicit {
                     let mut residual = ResidualSums::default();
                     let mut halvings = 0u64;
                     let mut guarded = 0u64;
-                    for (k, s) in strands.enumerate() {
-                        let l = local(s);
-                        let r = model.range(s);
-                        let n = l.len();
-                        if input.measure_residual {
-                            sc.b[..n].copy_from_slice(&sc.rhs[k][..n]);
+                    for (gi, g) in sc.groups.iter().enumerate() {
+                        let (k0, width) = match *g {
+                            Group::Packed(k0) => (k0, LANES),
+                            Group::Single(k) => (k, 1),
+                        };
+                        if let Group::Packed(_) = g {
+                            for l in 0..LANES {
+                                let n = model.range(strands.start + k0 + l).len();
+                                sc.packed[gi].set_rhs(l, &sc.rhs[k0 + l][..n]);
+                            }
+                            sc.packed[gi].solve_in_place();
                         }
-                        sc.bands[k].solve_in_place(&mut sc.rhs[k]);
-                        if input.measure_residual {
-                            residual = residual.plus(strand_residual(
-                                &sc.systems[k],
-                                &model.mass[r.clone()],
-                                &model.pinned[r],
+                        for k in k0..k0 + width {
+                            let s = strands.start + k;
+                            let l = local(s);
+                            let r = model.range(s);
+                            let n = l.len();
+                            if input.measure_residual {
+                                sc.b[..n].copy_from_slice(&sc.rhs[k][..n]);
+                            }
+                            match g {
+                                Group::Packed(_) => sc.packed[gi].get_rhs(k - k0, &mut sc.rhs[k][..n]),
+                                Group::Single(_) => sc.bands[k].solve_in_place(&mut sc.rhs[k]),
+                            }
+                            if input.measure_residual {
+                                residual = residual.plus(strand_residual(
+                                    &sc.systems[k],
+                                    &model.mass[r.clone()],
+                                    &model.pinned[r],
+                                    &sc.rhs[k],
+                                    &sc.b,
+                                ));
+                            }
+                            let g = sc.line_search.globalise(
+                                input,
+                                s,
+                                &part.x[l.clone()],
+                                &part.v[l.clone()],
+                                &mut sc.rhs[k][..n],
+                                &sc.systems[k].force[..n],
+                            )?;
+                            halvings += u64::from(g.halvings);
+                            guarded += u64::from(g.velocity_scale != 1.0);
+                            update_strand(
+                                input,
+                                s,
+                                &mut part.x[l.clone()],
+                                &mut part.v[l],
                                 &sc.rhs[k],
-                                &sc.b,
-                            ));
+                                g.velocity_scale,
+                            );
                         }
-                        let g = sc.line_search.globalise(
-                            input,
-                            s,
-                            &part.x[l.clone()],
-                            &part.v[l.clone()],
-                            &mut sc.rhs[k][..n],
-                            &sc.systems[k].force[..n],
-                        )?;
-                        halvings += u64::from(g.halvings);
-                        guarded += u64::from(g.velocity_scale != 1.0);
-                        update_strand(
-                            input,
-                            s,
-                            &mut part.x[l.clone()],
-                            &mut part.v[l],
-                            &sc.rhs[k],
-                            g.velocity_scale,
-                        );
                     }
                     let t4 = Instant::now();
                     let times = SolveTimes {
