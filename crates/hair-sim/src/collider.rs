@@ -50,8 +50,10 @@ impl DenseSdf {
         }
     }
 
-    /// Trilinear signed distance at `p`, or `None` outside the grid.
-    pub fn sample_distance(&self, p: &V3) -> Option<f64> {
+    /// The cell holding `p`: index of its node `(0, 0, 0)` and the
+    /// fractions along each axis, or `None` outside the grid.
+    #[inline]
+    fn cell(&self, p: &V3) -> Option<(usize, [f64; 3])> {
         let g = (p - self.origin) / self.cell_m;
         let mut base = [0usize; 3];
         let mut t = [0.0; 3];
@@ -59,52 +61,88 @@ impl DenseSdf {
             if !(g[a] >= 0.0 && g[a] <= (self.dims[a] - 1) as f64) {
                 return None;
             }
-            let b = (g[a].floor() as usize).min(self.dims[a] - 2);
+            // `g >= 0`: truncation is the floor (without a libm call).
+            let b = (g[a] as usize).min(self.dims[a] - 2);
             base[a] = b;
             t[a] = g[a] - b as f64;
         }
         let [nx, ny, _] = self.dims;
-        let i0 = base[2] * nx * ny + base[1] * nx + base[0];
+        Some((base[2] * nx * ny + base[1] * nx + base[0], t))
+    }
+
+    /// The 8 corner values of the cell at `i0`, `c[k][j][i]`.
+    #[inline]
+    fn corners(&self, i0: usize) -> [[[f64; 2]; 2]; 2] {
+        let [nx, ny, _] = self.dims;
         let v = &self.values;
-        let lerp = |a: f64, b: f64, s: f64| a + (b - a) * s;
-        let row = |o: usize| lerp(v[o], v[o + 1], t[0]);
-        let c0 = lerp(row(i0), row(i0 + nx), t[1]);
-        let c1 = lerp(row(i0 + nx * ny), row(i0 + nx * ny + nx), t[1]);
-        Some(lerp(c0, c1, t[2]))
+        let pair = |o: usize| [v[o], v[o + 1]];
+        [
+            [pair(i0), pair(i0 + nx)],
+            [pair(i0 + nx * ny), pair(i0 + nx * ny + nx)],
+        ]
+    }
+
+    /// Trilinear signed distance at `p`, or `None` outside the grid.
+    pub fn sample_distance(&self, p: &V3) -> Option<f64> {
+        let (i0, t) = self.cell(p)?;
+        Some(trilinear(&self.corners(i0), t).0)
     }
 
     /// Trilinear signed distance and its gradient at `p`, or `None` outside the grid.
     pub fn sample(&self, p: &V3) -> Option<(f64, V3)> {
-        let g = (p - self.origin) / self.cell_m;
-        let mut base = [0usize; 3];
-        let mut t = [0.0; 3];
-        for a in 0..3 {
-            if !(g[a] >= 0.0 && g[a] <= (self.dims[a] - 1) as f64) {
-                return None;
-            }
-            let b = (g[a].floor() as usize).min(self.dims[a] - 2);
-            base[a] = b;
-            t[a] = g[a] - b as f64;
+        let (i0, t) = self.cell(p)?;
+        let c = self.corners(i0);
+        let (d, rows) = trilinear(&c, t);
+        Some((d, self.gradient(&c, rows, t)))
+    }
+
+    /// [`DenseSdf::sample`] where the distance is at most `limit`, `None`
+    /// where it is farther or outside the grid: one cell lookup for the
+    /// distance test and the gradient (the same values as
+    /// [`DenseSdf::sample_distance`] then [`DenseSdf::sample`]).
+    #[inline]
+    pub fn sample_within(&self, p: &V3, limit: f64) -> Option<(f64, V3)> {
+        let (i0, t) = self.cell(p)?;
+        let c = self.corners(i0);
+        let (d, rows) = trilinear(&c, t);
+        if d > limit {
+            return None;
         }
-        let [nx, ny, _] = self.dims;
-        let idx = |i: usize, j: usize, k: usize| (base[2] + k) * nx * ny + (base[1] + j) * nx + base[0] + i;
-        let c = |i, j, k| self.values[idx(i, j, k)];
-        let [tx, ty, tz] = t;
-        let lerp = |a: f64, b: f64, s: f64| a + (b - a) * s;
-        let c00 = lerp(c(0, 0, 0), c(1, 0, 0), tx);
-        let c10 = lerp(c(0, 1, 0), c(1, 1, 0), tx);
-        let c01 = lerp(c(0, 0, 1), c(1, 0, 1), tx);
-        let c11 = lerp(c(0, 1, 1), c(1, 1, 1), tx);
-        let c0 = lerp(c00, c10, ty);
-        let c1 = lerp(c01, c11, ty);
-        let d = lerp(c0, c1, tz);
-        let dx0 = lerp(c(1, 0, 0) - c(0, 0, 0), c(1, 1, 0) - c(0, 1, 0), ty);
-        let dx1 = lerp(c(1, 0, 1) - c(0, 0, 1), c(1, 1, 1) - c(0, 1, 1), ty);
+        Some((d, self.gradient(&c, rows, t)))
+    }
+
+    #[inline]
+    fn gradient(&self, c: &[[[f64; 2]; 2]; 2], rows: [f64; 4], t: [f64; 3]) -> V3 {
+        let [_, ty, tz] = t;
+        let [c00, c10, c01, c11] = rows;
+        let dx0 = lerp(c[0][0][1] - c[0][0][0], c[0][1][1] - c[0][1][0], ty);
+        let dx1 = lerp(c[1][0][1] - c[1][0][0], c[1][1][1] - c[1][1][0], ty);
         let gx = lerp(dx0, dx1, tz);
         let gy = lerp(c10 - c00, c11 - c01, tz);
+        let c0 = lerp(c00, c10, ty);
+        let c1 = lerp(c01, c11, ty);
         let gz = c1 - c0;
-        Some((d, V3::new(gx, gy, gz) / self.cell_m))
+        V3::new(gx, gy, gz) / self.cell_m
     }
+}
+
+#[inline(always)]
+fn lerp(a: f64, b: f64, s: f64) -> f64 {
+    a + (b - a) * s
+}
+
+/// Trilinear interpolation of the corners `c[k][j][i]` at fractions `t`, and
+/// the four x-interpolated rows `(j, k) = (0,0), (1,0), (0,1), (1,1)`.
+#[inline(always)]
+fn trilinear(c: &[[[f64; 2]; 2]; 2], t: [f64; 3]) -> (f64, [f64; 4]) {
+    let [tx, ty, tz] = t;
+    let c00 = lerp(c[0][0][0], c[0][0][1], tx);
+    let c10 = lerp(c[0][1][0], c[0][1][1], tx);
+    let c01 = lerp(c[1][0][0], c[1][0][1], tx);
+    let c11 = lerp(c[1][1][0], c[1][1][1], tx);
+    let c0 = lerp(c00, c10, ty);
+    let c1 = lerp(c01, c11, ty);
+    (lerp(c0, c1, tz), [c00, c10, c01, c11])
 }
 
 /// One collider shape, in head-local coordinates.
@@ -178,10 +216,7 @@ impl ColliderShape {
             }
             Self::Mesh { sdf, mesh, exact } => {
                 // Cheap reject first: most vertices are far from the surface.
-                if sdf.sample_distance(p)? > band + sdf.cell_m * 2.0 {
-                    return None;
-                }
-                let (d, g) = sdf.sample(p)?;
+                let (d, g) = sdf.sample_within(p, band + sdf.cell_m * 2.0)?;
                 if *exact {
                     let (d, closest) = parry_glam::signed_distance(mesh, p);
                     let diff = p - closest;
@@ -250,7 +285,10 @@ mod tests {
             .normalize();
             let p = dir * (0.08 + 0.04 * ((k % 7) as f64 / 6.0));
             let (d_sdf, g) = sdf.sample(&p).unwrap();
-            assert!((sdf.sample_distance(&p).unwrap() - d_sdf).abs() < 1e-12);
+            assert_eq!(sdf.sample_distance(&p).unwrap().to_bits(), d_sdf.to_bits());
+            // The fused lookup gives the same bits, and rejects exactly above its limit.
+            assert_eq!(sdf.sample_within(&p, d_sdf), Some((d_sdf, g)));
+            assert_eq!(sdf.sample_within(&p, d_sdf - 1e-9 * d_sdf.abs().max(1e-9)), None);
             let (d_exact, _) = parry_glam::signed_distance(tm, &p);
             worst = worst.max((d_sdf - d_exact).abs());
             assert!(g.normalize().dot(&dir) > 0.9);
