@@ -2,7 +2,8 @@
 //! block banded (the default solver) vs scalar banded, robust to a loaded
 //! machine: `cargo run --release -p hair-sim --example factor_probe`.
 use hair_sim::V3;
-use hair_sim::system::{Band, BlockBand, StrandSystem, assemble_blocks};
+use hair_sim::packed::PackedBand;
+use hair_sim::system::{Band, BlockBand, StrandSystem, assemble_blocks, assemble_rhs};
 use nalgebra::Matrix3;
 use std::time::Instant;
 
@@ -54,6 +55,35 @@ fn main() {
     let mut flat = vec![1.0; 3 * n];
     let t_scalar_solve = min_time(|| band.solve_in_place(&mut flat));
     let us = |t: f64| t * 1e6;
+    // Lane-packed: N copies of the strand per PackedBand, time per strand.
+    fn packed<const N: usize>(sys: &StrandSystem, mass: &[f64], pinned: &[bool], rhs: &[V3]) -> [f64; 3] {
+        let mut p = PackedBand::<N>::default();
+        let t_assemble = min_time(|| p.assemble(std::array::from_fn(|_| (sys, mass, pinned))));
+        let unfactored = p.clone();
+        let t_factor = min_time(|| {
+            p = unfactored.clone();
+            assert!(p.factorize().iter().all(|&ok| ok));
+        });
+        for l in 0..N {
+            p.set_rhs(l, rhs);
+        }
+        let t_solve = min_time(|| p.solve_in_place());
+        [t_assemble, t_factor, t_solve].map(|t| t / N as f64)
+    }
+    let mut b = vec![V3::zeros(); n];
+    assemble_rhs(&sys, &pinned, &dvk, 1e-2, &mut b);
+    for (lanes, t) in [
+        (1, packed::<1>(&sys, &mass, &pinned, &b)),
+        (2, packed::<2>(&sys, &mass, &pinned, &b)),
+        (4, packed::<4>(&sys, &mass, &pinned, &b)),
+    ] {
+        println!(
+            "  packed x{lanes}: assemble {:.2}, factor {:.2}, solve {:.2} us per strand (factor includes a copy)",
+            us(t[0]),
+            us(t[1]),
+            us(t[2])
+        );
+    }
     println!("per 16-vertex strand (min of 300 batches):");
     println!("  assemble blocks      {:.2} us", us(t_assemble));
     println!(

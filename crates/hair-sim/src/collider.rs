@@ -71,11 +71,14 @@ impl DenseSdf {
     }
 
     /// The 8 corner values of the cell at `i0`, `c[k][j][i]`.
-    #[inline]
+    #[inline(always)]
     fn corners(&self, i0: usize) -> [[[f64; 2]; 2]; 2] {
         let [nx, ny, _] = self.dims;
         let v = &self.values;
-        let pair = |o: usize| [v[o], v[o + 1]];
+        let pair = |o: usize| match v.get(o..o + 2) {
+            Some(&[a, b]) => [a, b],
+            _ => [f64::NAN; 2],
+        };
         [
             [pair(i0), pair(i0 + nx)],
             [pair(i0 + nx * ny), pair(i0 + nx * ny + nx)],

@@ -18,7 +18,7 @@
 // 3x3 block kernels index rows and columns of several blocks together.
 #![allow(clippy::needless_range_loop)]
 
-use std::ops::{Add, Mul, Neg, Sub};
+use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::system::{BLOCKS, StrandSystem};
 use crate::transform::V3;
@@ -34,26 +34,33 @@ impl<const N: usize> Lanes<N> {
         Self([x; N])
     }
 
+    /// `f` on every lane.
     #[inline(always)]
-    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+    pub fn map(self, f: impl Fn(f64) -> f64) -> Self {
         Self(std::array::from_fn(|l| f(self.0[l])))
     }
 
+    /// `f` lane by lane on two lane vectors.
     #[inline(always)]
-    fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+    pub fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
         Self(std::array::from_fn(|l| f(self.0[l], o.0[l])))
     }
 
+    /// Square root of every lane.
     #[inline(always)]
-    fn sqrt(self) -> Self {
+    pub fn sqrt(self) -> Self {
         self.map(f64::sqrt)
     }
 
+    /// `1 / x` on every lane.
     #[inline(always)]
-    fn recip(self) -> Self {
+    pub fn recip(self) -> Self {
         self.map(|x| 1.0 / x)
     }
+}
 
+impl<const N: usize> Div for Lanes<N> {
+    type Output = Self;
     #[inline(always)]
     fn div(self, o: Self) -> Self {
         self.zip(o, |a, b| a / b)
@@ -228,14 +235,14 @@ impl<const N: usize> PackedBand<N> {
                 }
                 l00.sqrt()
             };
-            let l10 = s[1][0].div(l00);
-            let l20 = s[2][0].div(l00);
+            let l10 = s[1][0] / l00;
+            let l20 = s[2][0] / l00;
             let d1 = s[1][1] - l10 * l10;
             for (k, x) in ok.iter_mut().zip(d1.0) {
                 *k &= x > 0.0;
             }
             let l11 = d1.sqrt();
-            let l21 = (s[2][1] - l20 * l10).div(l11);
+            let l21 = (s[2][1] - l20 * l10) / l11;
             let d2 = s[2][2] - l20 * l20 - l21 * l21;
             for (k, x) in ok.iter_mut().zip(d2.0) {
                 *k &= x > 0.0 && x.is_finite();

@@ -74,7 +74,13 @@ impl StrandSystem {
         self.jacobians = jacobians;
         self.force[..n].fill(V3::zeros());
         if jacobians {
-            self.jacobian[..n].fill([M3::zeros(); BLOCKS]);
+            // Zeroed entry by entry (a memset), not by copying a 288-byte
+            // zero array into each vertex (a memcpy per vertex).
+            for blocks in &mut self.jacobian[..n] {
+                for b in blocks.iter_mut() {
+                    b.fill(0.0);
+                }
+            }
             self.kv[..n].fill(V3::zeros());
         }
     }

@@ -60,6 +60,8 @@ struct SpringAt {
     /// `x_j - x_i` and its length (above 1e-12).
     d: V3,
     l: f64,
+    /// `1 / l`.
+    inv_l: f64,
 }
 
 impl Springs {
@@ -69,30 +71,46 @@ impl Springs {
     /// and damping.
     #[inline]
     fn for_each_spring(&self, s: &StrandView<'_>, stiffness_only: bool, mut f: impl FnMut(SpringAt)) {
+        const BATCH: usize = 16;
         let n = s.x.len();
         for (o0, (stiff, damp)) in self.per_reach().into_iter().enumerate() {
             if stiff == 0.0 && (stiffness_only || damp == 0.0) {
                 continue;
             }
             let o = o0 + 1;
-            for i in 0..n.saturating_sub(o) {
-                let j = i + o;
-                let rest = s.rest_length[i][o0];
-                let d = s.x[j] - s.x[i];
-                let l = d.norm();
-                if l < 1e-12 || rest <= 0.0 {
-                    continue;
+            let m = n.saturating_sub(o);
+            // Lengths and their inverses first, a batch at a time: the square
+            // roots and divisions of independent springs then overlap instead
+            // of each spring's waiting on its own.
+            let mut d = [V3::zeros(); BATCH];
+            let mut l = [0.0; BATCH];
+            let mut inv_l = [0.0; BATCH];
+            for start in (0..m).step_by(BATCH) {
+                let len = BATCH.min(m - start);
+                for k in 0..len {
+                    let i = start + k;
+                    d[k] = s.x[i + o] - s.x[i];
+                    l[k] = d[k].norm();
+                    inv_l[k] = 1.0 / l[k];
                 }
-                f(SpringAt {
-                    i,
-                    j,
-                    stiff,
-                    damp,
-                    rest,
-                    inv_rest: s.inv_rest_length[i][o0],
-                    d,
-                    l,
-                });
+                for k in 0..len {
+                    let i = start + k;
+                    let rest = s.rest_length[i][o0];
+                    if l[k] < 1e-12 || rest <= 0.0 {
+                        continue;
+                    }
+                    f(SpringAt {
+                        i,
+                        j: i + o,
+                        stiff,
+                        damp,
+                        rest,
+                        inv_rest: s.inv_rest_length[i][o0],
+                        d: d[k],
+                        l: l[k],
+                        inv_l: inv_l[k],
+                    });
+                }
             }
         }
     }
@@ -114,7 +132,7 @@ impl Effect for Springs {
     fn add_forces(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {
         self.for_each_spring(s, false, |sp| {
             // One division per spring: divisions dominated the profile.
-            let inv_l = 1.0 / sp.l;
+            let inv_l = sp.inv_l;
             let u = sp.d * inv_l;
             let (k, c) = (sp.stiff * sp.inv_rest, sp.damp * sp.inv_rest);
             let (i, j) = (sp.i, sp.j);
