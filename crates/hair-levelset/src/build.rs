@@ -10,7 +10,9 @@ use crate::exact::{Seeds, propagate, refine_band};
 use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, NONE, PENDING, TRIAL, march};
 use crate::refine::Patch;
 use crate::sdf::SdfGrid;
-use crate::sharp::{CellRec, FEATURE_NONLINEARITY, nonlinearity, sharpen, subcell_crossing};
+use crate::sharp::{
+    CellRec, DIAGONAL_WEIGHT, FEATURE_NONLINEARITY, edge_kink, nonlinearity, sharpen, subcell_crossing,
+};
 use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell_ids};
 use crate::{Init, LevelSetError, SdfOptions, Solver};
 
@@ -165,6 +167,11 @@ fn init_axes(arena: &mut Arena, edges: &[Edge]) -> Result<(), LevelSetError> {
 /// Edges arrive in the grid's canonical block order, the same on every
 /// backend, so cells and nodes are numbered in first-seen order without
 /// sorting; the arena's flags deduplicate nodes.
+///
+/// `seeds` receives the triangles and each node's closest one. With
+/// `near_features: Some(band)` (fast marching) it is filled only when there
+/// are sharp features, and then also gets the region of nodes near them
+/// (`Seeds::region`), for which the caller propagates exact distances.
 fn init_triangulated(
     arena: &mut Arena,
     grid: &dyn Grid,
@@ -172,6 +179,7 @@ fn init_triangulated(
     edges: &[Edge],
     refine: bool,
     mut seeds: Option<&mut Seeds>,
+    near_features: Option<f32>,
 ) -> Result<(), LevelSetError> {
     for e in edges {
         mark(arena, e.lo, KNOWN, e.lo_inside)?;
@@ -203,42 +211,94 @@ fn init_triangulated(
     // Crossings: linear, except on grid edges next to a cell with a kink,
     // where subcell resolution locates the face past the kink. Every cell
     // around an edge sees the same crossing.
-    let nl: Vec<f32> = cells.iter().map(|c| nonlinearity(&c.f)).collect();
+    let mut feature: Vec<bool> = cells
+        .iter()
+        .map(|c| nonlinearity(&c.f) > FEATURE_NONLINEARITY)
+        .collect();
+    {
+        let g = |ijk: [i32; 3]| grid.get(ijk) - iso;
+        for e in edges {
+            let at = |k: i32| {
+                let mut q = e.lo;
+                q[e.axis] += k;
+                g(q)
+            };
+            let samples = [at(-2), at(-1), at(0), at(1), at(2), at(3)];
+            if !edge_kink(&samples) {
+                continue;
+            }
+            let (b, c) = ((e.axis + 1) % 3, (e.axis + 2) % 3);
+            for o in 0..4 {
+                let mut cell = e.lo;
+                cell[b] -= o & 1;
+                cell[c] -= o >> 1;
+                if let Some(&j) = cell_index.get(&BlockKey::new(cell)) {
+                    feature[j as usize] = true;
+                }
+            }
+        }
+    }
     let is_feature = |c: [i32; 3]| {
         cell_index
             .get(&BlockKey::new(c))
-            .is_some_and(|&j| nl[j as usize] > FEATURE_NONLINEARITY)
+            .is_some_and(|&j| feature[j as usize])
+    };
+    let cell_f = |c: [i32; 3]| -> [f32; 8] {
+        if let Some(&j) = cell_index.get(&BlockKey::new(c)) {
+            return cells[j as usize].f;
+        }
+        std::array::from_fn(|k| {
+            let d = corner_offset(k);
+            grid.get([c[0] + d[0], c[1] + d[1], c[2] + d[2]]) - iso
+        })
     };
     let pos = |i: usize, a: usize, b: usize| -> Vec3 {
         let rec = &cells[i];
         let (oa, ob) = (corner_offset(a), corner_offset(b));
         let pa = Vec3::new(oa[0] as f32, oa[1] as f32, oa[2] as f32);
         let pb = Vec3::new(ob[0] as f32, ob[1] as f32, ob[2] as f32);
-        let diff: Vec<usize> = (0..3).filter(|&k| oa[k] != ob[k]).collect();
         let lin = || pa + (pb - pa) * (rec.f[a] / (rec.f[a] - rec.f[b])).clamp(0.0, 1.0);
-        if diff.len() != 1 {
-            return lin();
-        }
-        let axis = diff[0];
-        let lo = if oa[axis] < ob[axis] { oa } else { ob };
-        let node = [rec.cell[0] + lo[0], rec.cell[1] + lo[1], rec.cell[2] + lo[2]];
-        let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
-        let feature = (0..4).any(|o| {
-            let mut c = node;
-            c[u] -= o & 1;
-            c[w] -= o >> 1;
-            is_feature(c)
-        });
+        let same: [bool; 3] = std::array::from_fn(|k| oa[k] == ob[k]);
+        // The cells sharing the tetrahedron edge (the four around a grid
+        // edge, the two on either side of a face diagonal) all see the same
+        // crossing; the cell's inner diagonal keeps linear interpolation.
+        let feature = match same.iter().filter(|&&s| s).count() {
+            2 => {
+                let axis = (0..3).find(|&k| !same[k]).unwrap_or(0);
+                let lo = if oa[axis] < ob[axis] { oa } else { ob };
+                let node = [rec.cell[0] + lo[0], rec.cell[1] + lo[1], rec.cell[2] + lo[2]];
+                let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+                (0..4).any(|o| {
+                    let mut c = node;
+                    c[u] -= o & 1;
+                    c[w] -= o >> 1;
+                    is_feature(c)
+                })
+            }
+            1 => {
+                let k = (0..3).find(|&k| same[k]).unwrap_or(0);
+                let mut other = rec.cell;
+                other[k] += if oa[k] == 0 { -1 } else { 1 };
+                is_feature(rec.cell) || is_feature(other)
+            }
+            _ => false,
+        };
         if !feature {
             return lin();
         }
+        // Subcell resolution along the grid line through the edge's nodes.
         let na = [rec.cell[0] + oa[0], rec.cell[1] + oa[1], rec.cell[2] + oa[2]];
         let nb = [rec.cell[0] + ob[0], rec.cell[1] + ob[1], rec.cell[2] + ob[2]];
-        let mut na2 = na;
-        na2[axis] += na[axis] - nb[axis];
-        let mut nc = nb;
-        nc[axis] += nb[axis] - na[axis];
-        let t = subcell_crossing(grid.get(na2) - iso, rec.f[a], rec.f[b], grid.get(nc) - iso);
+        let na2: [i32; 3] = std::array::from_fn(|k| 2 * na[k] - nb[k]);
+        let nc: [i32; 3] = std::array::from_fn(|k| 2 * nb[k] - na[k]);
+        let mut t = subcell_crossing(grid.get(na2) - iso, rec.f[a], rec.f[b], grid.get(nc) - iso);
+        if same.iter().filter(|&&s| s).count() == 1 {
+            // A face diagonal next to a corner may cross three faces' pieces
+            // within one cell, which the two-line model does not hold; the
+            // crossing lies between the chord's root and the model's.
+            let chord = (rec.f[a] / (rec.f[a] - rec.f[b])).clamp(0.0, 1.0);
+            t = chord + DIAGONAL_WEIGHT * (t - chord);
+        }
         pa + (pb - pa) * t
     };
     let mut ids = Vec::new();
@@ -252,7 +312,7 @@ fn init_triangulated(
     }
     // Sharp edges and corners: feature cells get their own triangles, and
     // the tricubic refinement (which rounds kinks) is skipped near them.
-    let sharp = sharpen(&cells, &cell_index, &nl, &pos);
+    let sharp = sharpen(&cells, &feature, &cell_f, &pos);
     let mut feature_tris: BlockMap<usize> = BlockMap::default();
     let mut near_feature: BlockMap<()> = BlockMap::default();
     for (k, (i, _)) in sharp.iter().enumerate() {
@@ -281,6 +341,9 @@ fn init_triangulated(
         fan_base.push(next);
         next += list.len() as u32;
     }
+    if near_features.is_some() && sharp.is_empty() {
+        seeds = None;
+    }
     if let Some(seeds) = seeds.as_deref_mut() {
         seeds.tris.reserve(next as usize);
         for (rec, &(s, e)) in cells.iter().zip(&ranges) {
@@ -302,6 +365,29 @@ fn init_triangulated(
                 .cells
                 .insert(BlockKey::new(cell), (start, seeds.tris.len() as u32));
         }
+    }
+    // Fast marching rounds the distance around sharp features (a cylinder
+    // or sphere of a few cells outside a convex edge or corner, stencils
+    // reaching across the kink): the nodes within `band + 1` cells of a
+    // feature cell (a bit per node of each block) get the exact distance to
+    // the triangles instead.
+    if let Some(seeds) = seeds.as_deref_mut()
+        && let Some(band) = near_features
+    {
+        let reach = band.ceil() as i32 + 1;
+        let mut region: BlockMap<[u64; 8]> = BlockMap::default();
+        for (i, _) in &sharp {
+            let cell = cells[*i as usize].cell;
+            for z in cell[2] - reach..=cell[2] + 1 + reach {
+                for y in cell[1] - reach..=cell[1] + 1 + reach {
+                    for x in cell[0] - reach..=cell[0] + 1 + reach {
+                        let (key, l) = split([x, y, z]);
+                        region.entry(BlockKey::new(key)).or_insert([0; 8])[l >> 6] |= 1 << (l & 63);
+                    }
+                }
+            }
+        }
+        seeds.region = Some(region);
     }
     let mut patch = Patch::new();
     for b in 0..arena.keys.len() {
@@ -414,8 +500,36 @@ pub(crate) fn build_with(
         Solver::FastMarching => {
             match options.init {
                 Init::AxisCrossings => init_axes(&mut arena, &edges)?,
-                Init::Triangulated => init_triangulated(&mut arena, grid, iso, &edges, false, None)?,
-                Init::Refined => init_triangulated(&mut arena, grid, iso, &edges, true, None)?,
+                Init::Triangulated | Init::Refined => {
+                    let refine = options.init == Init::Refined;
+                    let mut seeds = Seeds::default();
+                    init_triangulated(
+                        &mut arena,
+                        grid,
+                        iso,
+                        &edges,
+                        refine,
+                        Some(&mut seeds),
+                        Some(band),
+                    )?;
+                    if let Some(region) = seeds.region.take() {
+                        propagate(&mut arena, &mut seeds, band, Some(&region))?;
+                        if refine {
+                            refine_band(&mut arena, &seeds, grid, iso, band);
+                        }
+                        // Nodes reached by the propagation alone take their sign from the density.
+                        for b in 0..arena.keys.len() {
+                            let key = arena.keys[b];
+                            for l in 0..BLOCK_LEN {
+                                let f = arena.flags[b][l];
+                                if f & HAS_SIGN == 0 && f & 3 == KNOWN {
+                                    let inside = grid.get(join(key, l)) > iso;
+                                    arena.flags[b][l] = f | HAS_SIGN | if inside { INSIDE } else { 0 };
+                                }
+                            }
+                        }
+                    }
+                }
             }
             drop(edges);
             hook(&mut arena);
@@ -426,10 +540,10 @@ pub(crate) fn build_with(
             // the triangulated one, the closest triangles being the point.
             let refine = options.init == Init::Refined;
             let mut seeds = Seeds::default();
-            init_triangulated(&mut arena, grid, iso, &edges, refine, Some(&mut seeds))?;
+            init_triangulated(&mut arena, grid, iso, &edges, refine, Some(&mut seeds), None)?;
             drop(edges);
             hook(&mut arena);
-            propagate(&mut arena, &mut seeds, band)?;
+            propagate(&mut arena, &mut seeds, band, None)?;
             if refine {
                 refine_band(&mut arena, &seeds, grid, iso, band);
             }
@@ -499,9 +613,9 @@ mod tests {
     use super::*;
 
     /// Where the box error comes from: the same march, started once from the
-    /// nodes' own initial values and once with every initialised node (and
-    /// every node within `radius` cells) set to the exact distance. Returns
-    /// (max, mean) error in cells over the band.
+    /// nodes' own initial values and once with every frozen node (and every
+    /// node within `radius` cells) set to the exact distance. Returns (max,
+    /// mean) error in cells over the band.
     fn box_error_with_exact_values_within(radius: f32) -> (f32, f32) {
         use crate::fixtures::{Shape, dense_density};
         let cell = 1.0f32 / 64.0;
@@ -546,22 +660,16 @@ mod tests {
     }
 
     #[test]
-    fn box_initialisation_at_sharp_edges_is_as_good_as_exact_values() {
+    fn box_error_is_the_reconstruction_s_not_the_march() {
         let own = box_error_with_exact_values_within(-1.0);
         let seeds = box_error_with_exact_values_within(0.0);
-        let thick = box_error_with_exact_values_within(2.5);
-        println!(
-            "box max/mean error (cells): own init {own:?}, exact seeds {seeds:?}, exact within 2.5 cells {thick:?}"
-        );
-        // The sharp-feature initialisation leaves little error of its own at
-        // the edges and corners: exact initial values gain only 0.02 cell.
-        // What remains is the march around them (second-order stencils
-        // across the kink at the edge of a corner's fan, inside corners
-        // where fronts from three faces meet), which shrinks when more of
-        // the band starts exact.
-        assert!(own.0 < 0.4 && own.0 <= seeds.0 + 0.03, "{own:?} {seeds:?}");
-        assert!(own.1 < 0.014 && own.1 <= seeds.1 + 0.001, "{own:?} {seeds:?}");
-        assert!(thick.0 < seeds.0 && thick.1 < seeds.1, "{thick:?} {seeds:?}");
+        println!("box max/mean error (cells): own init {own:?}, exact seeds {seeds:?}");
+        // Started from the exact distance at every frozen node (the
+        // interface nodes and those near sharp features), the march adds
+        // no error of its own: what remains with the field's own values is
+        // the reconstructed shell's (face diagonals next to corners).
+        assert!(seeds.0 < 1e-3 && seeds.1 < 1e-5, "{seeds:?}");
+        assert!(own.0 < 0.15 && own.1 < 0.001, "{own:?}");
     }
 
     #[test]

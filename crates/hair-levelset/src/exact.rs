@@ -21,7 +21,7 @@ use hair_grid::hash::{BlockKey, BlockMap};
 use hair_grid::Grid;
 
 use crate::LevelSetError;
-use crate::blocks::{BLOCK_LEN, join, step};
+use crate::blocks::{BLOCK_LEN, join, split, step};
 use crate::march::{Arena, KNOWN, NONE, PENDING};
 use crate::refine::Patch;
 use crate::shell::{Tri, closest_on_triangle};
@@ -36,6 +36,9 @@ pub(crate) struct Seeds {
     /// Cells within a few cells of a sharp-feature cell: closest points on
     /// triangles of these cells are not refined (the tricubic rounds kinks).
     pub near_feature: BlockMap<()>,
+    /// For fast marching: the nodes near sharp features (a bit per node of
+    /// each 8^3 block), where the exact distance replaces the march.
+    pub region: Option<BlockMap<[u64; 8]>>,
     /// Closest triangle of each node of each arena block (`NONE` if none).
     owner: Vec<[u32; BLOCK_LEN]>,
     /// Distance in cells from each node to its closest triangle.
@@ -86,13 +89,28 @@ impl Seeds {
 /// and marks every node reached as known at its distance to its triangle.
 /// Seeds keep the (possibly refined) distance of the initialisation unless
 /// a nearer triangle turns up.
-pub(crate) fn propagate(arena: &mut Arena, seeds: &mut Seeds, band: f32) -> Result<(), LevelSetError> {
+///
+/// With a `region` (a bit per node of each 8^3 block), only its nodes are
+/// reached: the exact distance where fast marching would round (next to
+/// sharp features), the march doing the rest.
+pub(crate) fn propagate(
+    arena: &mut Arena,
+    seeds: &mut Seeds,
+    band: f32,
+    region: Option<&BlockMap<[u64; 8]>>,
+) -> Result<(), LevelSetError> {
     let limit = band + 1.0;
     seeds.grow(arena.keys.len());
+    let allowed = |key: [i32; 3], l: usize| {
+        region.is_none_or(|r| {
+            r.get(&BlockKey::new(key))
+                .is_some_and(|m| m[l >> 6] >> (l & 63) & 1 != 0)
+        })
+    };
     let mut wave: Vec<u32> = Vec::new();
     for (b, owner) in seeds.owner.iter().enumerate() {
         for (l, &t) in owner.iter().enumerate() {
-            if t != NONE {
+            if t != NONE && allowed(arena.keys[b], l) {
                 arena.flags[b][l] |= PENDING;
                 wave.push((b as u32) << 9 | l as u32);
             }
@@ -111,7 +129,8 @@ pub(crate) fn propagate(arena: &mut Arena, seeds: &mut Seeds, band: f32) -> Resu
             for dir in 0..6 {
                 let q = step(ijk, dir);
                 let d = seeds.distance(q, t);
-                if d >= limit {
+                let (qk, ql) = split(q);
+                if d >= limit || !allowed(qk, ql) {
                     continue;
                 }
                 let m = arena.node(q)?;
@@ -140,6 +159,9 @@ pub(crate) fn propagate(arena: &mut Arena, seeds: &mut Seeds, band: f32) -> Resu
     for b in 0..seeds.owner.len() {
         for l in 0..BLOCK_LEN {
             let t = seeds.owner[b][l];
+            if t != NONE && !allowed(arena.keys[b], l) {
+                continue;
+            }
             // Within a cell of the shell the closest point lies in one of the
             // node's eight cells, all of which the initialisation searched.
             if t == NONE || seeds.tdist[b][l] >= band || seeds.tdist[b][l] < 1.0 {
@@ -184,7 +206,7 @@ pub(crate) fn propagate(arena: &mut Arena, seeds: &mut Seeds, band: f32) -> Resu
     }
     for (b, owner) in seeds.owner.iter().enumerate() {
         for (l, &t) in owner.iter().enumerate() {
-            if t != NONE {
+            if t != NONE && allowed(arena.keys[b], l) {
                 let f = &mut arena.flags[b][l];
                 *f = (*f & !3) | KNOWN;
             }

@@ -33,7 +33,15 @@
 //!    `T - t1`, or second order, `(3T - 4 t1 + t2) / 2`, when two upwind nodes
 //!    are known ([`Order`]); the update solves `sum_a (D_a T)^2 = 1`. Stencils
 //!    reaching across the shell read the far node's value with its sign, so
-//!    second-order differences stay smooth there.
+//!    second-order differences stay smooth there. Around sharp features the
+//!    march rounds (outside a convex edge or corner the distance is a
+//!    cylinder or sphere of a few cells; stencils across the kink read
+//!    another face's distance), so the nodes within `K + 1` cells of a
+//!    feature cell are frozen first at their exact distance to the
+//!    reconstructed shell (closest-triangle propagation, as in
+//!    [`Solver::ClosestTriangle`], restricted to them). Smooth shells have
+//!    no feature cells (the smoothed Sintel groom none, Ratboy 335 of 313k
+//!    shell cells), so this costs nothing there.
 //! 3. **Normals** `N = grad S / |grad S|` by central differences inside the
 //!    band, one-sided at its edge ([`SdfGrid::normal_at_node`]), and
 //!    trilinear sampling of `S` and `N` at any world point.
@@ -44,14 +52,15 @@
 //! maximum error of about 0.004 cell and a mean of 0.001 (scikit-fmm: 0.4
 //! cell maximum), with every band voxel passing the eikonal check; see
 //! [`accuracy_rows`] for the table against order, band width and
-//! initialisation. On a box the error stays under 0.01 cell away from its
-//! edges. At convex edges and corners a reconstruction from node samples
-//! cuts the corner (0.64 cell); cells whose trilinear interpolant is
-//! strongly non-linear are treated as sharp features instead (subcell
-//! crossings past the kink, a feature point from the crossings' tangent
-//! planes, fan triangles with flipped edges between feature cells; see
-//! `sharp.rs`), which brings the maximum to about 0.36 cell (0.43 for a box
-//! turned off the grid axes).
+//! initialisation. At convex edges and corners a reconstruction from node
+//! samples cuts the corner (0.64 cell); cells holding a kink of the density
+//! are rebuilt as sharp features instead (found per cell and per grid edge;
+//! subcell crossings past the kink, a feature point from the crossings'
+//! tangent planes, fan triangles with flipped edges between feature cells;
+//! see `sharp.rs`). Over every band voxel, edges and corners included, an
+//! axis-aligned box then reaches 0.12 cell maximum and 0.0001 mean, a box
+//! turned 30 degrees about (1, 2, 3) 0.13 and 0.0006 (order 2, K = 2-5; the
+//! rest is the reconstruction's, at face diagonals next to corners).
 //!
 //! **Second solver** ([`Solver::ClosestTriangle`], through
 //! [`density_to_sdf_with`]): instead of marching, every band node gets the
@@ -60,12 +69,9 @@
 //! searches the cells around its closest point), with the closest point
 //! refined onto the tricubic iso surface away from sharp features. On the
 //! sphere it reaches 0.0001 cell maximum with no eikonal failure; on the
-//! boxes it halves the mean error and the eikonal failures of the march,
-//! but its maximum (0.34, 0.39 cell) is the distance to the reconstructed
-//! edges themselves, which are still chamfered where a face lies within a
-//! hundredth of a cell of a grid plane: the box bar is a reconstruction
-//! problem, not a march problem. About 2x the time per band voxel of the
-//! march; fast marching stays the default.
+//! boxes it matches the march (which takes the same distances near the
+//! features). About 2x the time per band voxel of the march; fast marching
+//! stays the default.
 //!
 //! Both solvers are sequential, and so deterministic; because every grid
 //! backend walks its blocks in the same canonical order, dense and sparse
@@ -167,16 +173,19 @@ pub fn density_to_sdf(density: &impl Grid, iso: f32, options: &SdfOptions) -> Re
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 pub enum Solver {
     /// Fast marching from the initialised nodes ([`SdfOptions::order`]
-    /// chooses the upwind order). What [`density_to_sdf`] uses.
+    /// chooses the upwind order). With a triangulated initialisation, the
+    /// nodes within `K + 1` cells of a sharp-feature cell are frozen first
+    /// at their exact distance to the triangles, as below (the march rounds
+    /// there). What [`density_to_sdf`] uses.
     #[default]
     FastMarching,
     /// The exact distance to the shell's triangles (marching tetrahedra with
     /// the sharp-feature fans), found for every band node by closest-triangle
     /// propagation as in Batty's SDFGen; [`SdfOptions::order`] is unused, and
-    /// [`Init::AxisCrossings`] is read as [`Init::Triangulated`]. Exact at
-    /// sharp edges and corners and where fronts meet, where the march
-    /// rounds; the nodes next to the shell keep the refined distance under
-    /// [`Init::Refined`].
+    /// [`Init::AxisCrossings`] is read as [`Init::Triangulated`]. Exact
+    /// where fronts meet and on curved shells, where the march carries its
+    /// discretisation error; the nodes next to the shell keep the refined
+    /// distance under [`Init::Refined`].
     ClosestTriangle,
 }
 

@@ -4,15 +4,25 @@
 //!
 //! Where the density has a kink (the shell's convex edges and corners), the
 //! triangles interpolated from node samples cut the corner by up to half a
-//! cell. Such cells are recognised by the non-linear part of their
-//! trilinear interpolant; each crossing on their edges gets the normal of
-//! the most linear cell around that edge, the feature point minimises the
-//! squared distances to the tangent planes of the crossings (a quadric error
-//! function solved by a truncated eigen decomposition), and the cell's patch
-//! is replaced by a fan from the feature point to its boundary. Fan edges on
-//! a face shared by two feature cells are flipped to join the two feature
-//! points, so the reconstructed edge runs through them rather than sagging
-//! to the cut corner on the grid faces.
+//! cell. Such cells are found two ways: by the non-linear part of their
+//! trilinear interpolant ([`FEATURE_NONLINEARITY`]), and per grid edge
+//! ([`edge_kink`]): on a crossing edge, the lines through the two nodes on
+//! either side are straight and meet in a kink between them. The second
+//! finds the edges the first misses, such as a box edge lying within a
+//! hundredth of a cell of a grid plane (whose cells score 0.5), without
+//! firing on smooth hair density (no cell of the smoothed Sintel groom).
+//!
+//! In those cells the crossings are placed past the kink (Harten's subcell
+//! resolution, [`subcell_crossing`]), each gets the normal of the linear
+//! piece it lies on (of the twelve cells around its grid edge and the edge's
+//! continuations, the most linear whose interpolant passes nearest it), the
+//! feature point minimises the squared distances to the tangent planes of
+//! the crossings (a quadric error function solved by a truncated eigen
+//! decomposition), and the cell's patch is replaced by a fan from the
+//! feature point to its boundary. Fan edges on a face shared by two feature
+//! cells are flipped to join the two feature points, so the reconstructed
+//! edge runs through them rather than sagging to the cut corner on the grid
+//! faces.
 
 use hair_core::Vec3;
 use hair_grid::hash::{BlockKey, BlockMap};
@@ -31,6 +41,23 @@ pub(crate) struct CellRec {
 /// of its gradient hold a kink. A smooth distance-like density of curvature
 /// radius `R` cells gives about `1 / R`.
 pub(crate) const FEATURE_NONLINEARITY: f32 = 0.6;
+
+/// Smallest slope jump across a grid edge, relative to the slope, for
+/// [`edge_kink`] (a box edge: 1; the jump of a kink of angle `a` is about
+/// `sin a`).
+pub(crate) const KINK_JUMP: f32 = 0.3;
+
+/// Largest share of the jump that the second differences beyond the edge
+/// may add up to, for [`edge_kink`].
+pub(crate) const KINK_STRAIGHT: f32 = 0.25;
+
+/// Where the crossing on a face diagonal of a feature cell goes between the
+/// root of the chord (0) and that of [`subcell_crossing`]'s two-line model
+/// (1). Inside a convex box `f` is concave along the line, so the chord's
+/// root lies before the true crossing and the model's after it; next to a
+/// corner a third face cuts in and the model overshoots. Chosen on the
+/// analytic boxes (axis-aligned and turned), whose worst errors it balances.
+pub(crate) const DIAGONAL_WEIGHT: f32 = 0.7;
 
 /// Largest mean squared distance (cells^2) of the crossings from the planes
 /// through the feature point: beyond it the normals disagree (noise, or a
@@ -57,6 +84,30 @@ fn gradient(c: &[f32; 8], p: &Vec3) -> Vec3 {
         c[2] + c[4] * p.x + c[6] * p.z + c[7] * p.x * p.z,
         c[3] + c[5] * p.x + c[6] * p.y + c[7] * p.x * p.y,
     )
+}
+
+fn value(c: &[f32; 8], p: &Vec3) -> f32 {
+    c[0] + c[1] * p.x
+        + c[2] * p.y
+        + c[3] * p.z
+        + c[4] * p.x * p.y
+        + c[5] * p.x * p.z
+        + c[6] * p.y * p.z
+        + c[7] * p.x * p.y * p.z
+}
+
+/// A kink of `f` between the nodes `a` and `b` of a grid line, from six
+/// samples `[a - 2, a - 1, a, b, b + 1, b + 2]` along it: the slope jumps
+/// between the lines through the two nodes on either side (second
+/// differences at `a` and `b`, of one sign, add up to the jump), while the
+/// lines themselves are straight (second differences one node further out
+/// are small). Smooth data spreads its curvature over all four.
+pub(crate) fn edge_kink(s: &[f32; 6]) -> bool {
+    let d2 = |i: usize| s[i - 1] - 2.0 * s[i] + s[i + 1];
+    let (da, db) = (d2(2), d2(3));
+    let jump = (da + db).abs();
+    let slope = (s[2] - s[1]).abs().max((s[4] - s[3]).abs());
+    da * db >= 0.0 && jump > KINK_JUMP * slope && d2(1).abs() + d2(4).abs() < KINK_STRAIGHT * jump
 }
 
 /// Non-linear part of a cell's trilinear interpolant relative to its
@@ -207,8 +258,8 @@ fn to_vec(a: [i32; 3]) -> Vec3 {
 /// as `(index into cells, triangles)`, in the order of `cells`.
 pub(crate) fn sharpen(
     cells: &[CellRec],
-    index: &BlockMap<u32>,
-    nl: &[f32],
+    feature: &[bool],
+    cell_f: &dyn Fn([i32; 3]) -> [f32; 8],
     pos: &dyn Fn(usize, usize, usize) -> Vec3,
 ) -> Vec<(u32, Vec<Tri>)> {
     // Fans: (cell index, triangle, key of its boundary edge).
@@ -216,7 +267,7 @@ pub(crate) fn sharpen(
     let mut points: Vec<(u32, Vec3)> = Vec::new();
     let mut ids = Vec::new();
     for (i, rec) in cells.iter().enumerate() {
-        if nl[i].is_nan() || nl[i] <= FEATURE_NONLINEARITY {
+        if !feature[i] {
             continue;
         }
         let mut planes: Vec<(Vec3, Vec3)> = Vec::with_capacity(12);
@@ -227,30 +278,37 @@ pub(crate) fn sharpen(
             }
             let (ins, outs) = if fa > 0.0 { (a, b) } else { (b, a) };
             let p = pos(i, ins, outs);
-            // The grid segment from corner a along its axis, and the four cells around it.
+            // The normal of the linear piece the crossing lies on: of the
+            // twelve cells around the grid edge and its two continuations,
+            // the one whose interpolant is most linear and passes nearest
+            // the crossing (a cell holding the kink bends its gradient).
             let oa = corner_offset(a);
             let axis = (0..3).find(|&k| corner_offset(b)[k] != oa[k]).unwrap_or(0);
             let node = add(rec.cell, oa);
             let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
             let mut best: Option<(f32, Vec3)> = None;
-            for o in 0..4 {
-                let mut c = node;
-                c[u] -= o & 1;
-                c[w] -= o >> 1;
-                let Some(&j) = index.get(&BlockKey::new(c)) else {
-                    continue;
-                };
-                let j = j as usize;
-                if best.is_none_or(|(v, _)| nl[j] < v) {
+            for along in -1..=1 {
+                for o in 0..4 {
+                    let mut c = node;
+                    c[axis] += along;
+                    c[u] -= o & 1;
+                    c[w] -= o >> 1;
+                    let f = cell_f(c);
+                    let coef = coefficients(&f);
                     let local = p + to_vec(rec.cell) - to_vec(c);
-                    let g = gradient(&coefficients(&cells[j].f), &local);
-                    best = Some((nl[j], g));
+                    let g = gradient(&coef, &local);
+                    let gn = g.norm();
+                    if gn.is_nan() || gn <= 1e-12 {
+                        continue;
+                    }
+                    let score = nonlinearity(&f) + value(&coef, &local).abs() / gn;
+                    if best.is_none_or(|(v, _)| score < v) {
+                        best = Some((score, g / gn));
+                    }
                 }
             }
-            if let Some((_, g)) = best
-                && g.norm() > 1e-12
-            {
-                planes.push((p, g.normalize()));
+            if let Some((_, n)) = best {
+                planes.push((p, n));
             }
         }
         let Some((x, residual)) = solve_qef(&planes) else {
@@ -362,6 +420,38 @@ mod tests {
         assert!((subcell_crossing(1.3, 0.3, -0.7, -1.7) - 0.3).abs() < 1e-6);
         // Missing neighbours: linear interpolation.
         assert!((subcell_crossing(f32::NAN, 0.16, -0.61, -1.61) - 0.16 / 0.77).abs() < 1e-6);
+    }
+
+    #[test]
+    fn edge_kink_finds_a_box_edge_near_a_grid_node_but_not_smooth_or_linear_data() {
+        // Along a grid line 0.008 cell inside a box's x face, crossing its y
+        // face at 0.56: f = min(0.008, y - 18.56) inside, y - 18.56 outside.
+        let f = |y: f32| (y - 18.56f32).min(0.008);
+        let line: [f32; 6] = std::array::from_fn(|k| f(16.0 + k as f32));
+        assert!(edge_kink(&line), "{line:?}");
+        // The same kink anywhere within the edge, either way round.
+        for s in [0.01f32, 0.5, 0.99] {
+            let g = |x: f32| (x - 2.0 - s).min(0.3 * (x - 2.0 - s));
+            let line: [f32; 6] = std::array::from_fn(|k| g(k as f32));
+            assert!(edge_kink(&line), "{s}: {line:?}");
+            let mut rev = line;
+            rev.reverse();
+            assert!(edge_kink(&rev), "{s}: {rev:?}");
+        }
+        // Linear data, a parabola (curvature radius 2 cells), a Gaussian
+        // tail like smoothed hair density: no kink.
+        let linear: [f32; 6] = std::array::from_fn(|k| 0.7 - 0.4 * k as f32);
+        let parabola: [f32; 6] = std::array::from_fn(|k| {
+            let x = k as f32 - 2.5;
+            1.0 - 0.25 * x * x
+        });
+        let gauss: [f32; 6] = std::array::from_fn(|k| {
+            let x = k as f32 - 1.0;
+            (-(x * x) / 8.0).exp() - 0.5
+        });
+        for smooth in [linear, parabola, gauss] {
+            assert!(!edge_kink(&smooth), "{smooth:?}");
+        }
     }
 
     #[test]

@@ -158,15 +158,15 @@ fn sphere_eikonal_holds_on_999_per_mille_of_band_voxels() {
     }
 }
 
-/// On the boxes the mean bar is met everywhere and the error is half or
-/// less of fast marching's; the maximum (0.34 cell, 0.39 rotated) is NOT:
-/// the solver's distances are to the reconstructed shell, checked against
-/// a brute-force search over all triangles, so what remains is the
-/// reconstruction: edges where a face lies within 0.01 cell of a grid plane
-/// are not detected as features (nonlinearity 0.5 < 0.6) and stay chamfered.
+/// On the boxes both bars on the error are met everywhere, edges and
+/// corners included, and the eikonal bar off the exclusion of the module
+/// docs on the axis-aligned box (0.06%); the turned box fails 0.16%, NOT the
+/// bar (next to convex edges, where the exact field's own difference is
+/// within 0.01 of the tolerance). Fast marching takes the same exact
+/// distances near the sharp features, so the two agree within their errors.
 #[test]
-fn boxes_meet_the_mean_bar_and_beat_fast_marching_everywhere() {
-    for shape in [cuboid(), rotated_cuboid()] {
+fn boxes_meet_the_error_bars_and_agree_with_fast_marching() {
+    for (shape, bound) in [(cuboid(), 0.1), (rotated_cuboid(), 0.25)] {
         let density = dense_density(&shape, N, CELL, ISO).unwrap();
         let ct = exact_sdf(&SdfOptions::default(), &density, Solver::ClosestTriangle);
         let fmm = exact_sdf(&SdfOptions::default(), &density, Solver::FastMarching);
@@ -179,9 +179,15 @@ fn boxes_meet_the_mean_bar_and_beat_fast_marching_everywhere() {
              fast marching: max {fmax:.4} mean {fmean:.4}, eikonal {ffail:.3}%"
         );
         assert!(n > 20_000 && m > 10_000);
-        assert!(mean < 0.03 && mean < 0.6 * fmean, "{mean} vs {fmean}");
-        assert!(max < 0.42 && max < fmax, "{max} vs {fmax}");
-        assert!(fail < 2.5 && fail < 0.5 * ffail, "{fail}% vs {ffail}%");
+        assert!(max < 0.15 && mean < 0.03, "{max} {mean}");
+        assert!(fail <= bound && ffail <= bound, "{fail}% {ffail}%");
+        let mut diff = 0.0f32;
+        ct.for_each_band_node(|ijk, s| {
+            if fmm.in_band(ijk) {
+                diff = diff.max((s - fmm.value(ijk)).abs() / CELL);
+            }
+        });
+        assert!(diff <= max + fmax + 1e-4, "{diff}");
     }
 }
 
