@@ -21,6 +21,11 @@ pub struct DenseSdf {
     pub dims: [usize; 3],
     /// Signed distances, x fastest.
     pub values: Vec<f64>,
+    /// Largest `|Δvalue| / cell_m` between neighbouring nodes (any axis):
+    /// it bounds every partial derivative of the trilinear interpolant, so
+    /// the sampled distance changes by at most `lipschitz · |Δp|₁` (about 1
+    /// for a true distance; more where the inside test flips a sign).
+    pub lipschitz: f64,
 }
 
 impl DenseSdf {
@@ -42,24 +47,28 @@ impl DenseSdf {
                 *value = parry_glam::signed_distance(mesh, &p).0;
             }
         });
+        let lipschitz = lipschitz(&values, dims) / cell_m;
         Self {
             origin,
             cell_m,
             dims,
             values,
+            lipschitz,
         }
     }
 
     /// The cell holding `p`: index of its node `(0, 0, 0)` and the
-    /// fractions along each axis, or `None` outside the grid.
+    /// fractions along each axis, or, outside the grid, how far outside
+    /// (metres, along the axis farthest out; NaN for a NaN point).
     #[inline]
-    fn cell(&self, p: &V3) -> Option<(usize, [f64; 3])> {
+    fn cell(&self, p: &V3) -> Result<(usize, [f64; 3]), f64> {
         let g = (p - self.origin) / self.cell_m;
         let mut base = [0usize; 3];
         let mut t = [0.0; 3];
         for a in 0..3 {
-            if !(g[a] >= 0.0 && g[a] <= (self.dims[a] - 1) as f64) {
-                return None;
+            let top = (self.dims[a] - 1) as f64;
+            if !(g[a] >= 0.0 && g[a] <= top) {
+                return Err(self.outside_by(&g));
             }
             // `g >= 0`: truncation is the floor (without a libm call).
             let b = (g[a] as usize).min(self.dims[a] - 2);
@@ -67,7 +76,26 @@ impl DenseSdf {
             t[a] = g[a] - b as f64;
         }
         let [nx, ny, _] = self.dims;
-        Some((base[2] * nx * ny + base[1] * nx + base[0], t))
+        Ok((base[2] * nx * ny + base[1] * nx + base[0], t))
+    }
+
+    #[cold]
+    fn outside_by(&self, g: &V3) -> f64 {
+        let mut out = 0.0f64;
+        for a in 0..3 {
+            let top = (self.dims[a] - 1) as f64;
+            let by = if g[a] < 0.0 {
+                -g[a]
+            } else if g[a] > top {
+                g[a] - top
+            } else if g[a].is_nan() {
+                return f64::NAN;
+            } else {
+                0.0
+            };
+            out = out.max(by);
+        }
+        out * self.cell_m
     }
 
     /// The 8 corner values of the cell at `i0`, `c[k][j][i]`.
@@ -87,13 +115,13 @@ impl DenseSdf {
 
     /// Trilinear signed distance at `p`, or `None` outside the grid.
     pub fn sample_distance(&self, p: &V3) -> Option<f64> {
-        let (i0, t) = self.cell(p)?;
+        let (i0, t) = self.cell(p).ok()?;
         Some(trilinear(&self.corners(i0), t).0)
     }
 
     /// Trilinear signed distance and its gradient at `p`, or `None` outside the grid.
     pub fn sample(&self, p: &V3) -> Option<(f64, V3)> {
-        let (i0, t) = self.cell(p)?;
+        let (i0, t) = self.cell(p).ok()?;
         let c = self.corners(i0);
         let (d, rows) = trilinear(&c, t);
         Some((d, self.gradient(&c, rows, t)))
@@ -105,13 +133,21 @@ impl DenseSdf {
     /// [`DenseSdf::sample_distance`] then [`DenseSdf::sample`]).
     #[inline]
     pub fn sample_within(&self, p: &V3, limit: f64) -> Option<(f64, V3)> {
+        self.sample_within_or_clearance(p, limit).ok()
+    }
+
+    /// [`DenseSdf::sample_within`], with, where it gives `None`, a
+    /// clearance: how far (`|Δp|₁`, metres, before any safety margin) `p`
+    /// can move and still give `None` (`Err`).
+    #[inline]
+    pub fn sample_within_or_clearance(&self, p: &V3, limit: f64) -> Result<(f64, V3), f64> {
         let (i0, t) = self.cell(p)?;
         let c = self.corners(i0);
         let (d, rows) = trilinear(&c, t);
         if d > limit {
-            return None;
+            return Err((d - limit) / self.lipschitz);
         }
-        Some((d, self.gradient(&c, rows, t)))
+        Ok((d, self.gradient(&c, rows, t)))
     }
 
     #[inline]
@@ -127,6 +163,30 @@ impl DenseSdf {
         let gz = c1 - c0;
         V3::new(gx, gy, gz) / self.cell_m
     }
+}
+
+/// Largest difference between neighbouring nodes along any axis.
+fn lipschitz(values: &[f64], dims: [usize; 3]) -> f64 {
+    let [nx, ny, nz] = dims;
+    let mut m = 0.0f64;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let o = (k * ny + j) * nx + i;
+                let v = values[o];
+                if i + 1 < nx {
+                    m = m.max((values[o + 1] - v).abs());
+                }
+                if j + 1 < ny {
+                    m = m.max((values[o + nx] - v).abs());
+                }
+                if k + 1 < nz {
+                    m = m.max((values[o + nx * ny] - v).abs());
+                }
+            }
+        }
+    }
+    m
 }
 
 #[inline(always)]
@@ -197,12 +257,21 @@ impl ColliderShape {
     /// Signed distance (negative inside) and outward unit normal at `p`, or
     /// `None` when `p` is certainly farther than `band` outside.
     pub fn query(&self, p: &V3, band: f64) -> Option<(f64, V3)> {
+        self.query_with_clearance(p, band).0
+    }
+
+    /// [`ColliderShape::query`] and a clearance `c >= 0` (before any safety
+    /// margin): every `p'` with `|p' - p|₁ < c` gives `None` or a distance
+    /// of at least `band` (0 when there is no such guarantee).
+    #[inline]
+    pub fn query_with_clearance(&self, p: &V3, band: f64) -> (Option<(f64, V3)>, f64) {
         match self {
             Self::Sphere { center, radius } => {
                 let d = p - center;
                 let l = d.norm();
                 let n = if l > 1e-12 { d / l } else { V3::y() };
-                Some((l - radius, n))
+                // An exact distance is 1-Lipschitz, and |Δp|₂ <= |Δp|₁.
+                (Some((l - radius, n)), (l - radius - band).max(0.0))
             }
             Self::Capsule { a, b, radius } => {
                 let ab = b - a;
@@ -215,23 +284,29 @@ impl ColliderShape {
                 let d = p - (a + ab * s);
                 let l = d.norm();
                 let n = if l > 1e-12 { d / l } else { V3::y() };
-                Some((l - radius, n))
+                (Some((l - radius, n)), (l - radius - band).max(0.0))
             }
             Self::Mesh { sdf, mesh, exact } => {
                 // Cheap reject first: most vertices are far from the surface.
-                let (d, g) = sdf.sample_within(p, band + sdf.cell_m * 2.0)?;
+                let (d, g) = match sdf.sample_within_or_clearance(p, band + sdf.cell_m * 2.0) {
+                    Ok(dg) => dg,
+                    Err(clearance) => return (None, clearance.max(0.0)),
+                };
                 if *exact {
                     let (d, closest) = parry_glam::signed_distance(mesh, p);
                     let diff = p - closest;
                     let l = diff.norm();
                     let n = if l > 1e-9 {
-                        diff / l * d.signum()
+                        Some(diff / l * d.signum())
                     } else {
-                        g.try_normalize(1e-12)?
+                        g.try_normalize(1e-12)
                     };
-                    return Some((d, n));
+                    return (n.map(|n| (d, n)), 0.0);
                 }
-                Some((d, g.try_normalize(1e-12)?))
+                // The field's own distance is the answer: no contact while it
+                // stays at least `band`.
+                let clearance = if d > band { (d - band) / sdf.lipschitz } else { 0.0 };
+                (g.try_normalize(1e-12).map(|n| (d, n)), clearance)
             }
         }
     }
@@ -245,6 +320,10 @@ pub struct ColliderSet {
 }
 
 impl ColliderSet {
+    /// Safety margin taken off every clearance, metres: far above the
+    /// rounding of the distances it bounds.
+    pub const CLEARANCE_MARGIN_M: f64 = 1e-9;
+
     /// The deepest contact at `p` (head-local): signed distance and normal of
     /// the collider with the smallest distance, if any is within `band`.
     pub fn query(&self, p: &V3, band: f64) -> Option<(f64, V3)> {
@@ -257,6 +336,34 @@ impl ColliderSet {
             }
         }
         best
+    }
+
+    /// [`ColliderSet::query`] and a clearance (`|Δp|₁`, metres, margin
+    /// taken off; 0 for none): every `p'` closer to `p` than that gives
+    /// `None` or a distance of at least `band`, so a vertex that has moved
+    /// less than its clearance since it was queried is certainly not in
+    /// contact, without a query.
+    pub fn query_with_clearance(&self, p: &V3, band: f64) -> (Option<(f64, V3)>, f64) {
+        let mut best: Option<(f64, V3)> = None;
+        let mut clearance = f64::INFINITY;
+        let mut nan = false;
+        for s in &self.shapes {
+            let (q, c) = s.query_with_clearance(p, band);
+            nan |= c.is_nan();
+            clearance = clearance.min(c);
+            if let Some((d, n)) = q
+                && best.is_none_or(|(bd, _)| d < bd)
+            {
+                best = Some((d, n));
+            }
+        }
+        // NaN (a NaN point) and no shape give no clearance.
+        let clearance = if self.shapes.is_empty() || nan {
+            0.0
+        } else {
+            (clearance - Self::CLEARANCE_MARGIN_M).max(0.0)
+        };
+        (best, clearance)
     }
 
     /// Whether there is no collider.
@@ -299,6 +406,69 @@ mod tests {
         // Trilinear interpolation of an exact distance: error well under a cell.
         assert!(worst < 0.25 * sdf.cell_m, "worst {worst}, cell {}", sdf.cell_m);
         assert!(sdf.sample(&V3::new(1.0, 0.0, 0.0)).is_none());
+    }
+
+    /// Within its clearance of a queried point, every point gives `None` or
+    /// a distance of at least the band, for every kind of shape.
+    #[test]
+    fn clearance_bounds_the_query_nearby() {
+        let mesh = fixtures::sphere_mesh(V3::new(0.01, -0.02, 0.0), 0.1, 24);
+        let sets = [
+            ColliderShape::mesh(&mesh, 40, false).unwrap(),
+            ColliderShape::mesh(&mesh, 40, true).unwrap(),
+            ColliderShape::Sphere {
+                center: V3::new(0.3, 0.0, 0.0),
+                radius: 0.05,
+            },
+            ColliderShape::Capsule {
+                a: V3::new(-0.3, 0.0, 0.0),
+                b: V3::new(-0.3, 0.2, 0.0),
+                radius: 0.04,
+            },
+        ]
+        .map(|s| ColliderSet { shapes: vec![s] });
+        let all = ColliderSet {
+            shapes: sets.iter().flat_map(|s| s.shapes.clone()).collect(),
+        };
+        let band = 5e-4;
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let (mut cleared, mut probes) = (0, 0);
+        for set in sets.iter().chain([&all]) {
+            for _ in 0..400 {
+                let p = V3::new(rnd(), rnd(), rnd()) * 0.5;
+                let (q, c) = set.query_with_clearance(&p, band);
+                assert_eq!(q, set.query(&p, band));
+                assert!(c >= 0.0);
+                if c == 0.0 {
+                    continue;
+                }
+                cleared += 1;
+                for _ in 0..8 {
+                    // A random direction, scaled to just inside the L1 clearance.
+                    let dir = V3::new(rnd(), rnd(), rnd());
+                    let l1 = dir.x.abs() + dir.y.abs() + dir.z.abs();
+                    let p2 = p + dir * (0.999 * c / l1);
+                    probes += 1;
+                    if let Some((d, _)) = set.query(&p2, band) {
+                        assert!(d >= band, "{p:?} -> {p2:?}: {d} within band, clearance {c}");
+                    }
+                }
+            }
+        }
+        assert!(cleared > 100 && probes > 800, "{cleared} {probes}");
+        // The baked field's slope bound is about 1 for a distance.
+        let ColliderShape::Mesh { sdf, .. } = &sets[0].shapes[0] else {
+            unreachable!()
+        };
+        assert!(sdf.lipschitz > 0.5 && sdf.lipschitz < 1.5, "{}", sdf.lipschitz);
+        // A NaN point has no clearance.
+        assert_eq!(all.query_with_clearance(&V3::repeat(f64::NAN), band).1, 0.0);
     }
 
     #[test]

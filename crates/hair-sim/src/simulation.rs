@@ -7,7 +7,9 @@ use hair_core::{Groom, TriangleMesh, Vec3};
 use rayon::prelude::*;
 
 use crate::collider::{ColliderSet, ColliderShape};
-use crate::effects::{Effect, Phase, ProjectionCounts, StepContext, StepNeeds, StrandProjection, StrandView};
+use crate::effects::{
+    Clearance, Effect, Phase, ProjectionCounts, StepContext, StepNeeds, StrandProjection, StrandView,
+};
 use crate::scene::{ColliderSpec, EventSpec, Limits, Scene};
 use crate::solver::{
     Chunk, ChunkState, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, chunks, make_solver,
@@ -225,6 +227,9 @@ pub struct Simulation {
     v32: Vec<Vec3>,
     allowed_depth: Vec<f64>,
     reach_m: Vec<f64>,
+    /// Collider clearances of the contact band `contact_thickness_m` (a
+    /// cache of the collision effect; empty without colliders).
+    clearance: Vec<Clearance>,
     kinematic_target: Vec<V3>,
     pinned_list: Vec<usize>,
     frame_dt_s: f64,
@@ -307,6 +312,10 @@ impl Simulation {
             (Some(c), Some(t)) => contact_reach(&model, c, t),
             _ => vec![f64::INFINITY; n],
         };
+        let clearance = match (&colliders, contact_thickness_m) {
+            (Some(_), Some(_)) => vec![Clearance::default(); n],
+            _ => Vec::new(),
+        };
         let mut sim = Self {
             model,
             effects,
@@ -321,6 +330,7 @@ impl Simulation {
             v32: vec![Vec3::zeros(); n],
             allowed_depth: vec![0.0; n],
             reach_m,
+            clearance,
             kinematic_target: vec![V3::zeros(); n],
             pinned_list,
             frame_dt_s: scene.solver.dt_s,
@@ -401,6 +411,19 @@ impl Simulation {
     /// Whether the collider set was built.
     pub fn has_colliders(&self) -> bool {
         self.colliders.is_some()
+    }
+
+    /// Turns the collision effect's per-vertex clearance cache
+    /// ([`crate::effects::Clearance`]) on (the default) or off. Results are
+    /// the same either way, bit for bit; off, every free vertex is queried
+    /// every step (for tests and timings).
+    pub fn set_contact_cache(&mut self, on: bool) {
+        let n = self.model.vertex_count();
+        self.clearance = if on && self.colliders.is_some() && self.contact_thickness_m.is_some() {
+            vec![Clearance::default(); n]
+        } else {
+            Vec::new()
+        };
     }
 
     /// The colliders, when built.
@@ -678,7 +701,13 @@ impl Simulation {
             .filter(|e| e.phase() == Phase::Projection)
             .map(|e| e.as_ref())
             .collect();
-        let mut parts = split_parts(&self.chunks, &mut self.x, &mut self.v, &mut self.allowed_depth);
+        let mut parts = split_parts(
+            &self.chunks,
+            &mut self.x,
+            &mut self.v,
+            &mut self.allowed_depth,
+            &mut self.clearance,
+        );
         let input = SolveInput {
             ctx,
             effects: &force_effects,
@@ -690,16 +719,17 @@ impl Simulation {
         };
         let mut states: Vec<ChunkState<'_>> = parts
             .iter_mut()
-            .map(|(c, x, v, _)| ChunkState { chunk: c, x, v })
+            .map(|(c, x, v, _, _)| ChunkState { chunk: c, x, v })
             .collect();
         let times = self.solver.advance(&input, &mut states)?;
         drop(states);
         let limits = self.limits;
         let model = &self.model;
         let reach_m = &self.reach_m;
+        let clearance_band_m = self.contact_thickness_m.unwrap_or(f64::NAN);
         let results: Vec<Result<PostStats, SimError>> = parts
             .par_iter_mut()
-            .map(|(chunk, x, v, depth)| {
+            .map(|(chunk, x, v, depth, clearance)| {
                 let t0 = Instant::now();
                 let mut out = PostStats::default();
                 let base = chunk.vertices.start;
@@ -714,6 +744,12 @@ impl Simulation {
                             pinned: &model.pinned[r.clone()],
                             allowed_depth: &mut depth[l.clone()],
                             reach_m: &reach_m[r.clone()],
+                            clearance: if clearance.is_empty() {
+                                &mut []
+                            } else {
+                                &mut clearance[l.clone()]
+                            },
+                            clearance_band_m,
                         };
                         out.counts = out.counts.merge(e.project(&ctx, &mut proj));
                     }
@@ -816,23 +852,33 @@ fn contact_reach(model: &StrandModel, colliders: &ColliderSet, band: f64) -> Vec
     reach
 }
 
-type Part<'a> = (&'a Chunk, &'a mut [V3], &'a mut [V3], &'a mut [f64]);
+type Part<'a> = (
+    &'a Chunk,
+    &'a mut [V3],
+    &'a mut [V3],
+    &'a mut [f64],
+    &'a mut [Clearance],
+);
 
 fn split_parts<'a>(
     chunks: &'a [Chunk],
     x: &'a mut [V3],
     v: &'a mut [V3],
     depth: &'a mut [f64],
+    clearance: &'a mut [Clearance],
 ) -> Vec<Part<'a>> {
     let mut out = Vec::with_capacity(chunks.len());
-    let (mut x, mut v, mut d) = (x, v, depth);
-    for c in chunks {
-        let n = c.vertices.len();
+    let (mut x, mut v, mut d, mut c) = (x, v, depth, clearance);
+    for ch in chunks {
+        let n = ch.vertices.len();
         let (xa, xr) = std::mem::take(&mut x).split_at_mut(n);
         let (va, vr) = std::mem::take(&mut v).split_at_mut(n);
         let (da, dr) = std::mem::take(&mut d).split_at_mut(n);
-        (x, v, d) = (xr, vr, dr);
-        out.push((c, xa, va, da));
+        // An empty cache stays empty in every part.
+        let nc = n.min(c.len());
+        let (ca, cr) = std::mem::take(&mut c).split_at_mut(nc);
+        (x, v, d, c) = (xr, vr, dr, cr);
+        out.push((ch, xa, va, da, ca));
     }
     out
 }

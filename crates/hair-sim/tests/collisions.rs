@@ -290,3 +290,58 @@ fn fine_segments_next_to_a_root_on_the_skin_are_not_stretched_by_the_contact_she
     }
     assert!(x[29].norm() - 0.09 > thickness - 1e-6);
 }
+
+/// The per-vertex clearance cache skips collider queries of vertices that
+/// are certainly out of contact: on or off, the same bits, through contacts,
+/// a moving head and a teleport.
+#[test]
+fn contact_cache_changes_no_result() {
+    let mesh = ColliderSpec::Mesh {
+        path: "ball.obj".into(),
+        sdf_resolution: 32,
+        exact: false,
+    };
+    let ball = ColliderSpec::Sphere {
+        center: [0.15, 0.0, 0.0],
+        radius_m: 0.05,
+    };
+    let ball_mesh = fixtures::sphere_mesh(V3::new(0.0, 0.0, 0.0), 0.1, 24);
+    for colliders in [vec![mesh.clone()], vec![mesh, ball]] {
+        let mut s = scene(
+            vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()],
+            1.0 / 24.0,
+            4,
+            Integrator::Implicit,
+        );
+        s.colliders = colliders;
+        s.strands.kinematic_vertices = 1;
+        s.strands.vertex_mass_kg = Some(1e-5);
+        let groom = rain(30);
+        let run = |cache: bool| {
+            let mut sim = Simulation::new(&s, &groom, std::slice::from_ref(&ball_mesh)).unwrap();
+            sim.set_contact_cache(cache);
+            let mut contacts = 0;
+            let mut states = Vec::new();
+            for frame in 0..16 {
+                if frame == 9 {
+                    let turn = UnitQuaternion::from_axis_angle(&V3::z_axis(), 0.3);
+                    sim.teleport(RigidTransform::about_pivot(
+                        turn,
+                        V3::new(0.0, 0.01, 0.0),
+                        V3::zeros(),
+                    ));
+                }
+                contacts += sim.step_frame().unwrap().contacts;
+                states.push((bits(sim.positions_f64()), bits(sim.velocities_f64())));
+            }
+            (contacts, states)
+        };
+        let (with, without) = (run(true), run(false));
+        assert!(
+            with.0 > 100,
+            "the strands must reach the collider: {} contacts",
+            with.0
+        );
+        assert_eq!(with, without);
+    }
+}

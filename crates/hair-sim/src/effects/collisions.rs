@@ -20,7 +20,7 @@
 //! that segment tenfold (Ratboy's mohawk has such strands), so its contact
 //! distance is `min(thickness_m, reach)`.
 
-use super::{Effect, Phase, ProjectionCounts, StepContext, StepNeeds, StrandProjection};
+use super::{Clearance, Effect, Phase, ProjectionCounts, StepContext, StepNeeds, StrandProjection};
 
 /// Contact response against the scene's colliders.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,13 +75,34 @@ impl Effect for Collisions {
         let head_start = ctx.head_start;
         let head_end = ctx.head_end;
         let shrink = self.depenetration_speed_m_s * ctx.dt_s;
+        // The clearances are for one contact band; another band queries.
+        let mut cache = (s.clearance.len() == s.x.len() && s.clearance_band_m == self.thickness_m)
+            .then_some(&mut *s.clearance);
         for i in 0..s.x.len() {
             if s.pinned[i] {
                 continue;
             }
             s.allowed_depth[i] = (s.allowed_depth[i] - shrink).max(0.0);
             let p_local = to_local.apply(&s.x[i]);
-            let Some((d, n_local)) = colliders.query(&p_local, self.thickness_m) else {
+            let query = if let Some(c) = cache.as_deref_mut().map(|c| &mut c[i]) {
+                let moved = p_local - c.at;
+                if moved.x.abs() + moved.y.abs() + moved.z.abs() < c.l1_m {
+                    // Certainly out of contact: what the query would give.
+                    s.allowed_depth[i] = 0.0;
+                    continue;
+                }
+                let (q, clearance) = colliders.query_with_clearance(&p_local, self.thickness_m);
+                *c = Clearance {
+                    at: p_local,
+                    l1_m: clearance,
+                };
+                q
+            } else {
+                colliders.query(&p_local, self.thickness_m)
+            };
+            // No collider within the band, or one at least `thickness_m` away
+            // (then the penetration below is not positive): no contact.
+            let Some((d, n_local)) = query else {
                 s.allowed_depth[i] = 0.0;
                 continue;
             };

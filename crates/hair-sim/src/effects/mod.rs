@@ -137,6 +137,25 @@ pub struct StrandProjection<'a> {
     /// under a 0.5 mm shell) cannot be reached: collisions push such a
     /// vertex only to its reach. Infinite without colliders.
     pub reach_m: &'a [f64],
+    /// Per-vertex collider clearances of contact band
+    /// [`StrandProjection::clearance_band_m`] (empty: none kept). A cache
+    /// only: results never depend on it (see [`Clearance`]).
+    pub clearance: &'a mut [Clearance],
+    /// The contact band the clearances are for, metres.
+    pub clearance_band_m: f64,
+}
+
+/// Where a vertex was last queried against the colliders (head-local) and
+/// how far it may move from there (`|Δp|₁`, metres) while it is certainly
+/// not in contact ([`ColliderSet::query_with_clearance`]): the collision
+/// effect skips the query of such a vertex. The skip gives exactly what the
+/// query would, so a cleared, stale or missing cache changes no result.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Clearance {
+    /// Head-local position at the query.
+    pub at: V3,
+    /// Clearance from there, metres (0: query every step).
+    pub l1_m: f64,
 }
 
 /// Counts reported by projection effects.
