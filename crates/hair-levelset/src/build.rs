@@ -11,7 +11,8 @@ use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, NONE, PENDING, TRIAL, march};
 use crate::refine::Patch;
 use crate::sdf::SdfGrid;
 use crate::sharp::{
-    CellRec, DIAGONAL_WEIGHT, FEATURE_NONLINEARITY, edge_kink, nonlinearity, sharpen, subcell_crossing,
+    CellRec, DIAGONAL_WEIGHT, FEATURE_NONLINEARITY, edge_kink, inner_kink, nonlinearity, sharpen,
+    subcell_crossing,
 };
 use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell_ids};
 use crate::{Init, LevelSetError, SdfOptions, Solver};
@@ -223,8 +224,10 @@ fn init_triangulated(
                 q[e.axis] += k;
                 g(q)
             };
-            let samples = [at(-2), at(-1), at(0), at(1), at(2), at(3)];
-            if !edge_kink(&samples) {
+            let inner = [at(-1), at(0), at(1), at(2)];
+            if inner_kink(&inner).is_none()
+                || !edge_kink(&[at(-2), inner[0], inner[1], inner[2], inner[3], at(3)])
+            {
                 continue;
             }
             let (b, c) = ((e.axis + 1) % 3, (e.axis + 2) % 3);

@@ -103,11 +103,21 @@ fn value(c: &[f32; 8], p: &Vec3) -> f32 {
 /// lines themselves are straight (second differences one node further out
 /// are small). Smooth data spreads its curvature over all four.
 pub(crate) fn edge_kink(s: &[f32; 6]) -> bool {
-    let d2 = |i: usize| s[i - 1] - 2.0 * s[i] + s[i + 1];
-    let (da, db) = (d2(2), d2(3));
+    let inner = [s[1], s[2], s[3], s[4]];
+    inner_kink(&inner).is_some_and(|jump| {
+        let d2 = |i: usize| s[i - 1] - 2.0 * s[i] + s[i + 1];
+        d2(1).abs() + d2(4).abs() < KINK_STRAIGHT * jump
+    })
+}
+
+/// The first half of [`edge_kink`] from the four inner samples `[a - 1, a,
+/// b, b + 1]`: the slope jump if it is large enough, so that the two outer
+/// samples are read only then.
+pub(crate) fn inner_kink(s: &[f32; 4]) -> Option<f32> {
+    let (da, db) = (s[0] - 2.0 * s[1] + s[2], s[1] - 2.0 * s[2] + s[3]);
     let jump = (da + db).abs();
-    let slope = (s[2] - s[1]).abs().max((s[4] - s[3]).abs());
-    da * db >= 0.0 && jump > KINK_JUMP * slope && d2(1).abs() + d2(4).abs() < KINK_STRAIGHT * jump
+    let slope = (s[1] - s[0]).abs().max((s[3] - s[2]).abs());
+    (da * db >= 0.0 && jump > KINK_JUMP * slope).then_some(jump)
 }
 
 /// Non-linear part of a cell's trilinear interpolant relative to its
