@@ -672,7 +672,7 @@ mod tests {
         // no error of its own: what remains with the field's own values is
         // the reconstructed shell's (face diagonals next to corners).
         assert!(seeds.0 < 1e-3 && seeds.1 < 1e-5, "{seeds:?}");
-        assert!(own.0 < 0.15 && own.1 < 0.001, "{own:?}");
+        assert!(own.0 < 0.1 && own.1 < 0.001, "{own:?}");
     }
 
     #[test]

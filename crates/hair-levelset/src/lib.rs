@@ -58,9 +58,9 @@
 //! subcell crossings past the kink, a feature point from the crossings'
 //! tangent planes, fan triangles with flipped edges between feature cells;
 //! see `sharp.rs`). Over every band voxel, edges and corners included, an
-//! axis-aligned box then reaches 0.12 cell maximum and 0.0001 mean, a box
-//! turned 30 degrees about (1, 2, 3) 0.13 and 0.0006 (order 2, K = 2-5; the
-//! rest is the reconstruction's, at face diagonals next to corners).
+//! axis-aligned box then reaches 0.04-0.06 cell maximum and a mean under
+//! 0.0001 cell, a box turned 30 degrees about (1, 2, 3) 0.13 and 0.0008
+//! (order 2, K = 2-5; the rest is the reconstruction's, next to corners).
 //!
 //! **Second solver** ([`Solver::ClosestTriangle`], through
 //! [`density_to_sdf_with`]): instead of marching, every band node gets the

@@ -51,12 +51,14 @@ pub(crate) const KINK_JUMP: f32 = 0.3;
 /// may add up to, for [`edge_kink`].
 pub(crate) const KINK_STRAIGHT: f32 = 0.25;
 
-/// Where the crossing on a face diagonal of a feature cell goes between the
-/// root of the chord (0) and that of [`subcell_crossing`]'s two-line model
-/// (1). Inside a convex box `f` is concave along the line, so the chord's
-/// root lies before the true crossing and the model's after it; next to a
-/// corner a third face cuts in and the model overshoots. Chosen on the
-/// analytic boxes (axis-aligned and turned), whose worst errors it balances.
+/// Where the crossing on a face diagonal next to a feature cell goes
+/// between the root of the chord (0) and that of [`subcell_crossing`]'s
+/// two-line model (1), unless the feature cell's tangent planes place it
+/// (within the same bracket). Inside a convex box `f` is concave along the
+/// line, so the chord's root lies before the true crossing and the model's
+/// after it; next to a corner a third face cuts in and the model overshoots.
+/// Chosen on the analytic boxes (axis-aligned and turned), whose worst
+/// errors it balances.
 pub(crate) const DIAGONAL_WEIGHT: f32 = 0.7;
 
 /// Largest mean squared distance (cells^2) of the crossings from the planes
@@ -337,6 +339,51 @@ pub(crate) fn sharpen(
             [a[0], a[1], a[2], b[0], b[1], b[2]]
         };
         points.push((i as u32, x));
+        // The fan's crossings on face diagonals, from the planes: the zero
+        // along the diagonal of their minimum (a convex kink) or maximum (a
+        // concave one), whichever agrees with more corner signs; the
+        // crossing of `pos` when neither does or the signs do not bracket.
+        let plane_model = |q: &Vec3, convex: bool| {
+            let vals = planes.iter().map(|(p, n)| n.dot(&(q - p)));
+            if convex {
+                vals.fold(f32::INFINITY, f32::min)
+            } else {
+                vals.fold(f32::NEG_INFINITY, f32::max)
+            }
+        };
+        let agree = |convex: bool| {
+            (0..8)
+                .filter(|&c| (plane_model(&to_vec(corner_offset(c)), convex) > 0.0) == (rec.f[c] > 0.0))
+                .count()
+        };
+        let (ac, av) = (agree(true), agree(false));
+        let model = (ac != av).then_some(ac > av);
+        let vertex = |v: (usize, usize)| -> Vec3 {
+            let fallback = pos(i, v.0, v.1);
+            let (oa, ob) = (corner_offset(v.0), corner_offset(v.1));
+            let Some(convex) = model else { return fallback };
+            if (0..3).filter(|&k| oa[k] != ob[k]).count() != 2 {
+                return fallback;
+            }
+            let (pa, pb) = (to_vec(oa), to_vec(ob));
+            let g = |t: f32| plane_model(&(pa + (pb - pa) * t), convex);
+            if !(g(0.0) > 0.0 && g(1.0) <= 0.0) {
+                return fallback;
+            }
+            let (mut lo, mut hi) = (0.0f32, 1.0f32);
+            for _ in 0..30 {
+                let mid = 0.5 * (lo + hi);
+                if g(mid) > 0.0 { lo = mid } else { hi = mid }
+            }
+            // Kept within the bracket of the chord's root and the two-line
+            // model's (see `DIAGONAL_WEIGHT`).
+            let t = 0.5 * (lo + hi);
+            let len = (pb - pa).norm_squared();
+            let tw = (fallback - pa).dot(&(pb - pa)) / len;
+            let tl = (rec.f[v.0] / (rec.f[v.0] - rec.f[v.1])).clamp(0.0, 1.0);
+            let ts = tl + (tw - tl) / DIAGONAL_WEIGHT;
+            pa + (pb - pa) * t.clamp(tl.min(ts), tl.max(ts))
+        };
         for t in ids.iter() {
             for e in 0..3 {
                 let (v0, v1) = (t[e], t[(e + 1) % 3]);
@@ -353,7 +400,7 @@ pub(crate) fn sharpen(
                 let mut edge = [0i32; 12];
                 edge[..6].copy_from_slice(&lo);
                 edge[6..].copy_from_slice(&hi);
-                fans.push((i as u32, [x, pos(i, v0.0, v0.1), pos(i, v1.0, v1.1)], edge));
+                fans.push((i as u32, [x, vertex(v0), vertex(v1)], edge));
             }
         }
     }

@@ -160,7 +160,7 @@ fn sphere_eikonal_holds_on_999_per_mille_of_band_voxels() {
 
 /// On the boxes both bars on the error are met everywhere, edges and
 /// corners included, and the eikonal bar off the exclusion of the module
-/// docs on the axis-aligned box (0.06%); the turned box fails 0.16%, NOT the
+/// docs on the axis-aligned box (0.04%); the turned box fails 0.2%, NOT the
 /// bar (next to convex edges, where the exact field's own difference is
 /// within 0.01 of the tolerance). Fast marching takes the same exact
 /// distances near the sharp features, so the two agree within their errors.
