@@ -4,6 +4,7 @@
 //! factorised in place by a block banded Cholesky, `O(n)` fixed-size 3x3
 //! products per strand, with no symbolic phase and no global assembly.
 
+use std::sync::Mutex;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -61,10 +62,46 @@ impl Scratch {
     }
 }
 
+/// A scratch taken from the solver's pool for one rayon job, put back when
+/// the job ends: rayon splits a step into some 10-20 jobs, and a fresh
+/// scratch each (some 200 kB, zeroed, page-faulted) cost about 2% of the step.
+struct Pooled<'a> {
+    /// `Some` until the drop hands it back.
+    scratch: Option<Scratch>,
+    max_len: usize,
+    pool: &'a Mutex<Vec<Scratch>>,
+}
+
+impl Pooled<'_> {
+    fn get(&mut self) -> &mut Scratch {
+        let max_len = self.max_len;
+        self.scratch.get_or_insert_with(|| Scratch::new(max_len))
+    }
+}
+
+impl Drop for Pooled<'_> {
+    fn drop(&mut self) {
+        if let (Some(s), Ok(mut pool)) = (self.scratch.take(), self.pool.lock()) {
+            pool.push(s);
+        }
+    }
+}
+
 /// The per-strand banded backward-Euler solver (the default).
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct BandedImplicit {
     max_len: usize,
+    /// Scratches of earlier steps, reused (every use overwrites what it reads).
+    pool: Mutex<Vec<Scratch>>,
+}
+
+impl Clone for BandedImplicit {
+    fn clone(&self) -> Self {
+        Self {
+            max_len: self.max_len,
+            pool: Mutex::new(Vec::new()),
+        }
+    }
 }
 
 impl BandedImplicit {
@@ -72,6 +109,7 @@ impl BandedImplicit {
     pub fn new(model: &StrandModel) -> Self {
         Self {
             max_len: model.max_strand_len(),
+            pool: Mutex::new(Vec::new()),
         }
     }
 }
@@ -92,8 +130,19 @@ impl Solver for BandedImplicit {
         let results: Vec<Result<(SolveTimes, ResidualSums, u64, u64), SimError>> = parts
             .par_iter_mut()
             .map_init(
-                || Scratch::new(max_len),
-                |sc, part| {
+                || Pooled {
+                    scratch: Some(
+                        self.pool
+                            .lock()
+                            .ok()
+                            .and_then(|mut p| p.pop())
+                            .unwrap_or_else(|| Scratch::new(max_len)),
+                    ),
+                    max_len,
+                    pool: &self.pool,
+                },
+                |pooled, part| {
+                    let sc = pooled.get();
                     let base = part.chunk.vertices.start;
                     let strands = part.chunk.strands.clone();
                     let local = |s: usize| {
