@@ -180,7 +180,7 @@ impl FrameStats {
 }
 
 /// A snapshot for resume: restoring it continues bit-identically.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimState {
     /// Frames completed.
     pub frame: u64,
@@ -227,6 +227,8 @@ pub struct Simulation {
     v32: Vec<Vec3>,
     allowed_depth: Vec<f64>,
     reach_m: Vec<f64>,
+    /// The rollback point of the frame being stepped (kept for its buffers).
+    backup: SimState,
     /// Collider clearances of the contact band `contact_thickness_m` (a
     /// cache of the collision effect; empty without colliders).
     clearance: Vec<Clearance>,
@@ -330,6 +332,7 @@ impl Simulation {
             v32: vec![Vec3::zeros(); n],
             allowed_depth: vec![0.0; n],
             reach_m,
+            backup: SimState::default(),
             clearance,
             kinematic_target: vec![V3::zeros(); n],
             pinned_list,
@@ -429,6 +432,17 @@ impl Simulation {
     /// The colliders, when built.
     pub fn colliders(&self) -> Option<&ColliderSet> {
         self.colliders.as_ref()
+    }
+
+    /// [`Simulation::state`] into `out`, reusing its buffers.
+    fn state_into(&self, out: &mut SimState) {
+        out.frame = self.frame;
+        out.time_s = self.time_s;
+        out.head_offset = self.head_offset;
+        out.positions.clone_from(&self.x);
+        out.velocities.clone_from(&self.v);
+        out.allowed_depth.clone_from(&self.allowed_depth);
+        out.density_target_schedule = self.volume.as_ref().and_then(Volume::schedule);
     }
 
     /// A snapshot of the state.
@@ -579,7 +593,10 @@ impl Simulation {
                 None => self.reset(),
             }
         }
-        let backup = self.state();
+        // The frame's rollback point, in buffers kept from frame to frame
+        // (clone_from reuses them: no 10 MB allocation and page faults a frame).
+        let mut backup = std::mem::take(&mut self.backup);
+        self.state_into(&mut backup);
         let mut solve = SolveTimes::default();
         let mut post = PostStats::default();
         let mut contacts = 0;
@@ -605,6 +622,7 @@ impl Simulation {
                 }
                 Err(e) => {
                     self.restore(&backup)?;
+                    self.backup = backup;
                     return Err(e);
                 }
             }
@@ -615,11 +633,13 @@ impl Simulation {
                 Ok(e) => e,
                 Err(e) => {
                     self.restore(&backup)?;
+                    self.backup = backup;
                     return Err(e);
                 }
             },
             None => None,
         };
+        self.backup = backup;
         self.frame += 1;
         self.mirror();
         let implicit = self.solver.kind() != SolverKind::Explicit;
