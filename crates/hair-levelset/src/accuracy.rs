@@ -85,6 +85,9 @@ pub fn measure_accuracy_with(
         Shape::Box { .. } => "box".to_string(),
         Shape::RotatedBox { .. } => "rotated box".to_string(),
         Shape::Shell { .. } => "shell".to_string(),
+        Shape::BoxUnion { .. } => "box union".to_string(),
+        Shape::Cylinder { .. } => "cylinder".to_string(),
+        Shape::SphereUnion { .. } => "sphere union".to_string(),
     };
     Ok(AccuracyRow {
         setting: format!(

@@ -1,0 +1,87 @@
+//! Does the sharp-feature reconstruction generalise beyond the two boxes it
+//! was tuned on? Order 2 fast marching on boxes at seeded random rotations,
+//! other aspect ratios, sizes and sub-cell offsets, L-shapes (concave
+//! edges), cylinders with flat caps (circular edges) and two overlapping
+//! balls (a concave crease), all on the 64^3 grid of 1/64 cells of the
+//! analytic tests: `cargo run -p hair-levelset --release --example
+//! generalisation_table [K ...]` (default K = 3). Errors over every band
+//! voxel; eikonal failures off the medial axis (within 0.71 cell) and off
+//! the voxels where the exact field's own central difference fails, as in
+//! `tests/analytic.rs`.
+
+use hair_levelset::fixtures::{Shape, dense_density, generalisation_shapes};
+use hair_levelset::{EIKONAL_TOLERANCE, Order, SdfGrid, SdfOptions, density_to_sdf};
+
+const CELL: f32 = 1.0 / 64.0;
+
+/// Eikonal failure percent and nodes checked, off the medial axis and off the exact field's own failures.
+fn eikonal_off_medial_axis(sdf: &SdfGrid, shape: &Shape) -> (f64, usize) {
+    let geo = *sdf.geometry();
+    let grad = |f: &dyn Fn([i32; 3]) -> f32, ijk: [i32; 3]| {
+        let mut g2 = 0.0f32;
+        for a in 0..3 {
+            let (mut lo, mut hi) = (ijk, ijk);
+            lo[a] -= 1;
+            hi[a] += 1;
+            g2 += ((f(hi) - f(lo)) / (2.0 * CELL)).powi(2);
+        }
+        g2.sqrt()
+    };
+    let exact = |q: [i32; 3]| shape.exact_sdf(&geo.vertex_to_world(q));
+    let value = |q: [i32; 3]| sdf.value(q);
+    let (mut bad, mut n) = (0usize, 0usize);
+    sdf.for_each_band_node(|ijk, _| {
+        let interior = (0..6).all(|d| {
+            let mut q = ijk;
+            q[d / 2] += if d % 2 == 0 { -1 } else { 1 };
+            sdf.in_band(q)
+        });
+        if !interior
+            || shape.near_medial_axis(&geo.vertex_to_world(ijk), 0.71 * CELL)
+            || (grad(&exact, ijk) - 1.0).abs() > EIKONAL_TOLERANCE
+        {
+            return;
+        }
+        n += 1;
+        bad += ((grad(&value, ijk) - 1.0).abs() > EIKONAL_TOLERANCE) as usize;
+    });
+    (100.0 * bad as f64 / n.max(1) as f64, n)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let bands: Vec<u32> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let bands = if bands.is_empty() { vec![3] } else { bands };
+    println!(
+        "| shape | K | max err (cells) | mean err (cells) | worst at S (cells) | eikonal fail % off medial axis | checked | band voxels |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (name, shape) in generalisation_shapes() {
+        let density = dense_density(&shape, 64, CELL, 8.0)?;
+        for &band_cells in &bands {
+            let options = SdfOptions {
+                band_cells,
+                order: Order::Second,
+                ..SdfOptions::default()
+            };
+            let sdf = density_to_sdf(&density, 8.0, &options)?;
+            let geo = *sdf.geometry();
+            let (mut max, mut at, mut sum, mut count) = (0.0f64, 0.0f32, 0.0f64, 0usize);
+            sdf.for_each_band_node(|ijk, s| {
+                let exact = shape.exact_sdf(&geo.vertex_to_world(ijk));
+                let e = f64::from((s - exact).abs() / CELL);
+                if e > max {
+                    max = e;
+                    at = exact / CELL;
+                }
+                sum += e;
+                count += 1;
+            });
+            let (eik, checked) = eikonal_off_medial_axis(&sdf, &shape);
+            println!(
+                "| {name} | {band_cells} | {max:.4} | {:.5} | {at:.2} | {eik:.3} | {checked} | {count} |",
+                sum / count.max(1) as f64
+            );
+        }
+    }
+    Ok(())
+}
