@@ -233,7 +233,6 @@ pub struct Simulation {
     /// cache of the collision effect; empty without colliders).
     clearance: Vec<Clearance>,
     kinematic_target: Vec<V3>,
-    pinned_list: Vec<usize>,
     frame_dt_s: f64,
     /// `[solver] energy_guard`.
     energy_guard: bool,
@@ -305,7 +304,6 @@ impl Simulation {
         let solver = make_solver(scene.solver.kind(), &model)?;
         let chunks = chunks(&model.offsets);
         let n = model.vertex_count();
-        let pinned_list = (0..n).filter(|&i| model.pinned[i]).collect();
         let contact_thickness_m = effects
             .iter()
             .filter_map(|e| e.contact_thickness_m())
@@ -335,7 +333,6 @@ impl Simulation {
             backup: SimState::default(),
             clearance,
             kinematic_target: vec![V3::zeros(); n],
-            pinned_list,
             frame_dt_s: scene.solver.dt_s,
             substeps: scene.solver.substeps,
             energy_guard: scene.solver.energy_guard,
@@ -439,9 +436,16 @@ impl Simulation {
         out.frame = self.frame;
         out.time_s = self.time_s;
         out.head_offset = self.head_offset;
-        out.positions.clone_from(&self.x);
-        out.velocities.clone_from(&self.v);
-        out.allowed_depth.clone_from(&self.allowed_depth);
+        // Copied in parallel (10 MB a frame for Sintel).
+        fn copy<T: Copy + Send + Sync + Default>(out: &mut Vec<T>, from: &[T]) {
+            out.resize(from.len(), T::default());
+            out.par_chunks_mut(16384)
+                .zip(from.par_chunks(16384))
+                .for_each(|(o, f)| o.copy_from_slice(f));
+        }
+        copy(&mut out.positions, &self.x);
+        copy(&mut out.velocities, &self.v);
+        copy(&mut out.allowed_depth, &self.allowed_depth);
         out.density_target_schedule = self.volume.as_ref().and_then(Volume::schedule);
     }
 
@@ -692,9 +696,19 @@ impl Simulation {
         let t = self.time_s;
         let head_start = self.head_at(t);
         let head_end = self.head_at(t + h);
-        for &i in &self.pinned_list {
-            self.kinematic_target[i] = head_end.apply(&self.model.rest[i]);
-        }
+        // In parallel: a serial loop here was ~2% of a two-thread step.
+        let (rest, pinned) = (&self.model.rest, &self.model.pinned);
+        self.kinematic_target
+            .par_chunks_mut(4096)
+            .enumerate()
+            .for_each(|(c, out)| {
+                for (k, t) in out.iter_mut().enumerate() {
+                    let i = c * 4096 + k;
+                    if pinned[i] {
+                        *t = head_end.apply(&rest[i]);
+                    }
+                }
+            });
         // The step's grids, once, at the start-of-step state.
         let grids = match self.volume.as_mut() {
             Some(vol) => vol.prepare(&self.x, &self.v, &self.model.mass)?,
