@@ -385,7 +385,7 @@ mod tests {
     fn check_lanes<const N: usize>() {
         let n = 13;
         let pins: Vec<Vec<bool>> = (0..N)
-            .map(|l| (0..n).map(|i| i < 2 || (l == 1 && i == 7)).collect())
+            .map(|l| (0..n).map(|i| i < 2 || i == 10 || (l == 1 && i == 7)).collect())
             .collect();
         let systems: Vec<_> = (0..N)
             .map(|l| random_system(n, 17 + l as u64, &pins[l]))
@@ -425,6 +425,15 @@ mod tests {
                                 band.block(i, o)[(r, c)].to_bits()
                             );
                         }
+                    }
+                }
+                for r in 0..3 {
+                    for c in 0..3 {
+                        assert_eq!(
+                            packed.inv_diag[i][r][c].0[l].to_bits(),
+                            band.inv_diag(i)[(r, c)].to_bits(),
+                            "inverse {i} ({r}, {c}), lane {l}"
+                        );
                     }
                 }
             }

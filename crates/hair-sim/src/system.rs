@@ -356,6 +356,11 @@ impl BlockBand {
         &self.blocks[i][o]
     }
 
+    /// Inverse of the diagonal factor block `i` (after [`BlockBand::factorize`]).
+    pub fn inv_diag(&self, i: usize) -> &M3 {
+        &self.inv_diag[i]
+    }
+
     fn reset(&mut self, n: usize) {
         self.n = n;
         if self.blocks.len() < n {
