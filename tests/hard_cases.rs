@@ -5,12 +5,11 @@
 //! - no error and nothing non-finite,
 //! - no vertex farther from its root than the strand's rest length times
 //!   `1 + max_strain` of the scene's strain limit,
-//! - for undriven scenes at 24 steps per frame (h = 1/576 s), total energy
-//!   never above its initial value (the rest pose's gravitational energy: no
-//!   work is done on the hair); at one step per frame the same cases are
-//!   checked for the other bounds and their energy gain is printed (one
-//!   linearised backward-Euler step stores stretch energy, see
-//!   `docs/hard_cases.md`),
+//! - for undriven scenes, total energy never above its initial value (the
+//!   rest pose's gravitational energy: no work is done on the hair), asserted
+//!   with `[solver] energy_guard = true` at one step per frame (see
+//!   [`STEPPINGS`]); the default linearised step's gain is printed (it can
+//!   store stretch energy, see `docs/hard_cases.md`),
 //! - collisions resolved: no dynamic vertex inside the head at a frame's end.
 //!
 //! `docs/hard_cases.md` lists every case of the catalogue with its bound and
@@ -43,6 +42,16 @@ struct Measured {
     worst_reach: f64,
     /// Largest total energy minus the initial energy, J (undriven runs).
     worst_energy_gain_j: f64,
+}
+
+impl Measured {
+    /// Largest total energy over the frames minus `e0`, J.
+    fn energy_gain_j(&self, e0: f64) -> f64 {
+        self.frames
+            .iter()
+            .map(|f| f.total_energy_j() - e0)
+            .fold(f64::MIN, f64::max)
+    }
 }
 
 /// Steps `frames` frames and checks the bounds after each: finite state,
@@ -90,9 +99,57 @@ fn run(sim: &mut Simulation, frames: usize, max_strain: f64, initial_energy: Opt
 
 const GRAVITY: V3 = V3::new(0.0, -9.81, 0.0);
 
+/// How an undriven case is stepped: steps per 1/24 s frame, and whether the
+/// energy-bounded step (`[solver] energy_guard`) is on.
+#[derive(Clone, Copy, Debug)]
+struct Stepping {
+    substeps: u32,
+    energy_guard: bool,
+}
+
+/// Every way the undriven cases are stepped. The energy bound is asserted
+/// with the energy guard on; the plain linearised step's gain is printed (the
+/// known limit in `docs/hard_cases.md`).
+const STEPPINGS: [Stepping; 3] = [
+    Stepping {
+        substeps: 1,
+        energy_guard: false,
+    },
+    Stepping {
+        substeps: 1,
+        energy_guard: true,
+    },
+    Stepping {
+        substeps: 24,
+        energy_guard: false,
+    },
+];
+
+impl Stepping {
+    /// Whether the energy bound is asserted for this stepping (see `STEPPINGS`).
+    fn bounds_energy(self) -> bool {
+        self.energy_guard
+    }
+}
+
 /// An undriven scene (no head motion, no wind): gravity, damped springs,
 /// drag and a strain limit, stepped at `substeps` per 1/24 s frame.
 fn undriven(springs: &str, substeps: u32) -> Scene {
+    undriven_with(
+        springs,
+        Stepping {
+            substeps,
+            energy_guard: false,
+        },
+    )
+}
+
+/// [`undriven`] with the energy guard chosen too.
+fn undriven_with(springs: &str, stepping: Stepping) -> Scene {
+    let Stepping {
+        substeps,
+        energy_guard,
+    } = stepping;
     scene(&format!(
         r#"
         [groom]
@@ -102,6 +159,7 @@ fn undriven(springs: &str, substeps: u32) -> Scene {
         [solver]
         dt_s = 0.041666666666666664
         substeps = {substeps}
+        energy_guard = {energy_guard}
         [[effects]]
         kind = "gravity"
         [[effects]]
@@ -171,11 +229,15 @@ fn resampled_stub_with_near_zero_segments_stays_finite() {
         (Groom::DEFAULT_MIN_SEGMENT..4e-7).contains(&shortest),
         "{shortest}"
     );
-    for (min_dynamic, substeps) in [
-        ("", 24),
-        ("min_dynamic_length_m = 0.0", 24),
-        ("min_dynamic_length_m = 0.0", 1),
-    ] {
+    let dynamic = "min_dynamic_length_m = 0.0";
+    for (min_dynamic, stepping) in [("", STEPPINGS[2])]
+        .into_iter()
+        .chain(STEPPINGS.map(|s| (dynamic, s)))
+    {
+        let Stepping {
+            substeps,
+            energy_guard,
+        } = stepping;
         let text = format!(
             r#"
             [groom]
@@ -185,6 +247,7 @@ fn resampled_stub_with_near_zero_segments_stays_finite() {
             {min_dynamic}
             [solver]
             substeps = {substeps}
+            energy_guard = {energy_guard}
             [[effects]]
             kind = "gravity"
             [[effects]]
@@ -197,10 +260,11 @@ fn resampled_stub_with_near_zero_segments_stays_finite() {
         );
         let s = scene(&text);
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
-        let _e0 = rest_energy(&sim, GRAVITY);
-        let m = run(&mut sim, 24, 0.1, None);
+        let e0 = rest_energy(&sim, GRAVITY);
+        let m = run(&mut sim, 24, 0.1, stepping.bounds_energy().then_some(e0));
         println!(
-            "stub {min_dynamic:?}, {substeps} substeps: reach {:.4}",
+            "stub {min_dynamic:?}, {stepping:?}: energy gain {:e} J, reach {:.4}",
+            m.energy_gain_j(e0),
             m.worst_reach
         );
         if min_dynamic.is_empty() {
@@ -249,21 +313,17 @@ fn strands_folding_back_on_themselves_stay_stable() {
     assert_eq!(hairpin[7], hairpin[9]);
     for (name, strand) in [("hairpin", hairpin), ("zigzag", zigzag), ("near-hairpin", near)] {
         let groom = Groom::from_strands([strand]).unwrap();
-        for substeps in [1, 24] {
-            let s = undriven("", substeps);
+        for stepping in STEPPINGS {
+            let s = undriven_with("", stepping);
             let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
             let e0 = rest_energy(&sim, GRAVITY);
-            let m = run(&mut sim, 48, 0.1, None);
-            let gain = m
-                .frames
-                .iter()
-                .map(|f| f.total_energy_j() - e0)
-                .fold(f64::MIN, f64::max);
+            let m = run(&mut sim, 48, 0.1, stepping.bounds_energy().then_some(e0));
+            let gain = m.energy_gain_j(e0);
             // Something happened: gravity pulled the fold down.
             let last = m.frames.last().unwrap();
             assert!(last.total_energy_j() < e0, "{name}: nothing moved");
             println!(
-                "{name}, {substeps} substeps: energy gain {gain:e} J, reach {:.3}",
+                "{name}, {stepping:?}: energy gain {gain:e} J, reach {:.3}",
                 m.worst_reach
             );
         }
@@ -272,25 +332,34 @@ fn strands_folding_back_on_themselves_stay_stable() {
 
 // --- very soft springs --------------------------------------------------------
 
-/// Springs of no or almost no stiffness: the strand hangs from its root,
-/// held only by the strain limit; energy still never rises and nothing
-/// stretches past the limit.
+/// Springs of no or almost no stiffness: the strand falls from its root, held
+/// only by the strain limit. Energy never rises at any stepping (the limit's
+/// mass-weighted passes keep the centre of mass of each pair they correct),
+/// nothing stretches past the limit, and the strand falls at about free-fall
+/// speed (the follow-the-leader limit alone whipped its tip to 62 m/s).
 #[test]
 fn very_soft_springs_stay_bounded() {
+    let length: f64 = 0.225;
     let groom = Groom::from_strands([straight(Vec3::new(0.0, 1.5, 0.0), Vec3::x(), 16, 0.015)]).unwrap();
+    // The speed of a mass falling the strand's whole length, doubled for the
+    // tip's whip as the strand swings through.
+    let fall_speed = 2.0 * (2.0 * 9.81 * length).sqrt();
     for k in ["0.0", "1e-9", "1e-6"] {
         let springs = format!(
             "stretch = {k}\nbend = {k}\ntwist = {k}\nstretch_damping = 0.0\nbend_damping = 0.0\ntwist_damping = 0.0"
         );
-        for substeps in [1, 24] {
-            let s = undriven(&springs, substeps);
+        for stepping in STEPPINGS {
+            let s = undriven_with(&springs, stepping);
             let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
-            let _e0 = rest_energy(&sim, GRAVITY);
-            let m = run(&mut sim, 48, 0.1, None);
+            let e0 = rest_energy(&sim, GRAVITY);
+            let m = run(&mut sim, 48, 0.1, Some(e0));
+            let top_speed = m.frames.iter().map(|f| f.max_speed_m_s).fold(0.0, f64::max);
             println!(
-                "soft springs {k}, {substeps} substeps: reach {:.4}",
+                "soft springs {k}, {stepping:?}: energy gain {:e} J, reach {:.4}, top speed {top_speed:.2} m/s",
+                m.energy_gain_j(e0),
                 m.worst_reach
             );
+            assert!(top_speed < fall_speed, "{k}, {stepping:?}: {top_speed} m/s");
         }
     }
 }

@@ -73,10 +73,11 @@ fn two_vertex_and_256_vertex_strands_stay_stable() {
     let groom = Groom::from_strands([short, long]).unwrap();
     let mut s = default_scene(1.0 / 24.0, 4);
     s.strands.kinematic_vertices = 1;
-    // Not checked for energy: strands released horizontally swing fast, and one
-    // linearised step per substep stores some stretch energy (bounded by the
-    // strain limit) — see `damped_energy_never_rises` for the monotone case.
+    // Strands released horizontally swing fast, and one linearised step per
+    // substep stores some stretch energy; with the energy guard it never rises.
     run_bounded(&s, &groom, 48, false);
+    s.solver.energy_guard = true;
+    run_bounded(&s, &groom, 48, true);
 }
 
 #[test]
@@ -114,6 +115,8 @@ fn every_strand_sharing_one_root_stays_stable() {
     let mut s = default_scene(1.0 / 24.0, 4);
     s.strands.kinematic_vertices = 1;
     run_bounded(&s, &groom, 24, false);
+    s.solver.energy_guard = true;
+    run_bounded(&s, &groom, 24, true);
 }
 
 #[test]
