@@ -58,14 +58,17 @@ impl Effect for StrainLimit {
             let m = ctx.model.mass[r.start + k];
             if s.pinned[k] || m <= 0.0 { 0.0 } else { 1.0 / m }
         };
-        for _ in 0..MASS_WEIGHTED_PASSES {
+        for pass in 0..MASS_WEIGHTED_PASSES {
             let mut stretched = false;
             for k in 1..s.x.len() {
-                let (wa, wb) = (inverse_mass(k - 1), inverse_mass(k));
                 let d = s.x[k] - s.x[k - 1];
                 let l = d.norm();
                 let max_l = max_len(k);
-                if l <= max_l || wa + wb == 0.0 {
+                if l <= max_l {
+                    continue;
+                }
+                let (wa, wb) = (inverse_mass(k - 1), inverse_mass(k));
+                if wa + wb == 0.0 {
                     continue;
                 }
                 stretched = true;
@@ -76,6 +79,10 @@ impl Effect for StrainLimit {
                 s.v[k] -= excess * (wb / ctx.dt_s);
             }
             if !stretched {
+                if pass == 0 {
+                    // Nothing movable was stretched: nothing for the exact pass either.
+                    return ProjectionCounts::default();
+                }
                 break;
             }
         }
