@@ -23,6 +23,7 @@ pub use hair_sim as sim;
 
 pub mod bench;
 pub mod checkpoint;
+mod log_thread;
 pub mod picture;
 pub mod pipeline;
 

@@ -13,6 +13,7 @@ use hair_sim::scene::TargetSourceSpec;
 use hair_sim::{FrameStats, Scene, SimError, Simulation, StageTimes};
 
 use crate::checkpoint;
+use crate::log_thread::with_log_thread;
 
 /// Log metadata record naming the directory the scene file was read from.
 pub const SOURCE_METADATA: &str = "hair.source";
@@ -123,8 +124,14 @@ pub struct RunReport {
     pub steps_per_frame: u32,
     /// Stage times summed over the run.
     pub times: StageTimes,
-    /// Wall-clock seconds spent writing the log.
+    /// Wall-clock seconds the frame loop spent on the log: writing the rest
+    /// pose (and, resuming, reopening the log), then handing each frame to
+    /// the writer thread (copying its state, waiting while the writer is a
+    /// frame behind) and waiting for the summary at the end.
     pub logging_s: f64,
+    /// Seconds the writer thread spent encoding and writing frames,
+    /// overlapped with the steps (see [`crate::log_thread`]).
+    pub log_writer_s: f64,
     /// Wall-clock seconds of the whole run.
     pub wall_s: f64,
     /// Names of the stages that ran, in order.
@@ -333,7 +340,7 @@ impl Run {
     fn finish(
         mut self,
         mut sim: Simulation,
-        mut log: FrameLogWriter,
+        log: FrameLogWriter,
         wall: Instant,
         effects: Vec<&'static str>,
         resumed: Option<ResumeInfo>,
@@ -345,55 +352,61 @@ impl Run {
         let mut first_target_energy = None;
         let mut stopped_by = None;
         let start = sim.frame();
-        for _ in start..self.frames {
-            let stats = match sim.step_frame() {
-                Ok(s) => s,
-                Err(e) => {
-                    stopped_by = Some(e);
-                    break;
+        let (frames, options) = (self.frames, &self.options);
+        let mut handing_over_s = 0.0;
+        let (writer_stopped, written) = with_log_thread(log, |writer| {
+            for _ in start..frames {
+                let stats = match sim.step_frame() {
+                    Ok(s) => s,
+                    Err(e) => {
+                        stopped_by = Some(e);
+                        return false;
+                    }
+                };
+                add_times(&mut times, &stats.times);
+                for s in &stats.stages {
+                    if !stages.contains(&s.name()) {
+                        stages.push(s.name());
+                    }
                 }
-            };
-            add_times(&mut times, &stats.times);
-            for s in &stats.stages {
-                if !stages.contains(&s.name()) {
-                    stages.push(s.name());
+                let t = Instant::now();
+                // Reproducible statistics go to the stats channel; wall-clock
+                // ones to the timing channel only (never digested; written
+                // with LogOptions::timing).
+                let frame = stats.frame + 1;
+                let sent = writer.send(
+                    frame,
+                    stats.time_s,
+                    &sim,
+                    stats.reproducible_values(),
+                    stats.wall_clock_values(),
+                    options.checkpoint_due(frame, frames),
+                );
+                handing_over_s += t.elapsed().as_secs_f64();
+                if sent.is_err() {
+                    return true;
                 }
+                progress(frame);
+                if last.is_none() {
+                    first_target_energy = stats.density_target_energy;
+                }
+                last = Some(stats);
             }
-            let t = Instant::now();
-            // Reproducible statistics go to the stats channel; wall-clock
-            // ones to the timing channel only (never digested; written with
-            // LogOptions::timing).
-            let values = stats.reproducible_values();
-            let timing = stats.wall_clock_values();
-            let frame = stats.frame + 1;
-            let ckpt = self
-                .options
-                .checkpoint_due(frame, self.frames)
-                .then(|| checkpoint::encode(&sim.state()));
-            if let Some(c) = &ckpt {
-                self.checkpoints.0 += 1;
-                self.checkpoints.1 += c.len() as u64;
-            }
-            log.write_record(&FrameRecord {
-                stats: &values,
-                timing: &timing,
-                checkpoint: ckpt.as_deref(),
-                ..FrameRecord::new(frame, stats.time_s, sim.positions(), sim.velocities())
-            })?;
-            self.logging_s += t.elapsed().as_secs_f64();
-            progress(frame);
-            if last.is_none() {
-                first_target_energy = stats.density_target_energy;
-            }
-            last = Some(stats);
-        }
-        log.finish()?;
+            false
+        });
+        // The writer's error, if it stopped one (it says why).
+        let written = written?;
+        debug_assert!(!writer_stopped, "a stopped writer returns its error");
+        self.logging_s += handing_over_s + written.drain_s;
+        self.checkpoints.0 += written.checkpoints.0;
+        self.checkpoints.1 += written.checkpoints.1;
         Ok(RunReport {
             frames: last.as_ref().map_or(start, |s| s.frame + 1),
             vertices: self.vertices,
             steps_per_frame: last.as_ref().map_or(0, |s| s.steps),
             times,
             logging_s: self.logging_s,
+            log_writer_s: written.busy_s,
             wall_s: wall.elapsed().as_secs_f64(),
             stages,
             effects,
