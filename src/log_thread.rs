@@ -12,7 +12,7 @@
 //! most one frame waits while another is written; a frame's position and
 //! velocity buffers come back to the loop for the next frame.
 
-use std::sync::mpsc::{Receiver, Sender, SyncSender, TryRecvError, channel, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
 use std::time::Instant;
 
 use anyhow::{Result, anyhow};
@@ -69,10 +69,8 @@ impl LogSender {
         timing: Vec<(&'static str, f64)>,
         checkpoint: bool,
     ) -> Result<(), WriterStopped> {
-        let (mut positions, mut velocities) = match self.spare.try_recv() {
-            Ok(buffers) => buffers,
-            Err(TryRecvError::Empty | TryRecvError::Disconnected) => (Vec::new(), Vec::new()),
-        };
+        // Buffers of a frame already written, or new ones for the first two.
+        let (mut positions, mut velocities) = self.spare.try_recv().unwrap_or_default();
         positions.clear();
         positions.extend_from_slice(sim.positions());
         velocities.clear();
