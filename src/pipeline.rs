@@ -132,6 +132,10 @@ pub struct RunReport {
     /// Seconds the writer thread spent encoding and writing frames,
     /// overlapped with the steps (see [`crate::log_thread`]).
     pub log_writer_s: f64,
+    /// Wall-clock seconds of the frame loop: stepping every frame, logging
+    /// it, and finishing the log (loading, set-up and the rest pose not
+    /// included).
+    pub loop_s: f64,
     /// Wall-clock seconds of the whole run.
     pub wall_s: f64,
     /// Names of the stages that ran, in order.
@@ -354,6 +358,7 @@ impl Run {
         let start = sim.frame();
         let (frames, options) = (self.frames, &self.options);
         let mut handing_over_s = 0.0;
+        let frame_loop = Instant::now();
         let (writer_stopped, written) = with_log_thread(log, |writer| {
             for _ in start..frames {
                 let stats = match sim.step_frame() {
@@ -394,6 +399,7 @@ impl Run {
             }
             false
         });
+        let loop_s = frame_loop.elapsed().as_secs_f64();
         // The writer's error, if it stopped one (it says why).
         let written = written?;
         debug_assert!(!writer_stopped, "a stopped writer returns its error");
@@ -407,6 +413,7 @@ impl Run {
             times,
             logging_s: self.logging_s,
             log_writer_s: written.busy_s,
+            loop_s,
             wall_s: wall.elapsed().as_secs_f64(),
             stages,
             effects,
