@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Result, bail};
 use hair::pipeline::{LoadedScene, RunReport, resume_log, simulate_to_log};
-use hair_io::log::LogOptions;
+use hair_io::log::{LogCompression, LogOptions};
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// Arguments of `hair simulate`.
@@ -38,6 +38,11 @@ pub struct Args {
     /// /hair/points, for Foxglove's 3D panel (0 = none).
     #[arg(long, value_name = "K", default_value_t = 0)]
     foxglove_every: u32,
+    /// Chunk compression of the log: none, lz4 or zstd. Simulated f32 state
+    /// hardly compresses (LZ4: 2.5% smaller on Sintel for twice the writer's
+    /// time), so the default is none.
+    #[arg(long, value_name = "KIND", default_value = "none")]
+    compression: LogCompression,
 }
 
 /// A progress bar for `frames` frames (drawn only on a terminal).
@@ -127,6 +132,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         checkpoint_every: args.checkpoint_every,
         timing: args.timing,
         foxglove_points_every: args.foxglove_every,
+        compression: args.compression,
         ..LogOptions::default()
     };
     let (report, out) = match &args.resume {

@@ -5,7 +5,7 @@
 //!    1 or 8 frames per chunk (`SHORT` frames each);
 //! 2. the cost of checkpoints (56 bytes of f64 state per vertex) every 10
 //!    frames and every frame;
-//! 3. two `LONG`-frame logs (default lz4, one frame per chunk) that differ
+//! 3. two `LONG`-frame logs (lz4, one frame per chunk) that differ
 //!    by small deterministic perturbations: open + seek to frame 90 %,
 //!    stream read of each, and `diff_logs` of the two.
 //!
@@ -157,7 +157,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("|---|---|---|");
     for every in [0, 10, 1] {
         let path = dir.join(format!("hair-io-speed-ckpt-{every}.mcap"));
-        let write = write_log(&path, &groom, &LogOptions::default(), short, every, false)?;
+        let lz4 = LogOptions {
+            compression: LogCompression::Lz4,
+            ..LogOptions::default()
+        };
+        let write = write_log(&path, &groom, &lz4, short, every, false)?;
         let size = std::fs::metadata(&path)?.len() as f64 / short as f64;
         println!(
             "| {} | {:.1} | {:.2} |",
@@ -174,7 +178,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     println!("\n3. two {long}-frame logs (lz4, 1 frame per chunk, checkpoints every 10)\n");
     let (a, b) = (dir.join("hair-io-speed-a.mcap"), dir.join("hair-io-speed-b.mcap"));
-    let options = LogOptions::default();
+    let options = LogOptions {
+        compression: LogCompression::Lz4,
+        ..LogOptions::default()
+    };
     let write_a = write_log(&a, &groom, &options, long, 10, false)?;
     let seek_only = std::env::args().nth(3).is_some_and(|a| a == "seek");
     let write_b = if seek_only {

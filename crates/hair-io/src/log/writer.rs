@@ -23,15 +23,37 @@ use super::{
 use crate::{ErrorKind, IoError, Location};
 
 /// Chunk compression.
+///
+/// The default is none: simulated `f32` state hardly compresses. On Sintel
+/// (24 frames of 182,400 vertices) LZ4 made the log 2.5% smaller (107.0
+/// against 109.7 MB) for about twice the writer's time (0.41 against 0.22 s),
+/// time taken from the steps when they use every core
+/// (`cargo run --release --example logging_cost` in the `hair` package).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LogCompression {
     /// Uncompressed chunks: the fastest to write and read.
-    None,
-    /// LZ4 frames: cheap, modest gain on f32 state.
     #[default]
+    None,
+    /// LZ4 frames: cheap, a small gain on f32 state (more on still frames).
     Lz4,
     /// Zstandard (single-threaded, so output does not depend on the machine).
     Zstd,
+}
+
+impl std::str::FromStr for LogCompression {
+    type Err = String;
+
+    /// `none`, `lz4` or `zstd`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "none" => Ok(Self::None),
+            "lz4" => Ok(Self::Lz4),
+            "zstd" => Ok(Self::Zstd),
+            _ => Err(format!(
+                "unknown log compression {s:?} (expected none, lz4 or zstd)"
+            )),
+        }
+    }
 }
 
 /// How a log is written.
@@ -82,7 +104,7 @@ impl Default for LogOptions {
     /// LZ4, one chunk per frame (see the crate README for the measurements).
     fn default() -> Self {
         Self {
-            compression: LogCompression::Lz4,
+            compression: LogCompression::None,
             frames_per_chunk: 1,
             foxglove_points_every: 0,
             checkpoint_every: Self::DEFAULT_CHECKPOINT_EVERY,
