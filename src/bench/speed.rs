@@ -330,9 +330,9 @@ fn logging(subjects: &[Subject], out: &Path, effort: Effort) -> Result<String> {
         ]);
     }
     Ok(format!(
-        "## Logging\n\n`hair_io::log::FrameLogWriter` with the default options (LZ4, one chunk per frame), \
+        "## Logging\n\n`hair_io::log::FrameLogWriter` with the default options (uncompressed, one chunk per frame), \
          positions and velocities of every vertex per frame, to the output directory (one thread: the writer \
-         is sequential).\n\n{}\n",
+         is sequential; `hair simulate` runs it on a thread of its own, overlapped with the steps).\n\n{}\n",
         table.to_markdown()
     ))
 }
