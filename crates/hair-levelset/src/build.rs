@@ -11,8 +11,8 @@ use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, NONE, PENDING, TRIAL, march};
 use crate::refine::Patch;
 use crate::sdf::SdfGrid;
 use crate::sharp::{
-    CellRec, DIAGONAL_WEIGHT, FEATURE_NONLINEARITY, edge_kink, inner_kink, nonlinearity, sharpen,
-    subcell_crossing,
+    CellRec, DIAGONAL_WEIGHT, FEATURE_NONLINEARITY, edge_kink, inner_kink, nonlinearity, pieces_kink,
+    sharpen, subcell_crossing,
 };
 use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell_ids};
 use crate::{Init, LevelSetError, SdfOptions, Solver};
@@ -239,6 +239,47 @@ fn init_triangulated(
                     feature[j as usize] = true;
                 }
             }
+        }
+    }
+    // Kinks the cells' own interpolants do not show: a box edge whose
+    // interior bisector lies near a grid plane makes the density a
+    // symmetric tent across the cell, which reads as linear. The grid line
+    // along each axis through the cell's innermost corner must bend within
+    // the cell and be straight beyond it (`edge_kink`, on a grid edge that
+    // need not cross the shell) before the two cells on either side of the
+    // cell along that axis are read and compared (`pieces_kink`).
+    {
+        let g = |ijk: [i32; 3]| grid.get(ijk) - iso;
+        for (i, rec) in cells.iter().enumerate() {
+            if feature[i] {
+                continue;
+            }
+            let top = (0..8).max_by(|&a, &b| rec.f[a].total_cmp(&rec.f[b])).unwrap_or(0);
+            let o = corner_offset(top);
+            feature[i] = (0..3).any(|axis| {
+                let other = top ^ (1 << axis);
+                let dir = if o[axis] == 0 { 1 } else { -1 };
+                let at = |k: i32| {
+                    let mut q = [rec.cell[0] + o[0], rec.cell[1] + o[1], rec.cell[2] + o[2]];
+                    q[axis] += k * dir;
+                    g(q)
+                };
+                let inner = [at(-1), rec.f[top], rec.f[other], at(2)];
+                if inner_kink(&inner).is_none()
+                    || !edge_kink(&[at(-2), inner[0], inner[1], inner[2], inner[3], at(3)])
+                {
+                    return false;
+                }
+                let side = |shift: i32| -> [f32; 8] {
+                    std::array::from_fn(|k| {
+                        let d = corner_offset(k);
+                        let mut q = [rec.cell[0] + d[0], rec.cell[1] + d[1], rec.cell[2] + d[2]];
+                        q[axis] += shift;
+                        g(q)
+                    })
+                };
+                pieces_kink(&side(-1), &side(1))
+            });
         }
     }
     let is_feature = |c: [i32; 3]| {

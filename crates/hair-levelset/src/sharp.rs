@@ -11,6 +11,11 @@
 //! finds the edges the first misses, such as a box edge lying within a
 //! hundredth of a cell of a grid plane (whose cells score 0.5), without
 //! firing on smooth hair density (no cell of the smoothed Sintel groom).
+//! A third test ([`pieces_kink`]) finds the cells of box edges whose
+//! interior bisector lies near a grid plane, where the density is a
+//! symmetric tent across the cell and its interpolant looks linear: the
+//! grid line through the cell's innermost node bends within the cell, and
+//! the cells on either side are linear pieces meeting at an angle.
 //!
 //! In those cells the crossings are placed past the kink (Harten's subcell
 //! resolution, [`subcell_crossing`]), each gets the normal of the linear
@@ -22,7 +27,10 @@
 //! feature point to its boundary. Fan edges on a face shared by two feature
 //! cells are flipped to join the two feature points, so the reconstructed
 //! edge runs through them rather than sagging to the cut corner on the grid
-//! faces.
+//! faces. Where the crossing planes of the feature cells around a feature
+//! cell fix a point (three distinct faces), that corner's three face
+//! pieces are added to the cell's triangles: a corner often lies in a cell
+//! whose own crossings see only two of its faces, or none.
 
 use hair_core::Vec3;
 use hair_grid::hash::{BlockKey, BlockMap};
@@ -50,6 +58,39 @@ pub(crate) const KINK_JUMP: f32 = 0.3;
 /// Largest share of the jump that the second differences beyond the edge
 /// may add up to, for [`edge_kink`].
 pub(crate) const KINK_STRAIGHT: f32 = 0.25;
+
+/// Cells on either side of a crossing cell whose interpolants are this
+/// linear ([`nonlinearity`]) are linear pieces of the density; a smooth
+/// density of curvature radius `R` cells scores about `1 / R`, so this
+/// admits `R` over 20 cells: the planar faces of a box (0), not the
+/// smoothed Sintel and Ratboy densities (at 2 mm, of the 5 and 14 cells
+/// whose grid lines pass [`edge_kink`] there, none passes [`pieces_kink`]).
+pub(crate) const PIECE_NONLINEARITY: f32 = 0.05;
+
+/// Two linear pieces on either side of a cell whose gradients make a
+/// larger angle than this (cosine) meet in a kink inside the cell
+/// ([`pieces_kink`]). Linear pieces of a smooth density two cells apart
+/// turn by about `2 / R` radians, under 0.1 (cosine 0.995) for the pieces
+/// [`PIECE_NONLINEARITY`] admits; box faces meet at 90 degrees.
+pub(crate) const PIECE_COS: f32 = 0.9;
+
+/// Whether the cells `lo` and `hi` on either side of a cell along an axis
+/// are linear pieces of the density ([`PIECE_NONLINEARITY`]) whose
+/// gradients differ by more than [`PIECE_COS`]: the kink lies in the cell
+/// between them even where the cell's own interpolant looks linear (a box
+/// edge whose inner bisector lies near the cell's mid-plane, the density a
+/// symmetric tent across it, sampled at its two flanks).
+pub(crate) fn pieces_kink(lo: &[f32; 8], hi: &[f32; 8]) -> bool {
+    if nonlinearity(lo) > PIECE_NONLINEARITY || nonlinearity(hi) > PIECE_NONLINEARITY {
+        return false;
+    }
+    let centre = Vec3::repeat(0.5);
+    let (a, b) = (
+        gradient(&coefficients(lo), &centre),
+        gradient(&coefficients(hi), &centre),
+    );
+    a.dot(&b) < PIECE_COS * a.norm() * b.norm()
+}
 
 /// Where the crossing on a face diagonal next to a feature cell goes
 /// between the root of the chord (0) and that of [`subcell_crossing`]'s
@@ -172,8 +213,14 @@ fn symmetric_eigen(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
 
 /// The point minimising `sum (n_i . (x - p_i))^2`, nearest the mass point
 /// along directions the planes do not fix; with the mean squared residual.
-#[allow(clippy::needless_range_loop)]
 fn solve_qef(planes: &[(Vec3, Vec3)]) -> Option<(Vec3, f32)> {
+    solve_qef_rank(planes).map(|(x, r, _)| (x, r))
+}
+
+/// [`solve_qef`] with the number of directions the planes fix (3 at a
+/// corner, 2 along an edge).
+#[allow(clippy::needless_range_loop)]
+fn solve_qef_rank(planes: &[(Vec3, Vec3)]) -> Option<(Vec3, f32, usize)> {
     if planes.len() < 2 {
         return None;
     }
@@ -192,10 +239,12 @@ fn solve_qef(planes: &[(Vec3, Vec3)]) -> Option<(Vec3, f32)> {
     let (lambda, v) = symmetric_eigen(a);
     let lmax = lambda.iter().cloned().fold(0.0, f64::max);
     let mut x = [0.0f64; 3];
+    let mut rank = 0;
     for k in 0..3 {
         if lambda[k] < 0.1 * lmax || lambda[k] <= 0.0 {
             continue;
         }
+        rank += 1;
         let u = [v[0][k], v[1][k], v[2][k]];
         let c = (u[0] * r[0] + u[1] * r[1] + u[2] * r[2]) / lambda[k];
         for i in 0..3 {
@@ -204,7 +253,53 @@ fn solve_qef(planes: &[(Vec3, Vec3)]) -> Option<(Vec3, f32)> {
     }
     let x = m + Vec3::new(x[0] as f32, x[1] as f32, x[2] as f32);
     let residual = planes.iter().map(|(p, n)| n.dot(&(x - p)).powi(2)).sum::<f32>() / planes.len() as f32;
-    x.iter().all(|c| c.is_finite()).then_some((x, residual))
+    x.iter().all(|c| c.is_finite()).then_some((x, residual, rank))
+}
+
+/// Up to three distinct normals among `planes` (greedy: each new one the
+/// farthest from those taken, averaged over the planes within 25 degrees).
+fn distinct_normals(planes: &[(Vec3, Vec3)]) -> Vec<Vec3> {
+    let mut out: Vec<Vec3> = Vec::with_capacity(3);
+    while out.len() < 3 {
+        let far = planes
+            .iter()
+            .map(|(_, n)| (out.iter().map(|m| m.dot(n)).fold(f32::NEG_INFINITY, f32::max), n))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let Some((closeness, seed)) = far else { break };
+        if closeness > 0.9 {
+            break;
+        }
+        let sum = planes
+            .iter()
+            .filter(|(_, n)| n.dot(seed) > 0.9)
+            .fold(Vec3::zeros(), |s, (_, n)| s + n);
+        out.push(sum.normalize());
+    }
+    out
+}
+
+/// The surface near a corner `x` where three planes (unit `normals`, along
+/// the density's gradient, into the solid) meet: on each plane, the
+/// parallelogram of side `len` spanned by the edges to the other two, for a
+/// convex corner (the solid the intersection of the half-spaces) or a
+/// concave one (their union).
+fn corner_patch(x: &Vec3, normals: &[Vec3; 3], convex: bool, len: f32) -> Vec<Tri> {
+    let mut out = Vec::with_capacity(6);
+    let edge = |i: usize, j: usize, k: usize| -> Option<Vec3> {
+        let d = normals[i].cross(&normals[j]).try_normalize(1e-6)?;
+        let s = normals[k].dot(&d);
+        let d = if (s > 0.0) == convex { d } else { -d };
+        (s.abs() > 0.1).then_some(d * len)
+    };
+    for i in 0..3 {
+        let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+        let (Some(a), Some(b)) = (edge(i, j, k), edge(i, k, j)) else {
+            return Vec::new();
+        };
+        out.push([*x, x + a, x + a + b]);
+        out.push([*x, x + a + b, x + b]);
+    }
+    out
 }
 
 /// The crossing on the grid edge from inside node `a` (`fa > 0`) to the
@@ -278,6 +373,8 @@ pub(crate) fn sharpen(
     let mut fans: Vec<(u32, Tri, [i32; 12])> = Vec::new();
     let mut points: Vec<(u32, Vec3)> = Vec::new();
     let mut ids = Vec::new();
+    // Each feature cell's crossing planes, in grid coordinates.
+    let mut cell_planes: BlockMap<Vec<(Vec3, Vec3)>> = BlockMap::default();
     for (i, rec) in cells.iter().enumerate() {
         if !feature[i] {
             continue;
@@ -323,6 +420,10 @@ pub(crate) fn sharpen(
                 planes.push((p, n));
             }
         }
+        cell_planes.insert(
+            BlockKey::new(rec.cell),
+            planes.iter().map(|(p, n)| (p + to_vec(rec.cell), *n)).collect(),
+        );
         let Some((x, residual)) = solve_qef(&planes) else {
             continue;
         };
@@ -404,6 +505,74 @@ pub(crate) fn sharpen(
             }
         }
     }
+    // Corners: where the crossing planes of the feature cells around a fan
+    // cell fix a point (three distinct faces), that is a corner of the
+    // shell, often in a cell whose own crossings do not see all three
+    // faces, or in one with no crossing at all (the tip between its
+    // nodes). The three faces' pieces next to it are added to the fan
+    // cell's triangles, for a convex or concave corner as the corner signs
+    // of the cells around agree; one per cell holding a corner.
+    let mut corners: Vec<(usize, Vec3, [Vec3; 3], bool, f32)> = Vec::new();
+    let mut corner_slot: BlockMap<usize> = BlockMap::default();
+    let mut around: Vec<(Vec3, Vec3)> = Vec::new();
+    for (k, (i, _)) in points.iter().enumerate() {
+        let base = cells[*i as usize].cell;
+        around.clear();
+        for o in 0..27 {
+            let c = [
+                base[0] + o % 3 - 1,
+                base[1] + (o / 3) % 3 - 1,
+                base[2] + o / 9 - 1,
+            ];
+            if let Some(list) = cell_planes.get(&BlockKey::new(c)) {
+                around.extend_from_slice(list);
+            }
+        }
+        let Some((x, residual, 3)) = solve_qef_rank(&around) else {
+            continue;
+        };
+        let local = x - to_vec(base);
+        if residual > QEF_RESIDUAL || local.iter().any(|&c| !(-1.0..=2.0).contains(&c)) {
+            continue;
+        }
+        let normals = distinct_normals(&around);
+        let Ok(normals) = <[Vec3; 3]>::try_from(normals) else {
+            continue;
+        };
+        // Convex (min of the planes) or concave (max), by the signs of
+        // the nodes of the 3x3x3 cells around.
+        let (mut convex, mut concave, mut total) = (0, 0, 0);
+        for o in 0..27 {
+            let c = [
+                base[0] + o % 3 - 1,
+                base[1] + (o / 3) % 3 - 1,
+                base[2] + o / 9 - 1,
+            ];
+            let f = cell_f(c);
+            for (corner, &fc) in f.iter().enumerate() {
+                let q = to_vec(add(c, corner_offset(corner))) - x;
+                let d = normals.map(|n| n.dot(&q));
+                let inside = fc > 0.0;
+                convex += ((d.iter().cloned().fold(f32::INFINITY, f32::min) > 0.0) == inside) as usize;
+                concave += ((d.iter().cloned().fold(f32::NEG_INFINITY, f32::max) > 0.0) == inside) as usize;
+                total += 1;
+            }
+        }
+        let best = convex.max(concave);
+        if convex == concave || best * 20 < total * 19 {
+            continue;
+        }
+        let key = BlockKey::new(x.map(|c| c.floor() as i32).into());
+        let entry = (k, x, normals, convex > concave, residual);
+        match corner_slot.get(&key) {
+            Some(&j) if corners[j].4 <= residual => {}
+            Some(&j) => corners[j] = entry,
+            None => {
+                corner_slot.insert(key, corners.len());
+                corners.push(entry);
+            }
+        }
+    }
     // Flip fan edges shared by two feature cells.
     let mut first: std::collections::HashMap<[i32; 12], usize> = std::collections::HashMap::new();
     let mut partner = vec![usize::MAX; fans.len()];
@@ -447,8 +616,17 @@ pub(crate) fn sharpen(
         out[kj].1.push(t1.map(|v| v - shift));
         out[kj].1.push(t2.map(|v| v - shift));
     }
+    for (k, x, normals, convex, _) in &corners {
+        let base = to_vec(cells[points[*k].0 as usize].cell);
+        out[*k]
+            .1
+            .extend(corner_patch(&(x - base), normals, *convex, CORNER_PATCH));
+    }
     out
 }
+
+/// Side (cells) of the face pieces added at a corner.
+const CORNER_PATCH: f32 = 1.5;
 
 #[cfg(test)]
 mod tests {
@@ -508,6 +686,48 @@ mod tests {
         });
         for smooth in [linear, parabola, gauss] {
             assert!(!edge_kink(&smooth), "{smooth:?}");
+        }
+    }
+
+    #[test]
+    fn pieces_kink_finds_two_planes_meeting_at_an_angle_but_not_a_plane_or_a_sphere() {
+        let sample = |f: &dyn Fn(Vec3) -> f32, shift: f32| -> [f32; 8] {
+            std::array::from_fn(|c| f(to_vec(corner_offset(c)) + Vec3::new(shift, 0.0, 0.0)))
+        };
+        // A box edge along z whose interior bisector is the plane x = 0.5:
+        // the density is a tent across the cell.
+        let tent = |p: Vec3| (0.3 + 0.7 * (p.x - 0.5) - 0.7 * p.y).min(0.3 - 0.7 * (p.x - 0.5) - 0.7 * p.y);
+        assert!(pieces_kink(&sample(&tent, -1.0), &sample(&tent, 1.0)));
+        let plane = |p: Vec3| 0.3 + 0.2 * p.x - 0.6 * p.y + 0.1 * p.z;
+        assert!(!pieces_kink(&sample(&plane, -1.0), &sample(&plane, 1.0)));
+        // Spheres of radius 4 (not linear enough) and 40 cells (linear
+        // pieces, turned by 0.05 rad).
+        for r in [4.0f32, 40.0] {
+            let ball = |p: Vec3| r - (p - Vec3::new(0.5, 0.5 - r, 0.5)).norm();
+            assert!(!pieces_kink(&sample(&ball, -1.0), &sample(&ball, 1.0)), "{r}");
+        }
+    }
+
+    #[test]
+    fn corner_patch_lies_on_the_three_faces_of_a_convex_or_concave_corner() {
+        let x = Vec3::new(0.2, 0.4, 0.6);
+        let normals = [Vec3::x(), Vec3::y(), Vec3::z()];
+        for convex in [true, false] {
+            let tris = corner_patch(&x, &normals, convex, 1.5);
+            assert_eq!(tris.len(), 6);
+            for t in &tris {
+                for v in t {
+                    let d = v - x;
+                    // On one face, within the patch, on the solid's side of
+                    // the other two faces (convex) or outside them (concave).
+                    assert!(d.iter().any(|c| c.abs() < 1e-6), "{d}");
+                    let sign = if convex { 1.0 } else { -1.0 };
+                    assert!(
+                        d.iter().all(|c| (-1e-6..=1.5 + 1e-6).contains(&(sign * c))),
+                        "{convex} {d}"
+                    );
+                }
+            }
         }
     }
 

@@ -195,7 +195,7 @@ fn box_order_2_meets_the_error_bars_everywhere_in_the_band() {
 /// The eikonal bar (99.9%) off the medial axis (within 0.71 cell, i.e. two
 /// nearest faces within 1.41 cells in distance) and off the nodes where the
 /// exact field fails it too: met on the axis-aligned box (0.034%); on the
-/// turned box 0.16% fail, NOT the bar: most failures sit next to convex
+/// turned box 0.17% fail, NOT the bar: most failures sit next to convex
 /// edges and corners where the exact field's own central difference is
 /// within 0.01 of the tolerance, and the reconstruction's 0.01-0.06 cell
 /// error there tips them over. Bounded at what is measured.
