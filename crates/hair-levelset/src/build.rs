@@ -11,8 +11,8 @@ use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, NONE, PENDING, TRIAL, march};
 use crate::refine::Patch;
 use crate::sdf::SdfGrid;
 use crate::sharp::{
-    CellRec, DIAGONAL_WEIGHT, FEATURE_NONLINEARITY, edge_kink, inner_kink, nonlinearity, pieces_kink,
-    sharpen, subcell_crossing,
+    CellRec, DIAGONAL_WEIGHT, FEATURE_NONLINEARITY, PIECE_CANDIDATE, PIECE_NONLINEARITY, edge_kink,
+    inner_kink, nonlinearity, pieces_kink, sharpen, subcell_crossing,
 };
 use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell_ids};
 use crate::{Init, LevelSetError, SdfOptions, Solver};
@@ -212,10 +212,8 @@ fn init_triangulated(
     // Crossings: linear, except on grid edges next to a cell with a kink,
     // where subcell resolution locates the face past the kink. Every cell
     // around an edge sees the same crossing.
-    let mut feature: Vec<bool> = cells
-        .iter()
-        .map(|c| nonlinearity(&c.f) > FEATURE_NONLINEARITY)
-        .collect();
+    let nl: Vec<f32> = cells.iter().map(|c| nonlinearity(&c.f)).collect();
+    let mut feature: Vec<bool> = nl.iter().map(|&n| n > FEATURE_NONLINEARITY).collect();
     {
         let g = |ijk: [i32; 3]| grid.get(ijk) - iso;
         for e in edges {
@@ -241,17 +239,22 @@ fn init_triangulated(
             }
         }
     }
-    // Kinks the cells' own interpolants do not show: a box edge whose
-    // interior bisector lies near a grid plane makes the density a
-    // symmetric tent across the cell, which reads as linear. The grid line
-    // along each axis through the cell's innermost corner must bend within
-    // the cell and be straight beyond it (`edge_kink`, on a grid edge that
-    // need not cross the shell) before the two cells on either side of the
-    // cell along that axis are read and compared (`pieces_kink`).
+    // Kinks the cells' own interpolants do not show, from linear pieces
+    // of the density meeting at an angle across the cell (`pieces_kink`):
+    // - a box edge whose interior bisector lies near a grid plane makes
+    //   the density a symmetric tent across the cell, which reads as
+    //   linear: the grid line along each axis through the cell's innermost
+    //   corner must bend within the cell and be straight beyond it
+    //   (`edge_kink`, on a grid edge that need not cross the shell) before
+    //   the two cells on either side along that axis are compared;
+    // - an edge running diagonally through a 2x2 block of cells bends each
+    //   of them less than `FEATURE_NONLINEARITY`: a cell bent more than
+    //   `PIECE_CANDIDATE` is compared with the nearest linear cell within
+    //   two on either side along each axis.
     {
         let g = |ijk: [i32; 3]| grid.get(ijk) - iso;
         for (i, rec) in cells.iter().enumerate() {
-            if feature[i] {
+            if feature[i] || nl[i] > PIECE_CANDIDATE {
                 continue;
             }
             let top = (0..8).max_by(|&a, &b| rec.f[a].total_cmp(&rec.f[b])).unwrap_or(0);
@@ -279,6 +282,32 @@ fn init_triangulated(
                     })
                 };
                 pieces_kink(&side(-1), &side(1))
+            });
+        }
+        for (i, rec) in cells.iter().enumerate() {
+            if feature[i] || nl[i] <= PIECE_CANDIDATE {
+                continue;
+            }
+            feature[i] = (0..3).any(|axis| {
+                let linear = |dir: i32| {
+                    (1..=2).find_map(|k| {
+                        let mut c = rec.cell;
+                        c[axis] += k * dir;
+                        if let Some(&j) = cell_index.get(&BlockKey::new(c)) {
+                            let j = j as usize;
+                            return (nl[j] <= PIECE_NONLINEARITY).then_some(cells[j].f);
+                        }
+                        let f: [f32; 8] = std::array::from_fn(|k| {
+                            let d = corner_offset(k);
+                            g([c[0] + d[0], c[1] + d[1], c[2] + d[2]])
+                        });
+                        (nonlinearity(&f) <= PIECE_NONLINEARITY).then_some(f)
+                    })
+                };
+                let (Some(lo), Some(hi)) = (linear(-1), linear(1)) else {
+                    return false;
+                };
+                pieces_kink(&lo, &hi)
             });
         }
     }

@@ -63,9 +63,19 @@ pub(crate) const KINK_STRAIGHT: f32 = 0.25;
 /// linear ([`nonlinearity`]) are linear pieces of the density; a smooth
 /// density of curvature radius `R` cells scores about `1 / R`, so this
 /// admits `R` over 20 cells: the planar faces of a box (0), not the
-/// smoothed Sintel and Ratboy densities (at 2 mm, of the 5 and 14 cells
-/// whose grid lines pass [`edge_kink`] there, none passes [`pieces_kink`]).
+/// smoothed Sintel and Ratboy densities (no cell of theirs at 2 mm, nor of
+/// Sintel at 1 mm, becomes a feature cell by [`pieces_kink`]).
 pub(crate) const PIECE_NONLINEARITY: f32 = 0.05;
+
+/// Cells bent more than this ([`nonlinearity`]), and less than
+/// [`FEATURE_NONLINEARITY`], are compared with the nearest linear cells
+/// on either side ([`pieces_kink`]): a box edge running diagonally through
+/// a 2x2 block of cells bends each by 0.45-0.57 on a box at a random
+/// rotation. Those bent less are tested only where a grid line through
+/// them bends ([`edge_kink`]), which finds the same feature cells on every
+/// fixture when run on all cells (37% of Sintel's cells at 2 mm score above
+/// this and skip it).
+pub(crate) const PIECE_CANDIDATE: f32 = 0.3;
 
 /// Two linear pieces on either side of a cell whose gradients make a
 /// larger angle than this (cosine) meet in a kink inside the cell

@@ -66,12 +66,12 @@ fn eikonal(sdf: &SdfGrid, shape: &Shape) -> (f64, usize) {
 /// Measured bounds per shape: (name prefix, max error, eikonal percent).
 fn bounds(name: &str) -> (f32, f64) {
     const TABLE: [(&str, f32, f64); 8] = [
-        ("box rot seed", 0.26, 0.55),
+        ("box rot seed", 0.24, 0.3),
         ("box aligned", 0.08, 0.3),
         ("slab", 0.12, 0.25),
         ("small box", 0.14, 1.8),
         ("L aligned", 0.13, 0.3),
-        ("L ", 0.19, 1.1),
+        ("L ", 0.18, 0.55),
         ("cylinder", 0.18, 0.4),
         ("two balls", 0.29, 1.6),
     ];
@@ -85,10 +85,10 @@ fn bounds(name: &str) -> (f32, f64) {
 /// Every shape: the mean bar (0.03 cell) holds, the max error and the
 /// eikonal failures stay within what is measured. The aligned boxes, the
 /// slabs, the small box, the L-shapes and the tilted cylinder meet the max
-/// bar; boxes at random rotations reach 0.24 cell (seeds 1, 2, 5, 6; 0.11
-/// on seeds 3, 4) next to corners and outside convex edges a few cells
-/// from one, the cylinder along z 0.16 on its circular edge, the two balls
-/// 0.26 on their concave crease.
+/// bar; boxes at random rotations reach 0.16-0.22 cell (seeds 1, 2, 5, 6;
+/// 0.10-0.11 on seeds 3, 4) next to corners and outside convex edges a few
+/// cells from one, the cylinder along z 0.16 on its circular edge, the two
+/// balls 0.26 on their concave crease.
 #[test]
 fn every_shape_meets_the_mean_bar_and_its_measured_max_and_eikonal_bounds() {
     let options = SdfOptions {
