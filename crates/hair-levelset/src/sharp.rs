@@ -626,17 +626,54 @@ pub(crate) fn sharpen(
         out[kj].1.push(t1.map(|v| v - shift));
         out[kj].1.push(t2.map(|v| v - shift));
     }
+    // A convex corner whose faces the density confirms (the far corners of
+    // their pieces [`CORNER_CHECK`] cells out lie on the shell) goes to the
+    // fan cell holding it, where the nodes around pick its pieces as their
+    // closest triangles and the propagation spreads them; any other to the
+    // fan cell whose neighbourhood found it.
+    let f_at = |p: &Vec3| {
+        let c: [i32; 3] = p.map(|v| v.floor() as i32).into();
+        value(&coefficients(&cell_f(c)), &(p - to_vec(c)))
+    };
     for (k, x, normals, convex, _) in &corners {
-        let base = to_vec(cells[points[*k].0 as usize].cell);
-        out[*k]
+        let mut target = *k;
+        if *convex {
+            let check = corner_patch(x, normals, true, CORNER_CHECK);
+            let own: [i32; 3] = x.map(|c| c.floor() as i32).into();
+            if !check.is_empty()
+                && check
+                    .iter()
+                    .step_by(2)
+                    .all(|t| f_at(&t[2]).abs() < CORNER_CHECK_TOL)
+                && let Some(&j) = slot.get(&BlockKey::new(own))
+            {
+                target = j;
+            }
+        }
+        let base = to_vec(cells[points[target].0 as usize].cell);
+        out[target]
             .1
             .extend(corner_patch(&(x - base), normals, *convex, CORNER_PATCH));
     }
     out
 }
 
-/// Side (cells) of the face pieces added at a corner.
-const CORNER_PATCH: f32 = 1.5;
+/// Side (cells) of the face pieces added at a corner: 0.5 and 0.75 give
+/// the same max errors on the generalisation fixtures, 1.0 and 1.5 larger
+/// ones (box rot seed 3: 0.12 and 0.16 cell against 0.10; L rot seed 9:
+/// 0.16 and 0.19 against 0.15), the pieces overshooting where the corner
+/// or its normals are off.
+const CORNER_PATCH: f32 = 0.5;
+
+/// How far out (cells) along a corner's faces the density is read to
+/// confirm them ([`CORNER_CHECK_TOL`]).
+const CORNER_CHECK: f32 = 1.5;
+
+/// Largest `|f|` (density minus iso; about cells on the fixtures) of the
+/// trilinear interpolant at the far corners of a corner's face pieces of
+/// side [`CORNER_CHECK`]: 0.06 on the boxes' corners, 0.7-1.4 at a corner
+/// of an L rotated at random where three faces meet in a saddle.
+const CORNER_CHECK_TOL: f32 = 0.2;
 
 #[cfg(test)]
 mod tests {

@@ -66,12 +66,12 @@ fn eikonal(sdf: &SdfGrid, shape: &Shape) -> (f64, usize) {
 /// Measured bounds per shape: (name prefix, max error, eikonal percent).
 fn bounds(name: &str) -> (f32, f64) {
     const TABLE: [(&str, f32, f64); 8] = [
-        ("box rot seed", 0.24, 0.3),
+        ("box rot seed", 0.18, 0.28),
         ("box aligned", 0.08, 0.3),
         ("slab", 0.12, 0.25),
         ("small box", 0.14, 1.8),
         ("L aligned", 0.13, 0.3),
-        ("L ", 0.18, 0.55),
+        ("L ", 0.18, 0.58),
         ("cylinder", 0.18, 0.4),
         ("two balls", 0.29, 1.6),
     ];
@@ -84,11 +84,12 @@ fn bounds(name: &str) -> (f32, f64) {
 
 /// Every shape: the mean bar (0.03 cell) holds, the max error and the
 /// eikonal failures stay within what is measured. The aligned boxes, the
-/// slabs, the small box, the L-shapes and the tilted cylinder meet the max
-/// bar; boxes at random rotations reach 0.16-0.22 cell (seeds 1, 2, 5, 6;
-/// 0.10-0.11 on seeds 3, 4) next to corners and outside convex edges a few
-/// cells from one, the cylinder along z 0.16 on its circular edge, the two
-/// balls 0.26 on their concave crease.
+/// slabs, the small box, the L aligned and at random and the tilted cylinder
+/// meet the max bar, and so do the boxes at random rotations but seed 2
+/// (0.17 cell next to a corner whose feature point is 0.13 cell off; the
+/// others 0.10-0.13); the L turned 30 degrees reaches 0.16, the cylinder
+/// along z 0.16 on its circular edge, the two balls 0.26 on their concave
+/// crease.
 #[test]
 fn every_shape_meets_the_mean_bar_and_its_measured_max_and_eikonal_bounds() {
     let options = SdfOptions {
