@@ -311,6 +311,27 @@ fn init_triangulated(
             });
         }
     }
+    // Cells of an edge that neither test finds (bent less than
+    // `FEATURE_NONLINEARITY`, the cell across the kink not linear): a cell
+    // bent more than `PIECE_CANDIDATE`, next to a feature cell across a
+    // face and with a linear cell within two along some axis, is one too.
+    let grow: Vec<usize> = (0..cells.len())
+        .filter(|&i| !feature[i] && nl[i] > PIECE_CANDIDATE)
+        .filter(|&i| {
+            let near = |d: usize, k: i32, want: &dyn Fn(usize) -> bool| {
+                let mut c = cells[i].cell;
+                c[d / 2] += if d.is_multiple_of(2) { -k } else { k };
+                cell_index
+                    .get(&BlockKey::new(c))
+                    .is_some_and(|&j| want(j as usize))
+            };
+            (0..6).any(|d| near(d, 1, &|j| feature[j]))
+                && (0..6).any(|d| (1..=2).any(|k| near(d, k, &|j| nl[j] <= PIECE_NONLINEARITY)))
+        })
+        .collect();
+    for i in grow {
+        feature[i] = true;
+    }
     let is_feature = |c: [i32; 3]| {
         cell_index
             .get(&BlockKey::new(c))

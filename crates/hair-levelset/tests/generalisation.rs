@@ -87,7 +87,7 @@ fn bounds(name: &str) -> (f32, f64) {
 /// slabs, the small box, the L aligned and at random and the tilted cylinder
 /// meet the max bar, and so do the boxes at random rotations but seed 2
 /// (0.17 cell next to a corner whose feature point is 0.13 cell off; the
-/// others 0.10-0.13); the L turned 30 degrees reaches 0.16, the cylinder
+/// others 0.095-0.13); the L turned 30 degrees reaches 0.16, the cylinder
 /// along z 0.16 on its circular edge, the two balls 0.26 on their concave
 /// crease.
 #[test]
