@@ -284,6 +284,13 @@ pub fn resume_log(
     if let Some(k) = planned("checkpoint_every").and_then(|k| u32::try_from(k).ok()) {
         options.checkpoint_every = k;
     }
+    // The chunks go on in the log's compression, so the finished file is
+    // the uninterrupted run's.
+    if let [one] = summary.compression.as_slice()
+        && let Ok(c) = one.parse()
+    {
+        options.compression = c;
+    }
     let Some(first) = summary.first_frame else {
         bail!("{name}: no complete frame could be read back; run again without --resume");
     };

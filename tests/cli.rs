@@ -365,6 +365,40 @@ fn resume_after_a_cut_at_any_byte_equals_the_uninterrupted_run() {
 }
 
 #[test]
+fn resume_follows_the_log_s_compression() {
+    let dir = scratch("resume_lz4");
+    let scene = resume_scene(&dir);
+    let full = dir.join("full.mcap");
+    let run = ["--checkpoint-every", "4", "--compression", "lz4", "--out"];
+    let o = hair(
+        &[
+            &["simulate", scene.to_str().unwrap()][..],
+            &run,
+            &[full.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let v = json_of(&hair(&["inspect", full.to_str().unwrap(), "--json"]));
+    assert_eq!(v["compression"], serde_json::json!(["lz4"]), "{v}");
+    let bytes = std::fs::read(&full).unwrap();
+    let cut_path = dir.join("cut.mcap");
+    std::fs::write(&cut_path, &bytes[..bytes.len() * 6 / 10]).unwrap();
+    // No --compression: the resume goes on in LZ4.
+    let o = hair(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--resume",
+        cut_path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        std::fs::read(&cut_path).unwrap() == bytes,
+        "the resumed LZ4 log is not the uninterrupted run's"
+    );
+}
+
+#[test]
 fn resume_after_sigkill_equals_the_uninterrupted_run() {
     let dir = scratch("resume_kill");
     let scene = resume_scene(&dir);

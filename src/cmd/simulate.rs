@@ -40,7 +40,7 @@ pub struct Args {
     foxglove_every: u32,
     /// Chunk compression of the log: none, lz4 or zstd. Simulated f32 state
     /// hardly compresses (LZ4: 2.5% smaller on Sintel for twice the writer's
-    /// time), so the default is none.
+    /// time), so the default is none. A resume follows the log's.
     #[arg(long, value_name = "KIND", default_value = "none")]
     compression: LogCompression,
 }

@@ -101,7 +101,8 @@ impl LogOptions {
 }
 
 impl Default for LogOptions {
-    /// LZ4, one chunk per frame (see the crate README for the measurements).
+    /// Uncompressed ([`LogCompression`] says why), one chunk per frame,
+    /// checkpoints every [`DEFAULT_CHECKPOINT_EVERY`](Self::DEFAULT_CHECKPOINT_EVERY) frames.
     fn default() -> Self {
         Self {
             compression: LogCompression::None,
