@@ -59,7 +59,7 @@
 //! tangent planes, fan triangles with flipped edges between feature cells;
 //! see `sharp.rs`). Over every band voxel, edges and corners included, an
 //! axis-aligned box then reaches 0.04-0.06 cell maximum and a mean under
-//! 0.0001 cell, a box turned 30 degrees about (1, 2, 3) 0.13 and 0.0008
+//! 0.0001 cell, a box turned 30 degrees about (1, 2, 3) 0.13 and 0.0006
 //! (order 2, K = 2-5; the rest is the reconstruction's, next to corners).
 //!
 //! **Second solver** ([`Solver::ClosestTriangle`], through

@@ -23,7 +23,10 @@
 //! continuations, the most linear whose interpolant passes nearest it), the
 //! feature point minimises the squared distances to the tangent planes of
 //! the crossings (a quadric error function solved by a truncated eigen
-//! decomposition), and the cell's patch is replaced by a fan from the
+//! decomposition; a plane off the median of those of the same normal, to
+//! half a degree, in the feature cells around moves onto it: a crossing
+//! next to the kink may sit a few hundredths of a cell off its flat face),
+//! and the cell's patch is replaced by a fan from the
 //! feature point to its boundary. Fan edges on a face shared by two feature
 //! cells are flipped to join the two feature points, so the reconstructed
 //! edge runs through them rather than sagging to the cut corner on the grid
@@ -116,6 +119,21 @@ pub(crate) const DIAGONAL_WEIGHT: f32 = 0.7;
 /// through the feature point: beyond it the normals disagree (noise, or a
 /// cell holding two patches) and the cell keeps its triangles.
 const QEF_RESIDUAL: f32 = 5e-2;
+
+/// Crossing planes of the feature cells around whose normals agree this
+/// closely (cosine; half a degree) are read as one flat face, and a
+/// crossing plane off their median offset moves onto it. Wider (1.5
+/// degrees) also moves planes on the cylinders' curved sides and rounds
+/// them (tilted cylinder eikonal 0.33 -> 0.35%).
+const PLANE_COS: f32 = 0.99996;
+
+/// A crossing plane within this many cells of the median stays (the
+/// median of a few near-equal offsets is no better than the plane's own).
+const PLANE_KEEP: f32 = 0.005;
+
+/// Largest shift (cells) of a crossing plane onto the median one: a plane
+/// farther off is another face or noise, not a misplaced crossing.
+const PLANE_SHIFT: f32 = 0.1;
 
 /// Trilinear coefficients `[c, cx, cy, cz, cxy, cxz, cyz, cxyz]`.
 fn coefficients(f: &[f32; 8]) -> [f32; 8] {
@@ -383,8 +401,11 @@ pub(crate) fn sharpen(
     let mut fans: Vec<(u32, Tri, [i32; 12])> = Vec::new();
     let mut points: Vec<(u32, Vec3)> = Vec::new();
     let mut ids = Vec::new();
-    // Each feature cell's crossing planes, in grid coordinates.
+    // Each feature cell's crossing planes (each on the consensus plane of
+    // its face, see below), in grid coordinates.
     let mut cell_planes: BlockMap<Vec<(Vec3, Vec3)>> = BlockMap::default();
+    // Each feature cell's crossing planes as found, in grid coordinates.
+    let mut raw_planes: BlockMap<Vec<(Vec3, Vec3)>> = BlockMap::default();
     for (i, rec) in cells.iter().enumerate() {
         if !feature[i] {
             continue;
@@ -430,6 +451,56 @@ pub(crate) fn sharpen(
                 planes.push((p, n));
             }
         }
+        raw_planes.insert(
+            BlockKey::new(rec.cell),
+            planes.iter().map(|(p, n)| (p + to_vec(rec.cell), *n)).collect(),
+        );
+    }
+    for (i, rec) in cells.iter().enumerate() {
+        if !feature[i] {
+            continue;
+        }
+        // A crossing of a flat face lies on the plane most crossings of the
+        // same normal in the feature cells around agree on (the median
+        // offset): a crossing next to the kink may be placed off it by a
+        // few hundredths of a cell, which the feature point would follow.
+        let Some(own) = raw_planes.get(&BlockKey::new(rec.cell)) else {
+            continue;
+        };
+        let base = to_vec(rec.cell);
+        let mut offsets: Vec<f32> = Vec::new();
+        let planes: Vec<(Vec3, Vec3)> = own
+            .iter()
+            .map(|(p, n)| {
+                offsets.clear();
+                for o in 0..27 {
+                    let c = [
+                        rec.cell[0] + o % 3 - 1,
+                        rec.cell[1] + (o / 3) % 3 - 1,
+                        rec.cell[2] + o / 9 - 1,
+                    ];
+                    if let Some(list) = raw_planes.get(&BlockKey::new(c)) {
+                        offsets.extend(
+                            list.iter()
+                                .filter(|(_, m)| m.dot(n) > PLANE_COS)
+                                .map(|(q, _)| n.dot(&(q - base))),
+                        );
+                    }
+                }
+                offsets.sort_by(f32::total_cmp);
+                let Some(&median) = offsets.get(offsets.len() / 2) else {
+                    return (p - base, *n);
+                };
+                let own = n.dot(&(p - base));
+                let shift = (own - median).abs();
+                let q = if offsets.len() >= 3 && shift > PLANE_KEEP && shift < PLANE_SHIFT {
+                    p + n * (median - own)
+                } else {
+                    *p
+                };
+                (q - base, *n)
+            })
+            .collect();
         cell_planes.insert(
             BlockKey::new(rec.cell),
             planes.iter().map(|(p, n)| (p + to_vec(rec.cell), *n)).collect(),

@@ -194,14 +194,15 @@ fn box_order_2_meets_the_error_bars_everywhere_in_the_band() {
 
 /// The eikonal bar (99.9%) off the medial axis (within 0.71 cell, i.e. two
 /// nearest faces within 1.41 cells in distance) and off the nodes where the
-/// exact field fails it too: met on the axis-aligned box (0.034%); on the
-/// turned box 0.17% fail, NOT the bar: most failures sit next to convex
-/// edges and corners where the exact field's own central difference is
-/// within 0.01 of the tolerance, and the reconstruction's 0.01-0.06 cell
-/// error there tips them over. Bounded at what is measured.
+/// exact field fails it too: met on the axis-aligned box (0.034%) and on
+/// the turned box (0.095% at the default K = 3; 0.28% at K = 5, NOT the
+/// bar): the failures sit outside convex edges and corners, where the
+/// exact field's own central difference is within 0.01 of the tolerance,
+/// and the reconstruction's 0.01-0.06 cell error there tips them over.
+/// Bounded at what is measured.
 #[test]
 fn box_eikonal_off_the_medial_axis() {
-    for (shape, bound) in [(cuboid(), 0.1), (rotated_cuboid(), 0.25)] {
+    for (shape, bound) in [(cuboid(), 0.1), (rotated_cuboid(), 0.1)] {
         let density = dense_density(&shape, N, CELL, ISO).unwrap();
         let sdf = density_to_sdf(&density, ISO, &SdfOptions::default()).unwrap();
         let (fail, n, excluded) = box_eikonal(&sdf, &shape, 0.71);

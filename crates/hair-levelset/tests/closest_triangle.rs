@@ -160,13 +160,13 @@ fn sphere_eikonal_holds_on_999_per_mille_of_band_voxels() {
 
 /// On the boxes both bars on the error are met everywhere, edges and
 /// corners included, and the eikonal bar off the exclusion of the module
-/// docs on the axis-aligned box (0.04%); the turned box fails 0.2%, NOT the
-/// bar (next to convex edges, where the exact field's own difference is
+/// docs on the axis-aligned box (0.04%); the turned box fails 0.11%, NOT
+/// the bar (next to convex edges, where the exact field's own difference is
 /// within 0.01 of the tolerance). Fast marching takes the same exact
 /// distances near the sharp features, so the two agree within their errors.
 #[test]
 fn boxes_meet_the_error_bars_and_agree_with_fast_marching() {
-    for (shape, bound) in [(cuboid(), 0.1), (rotated_cuboid(), 0.25)] {
+    for (shape, bound) in [(cuboid(), 0.1), (rotated_cuboid(), 0.12)] {
         let density = dense_density(&shape, N, CELL, ISO).unwrap();
         let ct = exact_sdf(&SdfOptions::default(), &density, Solver::ClosestTriangle);
         let fmm = exact_sdf(&SdfOptions::default(), &density, Solver::FastMarching);

@@ -66,10 +66,10 @@ fn eikonal(sdf: &SdfGrid, shape: &Shape) -> (f64, usize) {
 /// Measured bounds per shape: (name prefix, max error, eikonal percent).
 fn bounds(name: &str) -> (f32, f64) {
     const TABLE: [(&str, f32, f64); 8] = [
-        ("box rot seed", 0.18, 0.28),
+        ("box rot seed", 0.18, 0.25),
         ("box aligned", 0.08, 0.3),
         ("slab", 0.12, 0.25),
-        ("small box", 0.14, 1.8),
+        ("small box", 0.14, 1.5),
         ("L aligned", 0.13, 0.3),
         ("L ", 0.18, 0.58),
         ("cylinder", 0.18, 0.4),
