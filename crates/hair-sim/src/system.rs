@@ -134,28 +134,20 @@ impl StrandSystem {
         if !self.jacobians {
             return;
         }
-        let h = self.h;
-        let h2 = h * h;
-        let along = c * h + k * h2 * (1.0 - t);
-        let iso = k * h2 * t;
-        let a = M3::new(
-            along * u.x * u.x + iso,
-            along * u.x * u.y,
-            along * u.x * u.z,
-            along * u.y * u.x,
-            along * u.y * u.y + iso,
-            along * u.y * u.z,
-            along * u.z * u.x,
-            along * u.z * u.y,
-            along * u.z * u.z + iso,
-        );
+        let (a, kdv) = spring_block(self.h, u, k, c, t, dv);
         let o = j - i;
         self.jacobian[i][0] += a;
         self.jacobian[j][0] += a;
         self.jacobian[i][o] -= a;
-        let kdv = (u * ((1.0 - t) * u.dot(dv)) + dv * t) * k;
         self.kv[i] += kdv;
         self.kv[j] -= kdv;
+    }
+
+    /// The force, Jacobian blocks and `K v` of the first `n` vertices, for
+    /// an effect that writes them in a tight loop (bounds checked once).
+    #[inline]
+    pub fn parts_mut(&mut self, n: usize) -> (&mut [V3], &mut [[M3; BLOCKS]], &mut [V3]) {
+        (&mut self.force[..n], &mut self.jacobian[..n], &mut self.kv[..n])
     }
 
     /// Adds a two-vertex term (a spring) between `i` and `j > i` with blocks
@@ -175,6 +167,29 @@ impl StrandSystem {
             self.kv[j] -= kdv;
         }
     }
+}
+
+/// The block `h C + h² K` of a spring along `u` (stiffness `k`, damping
+/// `c`, clamped transverse factor `t`) and its `K dv`, `dv = v_i - v_j`
+/// (see [`StrandSystem::add_spring`]).
+#[inline(always)]
+pub fn spring_block(h: f64, u: &V3, k: f64, c: f64, t: f64, dv: &V3) -> (M3, V3) {
+    let h2 = h * h;
+    let along = c * h + k * h2 * (1.0 - t);
+    let iso = k * h2 * t;
+    let a = M3::new(
+        along * u.x * u.x + iso,
+        along * u.x * u.y,
+        along * u.x * u.z,
+        along * u.y * u.x,
+        along * u.y * u.y + iso,
+        along * u.y * u.z,
+        along * u.z * u.x,
+        along * u.z * u.y,
+        along * u.z * u.z + iso,
+    );
+    let kdv = (u * ((1.0 - t) * u.dot(dv)) + dv * t) * k;
+    (a, kdv)
 }
 
 /// Scalar lower band of a strand system (row-major, `HALF_BANDWIDTH + 1` per row).

@@ -16,7 +16,7 @@
 //! Hessian keeps the implicit system positive definite.
 
 use super::{Effect, StepContext, StrandView};
-use crate::system::StrandSystem;
+use crate::system::{StrandSystem, spring_block};
 use crate::transform::V3;
 
 /// Spring stiffness and damping per spring kind.
@@ -54,14 +54,11 @@ struct SpringAt {
     i: usize,
     j: usize,
     stiff: f64,
-    damp: f64,
     rest: f64,
     inv_rest: f64,
     /// `x_j - x_i` and its length (above 1e-12).
     d: V3,
     l: f64,
-    /// `1 / l`.
-    inv_l: f64,
 }
 
 impl Springs {
@@ -79,19 +76,17 @@ impl Springs {
             }
             let o = o0 + 1;
             let m = n.saturating_sub(o);
-            // Lengths and their inverses first, a batch at a time: the square
-            // roots and divisions of independent springs then overlap instead
-            // of each spring's waiting on its own.
+            // Lengths first, a batch at a time: the square roots of
+            // independent springs then overlap instead of each spring's
+            // waiting on its own.
             let mut d = [V3::zeros(); BATCH];
             let mut l = [0.0; BATCH];
-            let mut inv_l = [0.0; BATCH];
             for start in (0..m).step_by(BATCH) {
                 let len = BATCH.min(m - start);
                 for k in 0..len {
                     let i = start + k;
                     d[k] = s.x[i + o] - s.x[i];
                     l[k] = d[k].norm();
-                    inv_l[k] = 1.0 / l[k];
                 }
                 for k in 0..len {
                     let i = start + k;
@@ -103,13 +98,72 @@ impl Springs {
                         i,
                         j: i + o,
                         stiff,
-                        damp,
                         rest,
                         inv_rest: s.inv_rest_length[i][o0],
                         d: d[k],
                         l: l[k],
-                        inv_l: inv_l[k],
                     });
+                }
+            }
+        }
+    }
+
+    /// [`Effect::add_forces`] with the Jacobians (`JAC`) or without: the
+    /// springs of [`Self::for_each_spring`] written straight into the
+    /// strand's slices, the branch on `JAC` hoisted and the bounds checked
+    /// once per strand. The same operations in the same order as
+    /// [`StrandSystem::add_spring`], so the same bits.
+    #[inline]
+    fn add_forces_into<const JAC: bool>(&self, s: &StrandView<'_>, sys: &mut StrandSystem) {
+        let n = s.x.len();
+        let h = sys.step_s();
+        let (force, jacobian, kv) = sys.parts_mut(n);
+        let (x, v) = (&s.x[..n], &s.v[..n]);
+        let (rest_length, inv_rest_length) = (&s.rest_length[..n], &s.inv_rest_length[..n]);
+        const BATCH: usize = 16;
+        for (o0, (stiff, damp)) in self.per_reach().into_iter().enumerate() {
+            if stiff == 0.0 && damp == 0.0 {
+                continue;
+            }
+            let o = o0 + 1;
+            let m = n.saturating_sub(o);
+            // Lengths and their inverses first, a batch at a time: the square
+            // roots and divisions of independent springs then overlap instead
+            // of each spring's waiting on its own.
+            let mut d = [V3::zeros(); BATCH];
+            let mut l = [0.0; BATCH];
+            let mut inv_l = [0.0; BATCH];
+            for start in (0..m).step_by(BATCH) {
+                let len = BATCH.min(m - start);
+                for k in 0..len {
+                    let i = start + k;
+                    d[k] = x[i + o] - x[i];
+                    l[k] = d[k].norm();
+                    inv_l[k] = 1.0 / l[k];
+                }
+                for k in 0..len {
+                    let i = start + k;
+                    let j = i + o;
+                    let rest = rest_length[i][o0];
+                    if l[k] < 1e-12 || rest <= 0.0 {
+                        continue;
+                    }
+                    let inv_rest = inv_rest_length[i][o0];
+                    // One division per spring: divisions dominated the profile.
+                    let u = d[k] * inv_l[k];
+                    let (ks, cs) = (stiff * inv_rest, damp * inv_rest);
+                    let f = u * (ks * (l[k] - rest) + cs * u.dot(&(v[j] - v[i])));
+                    force[i] += f;
+                    force[j] -= f;
+                    if JAC {
+                        let transverse = (1.0 - rest * inv_l[k]).max(0.0);
+                        let (a, kdv) = spring_block(h, &u, ks, cs, transverse, &(v[i] - v[j]));
+                        jacobian[i][0] += a;
+                        jacobian[j][0] += a;
+                        jacobian[i][o] -= a;
+                        kv[i] += kdv;
+                        kv[j] -= kdv;
+                    }
                 }
             }
         }
@@ -130,18 +184,11 @@ impl Effect for Springs {
     }
 
     fn add_forces(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {
-        self.for_each_spring(s, false, |sp| {
-            // One division per spring: divisions dominated the profile.
-            let inv_l = sp.inv_l;
-            let u = sp.d * inv_l;
-            let (k, c) = (sp.stiff * sp.inv_rest, sp.damp * sp.inv_rest);
-            let (i, j) = (sp.i, sp.j);
-            let f = u * (k * (sp.l - sp.rest) + c * u.dot(&(s.v[j] - s.v[i])));
-            sys.force[i] += f;
-            sys.force[j] -= f;
-            let transverse = (1.0 - sp.rest * inv_l).max(0.0);
-            sys.add_spring(i, j, &u, k, c, transverse, &(s.v[i] - s.v[j]));
-        });
+        if sys.jacobians {
+            self.add_forces_into::<true>(s, sys);
+        } else {
+            self.add_forces_into::<false>(s, sys);
+        }
     }
 
     fn add_potential_force(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, force: &mut [V3]) {
