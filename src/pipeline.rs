@@ -366,13 +366,13 @@ impl Run {
         let (frames, options) = (self.frames, &self.options);
         let mut handing_over_s = 0.0;
         let frame_loop = Instant::now();
-        let (writer_stopped, written) = with_log_thread(log, |writer| {
+        let ((), written) = with_log_thread(log, |writer| {
             for _ in start..frames {
                 let stats = match sim.step_frame() {
                     Ok(s) => s,
                     Err(e) => {
                         stopped_by = Some(e);
-                        return false;
+                        return;
                     }
                 };
                 add_times(&mut times, &stats.times);
@@ -396,7 +396,8 @@ impl Run {
                 );
                 handing_over_s += t.elapsed().as_secs_f64();
                 if sent.is_err() {
-                    return true;
+                    // The writer's error is returned below.
+                    return;
                 }
                 progress(frame);
                 if last.is_none() {
@@ -404,12 +405,10 @@ impl Run {
                 }
                 last = Some(stats);
             }
-            false
         });
         let loop_s = frame_loop.elapsed().as_secs_f64();
-        // The writer's error, if it stopped one (it says why).
+        // The writer's error, if it stopped (it says why).
         let written = written?;
-        debug_assert!(!writer_stopped, "a stopped writer returns its error");
         self.logging_s += handing_over_s + written.drain_s;
         self.checkpoints.0 += written.checkpoints.0;
         self.checkpoints.1 += written.checkpoints.1;

@@ -125,13 +125,6 @@ const STEPPINGS: [Stepping; 3] = [
     },
 ];
 
-impl Stepping {
-    /// Whether the energy bound is asserted for this stepping (see `STEPPINGS`).
-    fn bounds_energy(self) -> bool {
-        self.energy_guard
-    }
-}
-
 /// An undriven scene (no head motion, no wind): gravity, damped springs,
 /// drag and a strain limit, stepped at `substeps` per 1/24 s frame.
 fn undriven(springs: &str, substeps: u32) -> Scene {
@@ -261,7 +254,7 @@ fn resampled_stub_with_near_zero_segments_stays_finite() {
         let s = scene(&text);
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
         let e0 = rest_energy(&sim, GRAVITY);
-        let m = run(&mut sim, 24, 0.1, stepping.bounds_energy().then_some(e0));
+        let m = run(&mut sim, 24, 0.1, stepping.energy_guard.then_some(e0));
         println!(
             "stub {min_dynamic:?}, {stepping:?}: energy gain {:e} J, reach {:.4}",
             m.energy_gain_j(e0),
@@ -317,7 +310,7 @@ fn strands_folding_back_on_themselves_stay_stable() {
             let s = undriven_with("", stepping);
             let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
             let e0 = rest_energy(&sim, GRAVITY);
-            let m = run(&mut sim, 48, 0.1, stepping.bounds_energy().then_some(e0));
+            let m = run(&mut sim, 48, 0.1, stepping.energy_guard.then_some(e0));
             let gain = m.energy_gain_j(e0);
             // Something happened: gravity pulled the fold down.
             let last = m.frames.last().unwrap();

@@ -549,6 +549,20 @@ impl Default for WindSpec {
     }
 }
 
+impl WindSpec {
+    /// The wind effect these parameters describe.
+    pub fn wind(&self) -> Wind {
+        Wind::new(
+            v3(&self.velocity_m_s),
+            self.turbulence,
+            self.rate_per_s,
+            self.scale_m,
+            self.period_s,
+            self.seed,
+        )
+    }
+}
+
 /// Collision parameters (see [`Collisions`]).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -1069,14 +1083,7 @@ impl Scene {
                     EffectSpec::Drag(d) => Box::new(Drag {
                         rate_per_s: d.rate_per_s,
                     }),
-                    EffectSpec::Wind(w) => Box::new(Wind::new(
-                        v3(&w.velocity_m_s),
-                        w.turbulence,
-                        w.rate_per_s,
-                        w.scale_m,
-                        w.period_s,
-                        w.seed,
-                    )),
+                    EffectSpec::Wind(w) => Box::new(w.wind()),
                     EffectSpec::Collisions(c) => Box::new(Collisions {
                         friction_static: c.friction_static,
                         friction_kinetic: c.friction_kinetic,

@@ -189,14 +189,7 @@ fn wind_of_100_m_s_adds_no_more_energy_than_its_work() {
         rate_per_s: 20.0,
         ..WindSpec::default()
     };
-    let wind = hair_sim::effects::Wind::new(
-        V3::from(spec.velocity_m_s),
-        spec.turbulence,
-        spec.rate_per_s,
-        spec.scale_m,
-        spec.period_s,
-        spec.seed,
-    );
+    let wind = spec.wind();
     for (steps_per_s, guard) in [(24.0, true), (240.0, true), (240.0, false)] {
         let h = 1.0 / steps_per_s;
         let mut s = default_scene(h, 1);

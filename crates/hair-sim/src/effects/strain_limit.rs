@@ -94,9 +94,7 @@ impl Effect for StrainLimit {
             let l = d.norm();
             let max_l = max_len(k);
             if l > max_l {
-                let u = d / l;
-                let target = s.x[k - 1] + u * max_l;
-                s.x[k] = target;
+                s.x[k] = s.x[k - 1] + (d / l) * max_l;
             }
         }
         ProjectionCounts::default()
