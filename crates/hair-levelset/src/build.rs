@@ -251,6 +251,17 @@ fn init_triangulated(
     //   of them less than `FEATURE_NONLINEARITY`: a cell bent more than
     //   `PIECE_CANDIDATE` is compared with the nearest linear cell within
     //   two on either side along each axis.
+    // A cell's corner values relative to the iso value, whether or not it
+    // crosses the shell.
+    let cell_f = |c: [i32; 3]| -> [f32; 8] {
+        if let Some(&j) = cell_index.get(&BlockKey::new(c)) {
+            return cells[j as usize].f;
+        }
+        std::array::from_fn(|k| {
+            let d = corner_offset(k);
+            grid.get([c[0] + d[0], c[1] + d[1], c[2] + d[2]]) - iso
+        })
+    };
     {
         let g = |ijk: [i32; 3]| grid.get(ijk) - iso;
         for (i, rec) in cells.iter().enumerate() {
@@ -273,13 +284,10 @@ fn init_triangulated(
                 {
                     return false;
                 }
-                let side = |shift: i32| -> [f32; 8] {
-                    std::array::from_fn(|k| {
-                        let d = corner_offset(k);
-                        let mut q = [rec.cell[0] + d[0], rec.cell[1] + d[1], rec.cell[2] + d[2]];
-                        q[axis] += shift;
-                        g(q)
-                    })
+                let side = |shift: i32| {
+                    let mut c = rec.cell;
+                    c[axis] += shift;
+                    cell_f(c)
                 };
                 pieces_kink(&side(-1), &side(1))
             });
@@ -293,14 +301,7 @@ fn init_triangulated(
                     (1..=2).find_map(|k| {
                         let mut c = rec.cell;
                         c[axis] += k * dir;
-                        if let Some(&j) = cell_index.get(&BlockKey::new(c)) {
-                            let j = j as usize;
-                            return (nl[j] <= PIECE_NONLINEARITY).then_some(cells[j].f);
-                        }
-                        let f: [f32; 8] = std::array::from_fn(|k| {
-                            let d = corner_offset(k);
-                            g([c[0] + d[0], c[1] + d[1], c[2] + d[2]])
-                        });
+                        let f = cell_f(c);
                         (nonlinearity(&f) <= PIECE_NONLINEARITY).then_some(f)
                     })
                 };
@@ -336,15 +337,6 @@ fn init_triangulated(
         cell_index
             .get(&BlockKey::new(c))
             .is_some_and(|&j| feature[j as usize])
-    };
-    let cell_f = |c: [i32; 3]| -> [f32; 8] {
-        if let Some(&j) = cell_index.get(&BlockKey::new(c)) {
-            return cells[j as usize].f;
-        }
-        std::array::from_fn(|k| {
-            let d = corner_offset(k);
-            grid.get([c[0] + d[0], c[1] + d[1], c[2] + d[2]]) - iso
-        })
     };
     let pos = |i: usize, a: usize, b: usize| -> Vec3 {
         let rec = &cells[i];
