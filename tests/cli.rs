@@ -415,26 +415,47 @@ fn resume_after_sigkill_equals_the_uninterrupted_run() {
             out.display().to_string(),
         ]
     };
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hair"))
-        .args(args(&killed))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    // Kill it (SIGKILL) once a few frames are on disk.
-    let mut finished_first = false;
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            finished_first = true;
+    // Kill it (SIGKILL) once a few frames are on disk. The child is paused
+    // (SIGSTOP) while the log is read, so the file cannot change between
+    // the read that decides and the kill: a run that finished writing in
+    // that gap used to be "killed" with its summary already on disk.
+    let signal = |sig: &str, pid: u32| {
+        let ok = Command::new("kill")
+            .args([sig, &pid.to_string()])
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "kill {sig} {pid} failed");
+    };
+    let mut killed_mid_run = false;
+    for _attempt in 0..5 {
+        let _ = std::fs::remove_file(&killed);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hair"))
+            .args(args(&killed))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        loop {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+            if child.try_wait().unwrap().is_some() {
+                break;
+            }
+            signal("-STOP", child.id());
+            let log = hair_io::log::FrameLogReader::open(&killed).ok();
+            let frames = log.as_ref().map_or(0, |r| r.frame_count());
+            let complete = log.as_ref().is_some_and(|r| r.summary().recovered.is_none());
+            if frames >= 8 && !complete {
+                child.kill().unwrap();
+                child.wait().unwrap();
+                killed_mid_run = true;
+                break;
+            }
+            signal("-CONT", child.id());
+        }
+        if killed_mid_run {
             break;
         }
-        let frames = hair_io::log::FrameLogReader::open(&killed).map_or(0, |r| r.frame_count());
-        if frames >= 8 {
-            child.kill().unwrap();
-            child.wait().unwrap();
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
+        let _ = child.wait();
     }
     let o = hair(
         &[
@@ -444,14 +465,14 @@ fn resume_after_sigkill_equals_the_uninterrupted_run() {
         .concat(),
     );
     assert!(o.status.success(), "{}", text(&o));
-    if !finished_first {
+    if killed_mid_run {
         let v = json_of(&hair(&["inspect", killed.to_str().unwrap(), "--json"]));
         let recovered = v["recovered"]["frames_recovered"]
             .as_u64()
             .expect("a killed run leaves no summary");
         assert!((8..91).contains(&recovered), "{v}");
     } else {
-        eprintln!("note: the run finished before it could be killed");
+        eprintln!("note: in 5 runs none could be killed mid-way; resuming a finished log");
     }
     let o = hair(&[
         "simulate",
