@@ -7,7 +7,9 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&which, bytes)) = data.split_first() else { return };
+    let Some((&which, bytes)) = data.split_first() else {
+        return;
+    };
     let result = match which % 4 {
         0 => hair_io::parse_tfx(bytes, Path::new("fuzz.tfx")),
         1 => hair_io::parse_cyhair(bytes, Path::new("fuzz.hair")),

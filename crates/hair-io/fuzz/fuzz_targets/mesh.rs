@@ -7,7 +7,9 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&which, bytes)) = data.split_first() else { return };
+    let Some((&which, bytes)) = data.split_first() else {
+        return;
+    };
     let result = if which % 2 == 0 {
         hair_io::parse_obj_mesh(bytes, Path::new("fuzz.obj"))
     } else {

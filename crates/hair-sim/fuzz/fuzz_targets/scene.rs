@@ -10,7 +10,9 @@ const ORIGIN: &str = "fuzz.toml";
 
 fuzz_target!(|data: &[u8]| {
     // Not text: the pipeline refuses the file by name before parsing.
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     match Scene::from_toml_str(text, ORIGIN) {
         Err(e) => {
             let msg = e.to_string();
@@ -23,7 +25,11 @@ fuzz_target!(|data: &[u8]| {
             }
             assert_eq!(scene.build_effects().len(), scene.effects.len());
             let _ = scene.head_motion().at(0.5);
-            let _ = (scene.mesh_paths(), scene.density_target_sources(), scene.strand_params());
+            let _ = (
+                scene.mesh_paths(),
+                scene.density_target_sources(),
+                scene.strand_params(),
+            );
             assert_eq!(Scene::from_toml_str(text, ORIGIN).ok().as_ref(), Some(&scene));
         }
     }
