@@ -179,6 +179,78 @@ fn bad_inputs_give_clear_errors_and_exit_two() {
     assert_eq!(o.status.code(), Some(2));
 }
 
+/// A block of 10 x 10 straight strands, 5 cm apart and 28 cm long, as OBJ
+/// polylines.
+fn block_groom(dir: &Path) -> PathBuf {
+    let mut obj = String::new();
+    for s in 0..100 {
+        let (i, j) = (s / 10, s % 10);
+        for k in 0..8 {
+            obj += &format!("v {} {} {}\n", i as f32 * 0.05, k as f32 * -0.04, j as f32 * 0.05);
+        }
+        let ids: Vec<String> = (1..=8).map(|k| (8 * s + k).to_string()).collect();
+        obj += &format!("l {}\n", ids.join(" "));
+    }
+    let path = dir.join("block.obj");
+    std::fs::write(&path, obj).unwrap();
+    path
+}
+
+#[test]
+fn grid_warns_of_a_sponge_shell_and_refuses_a_cell_far_too_small() {
+    let dir = scratch("grid_shell");
+    let groom = block_groom(&dir);
+    let sdf = dir.join("s.npy");
+    let shell = |extra: &[&str]| {
+        let args = [
+            &[
+                "grid",
+                groom.to_str().unwrap(),
+                "--cell",
+                "0.01",
+                "--iso-rel",
+                "0.3",
+            ][..],
+            &["--sdf", sdf.to_str().unwrap(), "--json"][..],
+            extra,
+        ]
+        .concat();
+        let o = hair(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        let fail = json_of(&o)["shell"]["diagnose"]["eikonal_failure_percent"]
+            .as_f64()
+            .unwrap();
+        (fail, String::from_utf8_lossy(&o.stderr).to_string())
+    };
+    // One point per vertex, unsmoothed: a sponge of tubes, and a warning.
+    let (fail, stderr) = shell(&[]);
+    assert!(fail > 10.0, "{fail}");
+    assert!(
+        stderr.contains("warning") && stderr.contains("--curves --smooth 5"),
+        "{stderr}"
+    );
+    // The volume the warning points to passes, and nothing is said.
+    let (fail, stderr) = shell(&["--curves", "--smooth", "5"]);
+    assert!(fail < 10.0, "{fail}");
+    assert!(!stderr.contains("warning"), "{stderr}");
+    // A cell 1000x too small is refused before any splatting, naming the file.
+    let o = hair(&[
+        "grid",
+        groom.to_str().unwrap(),
+        "--cell",
+        "0.00001",
+        "--curves",
+        "--smooth",
+        "5",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let msg = text(&o);
+    assert!(
+        msg.contains("block.obj") && msg.contains("over the limit"),
+        "{msg}"
+    );
+}
+
 /// A small scene where all resumable state matters: collisions (allowed
 /// depth), velocity smoothing and a coarse-to-fine density target (its
 /// schedule), on a nodding head. The target is a frame of a shorter run,

@@ -65,6 +65,44 @@ pub struct Args {
 }
 
 /// Runs `hair grid`.
+/// Cells the dense box around a groom may hold (1 GiB of `f32`): Sintel
+/// at 1 mm holds about 30 M.
+const MAX_BOX_CELLS: f64 = (1u64 << 28) as f64;
+
+/// Refuses, before any splatting, a cell size so small for the groom that
+/// its box (grown by the smoothing and the band) would not fit: a groom in
+/// centimetres given a cell in metres would otherwise splat and smooth for
+/// minutes before the dense export fails.
+fn check_box_size(args: &Args, groom: &hair_core::Groom) -> Result<()> {
+    let b = groom.bounds();
+    let extent = b.max - b.min;
+    let margin = 2.0 * (f64::from(args.smooth) + args.band as f64 + 2.0);
+    let cells: [f64; 3] =
+        std::array::from_fn(|k| (f64::from(extent[k]) / f64::from(args.cell)).ceil() + margin);
+    let count = cells.iter().product::<f64>();
+    if count > MAX_BOX_CELLS {
+        bail!(
+            "{}: the groom spans {:.4} x {:.4} x {:.4} (its file's length unit), {:.0} x {:.0} x {:.0} cells of {}: {:.2e} cells, over the limit of {:.2e}; the cell size is in the groom's unit (a cell of {:.3} gives about 200 cells across it)",
+            args.groom.display(),
+            extent[0],
+            extent[1],
+            extent[2],
+            cells[0],
+            cells[1],
+            cells[2],
+            args.cell,
+            count,
+            MAX_BOX_CELLS,
+            extent.max() / 200.0
+        );
+    }
+    Ok(())
+}
+
+/// Percentage of band voxels allowed to fail the eikonal check before the
+/// command warns (OpenVDB's bar for fog to SDF: 90% must pass).
+const EIKONAL_BAR_PERCENT: f64 = 10.0;
+
 pub fn run(args: Args) -> Result<ExitCode> {
     if !(args.cell.is_finite() && args.cell > 0.0) {
         bail!("--cell {}: the cell size must be finite and positive", args.cell);
@@ -84,6 +122,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             args.smooth
         );
     }
+    check_box_size(&args, &groom)?;
     let mut raw = SparseGrid::new(geometry);
     let points = if args.curves {
         strand_samples(&groom, 0.5 * args.cell)
@@ -150,6 +189,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let sdf = density_to_sdf_with(&density, iso, &options, solver)?;
         let seconds = start.elapsed().as_secs_f64();
         let d = diagnose(&sdf);
+        if d.eikonal_failure_percent > EIKONAL_BAR_PERCENT {
+            eprintln!(
+                "warning: {:.1}% of the band's voxels have |grad S| outside [0.99, 1.01] (bar: {EIKONAL_BAR_PERCENT}%): {}",
+                d.eikonal_failure_percent,
+                if args.smooth < 5.0 || !args.curves {
+                    "the density is likely a sponge of one-cell tubes around single strands; a hair volume needs `--curves --smooth 5` (or more)"
+                } else {
+                    "the shell has features finer than the cells; smooth more or use smaller cells"
+                }
+            );
+        }
         // Export over the density's box grown by the band, so the whole band fits.
         let k = args.band as i32;
         let vmin = dense.vertex_min.map(|c| c - k);
