@@ -162,9 +162,19 @@ pub(crate) fn propagate(
             if t != NONE && !allowed(arena.keys[b], l) {
                 continue;
             }
+            if t == NONE || seeds.tdist[b][l] >= band {
+                continue;
+            }
             // Within a cell of the shell the closest point lies in one of the
-            // node's eight cells, all of which the initialisation searched.
-            if t == NONE || seeds.tdist[b][l] >= band || seeds.tdist[b][l] < 1.0 {
+            // node's eight cells, all of which the initialisation searched;
+            // except next to sharp features, whose triangles (fans joining
+            // the feature points of neighbouring cells, a corner's face
+            // pieces) reach beyond their cell: there the search is over the
+            // 4^3 cells around the closest point.
+            let near_feature = seeds
+                .near_feature
+                .contains_key(&BlockKey::new(seeds.tris[t as usize].0));
+            if seeds.tdist[b][l] < 1.0 && !near_feature {
                 continue;
             }
             let ijk = join(arena.keys[b], l);
@@ -172,8 +182,9 @@ pub(crate) fn propagate(
             let start = d;
             let mut searched = None;
             for _ in 0..4 {
-                // The eight cells around the grid node nearest the closest
-                // point (searched once: a move within them changes nothing).
+                // The eight (or 4^3) cells around the grid node nearest the
+                // closest point (searched once: a move within them changes
+                // nothing).
                 let q = seeds.closest_point(ijk, t);
                 let g = [q.x.round() as i32, q.y.round() as i32, q.z.round() as i32];
                 if searched == Some(g) {
@@ -181,8 +192,13 @@ pub(crate) fn propagate(
                 }
                 searched = Some(g);
                 let mut moved = false;
-                for n in 0..8 {
-                    let c = [g[0] - (n & 1), g[1] - ((n >> 1) & 1), g[2] - (n >> 2)];
+                let (cells, span) = if near_feature { (64, 4) } else { (8, 2) };
+                for n in 0..cells {
+                    let c = [
+                        g[0] + span / 2 - 1 - n % span,
+                        g[1] + span / 2 - 1 - (n / span) % span,
+                        g[2] + span / 2 - 1 - n / (span * span),
+                    ];
                     let Some(&(s, e)) = seeds.cells.get(&BlockKey::new(c)) else {
                         continue;
                     };

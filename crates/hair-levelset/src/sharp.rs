@@ -284,19 +284,23 @@ fn solve_qef_rank(planes: &[(Vec3, Vec3)]) -> Option<(Vec3, f32, usize)> {
     x.iter().all(|c| c.is_finite()).then_some((x, residual, rank))
 }
 
-/// Up to three distinct normals among `planes` (greedy: each new one the
-/// farthest from those taken, averaged over the planes within 25 degrees).
+/// Up to three distinct normals among `planes`, greedy by support: the
+/// normal with the most planes within 25 degrees first, then the best
+/// supported of those farther than that from the ones taken, each averaged
+/// over the planes within 25 degrees. A crossing next to a corner whose
+/// normal came from a bent cell is one plane among dozens: taken as the
+/// farthest from the others, it made a corner of the wrong faces (L rot
+/// seed 9, pieces 0.46 cell off the shell).
 fn distinct_normals(planes: &[(Vec3, Vec3)]) -> Vec<Vec3> {
     let mut out: Vec<Vec3> = Vec::with_capacity(3);
     while out.len() < 3 {
-        let far = planes
+        let seed = planes
             .iter()
-            .map(|(_, n)| (out.iter().map(|m| m.dot(n)).fold(f32::NEG_INFINITY, f32::max), n))
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        let Some((closeness, seed)) = far else { break };
-        if closeness > 0.9 {
-            break;
-        }
+            .filter(|(_, n)| out.iter().all(|m| m.dot(n) <= 0.9))
+            .map(|(_, n)| (planes.iter().filter(|(_, m)| m.dot(n) > 0.9).count(), n))
+            .max_by_key(|(count, _)| *count)
+            .map(|(_, n)| n);
+        let Some(seed) = seed else { break };
         let sum = planes
             .iter()
             .filter(|(_, n)| n.dot(seed) > 0.9)
