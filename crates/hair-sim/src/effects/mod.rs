@@ -218,6 +218,22 @@ pub trait Effect: Send + Sync + std::fmt::Debug {
     /// effect with a potential must implement both or neither.
     fn add_potential_force(&self, _ctx: &StepContext<'_>, _strand: &StrandView<'_>, _force: &mut [V3]) {}
 
+    /// [`Effect::add_forces`] into `sys` and [`Effect::add_potential_force`]
+    /// into `potential_force`, the same values as the two calls (which is
+    /// what this default makes): the energy guard needs both at the same
+    /// state, and an effect that computes them from the same quantities
+    /// (the springs' lengths) computes those once.
+    fn add_forces_and_potential_force(
+        &self,
+        ctx: &StepContext<'_>,
+        strand: &StrandView<'_>,
+        sys: &mut StrandSystem,
+        potential_force: &mut [V3],
+    ) {
+        self.add_forces(ctx, strand, sys);
+        self.add_potential_force(ctx, strand, potential_force);
+    }
+
     /// Contact distance of a collision effect, metres (used to find the
     /// vertices that start inside a collider).
     fn contact_thickness_m(&self) -> Option<f64> {

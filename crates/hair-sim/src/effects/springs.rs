@@ -112,10 +112,19 @@ impl Springs {
     /// springs of [`Self::for_each_spring`] written straight into the
     /// strand's slices, the branch on `JAC` hoisted and the bounds checked
     /// once per strand. The same operations in the same order as
-    /// [`StrandSystem::add_spring`], so the same bits.
+    /// [`StrandSystem::add_spring`], so the same bits. With `FC`, also
+    /// [`Effect::add_potential_force`] into `fc` from the same lengths, the
+    /// same operations in the same order as there (so the same bits);
+    /// without, `fc` is not touched.
     #[inline]
-    fn add_forces_into<const JAC: bool>(&self, s: &StrandView<'_>, sys: &mut StrandSystem) {
+    fn add_forces_into<const JAC: bool, const FC: bool>(
+        &self,
+        s: &StrandView<'_>,
+        sys: &mut StrandSystem,
+        fc: &mut [V3],
+    ) {
         let n = s.x.len();
+        let fc = if FC { &mut fc[..n] } else { &mut fc[..0] };
         let h = sys.step_s();
         let (force, jacobian, kv) = sys.parts_mut(n);
         let (x, v) = (&s.x[..n], &s.v[..n]);
@@ -155,6 +164,11 @@ impl Springs {
                     let f = u * (ks * (l[k] - rest) + cs * u.dot(&(v[j] - v[i])));
                     force[i] += f;
                     force[j] -= f;
+                    if FC && stiff != 0.0 {
+                        let fs = d[k] * (stiff * inv_rest * (l[k] - rest) / l[k]);
+                        fc[i] += fs;
+                        fc[j] -= fs;
+                    }
                     if JAC {
                         let transverse = (1.0 - rest * inv_l[k]).max(0.0);
                         let (a, kdv) = spring_block(h, &u, ks, cs, transverse, &(v[i] - v[j]));
@@ -185,9 +199,23 @@ impl Effect for Springs {
 
     fn add_forces(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {
         if sys.jacobians {
-            self.add_forces_into::<true>(s, sys);
+            self.add_forces_into::<true, false>(s, sys, &mut []);
         } else {
-            self.add_forces_into::<false>(s, sys);
+            self.add_forces_into::<false, false>(s, sys, &mut []);
+        }
+    }
+
+    fn add_forces_and_potential_force(
+        &self,
+        _ctx: &StepContext<'_>,
+        s: &StrandView<'_>,
+        sys: &mut StrandSystem,
+        potential_force: &mut [V3],
+    ) {
+        if sys.jacobians {
+            self.add_forces_into::<true, true>(s, sys, potential_force);
+        } else {
+            self.add_forces_into::<false, true>(s, sys, potential_force);
         }
     }
 
@@ -200,15 +228,29 @@ impl Effect for Springs {
     }
 
     fn potential_energy(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>) -> f64 {
+        const BATCH: usize = 16;
         let n = s.x.len();
+        let (x, rest_length) = (&s.x[..n], &s.rest_length[..n]);
         let mut e = 0.0;
         for (o0, (stiff, _)) in self.per_reach().into_iter().enumerate() {
             let o = o0 + 1;
-            for i in 0..n.saturating_sub(o) {
-                let rest = s.rest_length[i][o0];
-                if rest > 0.0 {
-                    let dl = (s.x[i + o] - s.x[i]).norm() - rest;
-                    e += 0.5 * stiff / rest * dl * dl;
+            let m = n.saturating_sub(o);
+            // Lengths first, a batch at a time (as in `for_each_spring`): the
+            // square roots overlap the divisions instead of waiting on them.
+            // The same operations in the same order, so the same sum.
+            let mut l = [0.0; BATCH];
+            for start in (0..m).step_by(BATCH) {
+                let len = BATCH.min(m - start);
+                for (k, l) in l[..len].iter_mut().enumerate() {
+                    let i = start + k;
+                    *l = (x[i + o] - x[i]).norm();
+                }
+                for (k, l) in l[..len].iter().enumerate() {
+                    let rest = rest_length[start + k][o0];
+                    if rest > 0.0 {
+                        let dl = l - rest;
+                        e += 0.5 * stiff / rest * dl * dl;
+                    }
                 }
             }
         }

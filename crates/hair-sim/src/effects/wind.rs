@@ -74,16 +74,44 @@ impl Wind {
 
     /// Air velocity at `x` and time `t`.
     pub fn air_velocity(&self, x: &V3, t: f64) -> V3 {
-        if self.turbulence == 0.0 {
-            return self.velocity_m_s;
+        self.at_time(t).air_velocity(x)
+    }
+
+    /// What [`Self::air_velocity`] computes once per time `t` rather than
+    /// once per vertex: the gust amplitude and each mode's `ω t`.
+    fn at_time(&self, t: f64) -> WindAt<'_> {
+        WindAt {
+            wind: self,
+            amp: self.turbulence * self.velocity_m_s.norm() / (MODES as f64).sqrt(),
+            omega_t: self.modes.map(|m| m.omega * t),
         }
-        let amp = self.turbulence * self.velocity_m_s.norm() / (MODES as f64).sqrt();
-        let gust: V3 = self
-            .modes
-            .iter()
-            .map(|m| m.direction * (m.wave.dot(x) - m.omega * t + m.phase).sin())
-            .sum();
-        self.velocity_m_s + gust * amp
+    }
+}
+
+/// A [`Wind`] at one time.
+struct WindAt<'a> {
+    wind: &'a Wind,
+    /// `a |w0| / √K`.
+    amp: f64,
+    /// `ω_k t` per mode.
+    omega_t: [f64; MODES],
+}
+
+impl WindAt<'_> {
+    /// Air velocity at `x`: the same operations in the same order as the
+    /// formula of [`Wind`] (the modes summed from zero, in order), so the
+    /// same bits at any time.
+    #[inline]
+    fn air_velocity(&self, x: &V3) -> V3 {
+        let w = self.wind;
+        if w.turbulence == 0.0 {
+            return w.velocity_m_s;
+        }
+        let mut gust = V3::zeros();
+        for (m, omega_t) in w.modes.iter().zip(&self.omega_t) {
+            gust += m.direction * (m.wave.dot(x) - omega_t + m.phase).sin();
+        }
+        w.velocity_m_s + gust * self.amp
     }
 }
 
@@ -93,9 +121,10 @@ impl Effect for Wind {
     }
 
     fn add_forces(&self, ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {
+        let at = self.at_time(ctx.time_s);
         for i in 0..s.x.len() {
             let c = self.rate_per_s * s.mass[i];
-            sys.force[i] += (self.air_velocity(&s.x[i], ctx.time_s) - s.v[i]) * c;
+            sys.force[i] += (at.air_velocity(&s.x[i]) - s.v[i]) * c;
             sys.add_diagonal_damping(i, c);
         }
     }

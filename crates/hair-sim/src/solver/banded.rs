@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use super::{
     CHUNK_STRANDS, ChunkState, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind,
-    accumulate, kinematic_dv, strand_view, update_strand,
+    accumulate, accumulate_with_potential_force, kinematic_dv, strand_view, update_strand,
 };
 use crate::packed::PackedBand;
 use crate::system::{BlockBand, ResidualSums, StrandSystem, assemble_blocks, assemble_rhs, strand_residual};
@@ -39,6 +39,8 @@ struct Scratch {
     packed: Vec<PackedBand<LANES>>,
     groups: Vec<Group>,
     rhs: Vec<Vec<V3>>,
+    /// The conservative part of each strand's force, with the energy guard.
+    potential_force: Vec<Vec<V3>>,
     /// The right-hand side of the strand being solved, kept for its residual.
     b: Vec<V3>,
     dv_kinematic: Vec<V3>,
@@ -55,6 +57,7 @@ impl Scratch {
             packed: vec![PackedBand::default(); CHUNK_STRANDS],
             groups: Vec::with_capacity(CHUNK_STRANDS),
             rhs: vec![vec![V3::zeros(); max_len]; CHUNK_STRANDS],
+            potential_force: vec![vec![V3::zeros(); max_len]; CHUNK_STRANDS],
             b: vec![V3::zeros(); max_len],
             dv_kinematic: Vec::with_capacity(max_len),
             line_search: LineSearch::with_capacity(max_len),
@@ -152,7 +155,17 @@ impl Solver for BandedImplicit {
                     let t0 = Instant::now();
                     for (k, s) in strands.clone().enumerate() {
                         let view = strand_view(input, s, local(s), part.x, part.v);
-                        accumulate(input, &view, &mut sc.systems[k], true);
+                        if input.energy_guard {
+                            accumulate_with_potential_force(
+                                input,
+                                &view,
+                                &mut sc.systems[k],
+                                true,
+                                &mut sc.potential_force[k],
+                            );
+                        } else {
+                            accumulate(input, &view, &mut sc.systems[k], true);
+                        }
                     }
                     let t1 = Instant::now();
                     // Group consecutive strands of the same length into lanes.
@@ -283,6 +296,7 @@ impl Solver for BandedImplicit {
                                 &part.v[l.clone()],
                                 &mut sc.rhs[k][..n],
                                 &sc.systems[k].force[..n],
+                                &sc.potential_force[k][..n],
                             )?;
                             halvings += u64::from(g.halvings);
                             guarded += u64::from(g.velocity_scale != 1.0);

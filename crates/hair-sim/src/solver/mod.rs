@@ -205,6 +205,25 @@ pub(crate) fn accumulate(
     }
 }
 
+/// [`accumulate`], and the conservative part of the force (every effect's
+/// [`Effect::add_potential_force`]) into `potential_force`, in one pass over
+/// the effects ([`Effect::add_forces_and_potential_force`]): the energy
+/// guard's start of step and Newton iterates.
+pub(crate) fn accumulate_with_potential_force(
+    input: &SolveInput<'_>,
+    view: &StrandView<'_>,
+    sys: &mut StrandSystem,
+    jacobians: bool,
+    potential_force: &mut [V3],
+) {
+    let n = view.x.len();
+    sys.reset(n, input.ctx.dt_s, jacobians);
+    potential_force[..n].fill(V3::zeros());
+    for e in input.effects {
+        e.add_forces_and_potential_force(&input.ctx, view, sys, &mut potential_force[..n]);
+    }
+}
+
 /// Writes `v⁺ = v + Δv`, `x⁺ = x + h v⁺` for one strand, placing kinematic
 /// vertices exactly on their targets.
 /// A `velocity_scale` other than 1 then scales the free vertices' `v⁺`
@@ -324,40 +343,46 @@ impl LineSearch {
         }
     }
 
+    /// The effects' potential energy `U(self.y)` (it reads the positions
+    /// alone).
+    fn potential(&self, input: &SolveInput<'_>, s: usize, n: usize) -> f64 {
+        let view = Self::view(input, s, &self.y[..n], &self.w[..n]);
+        input
+            .effects
+            .iter()
+            .map(|e| e.potential_energy(&input.ctx, &view))
+            .sum()
+    }
+
     /// Incremental potential of trial positions `self.y`:
-    /// `Σ_free |m (y - x - h v) - h² f_other|² / (2 h² m) + U(y)`.
-    fn phi(&self, input: &SolveInput<'_>, s: usize, x: &[V3], v: &[V3]) -> f64 {
+    /// `Σ_free |m (y - x - h v) - h² f_other|² / (2 h² m) + U(y)`, with
+    /// `U(y)` given.
+    fn phi(&self, input: &SolveInput<'_>, s: usize, x: &[V3], v: &[V3], potential: f64) -> f64 {
         let m = input.ctx.model;
         let r = m.range(s);
         let n = x.len();
         let h = input.ctx.dt_s;
         let h2 = h * h;
         let mut inertia = 0.0;
-        for k in 0..n {
-            let g = r.start + k;
-            if m.pinned[g] || m.mass[g] <= 0.0 {
+        let states = self.y[..n].iter().zip(x).zip(&v[..n]).zip(&self.f_other[..n]);
+        for ((((y, x), v), f_other), (&mass, &pinned)) in
+            states.zip(m.mass[r.clone()].iter().zip(&m.pinned[r]))
+        {
+            if pinned || mass <= 0.0 {
                 continue;
             }
-            let mass = m.mass[g];
-            let e = (self.y[k] - x[k] - v[k] * h) * mass - self.f_other[k] * h2;
+            let e = (y - x - v * h) * mass - f_other * h2;
             inertia += e.norm_squared() / (2.0 * h2 * mass);
         }
-        let view = Self::view(input, s, &self.y[..n], v);
-        let potential: f64 = input
-            .effects
-            .iter()
-            .map(|e| e.potential_energy(&input.ctx, &view))
-            .sum();
         inertia + potential
     }
 
-    /// `(Σ_free ½ m |w|², U(y), h Σ_free f_other · w)` at `self.y` and
-    /// velocities `w + α d`: the energy of an end-of-step state and the work
+    /// `(Σ_free ½ m |w|², h Σ_free f_other · w)` at velocities `w + α d`,
+    /// `w = self.w`: the kinetic energy of an end-of-step state and the work
     /// the held-fixed forces do on the way there.
-    fn energy(&self, input: &SolveInput<'_>, s: usize, d: &[V3], alpha: f64) -> (f64, f64, f64) {
+    fn kinetic_and_work(&self, input: &SolveInput<'_>, s: usize, d: &[V3], alpha: f64) -> (f64, f64) {
         let m = input.ctx.model;
         let r = m.range(s);
-        let n = r.len();
         let (mut kinetic, mut work) = (0.0, 0.0);
         for (k, g) in r.enumerate() {
             if !m.pinned[g] {
@@ -366,13 +391,7 @@ impl LineSearch {
                 work += self.f_other[k].dot(&w);
             }
         }
-        let view = Self::view(input, s, &self.y[..n], &self.w[..n]);
-        let potential: f64 = input
-            .effects
-            .iter()
-            .map(|e| e.potential_energy(&input.ctx, &view))
-            .sum();
-        (kinetic, potential, work * input.ctx.dt_s)
+        (kinetic, work * input.ctx.dt_s)
     }
 
     /// Fills `self.y` with the end-of-step positions `x + h (w + α d)`
@@ -392,11 +411,28 @@ impl LineSearch {
 
     /// Backtracks along `d` from the iterate `self.w`: the largest
     /// `α = 2⁻ʲ`, `j <= MAX_HALVINGS`, with `Φ(α) <= Φ(0)`, or `α = 0`
-    /// (`j = MAX_HALVINGS + 1`) if there is none. Returns `(α, j)`, with
+    /// (`j = MAX_HALVINGS + 1`) if there is none. `start` is `(Φ(0), U(0))`
+    /// when known (the iterate is where the last backtrack stopped), and
+    /// `u_full` is `U(1)` when known (the energy check evaluated it): the
+    /// same values, not evaluated again. Returns `(α, j, U(α))`, with
     /// `self.y` at `α`.
-    fn backtrack(&mut self, input: &SolveInput<'_>, s: usize, x: &[V3], v: &[V3], d: &[V3]) -> (f64, u32) {
-        self.trial(input, s, x, d, 0.0);
-        let phi0 = self.phi(input, s, x, v);
+    #[allow(clippy::too_many_arguments)] // the two known values are what saves the work
+    fn backtrack(
+        &mut self,
+        input: &SolveInput<'_>,
+        s: usize,
+        x: &[V3],
+        v: &[V3],
+        d: &[V3],
+        start: Option<(f64, f64)>,
+        u_full: Option<f64>,
+    ) -> (f64, u32, f64, f64) {
+        let n = x.len();
+        let (phi0, u0) = start.unwrap_or_else(|| {
+            self.trial(input, s, x, d, 0.0);
+            let u0 = self.potential(input, s, n);
+            (self.phi(input, s, x, v, u0), u0)
+        });
         // Rounding slack: Φ is a sum of O(n) terms of magnitude ~|Φ|.
         let tol = 1e-12 * phi0.abs();
         let mut alpha = 1.0;
@@ -405,13 +441,18 @@ impl LineSearch {
                 alpha *= 0.5;
             }
             self.trial(input, s, x, d, alpha);
-            if self.phi(input, s, x, v) <= phi0 + tol {
-                return (alpha, j);
+            let u = match u_full {
+                Some(u) if j == 0 => u,
+                _ => self.potential(input, s, n),
+            };
+            let phi = self.phi(input, s, x, v, u);
+            if phi <= phi0 + tol {
+                return (alpha, j, u, phi);
             }
         }
         // No decrease even at the shortest step: stay at the iterate.
         self.trial(input, s, x, d, 0.0);
-        (0.0, MAX_HALVINGS + 1)
+        (0.0, MAX_HALVINGS + 1, u0, phi0)
     }
 
     /// Globalises one strand's backward-Euler step (issue 9): keeps the
@@ -451,8 +492,11 @@ impl LineSearch {
     ///    [`update_strand`]), or, if the positions alone are above it, the
     ///    strand stays where it was, at rest, for this step.
     ///
+    /// `potential_force` is the conservative part of `force` (from
+    /// [`accumulate_with_potential_force`] at the start of the step).
     /// `dv` becomes the total change of velocity. Strands are independent
     /// and processed in a fixed order: deterministic on any thread count.
+    #[allow(clippy::too_many_arguments)] // the strand's state, its step and both start-of-step forces
     pub(crate) fn globalise(
         &mut self,
         input: &SolveInput<'_>,
@@ -461,6 +505,7 @@ impl LineSearch {
         v: &[V3],
         dv: &mut [V3],
         force: &[V3],
+        potential_force: &[V3],
     ) -> Result<Globalised, SimError> {
         if !input.energy_guard {
             return Ok(Globalised::FULL_STEP);
@@ -472,13 +517,8 @@ impl LineSearch {
         let m = input.ctx.model;
         let r = m.range(s);
         let h = input.ctx.dt_s;
-        let view = Self::view(input, s, x, v);
-        self.f_other[..n].fill(V3::zeros());
-        for e in input.effects {
-            e.add_potential_force(&input.ctx, &view, &mut self.f_other[..n]);
-        }
-        for (fo, f) in self.f_other[..n].iter_mut().zip(force) {
-            *fo = f - *fo;
+        for ((fo, f), fc) in self.f_other[..n].iter_mut().zip(force).zip(potential_force) {
+            *fo = f - *fc;
         }
         // Energy at the start of the step (kinematic vertices left out: prescribed).
         self.w[..n].copy_from_slice(v);
@@ -491,7 +531,7 @@ impl LineSearch {
                 .enumerate()
                 .any(|(k, g)| m.pinned[g] && input.kinematic_target[g] != x[k]);
         if driven {
-            let (alpha, halvings) = self.backtrack(input, s, x, v, dv);
+            let (alpha, halvings, _, _) = self.backtrack(input, s, x, v, dv, None, None);
             if halvings == 0 || alpha == 0.0 {
                 return Ok(Globalised::FULL_STEP);
             }
@@ -503,17 +543,21 @@ impl LineSearch {
                 velocity_scale: 1.0,
             });
         }
-        let (k0, u0, _) = self.energy(input, s, dv, 0.0);
+        let (k0, _) = self.kinetic_and_work(input, s, dv, 0.0);
+        let u0 = self.potential(input, s, n);
         let e_start = k0 + u0;
         // The full linearised step, kept whenever it does not raise the energy.
         self.trial(input, s, x, dv, 1.0);
-        let (k1, u1, work) = self.energy(input, s, dv, 1.0);
+        let (k1, work) = self.kinetic_and_work(input, s, dv, 1.0);
+        let u1 = self.potential(input, s, n);
         let tol = 1e-12 * (k0 + u0.abs());
         if k1 + u1 <= e_start + work.max(0.0) + tol {
             return Ok(Globalised::FULL_STEP);
         }
-        let (alpha, mut halvings) = self.backtrack(input, s, x, v, dv);
-        let (k1, u1, work) = self.energy(input, s, dv, alpha);
+        // Φ and U where each line search stops are where the next starts,
+        // and U there is the energy bound's: each evaluated once.
+        let (alpha, mut halvings, u1, mut phi_at) = self.backtrack(input, s, x, v, dv, None, Some(u1));
+        let (k1, work) = self.kinetic_and_work(input, s, dv, alpha);
         let (mut kinetic, mut potential, mut allowed) = (k1, u1, e_start + work.max(0.0) + tol);
         for (w, d) in self.w[..n].iter_mut().zip(dv.iter()) {
             *w += d * alpha;
@@ -523,11 +567,7 @@ impl LineSearch {
             self.trial(input, s, x, dv, 0.0);
             let (y, w) = (&self.y[..n], &self.w[..n]);
             let at = Self::view(input, s, y, w);
-            accumulate(input, &at, &mut self.sys, true);
-            self.fc[..n].fill(V3::zeros());
-            for e in input.effects {
-                e.add_potential_force(&input.ctx, &at, &mut self.fc[..n]);
-            }
+            accumulate_with_potential_force(input, &at, &mut self.sys, true, &mut self.fc[..n]);
             // -h ∇Φ(y) = h (f_other + f_cons(y)) - M (w - v): assemble_blocks takes
             // h force - h² K v, so hand it that force and no K v.
             // The held-fixed forces' power, re-evaluated at the iterate's velocity
@@ -561,8 +601,9 @@ impl LineSearch {
             }
             self.band.solve_in_place(&mut self.rhs[..n]);
             let d = std::mem::take(&mut self.rhs);
-            let (alpha, j) = self.backtrack(input, s, x, v, &d);
-            (kinetic, potential, _) = self.energy(input, s, &d, alpha);
+            let (alpha, j, u, phi) = self.backtrack(input, s, x, v, &d, Some((phi_at, potential)), None);
+            (kinetic, _) = self.kinetic_and_work(input, s, &d, alpha);
+            (potential, phi_at) = (u, phi);
             allowed = e_start + work.max(0.0) + tol;
             for (w, dk) in self.w[..n].iter_mut().zip(&d[..n]) {
                 *w += dk * alpha;

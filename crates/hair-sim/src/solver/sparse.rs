@@ -24,7 +24,7 @@ use rayon::prelude::*;
 
 use super::{
     ChunkState, Globalised, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate,
-    kinematic_dv, strand_view, update_strand,
+    accumulate_with_potential_force, kinematic_dv, strand_view, update_strand,
 };
 use crate::system::{Band, BlockBand, HALF_BANDWIDTH, ResidualSums, StrandSystem, assemble_blocks};
 use crate::transform::V3;
@@ -273,9 +273,10 @@ impl Solver for SparseImplicit {
                         Vec::new(),
                         StrandSystem::with_capacity(max_len),
                         LineSearch::with_capacity(max_len),
+                        vec![V3::zeros(); max_len],
                     )
                 },
-                |(dv, y, sys, ls), part| {
+                |(dv, y, sys, ls, fc), part| {
                     let base = part.chunk.vertices.start;
                     let mut residual = ResidualSums::default();
                     let mut halvings = 0u64;
@@ -299,11 +300,12 @@ impl Solver for SparseImplicit {
                         // over strands and the line search runs strand by strand. The
                         // start-of-step force was not kept: evaluate it again (no Jacobians).
                         let g = if input.energy_guard {
-                            accumulate(
+                            accumulate_with_potential_force(
                                 input,
                                 &strand_view(input, s, l.clone(), part.x, part.v),
                                 sys,
                                 false,
+                                fc,
                             );
                             ls.globalise(
                                 input,
@@ -312,6 +314,7 @@ impl Solver for SparseImplicit {
                                 &part.v[l.clone()],
                                 dv,
                                 &sys.force[..l.len()],
+                                &fc[..l.len()],
                             )?
                         } else {
                             Globalised::FULL_STEP
