@@ -200,8 +200,9 @@ pub struct SolverSettings {
     /// Globalise the implicit step so undriven strands never gain energy
     /// (line search on the incremental potential, a second Newton iteration,
     /// a kinetic-energy guard as last resort; see
-    /// [`crate::solver`]). Off by default: it costs 25-120% of the Sintel
-    /// step when many strands need it.
+    /// [`crate::solver`]). Off by default: on Sintel it costs +17-28% per
+    /// step with the head turning and 2.1x with it still (two thirds of the
+    /// strand-steps then need the second Newton iteration).
     pub energy_guard: bool,
 }
 
