@@ -155,16 +155,6 @@ pub struct RunReport {
     pub checkpoints: (u64, u64),
 }
 
-fn add_times(a: &mut StageTimes, b: &StageTimes) {
-    a.forces_s += b.forces_s;
-    a.assembly_s += b.assembly_s;
-    a.factorisation_s += b.factorisation_s;
-    a.solve_s += b.solve_s;
-    a.collisions_s += b.collisions_s;
-    a.grids_s += b.grids_s;
-    a.wall_s += b.wall_s;
-}
-
 /// Log metadata record of the run's plan: `frames` (the last frame number)
 /// and `checkpoint_every`, which a resume follows.
 pub const RUN_METADATA: &str = "hair.run";
@@ -375,7 +365,7 @@ impl Run {
                         return;
                     }
                 };
-                add_times(&mut times, &stats.times);
+                times += &stats.times;
                 for s in &stats.stages {
                     if !stages.contains(&s.name()) {
                         stages.push(s.name());

@@ -74,13 +74,7 @@ fn main() {
                 let c0 = thread_cpu_s();
                 let s = sim.step_frame().expect("frame");
                 *cpu += thread_cpu_s() - c0;
-                t.forces_s += s.times.forces_s;
-                t.assembly_s += s.times.assembly_s;
-                t.factorisation_s += s.times.factorisation_s;
-                t.solve_s += s.times.solve_s;
-                t.collisions_s += s.times.collisions_s;
-                t.grids_s += s.times.grids_s;
-                t.wall_s += s.times.wall_s;
+                *t += &s.times;
             }
         }
         println!("{frames} frames, {threads} thread(s), CPU s summed over the frames (ratio to {})", sims[0].0);

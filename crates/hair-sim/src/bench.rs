@@ -50,12 +50,7 @@ pub fn measure_step_throughput(
             let s = sim.step_frame()?;
             steps += u64::from(s.steps);
             best = best.max(f64::from(s.steps) * groom.vertex_count() as f64 / s.times.wall_s.max(1e-12));
-            times.forces_s += s.times.forces_s;
-            times.assembly_s += s.times.assembly_s;
-            times.factorisation_s += s.times.factorisation_s;
-            times.solve_s += s.times.solve_s;
-            times.collisions_s += s.times.collisions_s;
-            times.wall_s += s.times.wall_s;
+            times += &s.times;
         }
         Ok(Throughput {
             threads,

@@ -72,6 +72,19 @@ pub struct StageTimes {
     pub wall_s: f64,
 }
 
+impl std::ops::AddAssign<&StageTimes> for StageTimes {
+    /// Sums every stage (frames' times into a run's).
+    fn add_assign(&mut self, o: &StageTimes) {
+        self.forces_s += o.forces_s;
+        self.assembly_s += o.assembly_s;
+        self.factorisation_s += o.factorisation_s;
+        self.solve_s += o.solve_s;
+        self.collisions_s += o.collisions_s;
+        self.grids_s += o.grids_s;
+        self.wall_s += o.wall_s;
+    }
+}
+
 /// What one frame did.
 ///
 /// Two kinds of statistics: the **reproducible** ones (energies, strain,

@@ -414,8 +414,8 @@ impl LineSearch {
     /// (`j = MAX_HALVINGS + 1`) if there is none. `start` is `(Φ(0), U(0))`
     /// when known (the iterate is where the last backtrack stopped), and
     /// `u_full` is `U(1)` when known (the energy check evaluated it): the
-    /// same values, not evaluated again. Returns `(α, j, U(α))`, with
-    /// `self.y` at `α`.
+    /// same values, not evaluated again. Returns `(α, j, U(α), Φ(α))`,
+    /// with `self.y` at `α`.
     #[allow(clippy::too_many_arguments)] // the two known values are what saves the work
     fn backtrack(
         &mut self,
