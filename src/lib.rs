@@ -22,7 +22,6 @@ pub use hair_shade as shade;
 pub use hair_sim as sim;
 
 pub mod bench;
-pub mod checkpoint;
 mod log_thread;
 pub mod picture;
 pub mod pipeline;

@@ -18,9 +18,7 @@ use std::time::Instant;
 use anyhow::{Result, anyhow};
 use hair_core::Vec3;
 use hair_io::log::{FrameLogWriter, FrameRecord};
-use hair_sim::{SimState, Simulation};
-
-use crate::checkpoint;
+use hair_sim::{SimState, Simulation, checkpoint};
 
 /// One frame, owned, on its way to the writer.
 struct Outgoing {

@@ -9,10 +9,9 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use hair_core::{Groom, TriangleMesh, Vec3};
 use hair_io::log::{FrameLogReader, FrameLogWriter, FrameRecord, LogOptions, diff_scenes};
-use hair_sim::scene::TargetSourceSpec;
-use hair_sim::{FrameStats, Scene, SimError, Simulation, StageTimes};
+use hair_sim::effects::TargetSource;
+use hair_sim::{FrameStats, Scene, SimError, Simulation, StageTimes, checkpoint};
 
-use crate::checkpoint;
 use crate::log_thread::with_log_thread;
 
 /// Log metadata record naming the directory the scene file was read from.
@@ -83,12 +82,7 @@ impl LoadedScene {
 
 /// The points of a density target source: a groom's vertices, or the
 /// positions of one frame of an earlier log.
-fn load_target(
-    base: Option<&Path>,
-    origin: &str,
-    effect: usize,
-    source: &TargetSourceSpec,
-) -> Result<Vec<Vec3>> {
+fn load_target(base: Option<&Path>, origin: &str, effect: usize, source: &TargetSource) -> Result<Vec<Vec3>> {
     match (&source.groom, &source.log, source.frame) {
         (Some(g), None, None) => Ok(hair_io::load_groom(resolve(base, g))?.positions().to_vec()),
         (None, Some(l), Some(frame)) => {

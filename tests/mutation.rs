@@ -170,14 +170,16 @@ fn scratch(name: &str) -> PathBuf {
 // --- scene TOML ------------------------------------------------------------------
 
 /// Checks one parse: an error is a typed scene error naming the file and a
-/// line inside it (or 0 when it has none); a parse validates, builds its
-/// effects and head motion, and parses again to the same scene.
+/// line inside it (or 0 when it has none); a parse validates, says what its
+/// effects need, builds its head motion, and parses again to the same scene.
 fn check_scene(text: &str, origin: &str) -> Result<(), SceneError> {
     let scene = Scene::from_toml_str(text, origin)?;
     if let Err(e) = scene.validate() {
         panic!("{origin}: parsed but does not validate: {e}");
     }
-    assert_eq!(scene.build_effects().len(), scene.effects.len());
+    for e in &scene.effects {
+        let _ = e.needs();
+    }
     let _ = scene.head_motion().at(0.5);
     let _ = (
         scene.mesh_paths(),

@@ -270,7 +270,7 @@ fn simulation(subjects: &[Subject], effort: Effort) -> Result<String> {
                     per(t.times.assembly_s),
                     per(t.times.factorisation_s),
                     per(t.times.solve_s),
-                    per(t.times.collisions_s),
+                    per(t.times.projection_s),
                     per(t.times.wall_s),
                 ]);
             }

@@ -10,11 +10,9 @@ use std::time::Instant;
 use anyhow::Result;
 use hair_core::fixtures::{LocksParams, TwoLocks, parallel_locks};
 use hair_core::{Groom, Vec3};
+use hair_sim::effects::{DensityTarget, Drag, Smoothing, Springs, TargetSource, WindParams};
 use hair_sim::interpenetration::close_segment_pairs;
-use hair_sim::scene::{
-    DensityTargetSpec, DragSpec, EffectSpec, GroomSpec, Integrator, LinearSolver, SmoothingSpec,
-    SolverSettings, SpringsSpec, TargetSourceSpec, WindSpec,
-};
+use hair_sim::scene::{EffectSpec, GroomSpec, Integrator, LinearSolver, SolverSettings};
 use hair_sim::{Scene, Simulation, V3};
 
 use super::plot::Series;
@@ -51,7 +49,7 @@ fn scene(effects: Vec<EffectSpec>) -> Scene {
 }
 
 fn springs(bend: f64, twist: f64) -> EffectSpec {
-    EffectSpec::Springs(SpringsSpec {
+    EffectSpec::new(Springs {
         stretch: 5.0,
         bend,
         twist,
@@ -62,17 +60,17 @@ fn springs(bend: f64, twist: f64) -> EffectSpec {
 }
 
 fn drag(rate_per_s: f64) -> EffectSpec {
-    EffectSpec::Drag(DragSpec { rate_per_s })
+    EffectSpec::new(Drag { rate_per_s })
 }
 
 /// The locks after `frames` frames of a steady wind of `speed` m/s along x:
 /// the target shape of the density-target knob.
 fn wind_blown(groom: &Groom, speed: f64, frames: usize) -> Result<Vec<Vec3>> {
-    let wind = EffectSpec::Wind(WindSpec {
-        velocity_m_s: [speed, 0.0, 0.0],
+    let wind = EffectSpec::new(WindParams {
+        velocity_m_s: V3::new(speed, 0.0, 0.0),
         turbulence: 0.0,
         rate_per_s: 5.0,
-        ..WindSpec::default()
+        ..WindParams::default()
     });
     let mut sim = Simulation::new(&scene(vec![springs(0.01, 0.005), wind]), groom, &[])?;
     for _ in 0..frames {
@@ -107,8 +105,8 @@ pub fn density_target(effort: Effort) -> Result<(String, Vec<Series>)> {
     ]);
     let mut points = Vec::new();
     for (coarse_to_fine, levels) in schedules {
-        let target = EffectSpec::DensityTarget(DensityTargetSpec {
-            source: TargetSourceSpec {
+        let target = EffectSpec::new(DensityTarget {
+            source: TargetSource {
                 groom: Some("<wind-blown locks>".into()),
                 log: None,
                 frame: None,
@@ -193,7 +191,7 @@ pub fn smoothing_crossings(effort: Effort) -> Result<(String, Vec<Series>)> {
     for cell in cells_mm {
         let mut effects = vec![springs(0.05, 0.02), drag(0.5)];
         if let Some(h) = cell {
-            effects.push(EffectSpec::Smoothing(SmoothingSpec {
+            effects.push(EffectSpec::new(Smoothing {
                 cell_size_m: h * 1e-3,
                 rate_per_s: 30.0,
                 passes: 1,
@@ -269,32 +267,33 @@ pub fn effect_costs(
     cell_m: f64,
     effort: Effort,
 ) -> Result<String> {
-    use hair_sim::scene::{ColliderSpec, CollisionsSpec, GravitySpec};
+    use hair_sim::effects::{CollisionsParams, Gravity};
+    use hair_sim::scene::ColliderSpec;
     let frames = effort.pick(6, 3, 1);
-    let springs = EffectSpec::Springs(SpringsSpec::default());
+    let springs = EffectSpec::new(Springs::default());
     let with = |e: EffectSpec| vec![springs.clone(), e];
     let mut cases: Vec<CostCase> = vec![
         ("springs only", vec![springs.clone()]),
-        ("+ gravity", with(EffectSpec::Gravity(GravitySpec::default()))),
+        ("+ gravity", with(EffectSpec::new(Gravity::default()))),
         ("+ drag", with(drag(2.0))),
         (
             "+ wind (turbulent)",
-            with(EffectSpec::Wind(WindSpec {
-                velocity_m_s: [2.0, 0.0, 0.0],
+            with(EffectSpec::new(WindParams {
+                velocity_m_s: V3::new(2.0, 0.0, 0.0),
                 turbulence: 0.5,
-                ..WindSpec::default()
+                ..WindParams::default()
             })),
         ),
     ];
     if mesh.is_some() {
         cases.push((
             "+ collisions (mesh SDF)",
-            with(EffectSpec::Collisions(CollisionsSpec::default())),
+            with(EffectSpec::new(CollisionsParams::default())),
         ));
     }
     cases.push((
         "+ velocity smoothing",
-        with(EffectSpec::Smoothing(SmoothingSpec {
+        with(EffectSpec::new(Smoothing {
             cell_size_m: cell_m,
             rate_per_s: 10.0,
             passes: 1,
@@ -303,8 +302,8 @@ pub fn effect_costs(
     ));
     cases.push((
         "+ density target",
-        with(EffectSpec::DensityTarget(DensityTargetSpec {
-            source: TargetSourceSpec {
+        with(EffectSpec::new(DensityTarget {
+            source: TargetSource {
                 groom: Some("<rest groom shifted 1 cm>".into()),
                 log: None,
                 frame: None,
@@ -332,7 +331,7 @@ pub fn effect_costs(
     for (label, effects) in cases {
         let mut s = scene(effects);
         s.solver.substeps = 2;
-        let collides = s.effects.iter().any(|e| matches!(e, EffectSpec::Collisions(_)));
+        let collides = s.effects.iter().any(|e| e.is::<CollisionsParams>());
         let meshes: Vec<hair_core::TriangleMesh> = match mesh {
             Some(m) if collides => {
                 s.colliders = vec![ColliderSpec::Mesh {
@@ -416,7 +415,7 @@ mod tests {
             let grids = r.contains("velocity_grid") || r.contains("density_grid");
             let volumetric = r.contains("smoothing") || r.contains("density target");
             assert_eq!(grids, volumetric, "{r}");
-            assert_eq!(r.contains("solve, collisions"), r.contains("(mesh SDF)"), "{r}");
+            assert_eq!(r.contains("solve, projection"), r.contains("(mesh SDF)"), "{r}");
         }
     }
 

@@ -91,7 +91,7 @@ pub fn log_summary(path: &Path) -> Result<Value> {
         .as_deref()
         .map(|t| match Scene::from_toml_str(t, "scene in log") {
             Ok(sc) => json!({ "frames": sc.frames, "dt_s": sc.solver.dt_s, "substeps": sc.solver.substeps,
-                           "effects": sc.build_effects().iter().map(|e| e.name()).collect::<Vec<_>>() }),
+                           "effects": sc.effect_kinds() }),
             Err(e) => json!({ "unparsed": e.to_string() }),
         });
     Ok(json!({
@@ -138,7 +138,7 @@ pub fn scene_summary(path: &Path) -> Result<Value> {
         "linear_solver": format!("{:?}", scene.solver.linear_solver),
         "groom": scene.groom.path.clone().unwrap_or_else(|| "procedural".into()),
         "colliders": scene.colliders.len(),
-        "effects": scene.build_effects().iter().map(|e| e.name()).collect::<Vec<_>>(),
+        "effects": scene.effect_kinds(),
         "head_keyframes": scene.head.keyframes.len(),
         "events": scene.events.len(),
     }))

@@ -91,13 +91,15 @@ pub fn print_report(r: &RunReport, out: &std::path::Path) {
     println!("stages that ran: {}", r.stages.join(", "));
     let t = &r.times;
     println!(
-        "time by stage (s): grids {:.3}, forces {:.3}, assembly {:.3}, factorisation {:.3}, solve {:.3}, collisions {:.3}, logging {:.3} (writer thread {:.3}, overlapped with the steps)",
+        "time by stage (s): grids {:.3}, forces {:.3}, assembly {:.3}, factorisation {:.3}, solve {:.3}, projection {:.3}, checks {:.3}, energies {:.3}, logging {:.3} (writer thread {:.3}, overlapped with the steps)",
         t.grids_s,
         t.forces_s,
         t.assembly_s,
         t.factorisation_s,
         t.solve_s,
-        t.collisions_s,
+        t.projection_s,
+        t.checks_s,
+        t.energies_s,
         r.logging_s,
         r.log_writer_s
     );

@@ -83,7 +83,7 @@ fn main() {
                         per(t.times.assembly_s),
                         per(t.times.factorisation_s),
                         per(t.times.solve_s),
-                        per(t.times.collisions_s),
+                        per(t.times.projection_s),
                     );
                 }
                 Err(e) => println!("| {} | {threads} | error: {e} |", solver.name()),

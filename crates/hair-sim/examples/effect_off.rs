@@ -10,7 +10,8 @@
 
 use std::path::PathBuf;
 
-use hair_sim::scene::{EffectSpec, GravitySpec, GroomSpec, SpringsSpec};
+use hair_sim::effects::{Gravity, Springs};
+use hair_sim::scene::{EffectSpec, GroomSpec};
 use hair_sim::{Scene, Simulation, fixtures};
 
 fn main() {
@@ -30,8 +31,8 @@ fn main() {
         generator: None,
     };
     scene.effects = vec![
-        EffectSpec::Gravity(GravitySpec::default()),
-        EffectSpec::Springs(SpringsSpec::default()),
+        EffectSpec::new(Gravity::default()),
+        EffectSpec::new(Springs::default()),
     ];
     scene.solver.substeps = 2;
     let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {

@@ -14,8 +14,9 @@
 
 use std::path::PathBuf;
 
-use hair_sim::scene::{EffectSpec, WindSpec};
-use hair_sim::{Scene, Simulation, StageTimes};
+use hair_sim::effects::{StrainLimit, WindParams};
+use hair_sim::scene::EffectSpec;
+use hair_sim::{Scene, Simulation, StageTimes, V3};
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -54,14 +55,14 @@ fn main() {
                     let at = scene
                         .effects
                         .iter()
-                        .position(|e| matches!(e, EffectSpec::StrainLimit(_)))
+                        .position(|e| e.is::<StrainLimit>())
                         .unwrap_or(scene.effects.len());
-                    let wind = WindSpec {
-                        velocity_m_s: [1.5, 0.0, 0.5],
+                    let wind = WindParams {
+                        velocity_m_s: V3::new(1.5, 0.0, 0.5),
                         turbulence: 0.5,
-                        ..WindSpec::default()
+                        ..WindParams::default()
                     };
-                    scene.effects.insert(at, EffectSpec::Wind(wind));
+                    scene.effects.insert(at, EffectSpec::new(wind));
                 }
                 let mut sim = Simulation::new(&scene, &groom, &meshes).expect("simulation");
                 sim.step_frame().expect("warm-up frame");
@@ -81,7 +82,7 @@ fn main() {
         let w0 = sims[0].2.wall_s;
         for ((name, _, t), c) in sims.iter().zip(&cpu) {
             println!(
-                "{name:>10}: cpu {c:.3} ({:.3}x)  wall {:.3} ({:.3}x)  forces {:.3}  assembly {:.3}  factor {:.3}  solve {:.3}  collisions {:.3}",
+                "{name:>10}: cpu {c:.3} ({:.3}x)  wall {:.3} ({:.3}x)  forces {:.3}  assembly {:.3}  factor {:.3}  solve {:.3}  projection {:.3}",
                 c / cpu[0],
                 t.wall_s,
                 t.wall_s / w0,
@@ -89,7 +90,7 @@ fn main() {
                 t.assembly_s,
                 t.factorisation_s,
                 t.solve_s,
-                t.collisions_s
+                t.projection_s
             );
         }
     });

@@ -8,9 +8,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use hair_core::{Groom, Vec3};
-use hair_sim::scene::{
-    DensityTargetSpec, EffectSpec, GroomSpec, SmoothingSpec, SpringsSpec, TargetSourceSpec,
-};
+use hair_sim::effects::{DensityTarget, Smoothing, Springs, TargetSource};
+use hair_sim::scene::{EffectSpec, GroomSpec};
 use hair_sim::{Scene, Simulation};
 
 fn groom(every: usize) -> (Groom, &'static str) {
@@ -42,15 +41,15 @@ fn main() {
         g.strand_count(),
         g.vertex_count()
     );
-    let springs = EffectSpec::Springs(SpringsSpec::default());
-    let smoothing = EffectSpec::Smoothing(SmoothingSpec {
+    let springs = EffectSpec::new(Springs::default());
+    let smoothing = EffectSpec::new(Smoothing {
         cell_size_m: cell,
         rate_per_s: 10.0,
         passes: 1,
         radius_cells: None,
     });
-    let target = EffectSpec::DensityTarget(DensityTargetSpec {
-        source: TargetSourceSpec {
+    let target = EffectSpec::new(DensityTarget {
+        source: TargetSource {
             groom: Some("self".into()),
             log: None,
             frame: None,

@@ -84,8 +84,6 @@ pub fn benchmark_scene(solver: SolverKind, substeps: u32, colliders: Vec<Collide
         energy_guard: false,
     };
     scene.colliders = colliders;
-    scene
-        .effects
-        .push(crate::scene::EffectSpec::Drag(crate::scene::DragSpec::default()));
+    scene.effects.push(crate::effects::Drag::default().into());
     scene
 }

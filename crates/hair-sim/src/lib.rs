@@ -1,8 +1,8 @@
 //! # hair-sim: keyhair dynamics
 //!
 //! Keyhairs (guide strands) as point masses joined by springs (Petrovic,
-//! Henne and Anderson, section 5; DESIGN 1.7), stepped implicitly, colliding
-//! with the head, driven by a scene.
+//! Henne and Anderson, section 5), stepped implicitly, colliding with the
+//! head, driven by a scene.
 //!
 //! **Strand model** ([`StrandModel`]): edge `(i, i+1)`, bending `(i, i+2)` and
 //! torsion `(i, i+3)` springs with rest lengths from the rest pose (Selle,
@@ -21,8 +21,12 @@
 //! solved per strand with a banded Cholesky (half-bandwidth 11; the default,
 //! fastest) or as one faer sparse Cholesky with the symbolic factorisation
 //! done once ([`SolverKind`]); explicit symplectic Euler is the baseline.
-//! **Forces** are [`effects`]: gravity, springs, drag, wind with seeded
-//! turbulence, each declaring its [`StepNeeds`]; **collisions** with spheres,
+//! **Effects** ([`effects`]) are everything acting on the strands, one file
+//! each: its parameters as a scene lists them ([`EffectParams`], looked up
+//! by `kind` in [`effects::EFFECTS`]), their checks, what the step must
+//! build for it ([`Needs`]) and the effect. Forces: gravity, springs, drag,
+//! wind with seeded turbulence; projections: the strain limit and
+//! **collisions** with spheres,
 //! capsules and meshes (a signed distance field baked once with parry3d, or
 //! exact parry queries) with static and kinetic friction, and gentle
 //! push-out of vertices that start inside. **Volumetric effects**
@@ -60,6 +64,7 @@
 //! ```
 
 pub mod bench;
+pub mod checkpoint;
 pub mod collider;
 pub mod effects;
 mod error;
@@ -75,7 +80,7 @@ pub mod system;
 mod transform;
 pub mod volume;
 
-pub use effects::{Effect, StepNeeds};
+pub use effects::{Effect, EffectParams, EffectSpec, Needs, StepNeeds};
 pub use error::{BlowUpQuantity, SceneError, SimError};
 pub use model::{MAX_SPRING_REACH, StrandModel, StrandParams};
 pub use scene::{Limits, Scene};

@@ -6,7 +6,8 @@ mod common;
 use common::*;
 use hair_core::Groom;
 use hair_sim::collider::ColliderShape;
-use hair_sim::scene::{ColliderSpec, Integrator};
+use hair_sim::effects::CollisionsParams;
+use hair_sim::scene::{ColliderSpec, EffectSpec, Integrator};
 use hair_sim::{RigidTransform, Simulation, V3, fixtures};
 use nalgebra::UnitQuaternion;
 
@@ -112,7 +113,7 @@ fn strand_started_5mm_inside_leaves_within_10_frames_with_bounded_speed() {
     }
     assert!(out_at.is_some(), "still inside after 10 frames");
     assert!(max_speed < 0.5, "push-out too violent: {max_speed} m/s");
-    let thickness = hair_sim::scene::CollisionsSpec::default().thickness_m;
+    let thickness = CollisionsParams::default().thickness_m;
     for p in &sim.positions_f64()[1..] {
         assert!(p.norm() - 0.09 > thickness - 1e-6, "{}", p.norm());
     }
@@ -134,13 +135,11 @@ fn static_friction_holds_a_particle_on_a_slope_and_kinetic_friction_slows_it() {
             8,
             Integrator::Implicit,
         );
-        s.effects.push(hair_sim::scene::EffectSpec::Collisions(
-            hair_sim::scene::CollisionsSpec {
-                friction_static: mu_s,
-                friction_kinetic: mu_k,
-                ..Default::default()
-            },
-        ));
+        s.effects.push(EffectSpec::new(CollisionsParams {
+            friction_static: mu_s,
+            friction_kinetic: mu_k,
+            ..Default::default()
+        }));
         s.colliders = vec![ColliderSpec::Sphere {
             center: [0.0, 0.0, 0.0],
             radius_m: 1.0,
@@ -272,7 +271,7 @@ fn fine_segments_next_to_a_root_on_the_skin_are_not_stretched_by_the_contact_she
     s.limits.max_strain = 100.0;
     let groom = fine_strand_on_the_skin();
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
-    let thickness = hair_sim::scene::CollisionsSpec::default().thickness_m;
+    let thickness = CollisionsParams::default().thickness_m;
     let mut max_strain: f64 = 0.0;
     for _ in 0..6 {
         max_strain = max_strain.max(sim.step_frame().unwrap().max_strain);

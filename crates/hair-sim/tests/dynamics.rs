@@ -5,7 +5,8 @@ mod common;
 
 use common::*;
 use hair_core::Groom;
-use hair_sim::scene::{EffectSpec, Integrator, LinearSolver, StrainLimitSpec};
+use hair_sim::effects::StrainLimit;
+use hair_sim::scene::{EffectSpec, Integrator, LinearSolver};
 use hair_sim::{BlowUpQuantity, SimError, Simulation, V3, fixtures};
 
 fn chain_scene(linear_solver: LinearSolver) -> hair_sim::Scene {
@@ -120,7 +121,7 @@ fn very_stiff_springs_stay_bounded_implicitly_and_explicit_blow_up_is_caught() {
         .map(|i| V3::new(seg * i as f64, 0.0, 0.0).cast::<f32>())
         .collect();
     let groom = Groom::from_strands([strand]).unwrap();
-    let limit = EffectSpec::StrainLimit(StrainLimitSpec { max_strain: 0.05 });
+    let limit = EffectSpec::new(StrainLimit { max_strain: 0.05 });
     let mut s = scene(
         vec![gravity(), springs(stretch, stretch, stretch, 0.0), limit],
         dt,
@@ -339,19 +340,25 @@ fn scene_without_collisions_builds_no_colliders_and_reports_stages() {
     let with = run(&s, &g, 1);
     assert!(with.has_colliders());
     s.effects
-        .retain(|e| !matches!(e, hair_sim::scene::EffectSpec::Collisions(_)));
+        .retain(|e| !e.is::<hair_sim::effects::CollisionsParams>());
     let mut sim = Simulation::new(&s, &g, &[]).unwrap();
     assert!(!sim.has_colliders());
     assert!(!sim.needs().collider_sdf && !sim.needs().density_grid && !sim.needs().velocity_grid);
     let st = sim.step_frame().unwrap();
     use hair_sim::Stage::*;
-    assert_eq!(st.stages, vec![Forces, Assembly, Factorisation, Solve]);
+    assert_eq!(
+        st.stages,
+        vec![Forces, Assembly, Factorisation, Solve, Checks, Energies]
+    );
     assert_eq!(st.contacts, 0);
     s.solver.integrator = Integrator::Explicit;
     s.solver.substeps = 50;
     s.strands.vertex_mass_kg = Some(1e-3);
     let mut sim = Simulation::new(&s, &g, &[]).unwrap();
-    assert_eq!(sim.step_frame().unwrap().stages, vec![Forces, Solve]);
+    assert_eq!(
+        sim.step_frame().unwrap().stages,
+        vec![Forces, Solve, Checks, Energies]
+    );
 }
 
 #[test]

@@ -13,7 +13,8 @@ mod common;
 
 use common::*;
 use hair_core::Groom;
-use hair_sim::scene::{EffectSpec, Integrator, LinearSolver, SpringsSpec};
+use hair_sim::effects::Springs;
+use hair_sim::scene::{EffectSpec, Integrator, LinearSolver};
 use hair_sim::{Simulation, V3};
 
 const FRAME_S: f64 = 1.0 / 24.0;
@@ -41,7 +42,7 @@ fn strands() -> Vec<(&'static str, Vec<V3>)> {
 /// (one step per reported frame, so every step's energy is seen).
 fn undriven(steps: u32, solver: LinearSolver, energy_guard: bool) -> hair_sim::Scene {
     let mut s = scene(
-        vec![gravity(), EffectSpec::Springs(SpringsSpec::default()), drag(0.5)],
+        vec![gravity(), EffectSpec::new(Springs::default()), drag(0.5)],
         FRAME_S / f64::from(steps),
         1,
         Integrator::Implicit,

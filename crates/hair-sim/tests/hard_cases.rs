@@ -7,7 +7,8 @@ mod common;
 
 use common::*;
 use hair_core::{Groom, Vec3};
-use hair_sim::scene::{EffectSpec, Integrator, StrainLimitSpec, WindSpec};
+use hair_sim::effects::{StrainLimit, WindParams};
+use hair_sim::scene::{EffectSpec, Integrator};
 use hair_sim::{Scene, Simulation, V3, fixtures};
 
 fn default_scene(dt_s: f64, substeps: u32) -> Scene {
@@ -16,7 +17,7 @@ fn default_scene(dt_s: f64, substeps: u32) -> Scene {
             gravity(),
             springs(5.0, 0.05, 0.02, 1e-4),
             drag(0.5),
-            EffectSpec::StrainLimit(StrainLimitSpec { max_strain: 0.1 }),
+            EffectSpec::new(StrainLimit { max_strain: 0.1 }),
         ],
         dt_s,
         substeps,
@@ -92,11 +93,11 @@ fn step_sizes_from_1_24_to_1_2400_stay_stable() {
 fn wind_of_100_m_s_stays_stable() {
     let groom = fixtures::sintel_like(30, 16);
     let mut s = default_scene(1.0 / 24.0, 8);
-    s.effects.push(EffectSpec::Wind(WindSpec {
-        velocity_m_s: [100.0, 0.0, 0.0],
+    s.effects.push(EffectSpec::new(WindParams {
+        velocity_m_s: V3::new(100.0, 0.0, 0.0),
         turbulence: 0.5,
         rate_per_s: 20.0,
-        ..WindSpec::default()
+        ..WindParams::default()
     }));
     run_bounded(&s, &groom, 24, false);
 }
@@ -183,18 +184,18 @@ fn fast_spinning_head_stays_stable() {
 #[test]
 fn wind_of_100_m_s_adds_no_more_energy_than_its_work() {
     let groom = fixtures::sintel_like(30, 16);
-    let spec = WindSpec {
-        velocity_m_s: [100.0, 0.0, 0.0],
+    let spec = WindParams {
+        velocity_m_s: V3::new(100.0, 0.0, 0.0),
         turbulence: 0.5,
         rate_per_s: 20.0,
-        ..WindSpec::default()
+        ..WindParams::default()
     };
     let wind = spec.wind();
     for (steps_per_s, guard) in [(24.0, true), (240.0, true), (240.0, false)] {
         let h = 1.0 / steps_per_s;
         let mut s = default_scene(h, 1);
         s.solver.energy_guard = guard;
-        s.effects.push(EffectSpec::Wind(spec.clone()));
+        s.effects.push(EffectSpec::new(spec));
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
         let mut e = sim.step_frame().unwrap().total_energy_j();
         let (mut worst, mut total_work) = (f64::MIN, 0.0);

@@ -1,6 +1,7 @@
 //! Malformed scenes give clear errors naming the key and line.
 
-use hair_sim::scene::{ColliderSpec, EffectSpec, EventSpec};
+use hair_sim::effects::WindParams;
+use hair_sim::scene::{ColliderSpec, EventSpec};
 use hair_sim::{Scene, SceneError};
 
 fn err(text: &str) -> SceneError {
@@ -68,13 +69,10 @@ fn a_good_scene_parses_with_every_section() {
     assert_eq!(s.mesh_paths(), vec!["head.obj"]);
     assert!(matches!(s.colliders[1], ColliderSpec::Capsule { .. }));
     assert_eq!(s.effects.len(), 3);
-    assert!(matches!(&s.effects[1], EffectSpec::Wind(w) if w.seed == 9 && w.turbulence == 0.3));
+    assert!(matches!(s.effects[1].get::<WindParams>(), Some(w) if w.seed == 9 && w.turbulence == 0.3));
     assert!(matches!(s.events[0], EventSpec::Teleport { frame: 5, .. }));
     assert_eq!(s.head_motion().keys.len(), 2);
-    assert_eq!(
-        s.build_effects().iter().map(|e| e.name()).collect::<Vec<_>>(),
-        ["gravity", "wind", "collisions"]
-    );
+    assert_eq!(s.effect_kinds(), ["gravity", "wind", "collisions"]);
 }
 
 #[test]

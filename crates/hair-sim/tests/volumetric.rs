@@ -9,13 +9,14 @@ use common::*;
 use hair_core::fixtures::{LocksParams, TwoLocks, parallel_locks};
 use hair_core::{Groom, Vec3};
 use hair_grid::{GridGeometry, SparseGrid, VelocityGrid};
+use hair_sim::effects::{DensityTarget, Smoothing, TargetSource, WindParams};
 use hair_sim::interpenetration::close_segment_pairs;
-use hair_sim::scene::{DensityTargetSpec, EffectSpec, Integrator, SmoothingSpec, TargetSourceSpec, WindSpec};
+use hair_sim::scene::{EffectSpec, Integrator};
 use hair_sim::volume::momentum_conserving_targets;
 use hair_sim::{Scene, SimError, Simulation, Stage, V3};
 
 fn smoothing(cell_size_m: f64, rate_per_s: f64, passes: usize) -> EffectSpec {
-    EffectSpec::Smoothing(SmoothingSpec {
+    EffectSpec::new(Smoothing {
         cell_size_m,
         rate_per_s,
         passes,
@@ -24,8 +25,8 @@ fn smoothing(cell_size_m: f64, rate_per_s: f64, passes: usize) -> EffectSpec {
 }
 
 fn target(strength: f64, cell_size_m: f64, coarse_to_fine: bool, levels: usize) -> EffectSpec {
-    EffectSpec::DensityTarget(DensityTargetSpec {
-        source: TargetSourceSpec {
+    EffectSpec::new(DensityTarget {
+        source: TargetSource {
             groom: Some("supplied-by-test".into()),
             log: None,
             frame: None,
@@ -309,11 +310,11 @@ fn figure4_smoothing_halves_the_crossings_between_locks() {
 
 /// A wind-blown run of `groom`: positions after `frames` frames.
 fn wind_blown(groom: &Groom, speed: f64, frames: usize) -> Vec<Vec3> {
-    let wind = EffectSpec::Wind(WindSpec {
-        velocity_m_s: [speed, 0.0, 0.0],
+    let wind = EffectSpec::new(WindParams {
+        velocity_m_s: V3::new(speed, 0.0, 0.0),
         turbulence: 0.0,
         rate_per_s: 5.0,
-        ..WindSpec::default()
+        ..WindParams::default()
     });
     let s = scene(
         vec![springs(5.0, 0.01, 0.005, 1e-4), wind],

@@ -23,7 +23,9 @@ fuzz_target!(|data: &[u8]| {
             if let Err(e) = scene.validate() {
                 panic!("parsed but does not validate: {e}");
             }
-            assert_eq!(scene.build_effects().len(), scene.effects.len());
+            for e in &scene.effects {
+                let _ = e.needs();
+            }
             let _ = scene.head_motion().at(0.5);
             let _ = (
                 scene.mesh_paths(),

@@ -15,42 +15,135 @@
 //! explicit, so very large `k h² / h_cell²` can still ring; pair the target
 //! with drag (it is a directing force: the paper's runs are damped).
 
-use super::{Effect, StepContext, StepNeeds, StrandView};
+use serde::Deserialize;
+
+use super::{Effect, EffectParams, EffectSetup, Needs, StepContext, StrandView};
+use crate::SimError;
+use crate::scene::{Invalid, KeyPath};
 use crate::system::{M3, StrandSystem};
 use crate::volume::VolumeUse;
 
-/// Force toward a target density.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Where a density target comes from; the caller loads it and hands the
+/// points to [`crate::Simulation::set_density_target`].
+///
+/// ```toml
+/// source = { groom = "styled.tfx" }            # another groom's vertices
+/// source = { log = "windy.mcap", frame = 40 }  # frame 40 of an earlier run
+/// ```
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSource {
+    /// A groom file, relative to the scene file.
+    pub groom: Option<String>,
+    /// An MCAP frame log of an earlier run, relative to the scene file.
+    pub log: Option<String>,
+    /// Frame of the log.
+    pub frame: Option<u64>,
+}
+
+impl TargetSource {
+    fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
+        match (&self.groom, &self.log) {
+            (Some(g), None) => {
+                at.path("groom", g)?;
+                at.ensure(self.frame.is_none(), "frame", || "only goes with `log`".into())
+            }
+            (None, Some(l)) => {
+                at.path("log", l)?;
+                at.ensure(self.frame.is_some(), "frame", || {
+                    "is needed with `log` (which frame of the run)".into()
+                })
+            }
+            _ => Err(at.refuse("needs exactly one of `groom` or `log`")),
+        }
+    }
+}
+
+/// Force toward a target density (`kind = "density_target"`).
+///
+/// ```toml
+/// [[effects]]
+/// kind = "density_target"
+/// source = { log = "windy.mcap", frame = 40 }
+/// strength = 0.05        # m²/s²: F = m k (-dE/dP)
+/// cell_size_m = 0.005    # finest cell
+/// coarse_to_fine = true
+/// levels = 3             # 20 mm, 10 mm, 5 mm
+/// ```
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DensityTarget {
-    /// Strength `k`, m²/s².
+    /// Where the target density comes from.
+    pub source: TargetSource,
+    /// Strength `k`, m²/s² (0.05).
+    #[serde(default = "default_strength")]
     pub strength: f64,
-    /// Finest grid cell size, metres.
+    /// Finest grid cell size, metres (0.005).
+    #[serde(default = "default_cell")]
     pub cell_size_m: f64,
-    /// Start on a grid `2^(levels-1)` times coarser and halve the cell when `E` stops falling.
+    /// Start on a grid `2^(levels-1)` times coarser and halve the cell when
+    /// `E` stops falling (false).
+    #[serde(default)]
     pub coarse_to_fine: bool,
-    /// Levels of the coarse-to-fine schedule (ignored without it).
+    /// Levels of the coarse-to-fine schedule (3; ignored without it).
+    #[serde(default = "default_levels")]
     pub levels: usize,
+}
+
+fn default_strength() -> f64 {
+    0.05
+}
+fn default_cell() -> f64 {
+    0.005
+}
+fn default_levels() -> usize {
+    3
+}
+
+impl DensityTarget {
+    /// A target from `source` with the default strength and grids.
+    pub fn from_source(source: TargetSource) -> Self {
+        Self {
+            source,
+            strength: default_strength(),
+            cell_size_m: default_cell(),
+            coarse_to_fine: false,
+            levels: default_levels(),
+        }
+    }
+}
+
+impl EffectParams for DensityTarget {
+    const KIND: &'static str = "density_target";
+
+    fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
+        self.source.check(&at.key("source"))?;
+        at.non_negative("strength", self.strength)?;
+        at.within("cell_size_m", self.cell_size_m, 1e-4, 1.0, " m")?;
+        at.ensure((1..=8).contains(&self.levels), "levels", || {
+            format!("must be in 1..=8, got {}", self.levels)
+        })
+    }
+
+    fn needs(&self) -> Needs {
+        Needs {
+            colliders: false,
+            grid: Some(VolumeUse::DensityTarget {
+                cell_size_m: self.cell_size_m,
+                levels: self.levels,
+                coarse_to_fine: self.coarse_to_fine,
+            }),
+        }
+    }
+
+    fn build(&self, _: &EffectSetup<'_>) -> Result<Box<dyn Effect>, SimError> {
+        Ok(Box::new(self.clone()))
+    }
 }
 
 impl Effect for DensityTarget {
     fn name(&self) -> &'static str {
-        "density_target"
-    }
-
-    fn needs(&self) -> StepNeeds {
-        StepNeeds {
-            density_grid: true,
-            velocity_grid: false,
-            collider_sdf: false,
-        }
-    }
-
-    fn volume_use(&self) -> Option<VolumeUse> {
-        Some(VolumeUse::DensityTarget {
-            cell_size_m: self.cell_size_m,
-            levels: self.levels,
-            coarse_to_fine: self.coarse_to_fine,
-        })
+        Self::KIND
     }
 
     fn add_forces(&self, ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {

@@ -1,13 +1,19 @@
 //! Gravity: `f_i = m_i g`, potential `-m_i g · x_i`.
 
-use super::{Effect, StepContext, StrandView};
+use serde::Deserialize;
+
+use super::{Effect, EffectParams, EffectSetup, StepContext, StrandView};
+use crate::SimError;
+use crate::scene::{Invalid, KeyPath};
 use crate::system::StrandSystem;
 use crate::transform::V3;
 
-/// Uniform gravity.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Uniform gravity (`kind = "gravity"`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct Gravity {
-    /// Acceleration, m/s².
+    /// Acceleration, m/s² (`[0, -9.81, 0]`).
+    #[serde(deserialize_with = "crate::scene::vector3::deserialize")]
     pub acceleration: V3,
 }
 
@@ -19,9 +25,21 @@ impl Default for Gravity {
     }
 }
 
+impl EffectParams for Gravity {
+    const KIND: &'static str = "gravity";
+
+    fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
+        at.finite("acceleration", self.acceleration.as_slice())
+    }
+
+    fn build(&self, _: &EffectSetup<'_>) -> Result<Box<dyn Effect>, SimError> {
+        Ok(Box::new(*self))
+    }
+}
+
 impl Effect for Gravity {
     fn name(&self) -> &'static str {
-        "gravity"
+        Self::KIND
     }
 
     fn add_forces(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {

@@ -1,42 +1,67 @@
 //! Effects: everything that acts on the strands, one type per file, each
-//! implementing [`Effect`] and declaring what it needs from the step
-//! ([`StepNeeds`]). The stepper builds only what some listed effect needs
-//! (the collider set; the density and velocity grids of the volumetric
-//! effects, see [`crate::volume`]) and reports which stages ran.
+//! implementing [`Effect`]. A scene lists effects by `kind`; the table of
+//! [`registry`] maps each kind to its parameters ([`EffectParams`]: checks,
+//! what the step must build for it, construction). The stepper builds only
+//! what some listed effect [`Needs`] (the collider set; the density and
+//! velocity grids of the volumetric effects, see [`crate::volume`]) and
+//! reports which stages ran.
 //!
 //! An effect acts in one [`Phase`]: force effects add forces and their
 //! Jacobians to each strand's [`StrandSystem`] before the solve; projection
-//! effects correct positions and velocities after it (collisions).
+//! effects correct positions and velocities after it (strain limit,
+//! collisions). An effect that keeps state from step to step (the
+//! collisions' push-out depths and contact caches) owns it.
 
 mod collisions;
 #[cfg(feature = "volumetric")]
 mod density_target;
 mod drag;
 mod gravity;
+pub mod registry;
 #[cfg(feature = "volumetric")]
 mod smoothing;
 mod springs;
 mod strain_limit;
 mod wind;
 
-pub use collisions::Collisions;
+pub use collisions::{Clearance, Collisions, CollisionsParams};
 #[cfg(feature = "volumetric")]
-pub use density_target::DensityTarget;
+pub use density_target::{DensityTarget, TargetSource};
 pub use drag::Drag;
 pub use gravity::Gravity;
+pub use registry::{EFFECTS, EffectParams, EffectSetup, EffectSpec};
 #[cfg(feature = "volumetric")]
 pub use smoothing::Smoothing;
 pub use springs::Springs;
 pub use strain_limit::StrainLimit;
-pub use wind::Wind;
+pub use wind::{Wind, WindParams};
 
 use crate::collider::ColliderSet;
 use crate::model::StrandModel;
+use crate::simulation::SimState;
+use crate::solver::Chunk;
 use crate::system::StrandSystem;
 use crate::transform::{RigidTransform, V3};
 use crate::volume::{VolumeFields, VolumeUse};
 
-/// What an effect needs the stepper to build each step.
+/// What one effect needs the stepper to build.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Needs {
+    /// The colliders (and their signed distance fields).
+    pub colliders: bool,
+    /// A grid of the step and what the effect reads from it.
+    pub grid: Option<VolumeUse>,
+}
+
+impl Needs {
+    /// Nothing.
+    pub const NOTHING: Self = Self {
+        colliders: false,
+        grid: None,
+    };
+}
+
+/// What the stepper builds each step for all the effects of a scene.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StepNeeds {
     /// The hair density grid (volumetric effects).
@@ -48,20 +73,13 @@ pub struct StepNeeds {
 }
 
 impl StepNeeds {
-    /// Nothing.
-    pub const NONE: Self = Self {
-        density_grid: false,
-        velocity_grid: false,
-        collider_sdf: false,
-    };
-
-    /// The union of two sets of needs.
-    pub fn union(self, other: Self) -> Self {
-        Self {
-            density_grid: self.density_grid || other.density_grid,
-            velocity_grid: self.velocity_grid || other.velocity_grid,
-            collider_sdf: self.collider_sdf || other.collider_sdf,
-        }
+    /// The union of the effects' needs.
+    pub fn of<'a>(needs: impl IntoIterator<Item = &'a Needs>) -> Self {
+        needs.into_iter().fold(Self::default(), |all, n| Self {
+            density_grid: all.density_grid || n.grid.is_some(),
+            velocity_grid: all.velocity_grid || matches!(n.grid, Some(VolumeUse::Smoothing { .. })),
+            collider_sdf: all.collider_sdf || n.colliders,
+        })
     }
 }
 
@@ -125,37 +143,41 @@ pub struct StrandProjection<'a> {
     pub v: &'a mut [V3],
     /// Kinematic flags (kinematic vertices are never moved).
     pub pinned: &'a [bool],
-    /// Per-vertex penetration still tolerated while a vertex that started
-    /// inside a collider is pushed out gently, metres.
-    pub allowed_depth: &'a mut [f64],
-    /// Per-vertex reach, metres: the largest collider distance the vertex can
-    /// be held at without stretching its strand, `min_k (d_k + s_ik)` over
-    /// the strand's kinematic vertices `k` (`d_k` their head-local collider
-    /// distance, fixed since both move with the head; `s_ik` the rest arc
-    /// length between them; the distance field is 1-Lipschitz). A contact
-    /// shell thicker than this (a 50 µm segment next to a root on the skin
-    /// under a 0.5 mm shell) cannot be reached: collisions push such a
-    /// vertex only to its reach. Infinite without colliders.
-    pub reach_m: &'a [f64],
-    /// Per-vertex collider clearances of contact band
-    /// [`StrandProjection::clearance_band_m`] (empty: none kept). A cache
-    /// only: results never depend on it (see [`Clearance`]).
-    pub clearance: &'a mut [Clearance],
-    /// The contact band the clearances are for, metres.
-    pub clearance_band_m: f64,
 }
 
-/// Where a vertex was last queried against the colliders (head-local) and
-/// how far it may move from there (`|Δp|₁`, metres) while it is certainly
-/// not in contact ([`ColliderSet::query_with_clearance`]): the collision
-/// effect skips the query of such a vertex. The skip gives exactly what the
-/// query would, so a cleared, stale or missing cache changes no result.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Clearance {
-    /// Head-local position at the query.
-    pub at: V3,
-    /// Clearance from there, metres (0: query every step).
-    pub l1_m: f64,
+/// The end-of-step state of one chunk of strands (chunks are corrected in
+/// parallel).
+#[derive(Debug)]
+pub struct ChunkProjection<'a> {
+    /// The chunk: its strands and global vertex range.
+    pub chunk: &'a Chunk,
+    /// Positions of the chunk's vertices.
+    pub x: &'a mut [V3],
+    /// Velocities of the chunk's vertices.
+    pub v: &'a mut [V3],
+}
+
+impl ChunkProjection<'_> {
+    /// Runs `f` on every strand of the chunk, in order, with the strand's
+    /// range of chunk-local vertex indices.
+    pub fn for_each_strand(
+        &mut self,
+        model: &StrandModel,
+        mut f: impl FnMut(&mut StrandProjection<'_>, std::ops::Range<usize>),
+    ) {
+        let base = self.chunk.vertices.start;
+        for s in self.chunk.strands.clone() {
+            let r = model.range(s);
+            let local = r.start - base..r.end - base;
+            let mut strand = StrandProjection {
+                strand: s,
+                x: &mut self.x[local.clone()],
+                v: &mut self.v[local.clone()],
+                pinned: &model.pinned[r],
+            };
+            f(&mut strand, local);
+        }
+    }
 }
 
 /// Counts reported by projection effects.
@@ -180,6 +202,20 @@ impl ProjectionCounts {
     }
 }
 
+/// What an effect with state sees when the strands are placed: at the start
+/// of a run and at a `reset` event.
+#[derive(Debug, Clone, Copy)]
+pub struct PlacedStrands<'a> {
+    /// The strand model.
+    pub model: &'a StrandModel,
+    /// The colliders, when built.
+    pub colliders: Option<&'a ColliderSet>,
+    /// The head transform now.
+    pub head: RigidTransform,
+    /// Positions, world, metres.
+    pub x: &'a [V3],
+}
+
 /// One thing acting on the strands. Implementations must be deterministic
 /// and act on one strand at a time (strands are processed in parallel).
 pub trait Effect: Send + Sync + std::fmt::Debug {
@@ -189,17 +225,6 @@ pub trait Effect: Send + Sync + std::fmt::Debug {
     /// When the effect acts.
     fn phase(&self) -> Phase {
         Phase::Force
-    }
-
-    /// What the effect needs built each step.
-    fn needs(&self) -> StepNeeds {
-        StepNeeds::NONE
-    }
-
-    /// What a volumetric effect reads from the step's grids (with
-    /// [`StepNeeds::density_grid`] or [`StepNeeds::velocity_grid`]).
-    fn volume_use(&self) -> Option<VolumeUse> {
-        None
     }
 
     /// Adds forces (and, when `sys.jacobians`, the blocks of `-∂f/∂x` and
@@ -234,14 +259,31 @@ pub trait Effect: Send + Sync + std::fmt::Debug {
         self.add_potential_force(ctx, strand, potential_force);
     }
 
-    /// Contact distance of a collision effect, metres (used to find the
-    /// vertices that start inside a collider).
-    fn contact_thickness_m(&self) -> Option<f64> {
-        None
-    }
-
     /// Corrects one strand after the solve.
     fn project(&self, _ctx: &StepContext<'_>, _strand: &mut StrandProjection<'_>) -> ProjectionCounts {
         ProjectionCounts::default()
     }
+
+    /// Corrects the strands of one chunk after the solve. The default runs
+    /// [`Effect::project`] on each; an effect with per-vertex state
+    /// overrides this to reach its state for the chunk.
+    fn project_chunk(&self, ctx: &StepContext<'_>, chunk: &mut ChunkProjection<'_>) -> ProjectionCounts {
+        let mut counts = ProjectionCounts::default();
+        chunk.for_each_strand(ctx.model, |s, _| counts = counts.merge(self.project(ctx, s)));
+        counts
+    }
+
+    /// Sets the effect's per-vertex state for strands just placed.
+    fn place(&mut self, _strands: &PlacedStrands<'_>) {}
+
+    /// Writes the effect's part of the simulation state into `state`.
+    fn save_state(&self, _state: &mut SimState) {}
+
+    /// Reads the effect's part of the simulation state back (its lengths
+    /// are checked against the groom before).
+    fn restore_state(&mut self, _state: &SimState) {}
+
+    /// Turns caches that never change a result on (the default) or off, for
+    /// tests and timings.
+    fn set_caches(&mut self, _on: bool) {}
 }

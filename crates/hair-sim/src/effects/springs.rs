@@ -15,25 +15,47 @@
 //! would make `K` indefinite (Baraff and Witkin; Choi and Ko): the projected
 //! Hessian keeps the implicit system positive definite.
 
-use super::{Effect, StepContext, StrandView};
+use serde::Deserialize;
+
+use super::{Effect, EffectParams, EffectSetup, StepContext, StrandView};
+use crate::SimError;
+use crate::scene::{Invalid, KeyPath};
 use crate::system::{StrandSystem, spring_block};
 use crate::transform::V3;
 
-/// Spring stiffness and damping per spring kind.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Spring stiffness and damping per spring kind (`kind = "springs"`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct Springs {
-    /// Stiffness `S` of the edge springs `(i, i+1)`, N per unit strain.
+    /// Stiffness `S` of the edge springs `(i, i+1)`, N per unit strain (5).
     pub stretch: f64,
-    /// Stiffness of the bending springs `(i, i+2)`.
+    /// Stiffness of the bending springs `(i, i+2)` (0.05).
     pub bend: f64,
-    /// Stiffness of the torsion springs `(i, i+3)`.
+    /// Stiffness of the torsion springs `(i, i+3)` (0.02).
     pub twist: f64,
-    /// Damping `D` of the edge springs, N·s.
+    /// Damping `D` of the edge springs, N·s (1e-4).
     pub stretch_damping: f64,
-    /// Damping of the bending springs.
+    /// Damping of the bending springs (1e-6).
     pub bend_damping: f64,
-    /// Damping of the torsion springs.
+    /// Damping of the torsion springs (1e-6).
     pub twist_damping: f64,
+}
+
+impl EffectParams for Springs {
+    const KIND: &'static str = "springs";
+
+    fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
+        at.non_negative("stretch", self.stretch)?;
+        at.non_negative("bend", self.bend)?;
+        at.non_negative("twist", self.twist)?;
+        at.non_negative("stretch_damping", self.stretch_damping)?;
+        at.non_negative("bend_damping", self.bend_damping)?;
+        at.non_negative("twist_damping", self.twist_damping)
+    }
+
+    fn build(&self, _: &EffectSetup<'_>) -> Result<Box<dyn Effect>, SimError> {
+        Ok(Box::new(*self))
+    }
 }
 
 impl Default for Springs {
@@ -194,7 +216,7 @@ impl Springs {
 
 impl Effect for Springs {
     fn name(&self) -> &'static str {
-        "springs"
+        Self::KIND
     }
 
     fn add_forces(&self, _ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {

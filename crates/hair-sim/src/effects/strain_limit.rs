@@ -28,23 +28,47 @@
 //! One linearised backward-Euler step lets a fast-turning stiff strand
 //! stretch (a spring at rest has no transverse stiffness); this bounds it.
 
-use super::{Effect, Phase, ProjectionCounts, StepContext, StrandProjection};
+use serde::Deserialize;
+
+use super::{Effect, EffectParams, EffectSetup, Phase, ProjectionCounts, StepContext, StrandProjection};
+use crate::SimError;
+use crate::scene::{Invalid, KeyPath};
 
 /// Mass-weighted projection passes before the exact follow-the-leader pass.
 /// 16 passes left no energy gain on the soft-spring hard case at 1 and 24
 /// steps per frame; 4 and 8 still gained energy at one step per frame.
 pub const MASS_WEIGHTED_PASSES: usize = 16;
 
-/// Edge strain limit.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Edge strain limit (`kind = "strain_limit"`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct StrainLimit {
-    /// Largest edge strain `(l - L) / L` left after the step.
+    /// Largest edge strain `(l - L) / L` left after the step (0.1;
+    /// compression is not limited).
     pub max_strain: f64,
+}
+
+impl Default for StrainLimit {
+    fn default() -> Self {
+        Self { max_strain: 0.1 }
+    }
+}
+
+impl EffectParams for StrainLimit {
+    const KIND: &'static str = "strain_limit";
+
+    fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
+        at.positive("max_strain", self.max_strain)
+    }
+
+    fn build(&self, _: &EffectSetup<'_>) -> Result<Box<dyn Effect>, SimError> {
+        Ok(Box::new(*self))
+    }
 }
 
 impl Effect for StrainLimit {
     fn name(&self) -> &'static str {
-        "strain_limit"
+        Self::KIND
     }
 
     fn phase(&self) -> Phase {

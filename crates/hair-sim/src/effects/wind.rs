@@ -5,9 +5,76 @@
 //! modes whose directions, wave vectors, frequencies and phases are drawn from
 //! the seed (splitmix64), so a run is reproducible bit for bit.
 
-use super::{Effect, StepContext, StrandView};
+use serde::Deserialize;
+
+use super::{Effect, EffectParams, EffectSetup, StepContext, StrandView};
+use crate::SimError;
+use crate::scene::{Invalid, KeyPath};
 use crate::system::StrandSystem;
 use crate::transform::V3;
+
+/// Wind as a scene lists it (`kind = "wind"`); [`WindParams::wind`] draws
+/// its turbulence modes.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WindParams {
+    /// Mean air velocity, m/s (`[1, 0, 0]`).
+    #[serde(deserialize_with = "crate::scene::vector3::deserialize")]
+    pub velocity_m_s: V3,
+    /// Turbulence amplitude relative to the mean speed (0.3).
+    pub turbulence: f64,
+    /// Coupling rate γ, 1/s (2).
+    pub rate_per_s: f64,
+    /// Turbulence length scale, metres (0.2).
+    pub scale_m: f64,
+    /// Turbulence time scale, seconds (0.5).
+    pub period_s: f64,
+    /// Turbulence seed (1).
+    pub seed: u64,
+}
+
+impl Default for WindParams {
+    fn default() -> Self {
+        Self {
+            velocity_m_s: V3::new(1.0, 0.0, 0.0),
+            turbulence: 0.3,
+            rate_per_s: 2.0,
+            scale_m: 0.2,
+            period_s: 0.5,
+            seed: 1,
+        }
+    }
+}
+
+impl WindParams {
+    /// The wind these parameters describe.
+    pub fn wind(&self) -> Wind {
+        Wind::new(
+            self.velocity_m_s,
+            self.turbulence,
+            self.rate_per_s,
+            self.scale_m,
+            self.period_s,
+            self.seed,
+        )
+    }
+}
+
+impl EffectParams for WindParams {
+    const KIND: &'static str = "wind";
+
+    fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
+        at.finite("velocity_m_s", self.velocity_m_s.as_slice())?;
+        at.non_negative("turbulence", self.turbulence)?;
+        at.non_negative("rate_per_s", self.rate_per_s)?;
+        at.positive("scale_m", self.scale_m)?;
+        at.positive("period_s", self.period_s)
+    }
+
+    fn build(&self, _: &EffectSetup<'_>) -> Result<Box<dyn Effect>, SimError> {
+        Ok(Box::new(self.wind()))
+    }
+}
 
 const MODES: usize = 6;
 
@@ -117,7 +184,7 @@ impl WindAt<'_> {
 
 impl Effect for Wind {
     fn name(&self) -> &'static str {
-        "wind"
+        WindParams::KIND
     }
 
     fn add_forces(&self, ctx: &StepContext<'_>, s: &StrandView<'_>, sys: &mut StrandSystem) {

@@ -1,10 +1,8 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
-use hair_sim::scene::{
-    CollisionsSpec, DragSpec, EffectSpec, GravitySpec, GroomSpec, Integrator, LinearSolver, SolverSettings,
-    SpringsSpec,
-};
+use hair_sim::effects::{CollisionsParams, Drag, Gravity, Springs};
+use hair_sim::scene::{EffectSpec, GroomSpec, Integrator, LinearSolver, SolverSettings};
 use hair_sim::{Scene, V3};
 
 /// A scene whose groom is supplied by the test, with the given effects.
@@ -27,11 +25,11 @@ pub fn scene(effects: Vec<EffectSpec>, dt_s: f64, substeps: u32, integrator: Int
 }
 
 pub fn gravity() -> EffectSpec {
-    EffectSpec::Gravity(GravitySpec::default())
+    EffectSpec::new(Gravity::default())
 }
 
 pub fn springs(stretch: f64, bend: f64, twist: f64, damping: f64) -> EffectSpec {
-    EffectSpec::Springs(SpringsSpec {
+    EffectSpec::new(Springs {
         stretch,
         bend,
         twist,
@@ -42,11 +40,11 @@ pub fn springs(stretch: f64, bend: f64, twist: f64, damping: f64) -> EffectSpec 
 }
 
 pub fn drag(rate_per_s: f64) -> EffectSpec {
-    EffectSpec::Drag(DragSpec { rate_per_s })
+    EffectSpec::new(Drag { rate_per_s })
 }
 
 pub fn collisions() -> EffectSpec {
-    EffectSpec::Collisions(CollisionsSpec::default())
+    EffectSpec::new(CollisionsParams::default())
 }
 
 pub fn max_abs_diff(a: &[V3], b: &[V3]) -> f64 {

@@ -5,7 +5,7 @@
 //! diff), but the simulation keeps `f64` state plus the per-vertex
 //! penetration still tolerated, the head offset set by teleports and the
 //! density target's coarse-to-fine schedule. [`encode`] writes all of
-//! [`SimState`] so that [`decode`] and [`hair_sim::Simulation::restore`]
+//! [`SimState`] so that [`decode`] and [`crate::Simulation::restore`]
 //! continue a run bit-identically. `hair-io` stores the bytes on its
 //! checkpoint channel without knowing their layout (it does not depend on
 //! `hair-sim`).
@@ -23,8 +23,8 @@
 //! vertex count is refused with the reason, never half-read.
 //!
 //! ```
-//! use hair::checkpoint::{decode, encode};
-//! use hair::sim::{RigidTransform, SimState, V3};
+//! use hair_sim::checkpoint::{decode, encode};
+//! use hair_sim::{RigidTransform, SimState, V3};
 //! let s = SimState {
 //!     frame: 3,
 //!     time_s: 0.125,
@@ -38,8 +38,8 @@
 //! assert!(decode(&encode(&s), 2).is_err());
 //! ```
 
-use hair_sim::volume::TargetSchedule;
-use hair_sim::{RigidTransform, SimState, V3};
+use crate::volume::TargetSchedule;
+use crate::{RigidTransform, SimState, V3};
 use nalgebra::{Quaternion, UnitQuaternion};
 
 /// First bytes of a checkpoint.
