@@ -1,0 +1,111 @@
+//! Finding resume checkpoints: the chunks that hold them and the lookups by
+//! frame.
+
+use super::{ChunkRef, FrameLogReader};
+use crate::log::payload::decode_checkpoint;
+use crate::{IoError, Location};
+
+/// A chunk holding checkpoints: one of its own (the writer puts each
+/// checkpoint in a chunk just before the chunk its frame starts), or, in a
+/// log of an older layout, a frame chunk.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct CheckpointChunk {
+    pub(super) offset: u64,
+    pub(super) length: u64,
+    /// The ordinal of the frame whose checkpoint it holds (a chunk of its
+    /// own: the frame after it, possibly not in a file cut short), or the
+    /// chunk's first frame (which any of its frames' it may hold).
+    pub(super) min_ordinal: u64,
+    /// Whether it is also a frame chunk (older layout).
+    pub(super) holds_frames: bool,
+}
+
+impl CheckpointChunk {
+    /// `offset`/`length` of a chunk with checkpoints, placed among the frame
+    /// chunks `frames` (sorted by offset).
+    pub(super) fn new(offset: u64, length: u64, frames: &[ChunkRef]) -> Self {
+        let i = frames.partition_point(|c| c.offset < offset);
+        match frames.get(i) {
+            Some(c) if c.offset == offset => Self {
+                offset,
+                length,
+                min_ordinal: c.first,
+                holds_frames: true,
+            },
+            _ => Self {
+                offset,
+                length,
+                min_ordinal: i.checked_sub(1).map_or(0, |p| frames[p].first + frames[p].count),
+                holds_frames: false,
+            },
+        }
+    }
+}
+
+impl FrameLogReader {
+    /// The newest checkpoint at or before frame `at_or_before`: its frame
+    /// number and bytes ([`CHECKPOINT_TOPIC`](crate::log::CHECKPOINT_TOPIC)),
+    /// `None` when the log holds none that early. Only checkpoint chunks are
+    /// read, from that frame's backwards until one holds a checkpoint.
+    pub fn latest_checkpoint(&mut self, at_or_before: u64) -> Result<Option<(u64, Vec<u8>)>, IoError> {
+        let first = self.summary.first_frame.unwrap_or(0);
+        let Some(ordinal) = at_or_before.checked_sub(first) else {
+            return Ok(None);
+        };
+        let end = self
+            .checkpoint_chunks
+            .partition_point(|c| c.min_ordinal <= ordinal);
+        for i in (0..end).rev() {
+            let best = self
+                .checkpoints_in(i)?
+                .into_iter()
+                .filter(|(frame, _)| *frame <= at_or_before)
+                .max_by_key(|(frame, _)| *frame);
+            if best.is_some() {
+                return Ok(best);
+            }
+        }
+        Ok(None)
+    }
+
+    /// The checkpoint written with frame `frame`, `None` when it has none.
+    /// Reads only the checkpoint chunks that may hold it (one, for a log
+    /// of this writer).
+    pub fn checkpoint(&mut self, frame: u64) -> Result<Option<Vec<u8>>, IoError> {
+        let first = self.summary.first_frame.unwrap_or(0);
+        let Some(ordinal) = frame.checked_sub(first) else {
+            return Ok(None);
+        };
+        let end = self
+            .checkpoint_chunks
+            .partition_point(|c| c.min_ordinal <= ordinal);
+        for i in (0..end).rev() {
+            // A chunk of its own holds the checkpoint of the frame after it,
+            // so one further back holds an earlier frame's.
+            let c = self.checkpoint_chunks[i];
+            if !c.holds_frames && c.min_ordinal < ordinal {
+                break;
+            }
+            if let Some((_, bytes)) = self.checkpoints_in(i)?.into_iter().find(|(f, _)| *f == frame) {
+                return Ok(Some(bytes));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The checkpoints (frame, bytes) of checkpoint chunk `i`.
+    pub(super) fn checkpoints_in(&mut self, i: usize) -> Result<Vec<(u64, Vec<u8>)>, IoError> {
+        let Some(channel) = self.checkpoint_channel else {
+            return Ok(Vec::new());
+        };
+        let c = self.checkpoint_chunks[i];
+        let msgs = self.chunk_messages(c.offset, c.length, |ch, _| ch == channel)?;
+        msgs.into_iter()
+            .map(|m| {
+                decode_checkpoint(&m.data)
+                    .map(|(frame, bytes)| (frame, bytes.to_vec()))
+                    .map_err(|e| self.log_err(Location::Byte(c.offset), e))
+            })
+            .collect()
+    }
+}
