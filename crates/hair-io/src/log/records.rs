@@ -130,11 +130,33 @@ pub(crate) fn crc32(bytes: &[u8]) -> u32 {
     })
 }
 
+/// The fields of an MCAP channel record this crate uses.
+#[derive(Debug, Clone)]
+pub(crate) struct ChannelRecord {
+    pub id: u16,
+    pub schema_id: u16,
+    pub topic: String,
+    pub message_encoding: String,
+}
+
+impl ChannelRecord {
+    /// The fields of `c` this crate uses.
+    pub fn of(c: &mcap::records::Channel) -> Self {
+        Self {
+            id: c.id,
+            schema_id: c.schema_id,
+            topic: c.topic.clone(),
+            message_encoding: c.message_encoding.clone(),
+        }
+    }
+}
+
 /// The parts of an MCAP summary section this crate uses.
 #[derive(Default)]
 pub(crate) struct SummarySection {
+    /// Schema (id, name).
     pub schemas: Vec<(u16, String)>,
-    pub channels: Vec<(u16, u16, String, String)>,
+    pub channels: Vec<ChannelRecord>,
     pub chunk_indexes: Vec<ChunkIndex>,
     pub metadata_indexes: Vec<MetadataIndex>,
     pub stats: Option<Statistics>,
@@ -176,7 +198,7 @@ pub(crate) fn parse_summary(mut bytes: &[u8]) -> Result<SummarySection, ErrorKin
         }
         match parse_checked(head[0], body)? {
             Record::Schema { header, .. } => s.schemas.push((header.id, header.name)),
-            Record::Channel(c) => s.channels.push((c.id, c.schema_id, c.topic, c.message_encoding)),
+            Record::Channel(c) => s.channels.push(ChannelRecord::of(&c)),
             Record::ChunkIndex(c) => s.chunk_indexes.push(c),
             Record::MetadataIndex(m) => s.metadata_indexes.push(m),
             Record::Statistics(st) => s.stats = Some(st),

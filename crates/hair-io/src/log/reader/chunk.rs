@@ -7,7 +7,7 @@ use mcap::records::{Record, op};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use crate::ErrorKind;
-use crate::log::records::parse_checked;
+use crate::log::records::{ChannelRecord, SummarySection, parse_checked};
 
 /// Before the vertex count is known (the topology chunk), a record inside a
 /// chunk may be at most this many times the compressed chunk, or 16 MiB.
@@ -32,28 +32,38 @@ pub(super) struct Msg {
 /// Channel and schema records seen, by id.
 #[derive(Default)]
 pub(super) struct Registry {
+    /// Schema names.
     pub(super) schemas: HashMap<u16, String>,
-    pub(super) channels: BTreeMap<u16, (String, u16, String)>,
+    pub(super) channels: BTreeMap<u16, ChannelRecord>,
 }
 
 impl Registry {
+    /// The schemas and channels of a summary section.
+    pub(super) fn of_summary(summary: &SummarySection) -> Self {
+        Self {
+            schemas: summary.schemas.iter().cloned().collect(),
+            channels: summary.channels.iter().map(|c| (c.id, c.clone())).collect(),
+        }
+    }
+
+    /// Adds `record` if it is a schema or a channel.
     pub(super) fn add(&mut self, record: &Record<'_>) {
         match record {
             Record::Schema { header, .. } => {
                 self.schemas.insert(header.id, header.name.clone());
             }
             Record::Channel(c) => {
-                self.channels
-                    .insert(c.id, (c.topic.clone(), c.schema_id, c.message_encoding.clone()));
+                self.channels.insert(c.id, ChannelRecord::of(c));
             }
             _ => {}
         }
     }
 
+    /// The id of the (lowest-numbered) channel on `topic`.
     pub(super) fn channel(&self, topic: &str) -> Option<u16> {
         self.channels
             .iter()
-            .find(|(_, (t, _, _))| t == topic)
+            .find(|(_, c)| c.topic == topic)
             .map(|(&id, _)| id)
     }
 }

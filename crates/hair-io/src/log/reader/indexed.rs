@@ -1,46 +1,84 @@
 //! Opening a finished log from its summary section: channels, metadata,
 //! chunk indexes and the frames each chunk holds, without reading frames.
 
-use mcap::records::{Record, op};
+use mcap::records::{ChunkIndex, MetadataIndex, Record, op};
 
 use super::chunk::{Registry, compression_name};
-use super::{ChannelInfo, CheckpointChunk, ChunkRef, FrameLogReader, MAGIC};
-use crate::log::payload::decode_topology;
+use super::{CheckpointChunk, ChunkRef, FrameLogReader, MAGIC};
+use crate::log::payload::{Topology, decode_topology};
 use crate::log::records::{
     FOOTER_AND_MAGIC, SummarySection, crc32, footer_summary_start, parse_checked, parse_summary,
 };
-use crate::log::{CHECKPOINT_TOPIC, CHUNKS_METADATA, STATE_TOPIC, STATS_TOPIC, TIMING_TOPIC, TOPOLOGY_TOPIC};
+use crate::log::{CHUNKS_METADATA, STATE_TOPIC, TOPOLOGY_TOPIC};
 use crate::{IoError, Location};
+
+/// The two channels every frame log has.
+struct CoreChannels {
+    state: u16,
+    topology: u16,
+}
 
 impl FrameLogReader {
     /// Loads summary and indexes; `Ok(false)` when the file has no summary.
+    /// Nothing but the summary, the metadata records and one topology
+    /// message is read, so opening a long log costs little.
     pub(super) fn load_indexed(&mut self) -> Result<bool, IoError> {
         let Some(summary) = self.read_summary()? else {
             return Ok(false);
         };
-        let mut reg = Registry::default();
-        for (id, name) in &summary.schemas {
-            reg.schemas.insert(*id, name.clone());
-        }
-        for (id, schema, topic, encoding) in &summary.channels {
-            reg.channels
-                .insert(*id, (topic.clone(), *schema, encoding.clone()));
-        }
+        let reg = Registry::of_summary(&summary);
+        let core = self.adopt_indexed_channels(&reg)?;
+        self.read_indexed_metadata(&summary.metadata_indexes)?;
+        let counts = summary
+            .stats
+            .as_ref()
+            .map(|s| s.channel_message_counts.clone())
+            .unwrap_or_default();
+        let indexes = self.checked_chunk_indexes(&summary.chunk_indexes)?;
+        let compression = indexes
+            .iter()
+            .map(|ci| compression_name(&ci.compression))
+            .collect();
+        self.topology = self.read_indexed_topology(&indexes, core.topology)?;
+        let frame_chunks: Vec<&ChunkIndex> = indexes
+            .iter()
+            .filter(|ci| ci.message_index_offsets.contains_key(&core.state))
+            .collect();
+        let stats_count = counts.get(&core.state).copied();
+        let per_chunk = self.frames_per_chunk(&frame_chunks, core.state, stats_count)?;
+        self.index_frame_chunks(&frame_chunks, &per_chunk, stats_count)?;
+        self.index_checkpoint_chunks(&indexes);
+        // Chunks holding frames hold only their frames' messages, so their
+        // time bounds are the frames'.
+        let times = (
+            frame_chunks.first().map(|c| c.message_start_time),
+            frame_chunks.last().map(|c| c.message_end_time),
+        );
+        self.describe_channels(&reg, &counts, compression);
+        self.finish_summary(times)?;
+        Ok(true)
+    }
+
+    /// Takes the channel ids from the summary's channel records; a log
+    /// without a state or topology channel is not a frame log.
+    fn adopt_indexed_channels(&mut self, reg: &Registry) -> Result<CoreChannels, IoError> {
         let state = reg.channel(STATE_TOPIC).ok_or_else(|| {
             self.log_err(
                 Location::File,
                 format!("no {STATE_TOPIC} channel: not a hair frame log"),
             )
         })?;
-        let topo = reg
+        let topology = reg
             .channel(TOPOLOGY_TOPIC)
             .ok_or_else(|| self.log_err(Location::File, format!("no {TOPOLOGY_TOPIC} channel")))?;
         self.state_channel = state;
-        self.stats_channel = reg.channel(STATS_TOPIC);
-        self.checkpoint_channel = reg.channel(CHECKPOINT_TOPIC);
-        self.timing_channel = reg.channel(TIMING_TOPIC);
+        self.adopt_optional_channels(reg);
+        Ok(CoreChannels { state, topology })
+    }
 
-        for mi in &summary.metadata_indexes {
+    /// Reads the metadata records the metadata indexes point at.
+    fn read_indexed_metadata(&mut self, indexes: &[MetadataIndex]) -> Result<(), IoError> {
+        for mi in indexes {
             if mi.length < 9 {
                 return Err(self.log_err(Location::Byte(mi.offset), "metadata index too short"));
             }
@@ -57,13 +95,12 @@ impl FrameLogReader {
                 Err(e) => return Err(self.err(Location::Byte(mi.offset), e)),
             }
         }
-        let counts = summary
-            .stats
-            .as_ref()
-            .map(|s| s.channel_message_counts.clone())
-            .unwrap_or_default();
+        Ok(())
+    }
 
-        let mut indexes = summary.chunk_indexes.clone();
+    /// The chunk indexes sorted by offset, each checked to lie in the file.
+    fn checked_chunk_indexes(&self, indexes: &[ChunkIndex]) -> Result<Vec<ChunkIndex>, IoError> {
+        let mut indexes = indexes.to_vec();
         indexes.sort_by_key(|c| c.chunk_start_offset);
         for ci in &indexes {
             if ci.chunk_start_offset < MAGIC.len() as u64
@@ -79,12 +116,11 @@ impl FrameLogReader {
                 ));
             }
         }
-        let mut compression: Vec<String> = indexes
-            .iter()
-            .map(|ci| compression_name(&ci.compression))
-            .collect();
-        compression.sort();
-        compression.dedup();
+        Ok(indexes)
+    }
+
+    /// The topology message, from the first chunk that indexes one.
+    fn read_indexed_topology(&mut self, indexes: &[ChunkIndex], topo: u16) -> Result<Topology, IoError> {
         let topology_chunk = indexes
             .iter()
             .find(|ci| ci.message_index_offsets.contains_key(&topo))
@@ -98,15 +134,18 @@ impl FrameLogReader {
         let m = msgs
             .first()
             .ok_or_else(|| self.log_err(at, "no topology message"))?;
-        self.topology = decode_topology(&m.data).map_err(|e| self.log_err(at, e))?;
+        decode_topology(&m.data).map_err(|e| self.log_err(at, e))
+    }
 
-        // Frames per chunk: from the writer's `hair.chunks` record when it
-        // agrees with the chunk index (no read per chunk), else from each
-        // chunk's message index.
-        let frame_chunks: Vec<&mcap::records::ChunkIndex> = indexes
-            .iter()
-            .filter(|ci| ci.message_index_offsets.contains_key(&state))
-            .collect();
+    /// Frames per chunk: from the writer's `hair.chunks` record when it
+    /// agrees with the chunk index and the statistics' count `stats_count`
+    /// (no read per chunk), else from each chunk's message index.
+    fn frames_per_chunk(
+        &mut self,
+        frame_chunks: &[&ChunkIndex],
+        state: u16,
+        stats_count: Option<u64>,
+    ) -> Result<Vec<u64>, IoError> {
         let recorded = self
             .summary
             .metadata
@@ -114,22 +153,29 @@ impl FrameLogReader {
             .and_then(|m| m.get("frames"))
             .and_then(|rle| parse_run_lengths(rle))
             .filter(|c| {
-                c.len() == frame_chunks.len()
-                    && counts.get(&state).is_none_or(|&n| n == c.iter().sum::<u64>())
+                c.len() == frame_chunks.len() && stats_count.is_none_or(|n| n == c.iter().sum::<u64>())
             });
-        let per_chunk = match recorded {
-            Some(c) => c,
-            None => {
-                let mut c = Vec::with_capacity(frame_chunks.len());
-                for ci in &frame_chunks {
-                    let mi = ci.message_index_offsets[&state];
-                    c.push(self.message_index_len(mi, state)?);
-                }
-                c
-            }
-        };
+        if let Some(c) = recorded {
+            return Ok(c);
+        }
+        let mut c = Vec::with_capacity(frame_chunks.len());
+        for ci in frame_chunks {
+            let mi = ci.message_index_offsets[&state];
+            c.push(self.message_index_len(mi, state)?);
+        }
+        Ok(c)
+    }
+
+    /// Records where the frames are (chunks without frames are skipped),
+    /// checking the total against the statistics' count when there is one.
+    fn index_frame_chunks(
+        &mut self,
+        frame_chunks: &[&ChunkIndex],
+        per_chunk: &[u64],
+        stats_count: Option<u64>,
+    ) -> Result<(), IoError> {
         let mut total = 0u64;
-        for (ci, &count) in frame_chunks.iter().zip(&per_chunk) {
+        for (ci, &count) in frame_chunks.iter().zip(per_chunk) {
             if count == 0 {
                 continue;
             }
@@ -141,7 +187,7 @@ impl FrameLogReader {
             });
             total += count;
         }
-        if let Some(&n) = counts.get(&state)
+        if let Some(n) = stats_count
             && n != total
         {
             return Err(self.log_err(
@@ -149,6 +195,12 @@ impl FrameLogReader {
                 format!("statistics count {n} frames but the message indexes {total}"),
             ));
         }
+        Ok(())
+    }
+
+    /// Records the chunks that hold checkpoints, placed among the frame
+    /// chunks.
+    fn index_checkpoint_chunks(&mut self, indexes: &[ChunkIndex]) {
         if let Some(ck) = self.checkpoint_channel {
             self.checkpoint_chunks = indexes
                 .iter()
@@ -156,28 +208,6 @@ impl FrameLogReader {
                 .map(|ci| CheckpointChunk::new(ci.chunk_start_offset, ci.chunk_length, &self.chunks))
                 .collect();
         }
-        // Chunks holding frames hold only their frames' messages, so their
-        // time bounds are the frames'.
-        let times = (
-            frame_chunks.first().map(|c| c.message_start_time),
-            frame_chunks.last().map(|c| c.message_end_time),
-        );
-        self.summary.channels = reg
-            .channels
-            .iter()
-            .map(|(&id, (topic, schema, enc))| ChannelInfo {
-                id,
-                topic: topic.clone(),
-                schema: reg.schemas.get(schema).cloned(),
-                message_encoding: enc.clone(),
-                message_count: counts.get(&id).copied().unwrap_or(0),
-            })
-            .collect();
-        compression.sort();
-        compression.dedup();
-        self.summary.compression = compression;
-        self.finish_summary(times)?;
-        Ok(true)
     }
 
     /// The summary section, read with every record checked (see

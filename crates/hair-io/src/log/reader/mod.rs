@@ -10,7 +10,6 @@ mod iter;
 mod recover;
 mod summary;
 
-use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{self, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
@@ -95,51 +94,15 @@ impl FrameLogReader {
         Self::init(name, Source::Bytes(io::Cursor::new(bytes)), len)
     }
 
+    /// Checks the magic, then opens the log from its summary or, when it
+    /// has none or a damaged one, by recovery.
     fn init(path: &Path, mut src: Source, len: u64) -> Result<Self, IoError> {
-        let mut magic = [0u8; 8];
-        let got =
-            read_up_to(&mut src, 0, &mut magic).map_err(|e| IoError::new(path, Location::File, e.into()))?;
-        if got < MAGIC.len() {
-            return Err(IoError::new(
-                path,
-                Location::Byte(0),
-                ErrorKind::Truncated {
-                    what: "MCAP magic",
-                    needed: MAGIC.len() as u64,
-                    available: got as u64,
-                },
-            ));
-        }
-        if magic != MAGIC {
-            return Err(IoError::new(
-                path,
-                Location::Byte(0),
-                ErrorKind::BadMagic {
-                    expected: "the MCAP magic \\x89MCAP0\\r\\n",
-                    found: format!("{:?}", String::from_utf8_lossy(&magic)),
-                },
-            ));
-        }
+        check_magic(path, &mut src)?;
         let mut reader = Self {
             path: path.to_path_buf(),
             src,
             len,
-            summary: LogSummary {
-                frames: 0,
-                first_frame: None,
-                time_range_s: None,
-                strand_count: 0,
-                vertex_count: 0,
-                channels: Vec::new(),
-                chunks: 0,
-                compression: Vec::new(),
-                scene_toml: None,
-                stages: BTreeMap::new(),
-                metadata: BTreeMap::new(),
-                metadata_order: Vec::new(),
-                file_len: len,
-                recovered: None,
-            },
+            summary: LogSummary::empty(len),
             topology: Topology {
                 strand_offsets: vec![0],
                 pinned: Vec::new(),
@@ -159,19 +122,24 @@ impl FrameLogReader {
                 Ok(reader)
             }
             Err(e) => {
-                // Forget whatever the indexed path gathered before it failed.
-                reader.chunks.clear();
-                reader.checkpoint_chunks.clear();
-                reader.summary.metadata.clear();
-                reader.summary.metadata_order.clear();
-                reader.summary.channels.clear();
-                reader.stats_channel = None;
-                reader.checkpoint_channel = None;
-                reader.timing_channel = None;
+                reader.forget_indexed();
                 reader.recover(format!("summary unreadable ({e})"))?;
                 Ok(reader)
             }
         }
+    }
+
+    /// Forgets whatever the indexed path gathered before it failed, so that
+    /// recovery starts afresh.
+    fn forget_indexed(&mut self) {
+        self.chunks.clear();
+        self.checkpoint_chunks.clear();
+        self.summary.metadata.clear();
+        self.summary.metadata_order.clear();
+        self.summary.channels.clear();
+        self.stats_channel = None;
+        self.checkpoint_channel = None;
+        self.timing_channel = None;
     }
 
     fn err(&self, at: Location, kind: ErrorKind) -> IoError {
@@ -260,6 +228,34 @@ impl std::fmt::Debug for FrameLogReader {
             .field("recovered", &self.summary.recovered)
             .finish_non_exhaustive()
     }
+}
+
+/// Checks that `src` starts with the MCAP magic.
+fn check_magic(path: &Path, src: &mut Source) -> Result<(), IoError> {
+    let mut magic = [0u8; 8];
+    let got = read_up_to(src, 0, &mut magic).map_err(|e| IoError::new(path, Location::File, e.into()))?;
+    if got < MAGIC.len() {
+        return Err(IoError::new(
+            path,
+            Location::Byte(0),
+            ErrorKind::Truncated {
+                what: "MCAP magic",
+                needed: MAGIC.len() as u64,
+                available: got as u64,
+            },
+        ));
+    }
+    if magic != MAGIC {
+        return Err(IoError::new(
+            path,
+            Location::Byte(0),
+            ErrorKind::BadMagic {
+                expected: "the MCAP magic \\x89MCAP0\\r\\n",
+                found: format!("{:?}", String::from_utf8_lossy(&magic)),
+            },
+        ));
+    }
+    Ok(())
 }
 
 /// Reads from `offset` until `buf` is full or the source ends.

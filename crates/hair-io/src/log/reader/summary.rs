@@ -4,8 +4,11 @@
 use std::collections::BTreeMap;
 
 use super::FrameLogReader;
+use super::chunk::Registry;
 use crate::log::payload::state_frame;
-use crate::log::{FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA};
+use crate::log::{
+    CHECKPOINT_TOPIC, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATS_TOPIC, TIMING_TOPIC,
+};
 use crate::{IoError, Location};
 
 /// A channel of the log.
@@ -70,7 +73,60 @@ pub struct LogSummary {
     pub recovered: Option<Recovery>,
 }
 
+impl LogSummary {
+    /// The summary of a log of `file_len` bytes before anything is read.
+    pub(super) fn empty(file_len: u64) -> Self {
+        Self {
+            frames: 0,
+            first_frame: None,
+            time_range_s: None,
+            strand_count: 0,
+            vertex_count: 0,
+            channels: Vec::new(),
+            chunks: 0,
+            compression: Vec::new(),
+            scene_toml: None,
+            stages: BTreeMap::new(),
+            metadata: BTreeMap::new(),
+            metadata_order: Vec::new(),
+            file_len,
+            recovered: None,
+        }
+    }
+}
+
 impl FrameLogReader {
+    /// Takes the ids of the optional channels from `reg`.
+    pub(super) fn adopt_optional_channels(&mut self, reg: &Registry) {
+        self.stats_channel = reg.channel(STATS_TOPIC);
+        self.checkpoint_channel = reg.channel(CHECKPOINT_TOPIC);
+        self.timing_channel = reg.channel(TIMING_TOPIC);
+    }
+
+    /// Lists the channels of `reg` in the summary with their message
+    /// `counts`, and the chunk compressions used (each once, sorted).
+    pub(super) fn describe_channels(
+        &mut self,
+        reg: &Registry,
+        counts: &BTreeMap<u16, u64>,
+        mut compression: Vec<String>,
+    ) {
+        self.summary.channels = reg
+            .channels
+            .iter()
+            .map(|(&id, c)| ChannelInfo {
+                id,
+                topic: c.topic.clone(),
+                schema: reg.schemas.get(&c.schema_id).cloned(),
+                message_encoding: c.message_encoding.clone(),
+                message_count: counts.get(&id).copied().unwrap_or(0),
+            })
+            .collect();
+        compression.sort();
+        compression.dedup();
+        self.summary.compression = compression;
+    }
+
     pub(super) fn add_metadata(&mut self, name: String, map: BTreeMap<String, String>) {
         if !self.summary.metadata.contains_key(&name) {
             self.summary.metadata_order.push(name.clone());
