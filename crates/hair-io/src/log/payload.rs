@@ -1,6 +1,7 @@
 //! Encoding and decoding of the topology and state messages (layouts in the
 //! module docs).
 
+use base64::Engine as _;
 use hair_core::{Groom, GroomError, Vec3};
 
 /// The parts of a groom that do not change during a run: strand offsets,
@@ -310,34 +311,16 @@ pub(crate) fn encode_pointcloud(time_ns: u64, positions: &[Vec3]) -> Vec<u8> {
         ),
         time_ns / 1_000_000_000,
         time_ns % 1_000_000_000
-    )
-    .into_bytes();
+    );
     base64_into(&raw, &mut json);
-    json.extend_from_slice(b"\"}");
-    json
+    json.push_str("\"}");
+    json.into_bytes()
 }
 
-/// Standard base64 (RFC 4648, padded) of `bytes`, appended to `out`.
-pub(crate) fn base64_into(bytes: &[u8], out: &mut Vec<u8>) {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    out.reserve(bytes.len().div_ceil(3) * 4);
-    for c in bytes.chunks(3) {
-        let n = (u32::from(c[0]) << 16)
-            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*c.get(2).unwrap_or(&0));
-        out.push(ALPHABET[(n >> 18) as usize & 63]);
-        out.push(ALPHABET[(n >> 12) as usize & 63]);
-        out.push(if c.len() > 1 {
-            ALPHABET[(n >> 6) as usize & 63]
-        } else {
-            b'='
-        });
-        out.push(if c.len() > 2 {
-            ALPHABET[n as usize & 63]
-        } else {
-            b'='
-        });
-    }
+/// Standard base64 (RFC 4648, padded: what `contentEncoding: base64` in the
+/// point cloud schema means) of `bytes`, appended to `out`.
+pub(crate) fn base64_into(bytes: &[u8], out: &mut String) {
+    base64::engine::general_purpose::STANDARD.encode_string(bytes, out);
 }
 
 #[cfg(test)]
@@ -353,9 +336,9 @@ mod tests {
             ("foo", "Zm9v"),
             ("foobar", "Zm9vYmFy"),
         ] {
-            let mut out = Vec::new();
+            let mut out = String::from("x");
             base64_into(raw.as_bytes(), &mut out);
-            assert_eq!(out, enc.as_bytes(), "{raw}");
+            assert_eq!(out, format!("x{enc}"), "appends to what is there: {raw}");
         }
     }
 

@@ -104,32 +104,6 @@ pub(crate) fn parse_checked(opcode: u8, body: &[u8]) -> Result<Record<'_>, Error
     Ok(mcap::parse_record(opcode, body)?)
 }
 
-/// CRC-32 (ISO-HDLC, as MCAP uses) of `bytes`.
-pub(crate) fn crc32(bytes: &[u8]) -> u32 {
-    const TABLE: [u32; 256] = {
-        let mut t = [0u32; 256];
-        let mut i = 0;
-        while i < 256 {
-            let mut c = i as u32;
-            let mut k = 0;
-            while k < 8 {
-                c = if c & 1 != 0 {
-                    0xEDB8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-                k += 1;
-            }
-            t[i] = c;
-            i += 1;
-        }
-        t
-    };
-    !bytes.iter().fold(!0u32, |c, &b| {
-        TABLE[((c ^ u32::from(b)) & 0xff) as usize] ^ (c >> 8)
-    })
-}
-
 /// The fields of an MCAP channel record this crate uses.
 #[derive(Debug, Clone)]
 pub(crate) struct ChannelRecord {
@@ -212,10 +186,12 @@ pub(crate) fn parse_summary(mut bytes: &[u8]) -> Result<SummarySection, ErrorKin
 mod tests {
     use super::*;
 
+    /// MCAP's CRCs are CRC-32/ISO-HDLC; `crc32fast` must compute that one
+    /// (its check value), or summary CRCs would not match.
     #[test]
     fn crc32_check_value() {
-        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
-        assert_eq!(crc32(b""), 0);
+        assert_eq!(crc32fast::hash(b"123456789"), 0xCBF4_3926);
+        assert_eq!(crc32fast::hash(b""), 0);
     }
 
     #[test]

@@ -7,7 +7,7 @@ use super::chunk::{Registry, compression_name};
 use super::{CheckpointChunk, ChunkRef, FrameLogReader, MAGIC};
 use crate::log::payload::{Topology, decode_topology};
 use crate::log::records::{
-    FOOTER_AND_MAGIC, SummarySection, crc32, footer_summary_start, parse_checked, parse_summary,
+    FOOTER_AND_MAGIC, SummarySection, footer_summary_start, parse_checked, parse_summary,
 };
 use crate::log::{CHUNKS_METADATA, STATE_TOPIC, TOPOLOGY_TOPIC};
 use crate::{IoError, Location};
@@ -226,7 +226,7 @@ impl FrameLogReader {
         }
         // The CRC covers the summary and the footer up to its CRC field.
         let mut bytes = self.read_exact_at(start, footer_at - start + 1 + 8 + 16)?;
-        if crc != 0 && crc32(&bytes) != crc {
+        if crc != 0 && crc32fast::hash(&bytes) != crc {
             return Err(self.log_err(Location::Byte(start), "summary section CRC mismatch"));
         }
         bytes.truncate((footer_at - start) as usize);
