@@ -106,19 +106,15 @@ fn parse_v4(bin: &Bin<'_>) -> Result<Groom, IoError> {
         ));
     }
     let pos = bin.array("vertex positions", off_pos, vertices, 16)?;
-    for (what, off, count, stride) in [
-        ("strand UVs", off_strand_uv, strands, 8),
-        ("vertex UVs", off_vertex_uv, vertices, 8),
-        ("vertex colours", off_color, vertices, 16),
-    ] {
-        if off != 0 {
-            bin.array(what, off, count, stride)?;
-        }
-    }
-    let thickness = match off_thickness {
-        0 => None,
-        off => Some(f32s(bin.array("strand thickness", off, strands, 4)?).collect()),
-    };
+    check_unused_arrays(
+        bin,
+        [
+            ("strand UVs", off_strand_uv, strands, 8),
+            ("vertex UVs", off_vertex_uv, vertices, 8),
+            ("vertex colours", off_color, vertices, 16),
+        ],
+    )?;
+    let thickness = read_thickness(bin, off_thickness, strands)?;
     let mut positions = Vec::with_capacity(vertices as usize);
     let mut pinned = Vec::with_capacity(vertices as usize);
     let mut values = f32s(pos);
@@ -153,20 +149,16 @@ fn parse_v3(bin: &Bin<'_>) -> Result<Groom, IoError> {
         ));
     }
     let pos = bin.array("vertex positions", off_pos, vertices, 12)?;
-    for (what, off, count, stride) in [
-        ("strand UVs", off_strand_uv, strands, 8),
-        ("vertex colours", off_color, vertices, 16),
-        ("guide strand indices", off_guide, strands, 4),
-        ("vertex UVs", off_vertex_uv, vertices, 8),
-    ] {
-        if off != 0 {
-            bin.array(what, off, count, stride)?;
-        }
-    }
-    let thickness = match off_thickness {
-        0 => None,
-        off => Some(f32s(bin.array("strand thickness", off, strands, 4)?).collect()),
-    };
+    check_unused_arrays(
+        bin,
+        [
+            ("strand UVs", off_strand_uv, strands, 8),
+            ("vertex colours", off_color, vertices, 16),
+            ("guide strand indices", off_guide, strands, 4),
+            ("vertex UVs", off_vertex_uv, vertices, 8),
+        ],
+    )?;
+    let thickness = read_thickness(bin, off_thickness, strands)?;
     let mut positions = Vec::with_capacity(vertices as usize);
     let mut values = f32s(pos);
     while let (Some(x), Some(y), Some(z)) = (values.next(), values.next(), values.next()) {
@@ -181,6 +173,30 @@ fn parse_v3(bin: &Bin<'_>) -> Result<Groom, IoError> {
     build(
         bin, positions, strands, per_strand, pinned, thickness, off_pos, 12,
     )
+}
+
+/// Bounds-checks the arrays that are read past but not kept, each given as
+/// (name, offset, count, stride); offset 0 means absent.
+fn check_unused_arrays<const N: usize>(
+    bin: &Bin<'_>,
+    arrays: [(&'static str, u64, u64, u64); N],
+) -> Result<(), IoError> {
+    for (what, off, count, stride) in arrays {
+        if off != 0 {
+            bin.array(what, off, count, stride)?;
+        }
+    }
+    Ok(())
+}
+
+/// The per-strand thickness array at `off` (0: absent).
+fn read_thickness(bin: &Bin<'_>, off: u64, strands: u64) -> Result<Option<Vec<f32>>, IoError> {
+    match off {
+        0 => Ok(None),
+        off => Ok(Some(
+            f32s(bin.array("strand thickness", off, strands, 4)?).collect(),
+        )),
+    }
 }
 
 /// Assembles and validates a groom of `strands` strands of `per_strand`

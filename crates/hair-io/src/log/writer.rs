@@ -313,6 +313,26 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         IoError::new(&self.path, Location::File, kind)
     }
 
+    /// Adds the schema `name` (`schema_text` in `schema_encoding`) and a
+    /// channel on `topic` of it, schema first: for the optional channels,
+    /// which a log gets only when their first message comes.
+    fn add_channel_of_own_schema(
+        &mut self,
+        name: &str,
+        schema_encoding: &str,
+        schema_text: &str,
+        topic: &str,
+        message_encoding: &str,
+    ) -> Result<u16, IoError> {
+        let schema = self
+            .mcap
+            .add_schema(name, schema_encoding, schema_text.as_bytes())
+            .map_err(|e| self.err(e.into()))?;
+        self.mcap
+            .add_channel(schema, topic, message_encoding, &BTreeMap::new())
+            .map_err(|e| self.err(e.into()))
+    }
+
     /// Writes a metadata record (for example [`STAGES_METADATA`](super::STAGES_METADATA)).
     /// Metadata goes between chunks, so the current chunk is closed first.
     pub fn write_metadata(&mut self, name: &str, map: &BTreeMap<String, String>) -> Result<(), IoError> {
@@ -419,12 +439,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
                 .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
         }
         encode_state(&mut self.buf, frame, time_s, positions, velocities);
-        let header = MessageHeader {
-            channel_id: self.state_channel,
-            sequence: frame as u32,
-            log_time: time_ns,
-            publish_time: time_ns,
-        };
+        let header = frame_header(self.state_channel, frame, time_ns);
         self.mcap
             .write_to_known_channel(&header, &self.buf)
             .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
@@ -451,29 +466,19 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         let channel = match self.checkpoint_channel {
             Some(c) => c,
             None => {
-                let schema = self
-                    .mcap
-                    .add_schema(
-                        CHECKPOINT_SCHEMA,
-                        BINARY_ENCODING,
-                        CHECKPOINT_LAYOUT_DOC.as_bytes(),
-                    )
-                    .map_err(|e| self.err(e.into()))?;
-                let c = self
-                    .mcap
-                    .add_channel(schema, CHECKPOINT_TOPIC, BINARY_ENCODING, &BTreeMap::new())
-                    .map_err(|e| self.err(e.into()))?;
+                let c = self.add_channel_of_own_schema(
+                    CHECKPOINT_SCHEMA,
+                    BINARY_ENCODING,
+                    CHECKPOINT_LAYOUT_DOC,
+                    CHECKPOINT_TOPIC,
+                    BINARY_ENCODING,
+                )?;
                 self.checkpoint_channel = Some(c);
                 c
             }
         };
         encode_checkpoint(&mut self.buf, frame, bytes);
-        let header = MessageHeader {
-            channel_id: channel,
-            sequence: frame as u32,
-            log_time: time_ns,
-            publish_time: time_ns,
-        };
+        let header = frame_header(channel, frame, time_ns);
         self.mcap
             .write_to_known_channel(&header, &self.buf)
             .map_err(|e| IoError::new(&self.path, Location::File, e.into()))
@@ -483,24 +488,18 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         let channel = match self.points_channel {
             Some(c) => c,
             None => {
-                let schema = self
-                    .mcap
-                    .add_schema(POINTS_SCHEMA, "jsonschema", POINTCLOUD_JSON_SCHEMA.as_bytes())
-                    .map_err(|e| self.err(e.into()))?;
-                let c = self
-                    .mcap
-                    .add_channel(schema, POINTS_TOPIC, "json", &BTreeMap::new())
-                    .map_err(|e| self.err(e.into()))?;
+                let c = self.add_channel_of_own_schema(
+                    POINTS_SCHEMA,
+                    "jsonschema",
+                    POINTCLOUD_JSON_SCHEMA,
+                    POINTS_TOPIC,
+                    "json",
+                )?;
                 self.points_channel = Some(c);
                 c
             }
         };
-        let header = MessageHeader {
-            channel_id: channel,
-            sequence: frame as u32,
-            log_time: time_ns,
-            publish_time: time_ns,
-        };
+        let header = frame_header(channel, frame, time_ns);
         self.mcap
             .write_to_known_channel(&header, &encode_pointcloud(time_ns, positions))
             .map_err(|e| self.err(e.into()))
@@ -528,14 +527,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
                 } else {
                     (STATS_SCHEMA, STATS_TOPIC, STATS_JSON_SCHEMA)
                 };
-                let schema = self
-                    .mcap
-                    .add_schema(name, "jsonschema", schema_text.as_bytes())
-                    .map_err(|e| self.err(e.into()))?;
-                let c = self
-                    .mcap
-                    .add_channel(schema, topic, "json", &BTreeMap::new())
-                    .map_err(|e| self.err(e.into()))?;
+                let c = self.add_channel_of_own_schema(name, "jsonschema", schema_text, topic, "json")?;
                 if timing {
                     self.timing_channel = Some(c);
                 } else {
@@ -553,12 +545,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
                 .collect(),
         };
         let json = serde_json::to_vec(&message).map_err(|e| self.err(ErrorKind::Log(e.to_string())))?;
-        let header = MessageHeader {
-            channel_id: channel,
-            sequence: frame as u32,
-            log_time: time_ns,
-            publish_time: time_ns,
-        };
+        let header = frame_header(channel, frame, time_ns);
         self.mcap
             .write_to_known_channel(&header, &json)
             .map_err(|e| self.err(e.into()))
@@ -601,6 +588,17 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         out.flush()
             .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
         Ok(out)
+    }
+}
+
+/// The header of frame `frame`'s message on `channel`: the frame number as
+/// sequence and its simulated time as both times (see the module docs).
+fn frame_header(channel: u16, frame: u64, time_ns: u64) -> MessageHeader {
+    MessageHeader {
+        channel_id: channel,
+        sequence: frame as u32,
+        log_time: time_ns,
+        publish_time: time_ns,
     }
 }
 
