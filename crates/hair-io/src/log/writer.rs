@@ -24,11 +24,11 @@ use crate::{ErrorKind, IoError, Location};
 
 /// Chunk compression.
 ///
-/// The default is none: simulated `f32` state hardly compresses. On Sintel
-/// (24 frames of 182,400 vertices) LZ4 made the log 2.5% smaller (107.0
-/// against 109.7 MB) for about twice the writer's time (0.41 against 0.22 s),
-/// time taken from the steps when they use every core
-/// (`cargo run --release --example logging_cost` in the `hair` package).
+/// The default is none: simulated `f32` state hardly compresses, so LZ4
+/// saves only a few percent of the file while it roughly doubles the
+/// writer's time, and that time is taken from the steps when they use every
+/// core (`cargo run --release --example logging_cost` in
+/// the `hair` package compares the two on a real groom).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LogCompression {
     /// Uncompressed chunks: the fastest to write and read.
@@ -86,9 +86,10 @@ pub struct LogOptions {
 impl LogOptions {
     /// Default [`checkpoint_every`](Self::checkpoint_every): a resume
     /// re-simulates at most 9 frames. A checkpoint of the `hair` crate is
-    /// 56 bytes per vertex (f64, hardly compressible), so on Sintel every
-    /// 10 frames adds about 27% to an lz4 log (3.88 -> 4.93 MB per frame,
-    /// `examples/log_speed.rs`); raise it for long runs of big grooms.
+    /// 56 bytes per vertex (f64, hardly compressible) against the state's
+    /// 24, so one every 10 frames makes a log about a quarter larger
+    /// (`examples/log_speed.rs` measures it); raise it for long runs of big
+    /// grooms.
     pub const DEFAULT_CHECKPOINT_EVERY: u32 = 10;
 
     /// Whether `frame` gets a checkpoint in a run whose last frame is
