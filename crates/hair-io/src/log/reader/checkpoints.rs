@@ -42,20 +42,35 @@ impl CheckpointChunk {
     }
 }
 
+/// The checkpoint chunks that may hold a checkpoint of a frame or one
+/// before it.
+struct CheckpointReach {
+    /// The frame's ordinal (0-based over the log).
+    ordinal: u64,
+    /// How many checkpoint chunks, from the first, may hold one.
+    chunks: usize,
+}
+
 impl FrameLogReader {
+    /// Which checkpoint chunks may hold checkpoints of `frame` or earlier
+    /// frames; `None` when `frame` comes before the log's first.
+    fn checkpoint_reach(&self, frame: u64) -> Option<CheckpointReach> {
+        let ordinal = frame.checked_sub(self.summary.first_frame.unwrap_or(0))?;
+        let chunks = self
+            .checkpoint_chunks
+            .partition_point(|c| c.min_ordinal <= ordinal);
+        Some(CheckpointReach { ordinal, chunks })
+    }
+
     /// The newest checkpoint at or before frame `at_or_before`: its frame
     /// number and bytes ([`CHECKPOINT_TOPIC`](crate::log::CHECKPOINT_TOPIC)),
     /// `None` when the log holds none that early. Only checkpoint chunks are
     /// read, from that frame's backwards until one holds a checkpoint.
     pub fn latest_checkpoint(&mut self, at_or_before: u64) -> Result<Option<(u64, Vec<u8>)>, IoError> {
-        let first = self.summary.first_frame.unwrap_or(0);
-        let Some(ordinal) = at_or_before.checked_sub(first) else {
+        let Some(reach) = self.checkpoint_reach(at_or_before) else {
             return Ok(None);
         };
-        let end = self
-            .checkpoint_chunks
-            .partition_point(|c| c.min_ordinal <= ordinal);
-        for i in (0..end).rev() {
+        for i in (0..reach.chunks).rev() {
             let best = self
                 .checkpoints_in(i)?
                 .into_iter()
@@ -72,14 +87,11 @@ impl FrameLogReader {
     /// Reads only the checkpoint chunks that may hold it (one, for a log
     /// of this writer).
     pub fn checkpoint(&mut self, frame: u64) -> Result<Option<Vec<u8>>, IoError> {
-        let first = self.summary.first_frame.unwrap_or(0);
-        let Some(ordinal) = frame.checked_sub(first) else {
+        let Some(reach) = self.checkpoint_reach(frame) else {
             return Ok(None);
         };
-        let end = self
-            .checkpoint_chunks
-            .partition_point(|c| c.min_ordinal <= ordinal);
-        for i in (0..end).rev() {
+        let ordinal = reach.ordinal;
+        for i in (0..reach.chunks).rev() {
             // A chunk of its own holds the checkpoint of the frame after it,
             // so one further back holds an earlier frame's.
             let c = self.checkpoint_chunks[i];
