@@ -11,8 +11,9 @@
 //!    face cone (angle to the face direction below `face_exclusion_deg` is
 //!    rejected), mapped to `root = center + radii * u`.
 //! 2. **First segment** along the scalp normal `N = normalize(u / radii)`.
-//!    The root and the second vertex are **pinned**: a keyhair's first
-//!    segment is kinematic, attached to the head (DESIGN 1.7).
+//!    The root and the second vertex are **pinned**: a keyhair's root and
+//!    first segment are kinematic, carried by the head's rigid motion
+//!    (paper section 5, dynamics).
 //! 3. **Centreline**: the next segment leans by `tilt_deg` from `N` towards
 //!    the comb direction (down and back, projected on the scalp's tangent
 //!    plane, jittered per strand), then each step bends towards gravity at
@@ -30,14 +31,24 @@
 //! Every strand draws from its own random stream (seeded from the seed and
 //! the strand index), so the first strands of a larger groom are the same
 //! strands as those of a smaller one with the same seed.
+//!
+//! This module grows the strands; the scalp's shape is [`Ellipsoid`]
+//! (`ellipsoid.rs`), the parameters and their checks are [`GroomParams`]
+//! (`params.rs`), and the random streams are in `rng.rs`.
+
+mod ellipsoid;
+mod params;
+mod rng;
 
 use std::f32::consts::TAU;
-
-use serde::{Deserialize, Serialize};
 
 use crate::bspline::normalize_or;
 use crate::frames::strand_frames;
 use crate::{Groom, ParamsError, Vec3};
+
+pub use ellipsoid::Ellipsoid;
+pub use params::{GroomParams, HairStyle, ScalpParams};
+use rng::SplitMix64;
 
 /// Free vertices keep at least this relative clearance from the scalp: the
 /// ellipsoid's implicit value `sum((p - c) / r)^2` stays at or above
@@ -50,271 +61,6 @@ pub const MAX_GENERATED_VERTICES: usize = 1 << 26;
 const MAX_ROOT_ATTEMPTS: usize = 10_000;
 /// Per-strand jitter of the comb direction about the scalp normal, radians.
 const COMB_JITTER: f32 = 0.35;
-
-/// An axis-aligned ellipsoid (a sphere when the radii are equal).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Ellipsoid {
-    /// Centre.
-    pub center: Vec3,
-    /// Semi-axis lengths along x, y, z (all positive).
-    pub radii: Vec3,
-}
-
-impl Ellipsoid {
-    /// `sum(((p - c) / r)^2)`: below 1 inside, 1 on the surface, above 1 outside.
-    pub fn implicit(&self, p: &Vec3) -> f32 {
-        (p - self.center).component_div(&self.radii).norm_squared()
-    }
-
-    /// The surface point in unit-sphere direction `u`: `center + radii * u`.
-    pub fn surface_point(&self, u: &Vec3) -> Vec3 {
-        self.center + self.radii.component_mul(u)
-    }
-
-    /// Outward unit normal at the surface point of unit-sphere direction `u`.
-    pub fn normal(&self, u: &Vec3) -> Vec3 {
-        normalize_or(u.component_div(&self.radii), Vec3::y())
-    }
-
-    /// `p` scaled away from the centre so that its implicit value is at
-    /// least `(1 + clearance)^2`; points already that far out are unchanged.
-    pub fn push_outside(&self, p: &Vec3, clearance: f32) -> Vec3 {
-        let f = self.implicit(p);
-        let want = (1.0 + clearance) * (1.0 + clearance);
-        if f >= want {
-            return *p;
-        }
-        if f > 1e-12 {
-            self.center + (p - self.center) * (want / f).sqrt()
-        } else {
-            // At the centre: any direction will do; go up.
-            self.center + Vec3::new(0.0, self.radii.y * (1.0 + clearance), 0.0)
-        }
-    }
-}
-
-/// The scalp and the region of it that grows hair.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ScalpParams {
-    /// Centre of the ellipsoid, metres.
-    pub center_m: [f32; 3],
-    /// Semi-axes along x, y, z, metres.
-    pub radii_m: [f32; 3],
-    /// Roots lie at or above this latitude (degrees from the equator,
-    /// `-90..90`; 0 covers the upper half).
-    pub min_latitude_deg: f32,
-    /// The direction the face looks (need not be unit).
-    pub face_direction: [f32; 3],
-    /// No roots within this angle of the face direction (degrees, `0..180`;
-    /// 0 disables the exclusion).
-    pub face_exclusion_deg: f32,
-}
-
-impl Default for ScalpParams {
-    fn default() -> Self {
-        Self {
-            center_m: [0.0, 0.0, 0.0],
-            radii_m: [0.085, 0.1, 0.1],
-            min_latitude_deg: 5.0,
-            face_direction: [0.0, 0.0, 1.0],
-            face_exclusion_deg: 55.0,
-        }
-    }
-}
-
-impl ScalpParams {
-    /// The scalp as an [`Ellipsoid`].
-    pub fn ellipsoid(&self) -> Ellipsoid {
-        Ellipsoid {
-            center: Vec3::from(self.center_m),
-            radii: Vec3::from(self.radii_m),
-        }
-    }
-}
-
-/// How strands curve around their centreline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum HairStyle {
-    /// The centreline only.
-    #[default]
-    Straight,
-    /// A planar sine wave across the centreline.
-    Wavy,
-    /// A helix around the centreline.
-    Curly,
-}
-
-/// Parameters of [`generate_groom`]. `Default` is a sensible head: a
-/// 17 x 20 x 20 cm ellipsoid with 400 strands of 18 cm (plus or minus 15%),
-/// combed down and back into a bob.
-///
-/// In TOML (every field optional):
-///
-/// ```
-/// let p: hair_core::GroomParams = toml::from_str(r#"
-///     seed = 7
-///     strand_count = 200
-///     style = "curly"
-///     [scalp]
-///     radii_m = [0.1, 0.1, 0.1]
-/// "#).unwrap();
-/// assert_eq!(p.scalp.radii_m, [0.1; 3]);
-/// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct GroomParams {
-    /// Seed of the random streams (a TOML integer, so at most `i64::MAX` in scenes).
-    pub seed: u64,
-    /// Number of strands.
-    pub strand_count: usize,
-    /// Vertices per strand (at least 2).
-    pub vertices_per_strand: usize,
-    /// The scalp.
-    pub scalp: ScalpParams,
-    /// Centreline length of a strand, metres.
-    pub length_m: f32,
-    /// Relative length variation: lengths are uniform in `length_m * [1 - j, 1 + j]`, `j in [0, 1)`.
-    pub length_jitter: f32,
-    /// Straight, wavy or curly.
-    pub style: HairStyle,
-    /// Wave amplitude or curl radius, metres.
-    pub amplitude_m: f32,
-    /// Waves or curl turns per metre of centreline.
-    pub frequency_per_m: f32,
-    /// Lean of the first free segment away from the scalp normal, degrees (`0..=90`).
-    pub tilt_deg: f32,
-    /// Bend towards gravity, radians per metre of strand.
-    pub droop_per_m: f32,
-    /// Strand thickness, metres.
-    pub thickness_m: f32,
-    /// Relative thickness variation, `[0, 1)`.
-    pub thickness_jitter: f32,
-}
-
-impl Default for GroomParams {
-    fn default() -> Self {
-        Self {
-            seed: 1,
-            strand_count: 400,
-            vertices_per_strand: 24,
-            scalp: ScalpParams::default(),
-            length_m: 0.18,
-            length_jitter: 0.15,
-            style: HairStyle::Straight,
-            amplitude_m: 0.008,
-            frequency_per_m: 12.0,
-            tilt_deg: 70.0,
-            droop_per_m: 20.0,
-            thickness_m: 1e-4,
-            thickness_jitter: 0.2,
-        }
-    }
-}
-
-impl GroomParams {
-    /// Checks every field, naming the first one out of range.
-    pub fn check(&self) -> Result<(), ParamsError> {
-        let s = &self.scalp;
-        let finite3 = |v: [f32; 3]| v.iter().all(|c| c.is_finite());
-        let checks: [(bool, &'static str, String, &'static str); 14] = [
-            (
-                self.vertices_per_strand >= 2,
-                "vertices_per_strand",
-                self.vertices_per_strand.to_string(),
-                "a strand needs at least 2 vertices",
-            ),
-            (
-                self.strand_count
-                    .checked_mul(self.vertices_per_strand)
-                    .is_some_and(|v| v <= MAX_GENERATED_VERTICES),
-                "strand_count",
-                self.strand_count.to_string(),
-                "strand_count * vertices_per_strand must be at most 2^26 (67 M vertices)",
-            ),
-            (
-                finite3(s.center_m),
-                "scalp.center_m",
-                format!("{:?}", s.center_m),
-                "must be finite",
-            ),
-            (
-                s.radii_m.iter().all(|r| r.is_finite() && *r > 0.0),
-                "scalp.radii_m",
-                format!("{:?}", s.radii_m),
-                "must be finite and positive",
-            ),
-            (
-                (-90.0..90.0).contains(&s.min_latitude_deg),
-                "scalp.min_latitude_deg",
-                s.min_latitude_deg.to_string(),
-                "must lie in [-90, 90)",
-            ),
-            (
-                (0.0..180.0).contains(&s.face_exclusion_deg),
-                "scalp.face_exclusion_deg",
-                s.face_exclusion_deg.to_string(),
-                "must lie in [0, 180)",
-            ),
-            (
-                s.face_exclusion_deg == 0.0
-                    || (finite3(s.face_direction) && Vec3::from(s.face_direction).norm() > 0.0),
-                "scalp.face_direction",
-                format!("{:?}", s.face_direction),
-                "must be finite and non-zero",
-            ),
-            (
-                self.length_m.is_finite() && self.length_m > 0.0,
-                "length_m",
-                self.length_m.to_string(),
-                "must be finite and positive",
-            ),
-            (
-                (0.0..1.0).contains(&self.length_jitter),
-                "length_jitter",
-                self.length_jitter.to_string(),
-                "must lie in [0, 1)",
-            ),
-            (
-                self.amplitude_m.is_finite() && self.amplitude_m >= 0.0,
-                "amplitude_m",
-                self.amplitude_m.to_string(),
-                "must be finite and non-negative",
-            ),
-            (
-                self.frequency_per_m.is_finite() && self.frequency_per_m >= 0.0,
-                "frequency_per_m",
-                self.frequency_per_m.to_string(),
-                "must be finite and non-negative",
-            ),
-            (
-                (0.0..=90.0).contains(&self.tilt_deg),
-                "tilt_deg",
-                self.tilt_deg.to_string(),
-                "must lie in [0, 90]",
-            ),
-            (
-                self.droop_per_m.is_finite() && self.droop_per_m >= 0.0,
-                "droop_per_m",
-                self.droop_per_m.to_string(),
-                "must be finite and non-negative",
-            ),
-            (
-                self.thickness_m.is_finite()
-                    && self.thickness_m > 0.0
-                    && (0.0..1.0).contains(&self.thickness_jitter),
-                "thickness_m",
-                format!("{} (jitter {})", self.thickness_m, self.thickness_jitter),
-                "thickness must be finite and positive, its jitter in [0, 1)",
-            ),
-        ];
-        match checks.into_iter().find(|c| !c.0) {
-            None => Ok(()),
-            Some((_, field, value, reason)) => Err(ParamsError { field, value, reason }),
-        }
-    }
-}
 
 /// Generates the groom described by `params` (see the module docs). Roots and
 /// second vertices are pinned; every strand has a thickness. The result
@@ -442,53 +188,6 @@ fn sample_root_direction(scalp: &ScalpParams, rng: &mut SplitMix64) -> Result<Ve
     })
 }
 
-/// SplitMix64 (Steele, Lea, Flood 2014): tiny, fast, and good enough to
-/// place hair; fixed here so grooms never change with a dependency's version.
-#[derive(Debug, Clone)]
-struct SplitMix64 {
-    state: u64,
-}
-
-impl SplitMix64 {
-    const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
-
-    /// An independent stream per `(seed, stream)`: the start state is a
-    /// hash of both, so streams do not overlap in practice.
-    fn for_stream(seed: u64, stream: u64) -> Self {
-        Self {
-            state: mix64(seed ^ mix64(stream.wrapping_add(Self::GAMMA))),
-        }
-    }
-
-    fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(Self::GAMMA);
-        mix64(self.state)
-    }
-
-    /// Uniform in `[0, 1)` with 24 random bits.
-    fn next_f32(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 * (1.0 / (1u32 << 24) as f32)
-    }
-
-    /// Uniform in `[-1, 1)`.
-    fn symmetric(&mut self) -> f32 {
-        2.0 * self.next_f32() - 1.0
-    }
-}
-
-fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// Angle in radians between unit-sphere direction `u` and the face direction.
-#[cfg(test)]
-fn angle_to_face(scalp: &ScalpParams, u: &Vec3) -> f32 {
-    let face = normalize_or(Vec3::from(scalp.face_direction), Vec3::z());
-    u.dot(&face).clamp(-1.0, 1.0).acos()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -509,13 +208,10 @@ mod tests {
             .collect()
     }
 
-    #[test]
-    fn splitmix_matches_the_reference_sequence() {
-        // Reference outputs of SplitMix64 from state 0 (Vigna's splitmix64.c).
-        let mut r = SplitMix64 { state: 0 };
-        assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
-        assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
-        assert_eq!(r.next_u64(), 0x06C4_5D18_8009_454F);
+    /// Angle in radians between unit-sphere direction `u` and the face direction.
+    fn angle_to_face(scalp: &ScalpParams, u: &Vec3) -> f32 {
+        let face = normalize_or(Vec3::from(scalp.face_direction), Vec3::z());
+        u.dot(&face).clamp(-1.0, 1.0).acos()
     }
 
     #[test]
@@ -713,111 +409,5 @@ mod tests {
             let u = (s.positions[0] - scalp.center).component_div(&scalp.radii);
             assert!(u.x < 30f32.to_radians().cos() + 1e-5, "root in the face cone");
         }
-    }
-
-    #[test]
-    fn bad_parameters_name_the_field() {
-        let cases: [(GroomParams, &str); 7] = [
-            (
-                GroomParams {
-                    vertices_per_strand: 1,
-                    ..Default::default()
-                },
-                "vertices_per_strand",
-            ),
-            (
-                GroomParams {
-                    length_m: f32::NAN,
-                    ..Default::default()
-                },
-                "length_m",
-            ),
-            (
-                GroomParams {
-                    tilt_deg: 120.0,
-                    ..Default::default()
-                },
-                "tilt_deg",
-            ),
-            (
-                GroomParams {
-                    scalp: ScalpParams {
-                        radii_m: [0.1, 0.0, 0.1],
-                        ..Default::default()
-                    },
-                    ..Default::default()
-                },
-                "scalp.radii_m",
-            ),
-            (
-                GroomParams {
-                    strand_count: 10_000_000,
-                    ..Default::default()
-                },
-                "strand_count",
-            ),
-            (
-                GroomParams {
-                    strand_count: usize::MAX,
-                    ..Default::default()
-                },
-                "strand_count",
-            ),
-            (
-                GroomParams {
-                    scalp: ScalpParams {
-                        min_latitude_deg: 60.0,
-                        face_exclusion_deg: 179.0,
-                        ..Default::default()
-                    },
-                    ..Default::default()
-                },
-                "scalp.face_exclusion_deg",
-            ),
-        ];
-        for (p, field) in cases {
-            let e = generate_groom(&p).unwrap_err();
-            assert_eq!(e.field, field, "{e}");
-            assert!(e.to_string().contains(field));
-        }
-        let empty = generate_groom(&GroomParams {
-            strand_count: 0,
-            ..Default::default()
-        })
-        .unwrap();
-        assert!(empty.is_empty());
-    }
-
-    #[test]
-    fn params_round_trip_through_toml_and_reject_unknown_fields() {
-        let p = GroomParams {
-            style: HairStyle::Wavy,
-            seed: 99,
-            ..Default::default()
-        };
-        let text = toml::to_string(&p).unwrap();
-        let back: GroomParams = toml::from_str(&text).unwrap();
-        assert_eq!(back, p);
-        assert!(toml::from_str::<GroomParams>("strand_cont = 3").is_err());
-        assert!(toml::from_str::<GroomParams>("[scalp]\nradius = 3").is_err());
-        assert!(toml::from_str::<GroomParams>("style = \"frizzy\"").is_err());
-        let partial: GroomParams = toml::from_str("length_m = 0.25").unwrap();
-        assert_eq!(partial.length_m, 0.25);
-        assert_eq!(partial.strand_count, GroomParams::default().strand_count);
-    }
-
-    #[test]
-    fn push_outside_reaches_the_clearance() {
-        let e = ScalpParams::default().ellipsoid();
-        for p in [
-            Vec3::new(0.01, 0.02, -0.03),
-            Vec3::zeros(),
-            Vec3::new(0.0, 0.1, 0.0),
-        ] {
-            let q = e.push_outside(&p, 0.01);
-            assert!(e.implicit(&q) >= 1.0201 * (1.0 - 1e-6), "{q:?}");
-        }
-        let far = Vec3::new(1.0, 1.0, 1.0);
-        assert_eq!(e.push_outside(&far, 0.01), far);
     }
 }
