@@ -1,6 +1,6 @@
 //! Uniform cubic B-splines over a keyhair's control hull (the paper treats
 //! each keyhair as "the control hull of a B-spline"; render hairs are drawn as
-//! these curves, DESIGN 1.6).
+//! these curves for shading, paper section 4).
 //!
 //! For a hull `P_0 .. P_{m-1}` (`m >= 2`) the curve has `m - 1` segments, one
 //! per hull segment. Segment `i` blends `P_{i-1}, P_i, P_{i+1}, P_{i+2}`:
@@ -14,7 +14,7 @@
 //! **End interpolation** uses phantom points reflected through the ends,
 //! `P_{-1} = 2 P_0 - P_1` and `P_m = 2 P_{m-1} - P_{m-2}`. Then `C(0) = P_0`,
 //! `C'(0) = P_1 - P_0` (the curve leaves the root along the kinematic first
-//! segment, DESIGN 1.7), the curvature vanishes at both ends, and `C(1) =
+//! segment, paper section 5), the curvature vanishes at both ends, and `C(1) =
 //! P_{m-1}`. Tripling the end points would interpolate too, but makes the end
 //! tangent vanish. Evaluation is written relative to the nearest hull point so
 //! that the ends come out bit-exact, not just to rounding.

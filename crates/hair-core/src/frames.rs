@@ -1,5 +1,5 @@
 //! Parallel-transport (Bishop 1975) frames along strands, the frames that
-//! carry shading normals with the hair (DESIGN 1.5, paper section 4.1).
+//! carry shading normals with the hair (paper section 4.1).
 //!
 //! Each vertex `k` gets an orthonormal, right-handed [`Frame`]: the x axis is
 //! the unit **tangent** `t_k`, the direction of the outgoing segment

@@ -5,7 +5,7 @@
 //! from the low bits of the hash and a 7-bit tag from the top bits, so both
 //! ends must depend on every key bit: an identity or plain multiplicative
 //! hash leaves the tags constant on packed keys, and lookups then degrade to
-//! long probe sequences (5x slower in measurements here). The tests check the
+//! long probe sequences (about 5x slower lookups). The tests check the
 //! bucket and tag spread on shell-shaped key sets, as hair produces.
 
 use std::hash::{BuildHasher, Hash, Hasher};

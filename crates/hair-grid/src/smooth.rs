@@ -1,4 +1,5 @@
-//! The momentum-conserving smoothing filter (DESIGN 1.2).
+//! The momentum-conserving smoothing filter of the velocity grid (paper
+//! section 5.1).
 //!
 //! The separable kernel `[1, 2, 1] / 4` is applied along x, then y, then z,
 //! `passes` times, to momentum `D * V` and to density `D` alike; velocity is
@@ -133,7 +134,7 @@ pub fn passes_for_radius(radius_cells: f32) -> usize {
 }
 
 impl<G: Grid> VelocityGrid<G> {
-    /// The momentum-conserving smoothing of DESIGN 1.2: `passes` rounds of
+    /// The momentum-conserving smoothing of paper section 5.1: `passes` rounds of
     /// the separable `[1, 2, 1] / 4` filter on momentum and on density.
     pub fn smoothed(&self, passes: usize) -> Result<Self, GridError> {
         let [mx, my, mz] = &self.momentum;

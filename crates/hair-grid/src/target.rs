@@ -1,4 +1,4 @@
-//! Density targets (paper section 5.2, eq. 3; DESIGN 1.3).
+//! Density targets (paper section 5.2, eq. 3).
 //!
 //! `E = 1/2 sum_v (Ds(v) - Dt(v))^2`, and the force on point `i` is
 //! `F_i = -dE/dP_i`. With `Dd = Ds - Dt`, the point's cell fraction `f` and

@@ -1,4 +1,5 @@
-//! Density and momentum grids together: the velocity grid of DESIGN 1.2.
+//! Density and momentum grids together: the velocity grid of paper section
+//! 5.1, `V = M / D` with `M = sum_i w(p_i, v) v_i`.
 
 use hair_core::Vec3;
 use rayon::prelude::*;

@@ -315,7 +315,7 @@ pub fn splat_density<G: Grid>(density: &mut G, points_world: &[Vec3]) -> Result<
     Splatter::new().density(density, points_world)
 }
 
-/// Adds density and momentum `w(p_i, v) * v_i` (DESIGN 1.2) of points with
+/// Adds density and momentum `w(p_i, v) * v_i` (paper section 5.1) of points with
 /// velocities to four grids in one pass. Points are checked before any grid
 /// is written; a dense grid whose box is too small for the stencils fails
 /// with [`GridError::OutOfBounds`] and may then hold partial results. Velocity is then `momentum /
