@@ -1,4 +1,5 @@
-//! Dense export of a grid, and `.npy` writing (NumPy format 1.0).
+//! Dense export of a grid: a C-order copy of its values over a vertex box,
+//! ready for the `.npy` writer ([`crate::save_npy`]).
 
 use std::io::Write;
 use std::path::Path;
@@ -34,36 +35,16 @@ impl DenseArray {
         Some(self.data[((r[2] * ny + r[1]) * nx + r[0]) as usize])
     }
 
-    /// Writes the array as `.npy` (format 1.0, `<f4`, C order, shape `(nz, ny, nx)`).
-    pub fn write_npy<W: Write>(&self, mut w: W) -> std::io::Result<()> {
-        let [nz, ny, nx] = self.shape;
-        let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({nz}, {ny}, {nx}), }}");
-        // Magic (6) + version (2) + length (2) + dict + padding + '\n', to a multiple of 64.
-        let unpadded = 10 + dict.len() + 1;
-        let total = unpadded.div_ceil(64) * 64;
-        let mut header = dict.into_bytes();
-        header.resize(total - 10 - 1, b' ');
-        header.push(b'\n');
-        w.write_all(b"\x93NUMPY\x01\x00")?;
-        w.write_all(&(header.len() as u16).to_le_bytes())?;
-        w.write_all(&header)?;
-        let mut buf = Vec::with_capacity(self.data.len().min(1 << 20) * 4);
-        for chunk in self.data.chunks(1 << 18) {
-            buf.clear();
-            chunk.iter().for_each(|x| buf.extend_from_slice(&x.to_le_bytes()));
-            w.write_all(&buf)?;
-        }
-        w.flush()
+    /// Writes the array as `.npy` (format 1.0, `<f4`, C order, shape `(nz, ny, nx)`)
+    /// with [`crate::write_npy`].
+    pub fn write_npy<W: Write>(&self, w: W) -> std::io::Result<()> {
+        crate::write_npy(w, &self.shape, &self.data)
     }
 
-    /// [`DenseArray::write_npy`] to a file; errors name the file.
+    /// [`DenseArray::write_npy`] to a file, atomically ([`crate::save_npy`]);
+    /// errors name the file.
     pub fn save_npy(&self, path: &Path) -> Result<(), GridError> {
-        let io = |source| GridError::Io {
-            what: path.display().to_string(),
-            source,
-        };
-        let f = std::fs::File::create(path).map_err(io)?;
-        self.write_npy(std::io::BufWriter::new(f)).map_err(io)
+        crate::save_npy(path, &self.shape, &self.data)
     }
 }
 

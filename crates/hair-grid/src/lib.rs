@@ -63,6 +63,7 @@ mod export;
 mod geometry;
 mod grid;
 pub mod hash;
+mod npy;
 mod sample;
 mod smooth;
 mod sparse;
@@ -80,6 +81,7 @@ pub use grid::{
     BLOCK_DIM, BLOCK_LEN, Block, BlockCoord, BlockReader, Grid, block_of, block_order, block_origin,
     block_vertex, local_index,
 };
+pub use npy::{save_npy, write_npy};
 pub use sample::{sample, sample_gradient, sample_gradient_many, sample_many};
 pub use smooth::{filter_121, filter_121_into, passes_for_radius, smooth};
 pub use sparse::SparseGrid;

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
-/// Errors of [`density_to_sdf`](crate::density_to_sdf) and the `.npy` writers.
+/// Errors of [`density_to_sdf`](crate::density_to_sdf) and of writing its `.npy` exports.
 #[derive(Debug, Error)]
 pub enum LevelSetError {
     /// The density grid holds no positive value, so there is no hair.

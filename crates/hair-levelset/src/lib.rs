@@ -102,7 +102,6 @@ mod error;
 mod exact;
 pub mod fixtures;
 mod march;
-mod npy;
 mod refine;
 mod sdf;
 mod sharp;
@@ -114,8 +113,24 @@ pub use accuracy::{AccuracyRow, accuracy_rows, measure_accuracy, measure_accurac
 pub use diagnose::{EIKONAL_TOLERANCE, KINK_CELLS, SdfDiagnostics, diagnose};
 pub use error::LevelSetError;
 pub use march::Order;
-pub use npy::write_npy_f32;
 pub use sdf::SdfGrid;
+
+/// Writes `data` as a C-order `<f4` `.npy` of `shape` with hair-grid's
+/// writer ([`hair_grid::save_npy`]: atomic, no partial file on failure); its
+/// I/O errors become [`LevelSetError::Io`] naming `path`.
+pub(crate) fn write_npy_f32(
+    path: &std::path::Path,
+    shape: &[usize],
+    data: &[f32],
+) -> Result<(), LevelSetError> {
+    hair_grid::save_npy(path, shape, data).map_err(|e| match e {
+        hair_grid::GridError::Io { source, .. } => LevelSetError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        e => e.into(),
+    })
+}
 
 /// How [`density_to_sdf`] builds the field.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
