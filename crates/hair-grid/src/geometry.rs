@@ -174,4 +174,15 @@ impl GridGeometry {
         }
         Ok(Some((lo.map(|c| c - pad), hi.map(|c| c + pad))))
     }
+
+    /// `Ok` when `other` is the same geometry; otherwise the
+    /// [`GridError::GeometryMismatch`] naming both, for operations that
+    /// combine grids vertex by vertex.
+    pub(crate) fn check_same(&self, other: &GridGeometry) -> Result<(), GridError> {
+        if self == other {
+            Ok(())
+        } else {
+            Err(GridError::GeometryMismatch(format!("{self:?} vs {other:?}")))
+        }
+    }
 }

@@ -19,22 +19,10 @@ use rayon::prelude::*;
 use crate::sample::collect_located;
 use crate::{BlockCoord, BlockReader, Grid, GridError, block_order};
 
-fn check<G: Grid, H: Grid>(simulated: &G, target: &H) -> Result<(), GridError> {
-    if simulated.geometry() == target.geometry() {
-        Ok(())
-    } else {
-        Err(GridError::GeometryMismatch(format!(
-            "{:?} vs {:?}",
-            simulated.geometry(),
-            target.geometry()
-        )))
-    }
-}
-
 /// `E = 1/2 sum_v (Ds - Dt)^2` over every vertex active in either grid
 /// (f64, summed per block, then over blocks in canonical order).
 pub fn density_target_energy<G: Grid, H: Grid>(simulated: &G, target: &H) -> Result<f64, GridError> {
-    check(simulated, target)?;
+    simulated.geometry().check_same(target.geometry())?;
     let mut keys: Vec<BlockCoord> = simulated.active_blocks();
     keys.extend(target.active_blocks());
     keys.sort_unstable_by_key(block_order);
@@ -64,7 +52,7 @@ pub fn density_target_forces<G: Grid, H: Grid>(
     target: &H,
     points_world: &[Vec3],
 ) -> Result<Vec<Vec3>, GridError> {
-    check(simulated, target)?;
+    simulated.geometry().check_same(target.geometry())?;
     let geometry = simulated.geometry();
     let inv_h = 1.0 / geometry.cell_size();
     // Chunks in strand order, each with its own one-block caches.

@@ -320,6 +320,15 @@ mod tests {
         }
     }
 
+    /// The groom of `p` and the same groom straight: its centrelines.
+    fn styled_and_straight(p: &GroomParams) -> (Groom, Groom) {
+        let straight = GroomParams {
+            style: HairStyle::Straight,
+            ..p.clone()
+        };
+        (generate_groom(p).unwrap(), generate_groom(&straight).unwrap())
+    }
+
     #[test]
     fn curls_add_a_helix_of_the_given_radius() {
         let p = GroomParams {
@@ -329,12 +338,7 @@ mod tests {
             tilt_deg: 0.0,
             ..small(HairStyle::Curly)
         };
-        let straight = generate_groom(&GroomParams {
-            style: HairStyle::Straight,
-            ..p.clone()
-        })
-        .unwrap();
-        let curly = generate_groom(&p).unwrap();
+        let (curly, straight) = styled_and_straight(&p);
         // Away from the scalp, the curly vertex sits amplitude_m from the centreline.
         let mut checked = 0;
         for (s, c) in straight.strands().zip(curly.strands()) {
@@ -361,12 +365,7 @@ mod tests {
             tilt_deg: 0.0,
             ..small(HairStyle::Wavy)
         };
-        let straight = generate_groom(&GroomParams {
-            style: HairStyle::Straight,
-            ..p.clone()
-        })
-        .unwrap();
-        let wavy = generate_groom(&p).unwrap();
+        let (wavy, straight) = styled_and_straight(&p);
         let mut largest = 0.0f32;
         for (s, w) in straight.strands().zip(wavy.strands()) {
             assert_eq!(s.positions[..2], w.positions[..2], "pinned vertices moved");

@@ -175,7 +175,7 @@ impl Splatter {
         payload: impl Fn(usize) -> P + Sync,
     ) -> Result<(), GridError> {
         for g in &grids[1..] {
-            check_geometry(grids[0], g)?;
+            grids[0].geometry().check_same(g.geometry())?;
         }
         if points_world.len() >= u32::MAX as usize {
             return Err(GridError::LengthMismatch {
@@ -289,18 +289,6 @@ fn activate_all<'g, G: Grid, const C: usize>(
     Ok((0..dest.len())
         .map(|_| std::array::from_fn(|c| iters.get_mut(c).and_then(Iterator::next)))
         .collect())
-}
-
-fn check_geometry<G: Grid>(a: &G, b: &G) -> Result<(), GridError> {
-    if a.geometry() == b.geometry() {
-        Ok(())
-    } else {
-        Err(GridError::GeometryMismatch(format!(
-            "{:?} vs {:?}",
-            a.geometry(),
-            b.geometry()
-        )))
-    }
 }
 
 /// Adds the tent-weighted density of `points_world` (paper eq. 1) to
