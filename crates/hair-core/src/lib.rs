@@ -14,15 +14,20 @@
 //!   `b = ((1-u)^3, 3u^3 - 6u^2 + 4, -3u^3 + 3u^2 + 3u + 1, u^3) / 6`, made
 //!   end-interpolating by reflected phantom points `P_{-1} = 2 P_0 - P_1`;
 //!   [`resample`] / [`resample_groom`] space points evenly in arc length.
-//! - [`frames`]: parallel-transport (Bishop) frames along strands (DESIGN
-//!   1.5): tangent as x axis, the root normal from a head-fixed reference,
-//!   then the minimal rotation taking `t_k` to `t_{k+1}`,
-//!   `n' = n - (n . t_{k+1}) / (1 + t_k . t_{k+1}) (t_k + t_{k+1})`, robust to
-//!   zero-length segments and reversing tangents. Normals are carried with the
-//!   hair as local coordinates in these frames.
-//! - [`procedural`]: deterministic grooms on an ellipsoidal scalp (straight,
-//!   wavy, curly), with TOML-deserialisable [`GroomParams`]; [`fixtures`]:
-//!   analytic strands (straight, hanging chain, helix, two locks).
+//! - [`frames`]: parallel-transport (Bishop 1975) frames along strands, in
+//!   which the shading normals computed at the rest pose are carried with
+//!   the hair (paper section 4.1): tangent as x axis, the root normal from a
+//!   head-fixed reference, then the minimal rotation taking `t_k` to
+//!   `t_{k+1}`, `n' = n - (n . t_{k+1}) / (1 + t_k . t_{k+1}) (t_k + t_{k+1})`,
+//!   robust to zero-length segments and reversing tangents. Normals are
+//!   stored as local coordinates in these frames.
+//! - [`procedural`]: deterministic grooms on an ellipsoidal scalp
+//!   `sum((p - c) / r)^2 = 1` (straight, wavy, curly), each strand's root
+//!   and first segment pinned to the head (paper section 5), its direction
+//!   bent towards gravity `g` at `droop` radians per metre per segment of
+//!   length `h`, `d <- normalize(d + droop h (g - (g . d) d))`, with TOML-deserialisable
+//!   [`GroomParams`]; [`fixtures`]: analytic strands (straight, hanging
+//!   chain, helix, two locks).
 //!
 //! Positions are `f32` (`Vec3 = nalgebra::Vector3<f32>`), in the groom's own
 //! length unit (metres for the procedural grooms and the real data); `+y` is

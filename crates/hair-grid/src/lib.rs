@@ -1,9 +1,12 @@
 //! # hair-grid: volumetric grids for hair
 //!
 //! The grids of Petrovic, Henne and Anderson, "Volumetric Methods for
-//! Simulation and Rendering of Hair" (DESIGN 1.1-1.3): density and velocity
-//! splatting, sampling, the momentum-conserving smoothing filter and the
-//! density-target force, on a hashed sparse-block grid and a dense reference.
+//! Simulation and Rendering of Hair" (Pixar): hair splatted into a density
+//! grid (paper eq. 1), the velocity grid and its momentum-conserving
+//! smoothing filter that couple hairs to their neighbours (section 5.1), and
+//! the density-target energy and force that steer a groom towards a shape
+//! (section 5.2, eq. 3). Around them: sampling, strand sample points, dense
+//! export and the workspace's `.npy` writer.
 //!
 //! ## Geometry and storage
 //! A [`GridGeometry`] places a Cartesian grid of cell size `h` at origin `o`;
@@ -16,25 +19,57 @@
 //! block coordinates, see [`hash`]; memory follows the occupied blocks).
 //!
 //! ## Equations
-//! - Density (paper eq. 1), tent weights on the 8 corners of `p`'s cell:
-//!   `w(p, x,y,z) = (1 - |p.x - x|)(1 - |p.y - y|)(1 - |p.z - z|)`,
-//!   `D[v] = sum_i w(p_i, v)` ([`splat_density`]). The weights of a point
-//!   sum to 1, so `sum D = N`, and `sum_v w v = p` (first moment).
-//! - Velocity: momentum `M[v] = sum_i w(p_i, v) v_i` and `V = M / D` where
-//!   `D > 0` ([`splat_momentum`], [`VelocityGrid`]).
-//! - Smoothing (DESIGN 1.2): the separable `[1, 2, 1] / 4` filter on `M` and
-//!   `D`, then `V = M / D`; total momentum is unchanged and the kinetic
-//!   energy `1/2 sum |M|^2 / D` cannot rise ([`VelocityGrid::smoothed`]).
-//! - Density target (paper eq. 3): `E = 1/2 sum_v (Ds - Dt)^2` and
-//!   `F_i = -dE/dP_i`; with `Dd = Ds - Dt` and `a = 1 - f` for the fraction
-//!   `f` of `p_i` in its cell, `Fx = ay az (Dd(x,y,z) - Dd(x+1,y,z)) + ...`
-//!   in grid units, divided by `h` for world units; exactly 0 on grid planes
-//!   ([`density_target_forces`], [`density_target_energy`]).
+//! **Density (paper eq. 1).** The tent weight of point `p` at vertex
+//! `(x, y, z)`, non-zero only on the 8 corners of `p`'s cell, and the
+//! density at a vertex ([`splat_density`], [`Splatter`]):
 //!
+//! ```text
+//! w(p, x,y,z) = (1 - |p.x - x|) (1 - |p.y - y|) (1 - |p.z - z|)
+//! D[x,y,z]    = sum_i w(p_i, x,y,z)
+//! ```
+//!
+//! The weights of one point sum to 1, so `sum D = N` for `N` points, and keep
+//! its first moment, `sum_v w(p, v) v = p`.
+//!
+//! **Velocity grid and smoothing (paper section 5.1).** Points with
+//! velocities `v_i` also splat momentum; velocity is momentum over density
+//! ([`splat_momentum`], [`VelocityGrid`]). The smoothing filter is the
+//! separable `K = [1, 2, 1] / 4` along x, then y, then z, applied to
+//! momentum and density alike, velocity divided out afterwards
+//! ([`VelocityGrid::smoothed`], [`filter_121`], [`smooth`]):
+//!
+//! ```text
+//! M[v] = sum_i w(p_i, v) v_i          V[v] = M[v] / D[v]   where D[v] > 0
+//! M' = K * M,   D' = K * D,           V'   = M' / D'
+//! ```
+//!
+//! Each pass hands every value out with weights summing to 1, so total
+//! momentum `sum M` and total density are unchanged; as `|m|^2 / d` is
+//! jointly convex and 1-homogeneous, the kinetic energy `1/2 sum |M|^2 / D`
+//! cannot rise. A drag towards the sampled `V` therefore acts as a viscosity
+//! between neighbouring hairs and never adds energy.
+//!
+//! **Density targets (paper section 5.2, eq. 3).** With `Ds` the simulated
+//! and `Dt` the target density, `Dd = Ds - Dt`, `(x, y, z)` the lower corner
+//! of `p_i`'s cell, `f` the fraction of `p_i` in it and `a = 1 - f`
+//! ([`density_target_energy`], [`density_target_forces`]):
+//!
+//! ```text
+//! E   = 1/2 sum_v (Ds[v] - Dt[v])^2          F_i = -dE/dP_i
+//! F_x = ay az (Dd(x,y,z)   - Dd(x+1,y,z))   + fy az (Dd(x,y+1,z)   - Dd(x+1,y+1,z))
+//!     + ay fz (Dd(x,y,z+1) - Dd(x+1,y,z+1)) + fy fz (Dd(x,y+1,z+1) - Dd(x+1,y+1,z+1))
+//! ```
+//!
+//! and `F_y`, `F_z` likewise, in grid units (divide by `h` for world units).
+//! `E` is not differentiable where a coordinate lies exactly on a grid
+//! plane; that component is taken as exactly 0 there.
+//!
+//! ## Determinism
 //! Splatting is parallel (rayon, the caller's pool) and gives bit-identical
 //! grids for any thread count: points are bucketed by block, scattered into
 //! per-block tiles, and merged in a fixed order ([`Splatter`]).
 //!
+//! ## Example
 //! ```
 //! use hair_core::Vec3;
 //! use hair_grid::{Grid, GridGeometry, SparseGrid, VelocityGrid, sample, splat_density};
@@ -42,17 +77,27 @@
 //! let geom = GridGeometry::new(Vec3::zeros(), 0.002).unwrap(); // 2 mm cells
 //! let points = [Vec3::new(0.0031, -0.0007, 0.0102), Vec3::new(0.0040, 0.0, 0.0100)];
 //!
+//! // Density (eq. 1): the tent weights of each point sum to 1.
 //! let mut density = SparseGrid::new(geom);
 //! splat_density(&mut density, &points).unwrap();
-//! assert!((density.total() - 2.0).abs() < 1e-6); // partition of unity
+//! assert!((density.total() - 2.0).abs() < 1e-6);
 //! assert!(sample(&density, &points[0]).unwrap() > 0.0);
 //!
+//! // Velocity grid (section 5.1): smoothing keeps a uniform flow uniform.
 //! let mut vel = VelocityGrid::new(SparseGrid::new(geom));
 //! vel.splat(&points, &[Vec3::x(), Vec3::x()]).unwrap();
 //! let smooth = vel.smoothed(1).unwrap();
 //! assert_eq!(smooth.sample_velocity(&points[0]), Some(Vec3::x()));
-//! let out = hair_grid::to_dense(&smooth.density).unwrap(); // for .npy export
-//! assert_eq!(out.shape.len(), 3);
+//!
+//! // Density target (eq. 3): no force when the density is on target.
+//! let forces = hair_grid::density_target_forces(&density, &density, &points).unwrap();
+//! assert!(forces.iter().all(|f| f.norm() == 0.0));
+//!
+//! // Dense export, written as .npy (C order, shape [nz, ny, nx]).
+//! let out = hair_grid::to_dense(&smooth.density).unwrap();
+//! let mut npy = Vec::new();
+//! out.write_npy(&mut npy).unwrap();
+//! assert_eq!(&npy[..6], b"\x93NUMPY");
 //! ```
 
 pub mod bench;
