@@ -13,18 +13,18 @@
 //! | [`sim`] (`hair-sim`) | keyhair dynamics: springs, implicit steps, collisions, effects, scenes |
 //! | [`shade`] (`hair-shade`) | Kajiya-Kay and volumetric-normal shading, deep shadows, PNG |
 //! | [`io`] (`hair-io`) | groom and mesh readers/writers, MCAP frame logs |
+//! | [`pipeline`] (`hair-pipeline`) | scene file to frame log: load, simulate, log, resume |
 
 pub use hair_core as core;
 pub use hair_grid as grid;
 pub use hair_io as io;
 pub use hair_levelset as levelset;
+pub use hair_pipeline as pipeline;
 pub use hair_shade as shade;
 pub use hair_sim as sim;
 
 pub mod bench;
-mod log_thread;
 pub mod picture;
-pub mod pipeline;
 
 /// The README's Rust examples, compiled and run as doc-tests.
 #[cfg(doctest)]

@@ -1,6 +1,6 @@
 //! The step's volumetric grids (DESIGN 1.2, 1.3; paper sections 5.1, 5.2),
 //! built by the stepper once per step, only when some effect asks for them
-//! ([`crate::StepNeeds`], [`crate::Effect::volume_use`]), and shared.
+//! ([`crate::Needs`] of the effects), and shared.
 //!
 //! **Velocity smoothing** ([`crate::effects::Smoothing`]): all particles'
 //! density `D` and momentum `D V` are splatted on a sparse grid of cell

@@ -263,7 +263,7 @@ impl EventSpec {
 }
 
 /// Blow-up detection: a step that passes any limit aborts with
-/// [`SimError::BlowUp`] naming frame, step, strand and vertex.
+/// [`crate::SimError::BlowUp`] naming frame, step, strand and vertex.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Limits {

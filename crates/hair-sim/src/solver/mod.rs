@@ -138,7 +138,7 @@ pub struct SolveInput<'a> {
     pub frame: u64,
     /// Substep within the frame.
     pub step: u32,
-    /// Run [`LineSearch::globalise`] after each strand's linear solve
+    /// Globalise each strand's step after its linear solve (line search)
     /// (`[solver] energy_guard`); otherwise the linearised step is taken as is.
     pub energy_guard: bool,
     /// Measure the residual of this step's linear solve

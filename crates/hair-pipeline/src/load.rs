@@ -1,0 +1,91 @@
+//! A scene with what it names loaded: its groom, collider meshes and
+//! density target, paths resolved against the scene file's directory.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use hair_core::{Groom, TriangleMesh, Vec3};
+use hair_io::log::FrameLogReader;
+use hair_sim::Scene;
+use hair_sim::effects::TargetSource;
+
+/// Log metadata record naming the directory the scene file was read from.
+pub const SOURCE_METADATA: &str = "hair.source";
+
+/// A scene with the groom and meshes it names, loaded.
+pub struct LoadedScene {
+    /// The parsed scene.
+    pub scene: Scene,
+    /// The scene file's text, stored in the log.
+    pub text: String,
+    /// Where it came from (for messages), `None` for a built-in scene.
+    pub path: Option<PathBuf>,
+    /// The rest groom.
+    pub groom: Groom,
+    /// Collider meshes, in [`Scene::mesh_paths`] order.
+    pub meshes: Vec<TriangleMesh>,
+    /// Points of the density target (another groom's vertices, or a frame of
+    /// an earlier run), when the scene has a `density_target` effect.
+    pub target_points: Option<Vec<Vec3>>,
+}
+
+/// Resolves a path from a scene file relative to the scene's directory.
+fn resolve(base: Option<&Path>, p: &str) -> PathBuf {
+    let p = Path::new(p);
+    match base.and_then(Path::parent) {
+        Some(dir) if p.is_relative() => dir.join(p),
+        _ => p.to_path_buf(),
+    }
+}
+
+impl LoadedScene {
+    /// Reads and parses a scene file, then loads its groom and meshes.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        Self::from_text(text, Some(path))
+    }
+
+    /// Parses scene text; relative paths are resolved against `path`'s directory.
+    pub fn from_text(text: String, path: Option<&Path>) -> Result<Self> {
+        let origin = path.map_or("<built-in scene>".to_string(), |p| p.display().to_string());
+        let scene = Scene::from_toml_str(&text, &origin)?;
+        let groom = match (scene.generate_groom(), &scene.groom.path) {
+            (Some(generated), _) => generated?,
+            (None, Some(p)) => hair_io::load_groom(resolve(path, p))?,
+            (None, None) => bail!("{origin}: [groom] needs a `path`, `procedural` or `generator` table"),
+        };
+        let meshes = scene
+            .mesh_paths()
+            .into_iter()
+            .map(|p| hair_io::load_mesh(resolve(path, p)).map_err(anyhow::Error::from))
+            .collect::<Result<Vec<_>>>()?;
+        let target_points = match scene.density_target_sources().first() {
+            None => None,
+            Some((i, source)) => Some(load_target(path, &origin, *i, source)?),
+        };
+        Ok(Self {
+            scene,
+            text,
+            path: path.map(Path::to_path_buf),
+            groom,
+            meshes,
+            target_points,
+        })
+    }
+}
+
+/// The points of a density target source: a groom's vertices, or the
+/// positions of one frame of an earlier log.
+fn load_target(base: Option<&Path>, origin: &str, effect: usize, source: &TargetSource) -> Result<Vec<Vec3>> {
+    match (&source.groom, &source.log, source.frame) {
+        (Some(g), None, None) => Ok(hair_io::load_groom(resolve(base, g))?.positions().to_vec()),
+        (None, Some(l), Some(frame)) => {
+            let mut log = FrameLogReader::open(resolve(base, l))?;
+            Ok(log.read_frame(frame)?.positions)
+        }
+        _ => bail!(
+            "{origin}: effects[{effect}].source needs either `groom = PATH` or `log = PATH` with `frame = N`"
+        ),
+    }
+}
