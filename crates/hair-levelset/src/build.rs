@@ -10,31 +10,14 @@ use crate::exact::{Seeds, propagate, refine_band};
 use crate::march::{Arena, HAS_SIGN, INSIDE, KNOWN, NONE, PENDING, TRIAL, march};
 use crate::refine::Patch;
 use crate::sdf::SdfGrid;
-use crate::sharp::{
-    CellRec, DIAGONAL_WEIGHT, FEATURE_NONLINEARITY, PIECE_CANDIDATE, PIECE_NONLINEARITY, edge_kink,
-    inner_kink, nonlinearity, pieces_kink, sharpen, subcell_crossing,
+use crate::sharp::{ShellCells, find_feature_cells, sharpen};
+use crate::shell::{
+    CellTable, Edge, Field, Tri, cells_around_edge, closest_on_triangle, corner_offset, triangulate_cell_ids,
 };
-use crate::shell::{Tri, closest_on_triangle, corner_offset, triangulate_cell_ids};
 use crate::{Init, LevelSetError, SdfOptions, Solver};
 
 /// Largest node coordinate whose packed cell key is unique.
 const MAX_NODE_COORD: i32 = 1 << 20;
-
-/// A grid edge whose two nodes lie on opposite sides of the shell.
-struct Edge {
-    /// The lower node; the other is `lo + e_axis`.
-    lo: [i32; 3],
-    axis: usize,
-    lo_inside: bool,
-    /// Distance from `lo` to the linearly interpolated crossing, in cells.
-    t: f32,
-}
-
-impl Edge {
-    fn hi(&self) -> [i32; 3] {
-        step(self.lo, 2 * self.axis + 1)
-    }
-}
 
 /// Sort key putting nodes block by block, z-major, so block allocation order
 /// does not depend on the grid backend's walk order.
@@ -186,223 +169,46 @@ fn init_triangulated(
         mark(arena, e.lo, KNOWN, e.lo_inside)?;
         mark(arena, e.hi(), KNOWN, !e.lo_inside)?;
     }
-    let mut tris: Vec<Tri> = Vec::new();
-    let mut cells: Vec<CellRec> = Vec::new();
-    let mut cell_index: BlockMap<u32> = BlockMap::default();
+    let field = Field { grid, iso };
+    let mut table = CellTable::default();
     for e in edges {
-        let (b, c) = ((e.axis + 1) % 3, (e.axis + 2) % 3);
-        for o in 0..4 {
-            let mut cell = e.lo;
-            cell[b] -= o & 1;
-            cell[c] -= o >> 1;
-            let hashbrown::hash_map::Entry::Vacant(slot) = cell_index.entry(BlockKey::new(cell)) else {
-                continue;
-            };
-            let mut f = [0.0f32; 8];
-            for (k, fk) in f.iter_mut().enumerate() {
-                let d = corner_offset(k);
-                let ijk = [cell[0] + d[0], cell[1] + d[1], cell[2] + d[2]];
-                *fk = grid.get(ijk) - iso;
-                mark(arena, ijk, TRIAL, *fk > 0.0)?;
-            }
-            slot.insert(cells.len() as u32);
-            cells.push(CellRec { cell, f });
-        }
-    }
-    // Crossings: linear, except on grid edges next to a cell with a kink,
-    // where subcell resolution locates the face past the kink. Every cell
-    // around an edge sees the same crossing.
-    let nl: Vec<f32> = cells.iter().map(|c| nonlinearity(&c.f)).collect();
-    let mut feature: Vec<bool> = nl.iter().map(|&n| n > FEATURE_NONLINEARITY).collect();
-    {
-        let g = |ijk: [i32; 3]| grid.get(ijk) - iso;
-        for e in edges {
-            let at = |k: i32| {
-                let mut q = e.lo;
-                q[e.axis] += k;
-                g(q)
-            };
-            let inner = [at(-1), at(0), at(1), at(2)];
-            if inner_kink(&inner).is_none()
-                || !edge_kink(&[at(-2), inner[0], inner[1], inner[2], inner[3], at(3)])
-            {
-                continue;
-            }
-            let (b, c) = ((e.axis + 1) % 3, (e.axis + 2) % 3);
-            for o in 0..4 {
-                let mut cell = e.lo;
-                cell[b] -= o & 1;
-                cell[c] -= o >> 1;
-                if let Some(&j) = cell_index.get(&BlockKey::new(cell)) {
-                    feature[j as usize] = true;
+        for cell in cells_around_edge(e.lo, e.axis) {
+            table.insert_with(cell, || {
+                let mut f = [0.0f32; 8];
+                for (k, fk) in f.iter_mut().enumerate() {
+                    let d = corner_offset(k);
+                    let ijk = [cell[0] + d[0], cell[1] + d[1], cell[2] + d[2]];
+                    *fk = field.at(ijk);
+                    mark(arena, ijk, TRIAL, *fk > 0.0)?;
                 }
-            }
+                Ok(f)
+            })?;
         }
     }
-    // Kinks the cells' own interpolants do not show, from linear pieces
-    // of the density meeting at an angle across the cell (`pieces_kink`):
-    // - a box edge whose interior bisector lies near a grid plane makes
-    //   the density a symmetric tent across the cell, which reads as
-    //   linear: the grid line along each axis through the cell's innermost
-    //   corner must bend within the cell and be straight beyond it
-    //   (`edge_kink`, on a grid edge that need not cross the shell) before
-    //   the two cells on either side along that axis are compared;
-    // - an edge running diagonally through a 2x2 block of cells bends each
-    //   of them less than `FEATURE_NONLINEARITY`: a cell bent more than
-    //   `PIECE_CANDIDATE` is compared with the nearest linear cell within
-    //   two on either side along each axis.
-    // A cell's corner values relative to the iso value, whether or not it
-    // crosses the shell.
-    let cell_f = |c: [i32; 3]| -> [f32; 8] {
-        if let Some(&j) = cell_index.get(&BlockKey::new(c)) {
-            return cells[j as usize].f;
-        }
-        std::array::from_fn(|k| {
-            let d = corner_offset(k);
-            grid.get([c[0] + d[0], c[1] + d[1], c[2] + d[2]]) - iso
-        })
+    let feature = find_feature_cells(&table, &field, edges);
+    let shell = ShellCells {
+        table: &table,
+        feature: &feature,
+        field,
     };
-    {
-        let g = |ijk: [i32; 3]| grid.get(ijk) - iso;
-        for (i, rec) in cells.iter().enumerate() {
-            if feature[i] || nl[i] > PIECE_CANDIDATE {
-                continue;
-            }
-            let top = (0..8).max_by(|&a, &b| rec.f[a].total_cmp(&rec.f[b])).unwrap_or(0);
-            let o = corner_offset(top);
-            feature[i] = (0..3).any(|axis| {
-                let other = top ^ (1 << axis);
-                let dir = if o[axis] == 0 { 1 } else { -1 };
-                let at = |k: i32| {
-                    let mut q = [rec.cell[0] + o[0], rec.cell[1] + o[1], rec.cell[2] + o[2]];
-                    q[axis] += k * dir;
-                    g(q)
-                };
-                let inner = [at(-1), rec.f[top], rec.f[other], at(2)];
-                if inner_kink(&inner).is_none()
-                    || !edge_kink(&[at(-2), inner[0], inner[1], inner[2], inner[3], at(3)])
-                {
-                    return false;
-                }
-                let side = |shift: i32| {
-                    let mut c = rec.cell;
-                    c[axis] += shift;
-                    cell_f(c)
-                };
-                pieces_kink(&side(-1), &side(1))
-            });
-        }
-        for (i, rec) in cells.iter().enumerate() {
-            if feature[i] || nl[i] <= PIECE_CANDIDATE {
-                continue;
-            }
-            feature[i] = (0..3).any(|axis| {
-                let linear = |dir: i32| {
-                    (1..=2).find_map(|k| {
-                        let mut c = rec.cell;
-                        c[axis] += k * dir;
-                        let f = cell_f(c);
-                        (nonlinearity(&f) <= PIECE_NONLINEARITY).then_some(f)
-                    })
-                };
-                let (Some(lo), Some(hi)) = (linear(-1), linear(1)) else {
-                    return false;
-                };
-                pieces_kink(&lo, &hi)
-            });
-        }
-    }
-    // Cells of an edge that neither test finds (bent less than
-    // `FEATURE_NONLINEARITY`, the cell across the kink not linear): a cell
-    // bent more than `PIECE_CANDIDATE`, next to a feature cell across a
-    // face and with a linear cell within two along some axis, is one too.
-    let grow: Vec<usize> = (0..cells.len())
-        .filter(|&i| !feature[i] && nl[i] > PIECE_CANDIDATE)
-        .filter(|&i| {
-            let near = |d: usize, k: i32, want: &dyn Fn(usize) -> bool| {
-                let mut c = cells[i].cell;
-                c[d / 2] += if d.is_multiple_of(2) { -k } else { k };
-                cell_index
-                    .get(&BlockKey::new(c))
-                    .is_some_and(|&j| want(j as usize))
-            };
-            (0..6).any(|d| near(d, 1, &|j| feature[j]))
-                && (0..6).any(|d| (1..=2).any(|k| near(d, k, &|j| nl[j] <= PIECE_NONLINEARITY)))
-        })
-        .collect();
-    for i in grow {
-        feature[i] = true;
-    }
-    let is_feature = |c: [i32; 3]| {
-        cell_index
-            .get(&BlockKey::new(c))
-            .is_some_and(|&j| feature[j as usize])
-    };
-    let pos = |i: usize, a: usize, b: usize| -> Vec3 {
-        let rec = &cells[i];
-        let (oa, ob) = (corner_offset(a), corner_offset(b));
-        let pa = Vec3::new(oa[0] as f32, oa[1] as f32, oa[2] as f32);
-        let pb = Vec3::new(ob[0] as f32, ob[1] as f32, ob[2] as f32);
-        let lin = || pa + (pb - pa) * (rec.f[a] / (rec.f[a] - rec.f[b])).clamp(0.0, 1.0);
-        let same: [bool; 3] = std::array::from_fn(|k| oa[k] == ob[k]);
-        // The cells sharing the tetrahedron edge (the four around a grid
-        // edge, the two on either side of a face diagonal) all see the same
-        // crossing; the cell's inner diagonal keeps linear interpolation.
-        let feature = match same.iter().filter(|&&s| s).count() {
-            2 => {
-                let axis = (0..3).find(|&k| !same[k]).unwrap_or(0);
-                let lo = if oa[axis] < ob[axis] { oa } else { ob };
-                let node = [rec.cell[0] + lo[0], rec.cell[1] + lo[1], rec.cell[2] + lo[2]];
-                let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
-                (0..4).any(|o| {
-                    let mut c = node;
-                    c[u] -= o & 1;
-                    c[w] -= o >> 1;
-                    is_feature(c)
-                })
-            }
-            1 => {
-                let k = (0..3).find(|&k| same[k]).unwrap_or(0);
-                let mut other = rec.cell;
-                other[k] += if oa[k] == 0 { -1 } else { 1 };
-                is_feature(rec.cell) || is_feature(other)
-            }
-            _ => false,
-        };
-        if !feature {
-            return lin();
-        }
-        // Subcell resolution along the grid line through the edge's nodes.
-        let na = [rec.cell[0] + oa[0], rec.cell[1] + oa[1], rec.cell[2] + oa[2]];
-        let nb = [rec.cell[0] + ob[0], rec.cell[1] + ob[1], rec.cell[2] + ob[2]];
-        let na2: [i32; 3] = std::array::from_fn(|k| 2 * na[k] - nb[k]);
-        let nc: [i32; 3] = std::array::from_fn(|k| 2 * nb[k] - na[k]);
-        let mut t = subcell_crossing(grid.get(na2) - iso, rec.f[a], rec.f[b], grid.get(nc) - iso);
-        if same.iter().filter(|&&s| s).count() == 1 {
-            // A face diagonal next to a corner may cross three faces' pieces
-            // within one cell, which the two-line model does not hold; the
-            // crossing lies between the chord's root and the model's.
-            let chord = (rec.f[a] / (rec.f[a] - rec.f[b])).clamp(0.0, 1.0);
-            t = chord + DIAGONAL_WEIGHT * (t - chord);
-        }
-        pa + (pb - pa) * t
-    };
+    let cells = &table.cells;
+    let mut tris: Vec<Tri> = Vec::new();
     let mut ids = Vec::new();
     let mut ranges = Vec::with_capacity(cells.len());
     for (i, rec) in cells.iter().enumerate() {
         ids.clear();
         triangulate_cell_ids(&rec.f, &mut ids);
         let start = tris.len() as u32;
-        tris.extend(ids.iter().map(|t| t.map(|(a, b)| pos(i, a, b))));
+        tris.extend(ids.iter().map(|t| t.map(|(a, b)| shell.crossing(i, a, b))));
         ranges.push((start, tris.len() as u32));
     }
     // Sharp edges and corners: feature cells get their own triangles, and
     // the tricubic refinement (which rounds kinks) is skipped near them.
-    let sharp = sharpen(&cells, &feature, &cell_f, &pos);
+    let sharp = sharpen(&shell);
     let mut feature_tris: BlockMap<usize> = BlockMap::default();
     let mut near_feature: BlockMap<()> = BlockMap::default();
-    for (k, (i, _)) in sharp.iter().enumerate() {
-        let cell = cells[*i as usize].cell;
+    for (k, fan) in sharp.iter().enumerate() {
+        let cell = cells[fan.cell as usize].cell;
         feature_tris.insert(BlockKey::new(cell), k);
         for z in -2..=3 {
             for y in -2..=3 {
@@ -423,9 +229,9 @@ fn init_triangulated(
         }
     }
     let mut fan_base = Vec::with_capacity(sharp.len());
-    for (_, list) in &sharp {
+    for fan in &sharp {
         fan_base.push(next);
-        next += list.len() as u32;
+        next += fan.tris.len() as u32;
     }
     if near_features.is_some() && sharp.is_empty() {
         seeds = None;
@@ -443,10 +249,10 @@ fn init_triangulated(
                     .insert(BlockKey::new(rec.cell), (start, seeds.tris.len() as u32));
             }
         }
-        for (i, list) in &sharp {
-            let cell = cells[*i as usize].cell;
+        for fan in &sharp {
+            let cell = cells[fan.cell as usize].cell;
             let start = seeds.tris.len() as u32;
-            seeds.tris.extend(list.iter().map(|t| (cell, *t)));
+            seeds.tris.extend(fan.tris.iter().map(|t| (cell, *t)));
             seeds
                 .cells
                 .insert(BlockKey::new(cell), (start, seeds.tris.len() as u32));
@@ -462,8 +268,8 @@ fn init_triangulated(
     {
         let reach = band.ceil() as i32 + 1;
         let mut region: BlockMap<[u64; 8]> = BlockMap::default();
-        for (i, _) in &sharp {
-            let cell = cells[*i as usize].cell;
+        for fan in &sharp {
+            let cell = cells[fan.cell as usize].cell;
             for z in cell[2] - reach..=cell[2] + 1 + reach {
                 for y in cell[1] - reach..=cell[1] + 1 + reach {
                     for x in cell[0] - reach..=cell[0] + 1 + reach {
@@ -493,10 +299,10 @@ fn init_triangulated(
                 let cell = [ijk[0] - o[0], ijk[1] - o[1], ijk[2] - o[2]];
                 let ck = BlockKey::new(cell);
                 let (list, base): (&[Tri], u32) = if let Some(&k) = feature_tris.get(&ck) {
-                    (&sharp[k].1, fan_base[k])
-                } else if let Some(&i) = cell_index.get(&ck) {
-                    let (s, e) = ranges[i as usize];
-                    (&tris[s as usize..e as usize], cell_base[i as usize])
+                    (&sharp[k].tris, fan_base[k])
+                } else if let Some(i) = table.index_of(cell) {
+                    let (s, e) = ranges[i];
+                    (&tris[s as usize..e as usize], cell_base[i])
                 } else {
                     continue;
                 };

@@ -8,6 +8,11 @@
 //! where the per-axis formula is off by up to half a cell.
 
 use hair_core::Vec3;
+use hair_grid::Grid;
+use hair_grid::hash::{BlockKey, BlockMap};
+
+use crate::LevelSetError;
+use crate::blocks::step;
 
 /// A triangle in cell-local coordinates (the cell's lowest corner at 0, cell size 1).
 pub(crate) type Tri = [Vec3; 3];
@@ -15,6 +20,106 @@ pub(crate) type Tri = [Vec3; 3];
 /// Corner `c` of a cell sits at offset `(c & 1, c >> 1 & 1, c >> 2)`.
 pub(crate) fn corner_offset(c: usize) -> [i32; 3] {
     [(c & 1) as i32, ((c >> 1) & 1) as i32, (c >> 2) as i32]
+}
+
+/// The density relative to the iso value, `f = D - D_iso`: positive inside
+/// the hair, zero on the shell.
+#[derive(Clone, Copy)]
+pub(crate) struct Field<'a> {
+    pub grid: &'a dyn Grid,
+    pub iso: f32,
+}
+
+impl Field<'_> {
+    /// `f` at a node.
+    #[inline]
+    pub(crate) fn at(&self, ijk: [i32; 3]) -> f32 {
+        self.grid.get(ijk) - self.iso
+    }
+
+    /// `f` at the eight corners of the cell whose lowest node is `cell`.
+    pub(crate) fn corners(&self, cell: [i32; 3]) -> [f32; 8] {
+        std::array::from_fn(|k| {
+            let d = corner_offset(k);
+            self.at([cell[0] + d[0], cell[1] + d[1], cell[2] + d[2]])
+        })
+    }
+}
+
+/// A grid edge whose two nodes lie on opposite sides of the shell.
+pub(crate) struct Edge {
+    /// The lower node; the other is `lo + e_axis`.
+    pub lo: [i32; 3],
+    pub axis: usize,
+    pub lo_inside: bool,
+    /// Distance from `lo` to the linearly interpolated crossing, in cells.
+    pub t: f32,
+}
+
+impl Edge {
+    pub(crate) fn hi(&self) -> [i32; 3] {
+        step(self.lo, 2 * self.axis + 1)
+    }
+}
+
+/// The four cells (by lowest node) sharing the grid edge from `node` along
+/// `axis`: `node` itself, then lowered by one along the next axis, the one
+/// after, and both.
+pub(crate) fn cells_around_edge(node: [i32; 3], axis: usize) -> [[i32; 3]; 4] {
+    let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
+    std::array::from_fn(|o| {
+        let mut cell = node;
+        cell[b] -= (o & 1) as i32;
+        cell[c] -= (o >> 1) as i32;
+        cell
+    })
+}
+
+/// A cell whose corners straddle the iso value.
+pub(crate) struct CellRec {
+    /// Lowest node.
+    pub cell: [i32; 3],
+    /// `density - iso` at the corners.
+    pub f: [f32; 8],
+}
+
+/// The cells around the crossing edges, numbered in first-seen order.
+#[derive(Default)]
+pub(crate) struct CellTable {
+    pub cells: Vec<CellRec>,
+    index: BlockMap<u32>,
+}
+
+impl CellTable {
+    /// The number of the cell whose lowest node is `cell`, if it is one.
+    #[inline]
+    pub(crate) fn index_of(&self, cell: [i32; 3]) -> Option<usize> {
+        self.index.get(&BlockKey::new(cell)).map(|&j| j as usize)
+    }
+
+    /// Adds `cell` with the corner values `f()` unless it is there already.
+    pub(crate) fn insert_with(
+        &mut self,
+        cell: [i32; 3],
+        f: impl FnOnce() -> Result<[f32; 8], LevelSetError>,
+    ) -> Result<(), LevelSetError> {
+        let hashbrown::hash_map::Entry::Vacant(slot) = self.index.entry(BlockKey::new(cell)) else {
+            return Ok(());
+        };
+        let f = f()?;
+        slot.insert(self.cells.len() as u32);
+        self.cells.push(CellRec { cell, f });
+        Ok(())
+    }
+
+    /// A cell's corner values relative to the iso value, whether or not it
+    /// crosses the shell.
+    pub(crate) fn corner_values(&self, field: &Field<'_>, cell: [i32; 3]) -> [f32; 8] {
+        match self.index_of(cell) {
+            Some(j) => self.cells[j].f,
+            None => field.corners(cell),
+        }
+    }
 }
 
 #[cfg(test)]
