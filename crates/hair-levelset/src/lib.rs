@@ -101,6 +101,7 @@ mod diagnose;
 mod error;
 mod exact;
 pub mod fixtures;
+mod init;
 mod march;
 mod npy;
 mod refine;

@@ -30,7 +30,7 @@ use hair_core::Vec3;
 use crate::shell::{CellTable, Field};
 
 pub(crate) use detect::find_feature_cells;
-pub(crate) use fan::sharpen;
+pub(crate) use fan::{FeatureFan, sharpen};
 
 /// The cells around the crossing edges with their feature flags, and the
 /// density they came from: what placing crossings and rebuilding feature
