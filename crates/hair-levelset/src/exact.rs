@@ -45,6 +45,20 @@ pub(crate) struct Seeds {
     tdist: Vec<[f32; BLOCK_LEN]>,
 }
 
+/// Node `ijk` relative to the lowest node of `cell`, in that cell's frame.
+fn local(ijk: [i32; 3], cell: [i32; 3]) -> Vec3 {
+    Vec3::new(
+        (ijk[0] - cell[0]) as f32,
+        (ijk[1] - cell[1]) as f32,
+        (ijk[2] - cell[2]) as f32,
+    )
+}
+
+/// The grid position of a node.
+fn position(ijk: [i32; 3]) -> Vec3 {
+    Vec3::new(ijk[0] as f32, ijk[1] as f32, ijk[2] as f32)
+}
+
 impl Seeds {
     fn grow(&mut self, blocks: usize) {
         while self.owner.len() < blocks {
@@ -63,24 +77,69 @@ impl Seeds {
     /// The point of triangle `t` closest to node `ijk`, in grid coordinates.
     fn closest_point(&self, ijk: [i32; 3], t: u32) -> Vec3 {
         let (cell, tri) = &self.tris[t as usize];
-        let p = Vec3::new(
-            (ijk[0] - cell[0]) as f32,
-            (ijk[1] - cell[1]) as f32,
-            (ijk[2] - cell[2]) as f32,
-        );
-        closest_on_triangle(&p, tri) + Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32)
+        closest_on_triangle(&local(ijk, *cell), tri) + position(*cell)
     }
 
     /// Distance in cells from node `ijk` to triangle `t`.
     #[inline]
     fn distance(&self, ijk: [i32; 3], t: u32) -> f32 {
         let (cell, tri) = &self.tris[t as usize];
-        let p = Vec3::new(
-            (ijk[0] - cell[0]) as f32,
-            (ijk[1] - cell[1]) as f32,
-            (ijk[2] - cell[2]) as f32,
-        );
+        let p = local(ijk, *cell);
         (p - closest_on_triangle(&p, tri)).norm()
+    }
+
+    /// The nearest triangle to node `ijk` among those of the cells around
+    /// its closest point on `t` (at distance `d`): the eight cells around the
+    /// grid node nearest that point, or the 4^3 with `near_feature`, moving
+    /// on while a nearer triangle turns up (at most four searches, each
+    /// place searched once: a move within its cells changes nothing).
+    fn search_around(&self, ijk: [i32; 3], mut t: u32, mut d: f32, near_feature: bool) -> (u32, f32) {
+        let mut searched = None;
+        for _ in 0..4 {
+            let q = self.closest_point(ijk, t);
+            let g = [q.x.round() as i32, q.y.round() as i32, q.z.round() as i32];
+            if searched == Some(g) {
+                break;
+            }
+            searched = Some(g);
+            let mut moved = false;
+            let (cells, span) = if near_feature { (64, 4) } else { (8, 2) };
+            for n in 0..cells {
+                let c = [
+                    g[0] + span / 2 - 1 - n % span,
+                    g[1] + span / 2 - 1 - (n / span) % span,
+                    g[2] + span / 2 - 1 - n / (span * span),
+                ];
+                let Some(&(s, e)) = self.cells.get(&BlockKey::new(c)) else {
+                    continue;
+                };
+                for u in s..e {
+                    let du = self.distance(ijk, u);
+                    if du < d {
+                        (t, d, moved) = (u, du, true);
+                    }
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+        (t, d)
+    }
+}
+
+/// The nodes a propagation may reach: every node, or those of a region (a
+/// bit per node of each 8^3 block).
+#[derive(Clone, Copy)]
+struct Reach<'a>(Option<&'a BlockMap<[u64; 8]>>);
+
+impl Reach<'_> {
+    #[inline]
+    fn allows(&self, key: [i32; 3], l: usize) -> bool {
+        self.0.is_none_or(|r| {
+            r.get(&BlockKey::new(key))
+                .is_some_and(|m| m[l >> 6] >> (l & 63) & 1 != 0)
+        })
     }
 }
 
@@ -99,23 +158,47 @@ pub(crate) fn propagate(
     band: f32,
     region: Option<&BlockMap<[u64; 8]>>,
 ) -> Result<(), LevelSetError> {
-    let limit = band + 1.0;
+    let reach = Reach(region);
     seeds.grow(arena.keys.len());
-    let allowed = |key: [i32; 3], l: usize| {
-        region.is_none_or(|r| {
-            r.get(&BlockKey::new(key))
-                .is_some_and(|m| m[l >> 6] >> (l & 63) & 1 != 0)
-        })
-    };
+    let wave = first_wave(arena, seeds, reach);
+    spread(arena, seeds, band + 1.0, reach, wave)?;
+    polish(arena, seeds, band, reach);
+    for (b, owner) in seeds.owner.iter().enumerate() {
+        for (l, &t) in owner.iter().enumerate() {
+            if t != NONE && reach.allows(arena.keys[b], l) {
+                let f = &mut arena.flags[b][l];
+                *f = (*f & !3) | KNOWN;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The seeded nodes within reach, in arena order, flagged `PENDING`.
+fn first_wave(arena: &mut Arena, seeds: &Seeds, reach: Reach<'_>) -> Vec<u32> {
     let mut wave: Vec<u32> = Vec::new();
     for (b, owner) in seeds.owner.iter().enumerate() {
         for (l, &t) in owner.iter().enumerate() {
-            if t != NONE && allowed(arena.keys[b], l) {
+            if t != NONE && reach.allows(arena.keys[b], l) {
                 arena.flags[b][l] |= PENDING;
                 wave.push((b as u32) << 9 | l as u32);
             }
         }
     }
+    wave
+}
+
+/// Waves of closest triangles: each node of a wave offers its triangle to
+/// its six face neighbours within reach, which keep it when it is nearer
+/// than theirs and join the next wave; while the distance stays under
+/// `limit` cells, until no node changes.
+fn spread(
+    arena: &mut Arena,
+    seeds: &mut Seeds,
+    limit: f32,
+    reach: Reach<'_>,
+    mut wave: Vec<u32>,
+) -> Result<(), LevelSetError> {
     let mut next: Vec<u32> = Vec::new();
     while !wave.is_empty() {
         for &id in &wave {
@@ -130,7 +213,7 @@ pub(crate) fn propagate(
                 let q = step(ijk, dir);
                 let d = seeds.distance(q, t);
                 let (qk, ql) = split(q);
-                if d >= limit || !allowed(qk, ql) {
+                if d >= limit || !reach.allows(qk, ql) {
                     continue;
                 }
                 let m = arena.node(q)?;
@@ -151,15 +234,19 @@ pub(crate) fn propagate(
         std::mem::swap(&mut wave, &mut next);
         next.clear();
     }
-    // Polish: a node's closest triangle need not be any neighbour's (on a
-    // finely cut shell the neighbours' feet are a cell apart, and many
-    // triangles are nobody's closest), so each node also searches the
-    // triangles of the eight cells around its closest point, moving on
-    // until nothing nearer is found.
+    Ok(())
+}
+
+/// A node's closest triangle need not be any neighbour's (on a finely cut
+/// shell the neighbours' feet are a cell apart, and many triangles are
+/// nobody's closest), so each node within the band also searches the
+/// triangles of the cells around its closest point
+/// ([`Seeds::search_around`]).
+fn polish(arena: &mut Arena, seeds: &mut Seeds, band: f32, reach: Reach<'_>) {
     for b in 0..seeds.owner.len() {
         for l in 0..BLOCK_LEN {
             let t = seeds.owner[b][l];
-            if t != NONE && !allowed(arena.keys[b], l) {
+            if t != NONE && !reach.allows(arena.keys[b], l) {
                 continue;
             }
             if t == NONE || seeds.tdist[b][l] >= band {
@@ -177,42 +264,8 @@ pub(crate) fn propagate(
             if seeds.tdist[b][l] < 1.0 && !near_feature {
                 continue;
             }
-            let ijk = join(arena.keys[b], l);
-            let (mut t, mut d) = (t, seeds.tdist[b][l]);
-            let start = d;
-            let mut searched = None;
-            for _ in 0..4 {
-                // The eight (or 4^3) cells around the grid node nearest the
-                // closest point (searched once: a move within them changes
-                // nothing).
-                let q = seeds.closest_point(ijk, t);
-                let g = [q.x.round() as i32, q.y.round() as i32, q.z.round() as i32];
-                if searched == Some(g) {
-                    break;
-                }
-                searched = Some(g);
-                let mut moved = false;
-                let (cells, span) = if near_feature { (64, 4) } else { (8, 2) };
-                for n in 0..cells {
-                    let c = [
-                        g[0] + span / 2 - 1 - n % span,
-                        g[1] + span / 2 - 1 - (n / span) % span,
-                        g[2] + span / 2 - 1 - n / (span * span),
-                    ];
-                    let Some(&(s, e)) = seeds.cells.get(&BlockKey::new(c)) else {
-                        continue;
-                    };
-                    for u in s..e {
-                        let du = seeds.distance(ijk, u);
-                        if du < d {
-                            (t, d, moved) = (u, du, true);
-                        }
-                    }
-                }
-                if !moved {
-                    break;
-                }
-            }
+            let start = seeds.tdist[b][l];
+            let (t, d) = seeds.search_around(join(arena.keys[b], l), t, start, near_feature);
             if d < start {
                 seeds.owner[b][l] = t;
                 seeds.tdist[b][l] = d;
@@ -220,15 +273,6 @@ pub(crate) fn propagate(
             }
         }
     }
-    for (b, owner) in seeds.owner.iter().enumerate() {
-        for (l, &t) in owner.iter().enumerate() {
-            if t != NONE && allowed(arena.keys[b], l) {
-                let f = &mut arena.flags[b][l];
-                *f = (*f & !3) | KNOWN;
-            }
-        }
-    }
-    Ok(())
 }
 
 /// Chopp's refinement (see `refine.rs`) of every band node not refined at
@@ -252,13 +296,7 @@ pub(crate) fn refine_band(arena: &mut Arena, seeds: &Seeds, grid: &dyn Grid, iso
                 continue;
             }
             let ijk = join(key, l);
-            let p = Vec3::new(
-                (ijk[0] - cell[0]) as f32,
-                (ijk[1] - cell[1]) as f32,
-                (ijk[2] - cell[2]) as f32,
-            );
-            let start =
-                closest_on_triangle(&p, tri) + Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32);
+            let start = closest_on_triangle(&local(ijk, *cell), tri) + position(*cell);
             patch.load(grid, key, iso);
             if let Some(r) = patch.refine(ijk, &start) {
                 arena.dist[b][l] = r;
