@@ -8,9 +8,10 @@ use hair_levelset::SdfGrid;
 use rayon::prelude::*;
 
 use crate::camera::{Camera, DirectionalLight, Projection, normalize_or};
-use crate::curves::{StrandStyle, tessellate_groom};
+use crate::curves::{CurvePoint, StrandStyle, tessellate_groom};
 use crate::raster::{
-    ROTATED_GRID_4, SurfaceHit, Tiling, bin_segments, project_triangles, raster_triangles, tile_fragments,
+    ROTATED_GRID_4, Sample, SurfaceHit, Tiling, bin_segments, project_triangles, raster_triangles,
+    tile_fragments,
 };
 use crate::shading::{HairMaterial, ShadingModel, shade_hair, volumetric_phong};
 use crate::shadow::{BakedGridShadow, DeepShadowMap, DeepShadowParams, GridShadow, ShadowCaster, ShadowMode};
@@ -203,12 +204,61 @@ pub fn render_shell(
     render_impl(input, options, Some(sdf))
 }
 
+/// The phases of a render: shadows from the lights' side, the head's
+/// z-buffer, shading (head pixels, then hair samples or the shell), then the
+/// hair fragments sorted per pixel and composited over the head.
 fn render_impl(
     input: &RenderInput<'_>,
     options: &RenderOptions,
     shell: Option<&SdfGrid>,
 ) -> Result<Rendered, ShadeError> {
     let t_start = Instant::now();
+    check_input(input, options)?;
+    let frame = Frame::new(input, options);
+    let mut stats = RenderStats::default();
+
+    let t0 = Instant::now();
+    let shadows = build_shadows(&frame, input.grid_shadow, &mut stats)?;
+    stats.shadow_s = t0.elapsed().as_secs_f64();
+
+    let t1 = Instant::now();
+    let tiling = Tiling::new(options.width, options.height);
+    let head = HeadBuffer::raster(&frame, &tiling);
+    let mut raster_s = t1.elapsed().as_secs_f64();
+
+    let t2 = Instant::now();
+    let head_rgb = shade_head_pixels(&frame, &shadows, &head.gbuffer);
+    let samples = if shell.is_some() {
+        Vec::new()
+    } else {
+        shade_hair_samples(&frame, &shadows)
+    };
+    let shell_rgb = shell.map(|sdf| shade_shell(&frame, &shadows, sdf, &tiling, &head.opaque));
+    stats.shading_s = t2.elapsed().as_secs_f64();
+
+    let t3 = Instant::now();
+    let behind = Behind {
+        head: &head_rgb,
+        shell: shell_rgb.as_deref(),
+    };
+    let tiles = composite(&samples, &tiling, &head.opaque, &behind);
+    let image = assemble_image(options, &tiling, &tiles);
+    raster_s += t3.elapsed().as_secs_f64();
+    stats.raster_s = raster_s;
+    stats.curves = input.hair.strand_count();
+    stats.samples = samples.len();
+    stats.fragments = tiles.iter().map(|t| t.fragments).sum();
+    stats.total_s = t_start.elapsed().as_secs_f64();
+    Ok(Rendered {
+        image,
+        stats,
+        camera: frame.camera,
+    })
+}
+
+/// Rejects bad options, a normals array of the wrong length, a non-finite
+/// hair position and a head mesh with a bad triangle.
+fn check_input(input: &RenderInput<'_>, options: &RenderOptions) -> Result<(), ShadeError> {
     check_options(options)?;
     let hair = input.hair;
     if let Some(n) = input.normals
@@ -232,7 +282,6 @@ fn render_impl(
             what: "position",
         });
     }
-    let (w, h) = (options.width, options.height);
     if let Some(m) = input.head
         && let Some(triangle) = m.first_bad_triangle()
     {
@@ -241,45 +290,102 @@ fn render_impl(
             vertices: m.vertices.len(),
         });
     }
-    let head = input.head.filter(|m| !m.triangles.is_empty());
-    let mut bounds = hair.bounds();
-    if let Some(m) = head {
-        bounds = bounds.union(&m.bounds());
-    }
-    if bounds.is_empty() {
-        bounds = Aabb::from_points(&[Vec3::zeros()]).padded(1.0);
-    }
-    let camera = options
-        .camera
-        .unwrap_or_else(|| Camera::framing(&bounds, options.view_from, w, h));
-    let near = 1e-4 * bounds.extent().norm().max(1e-6);
-    let proj = Projection::perspective(&camera, w, h, near);
-    let center_depth = (bounds.center() - proj.eye()).dot(&proj.forward()).max(near);
-    let hair_width = options
-        .hair_width
-        .unwrap_or(1.0 / proj.pixels_per_unit(center_depth));
-    let material = options.material;
-    let lights: Vec<DirectionalLight> = options
-        .lights
-        .iter()
-        .map(|l| DirectionalLight::new(l.direction, l.color))
-        .collect();
+    Ok(())
+}
 
-    // Phase 1: shadows.
-    let t0 = Instant::now();
+/// What every phase of one render reads: the input, the framing, the
+/// projection, the strand width and the lights.
+struct Frame<'a> {
+    hair: &'a Groom,
+    normals: Option<&'a [Vec3]>,
+    /// The head, if it has triangles.
+    head: Option<&'a TriangleMesh>,
+    options: &'a RenderOptions,
+    /// Hair and head bounds (a unit box around the origin when empty).
+    bounds: Aabb,
+    camera: Camera,
+    proj: Projection,
+    /// Root width of a strand in world units.
+    hair_width: f32,
+    /// The lights, directions normalised.
+    lights: Vec<DirectionalLight>,
+}
+
+impl<'a> Frame<'a> {
+    fn new(input: &RenderInput<'a>, options: &'a RenderOptions) -> Self {
+        let (w, h) = (options.width, options.height);
+        let hair = input.hair;
+        let head = input.head.filter(|m| !m.triangles.is_empty());
+        let mut bounds = hair.bounds();
+        if let Some(m) = head {
+            bounds = bounds.union(&m.bounds());
+        }
+        if bounds.is_empty() {
+            bounds = Aabb::from_points(&[Vec3::zeros()]).padded(1.0);
+        }
+        let camera = options
+            .camera
+            .unwrap_or_else(|| Camera::framing(&bounds, options.view_from, w, h));
+        let near = 1e-4 * bounds.extent().norm().max(1e-6);
+        let proj = Projection::perspective(&camera, w, h, near);
+        let center_depth = (bounds.center() - proj.eye()).dot(&proj.forward()).max(near);
+        let hair_width = options
+            .hair_width
+            .unwrap_or(1.0 / proj.pixels_per_unit(center_depth));
+        let lights: Vec<DirectionalLight> = options
+            .lights
+            .iter()
+            .map(|l| DirectionalLight::new(l.direction, l.color))
+            .collect();
+        Self {
+            hair,
+            normals: input.normals,
+            head,
+            options,
+            bounds,
+            camera,
+            proj,
+            hair_width,
+            lights,
+        }
+    }
+
+    /// The hair's ambient term, `color * ambient`.
+    fn ambient(&self) -> Vec3 {
+        self.options.material.color * self.options.material.ambient
+    }
+}
+
+/// Deep shadow maps, or a grid shadow baked per light (the given one or one
+/// built from the hair), as [`RenderOptions::shadows`] asks; counts the deep
+/// maps' nodes and fragments into `stats`.
+fn build_shadows(
+    frame: &Frame<'_>,
+    grid_shadow: Option<&GridShadow>,
+    stats: &mut RenderStats,
+) -> Result<Shadows, ShadeError> {
+    let options = frame.options;
     let caster = ShadowCaster {
-        groom: hair,
-        root_width: hair_width,
+        groom: frame.hair,
+        root_width: frame.hair_width,
         tip_ratio: options.tip_ratio,
-        opacity: material.opacity,
+        opacity: options.material.opacity,
     };
-    let mut stats = RenderStats::default();
-    let shadows = match options.shadows {
+    Ok(match options.shadows {
         ShadowMode::None => Shadows::None,
         ShadowMode::Deep => {
-            let maps: Vec<DeepShadowMap> = lights
+            let maps: Vec<DeepShadowMap> = frame
+                .lights
                 .iter()
-                .map(|l| DeepShadowMap::build(l.direction, &bounds, &caster, head, &options.deep_shadows))
+                .map(|l| {
+                    DeepShadowMap::build(
+                        l.direction,
+                        &frame.bounds,
+                        &caster,
+                        frame.head,
+                        &options.deep_shadows,
+                    )
+                })
                 .collect();
             stats.shadow_nodes = maps.iter().map(DeepShadowMap::node_count).sum();
             stats.shadow_fragments = maps.iter().map(DeepShadowMap::fragment_count).sum();
@@ -287,81 +393,89 @@ fn render_impl(
         }
         ShadowMode::Grid => {
             let built;
-            let grid = match input.grid_shadow {
+            let grid = match grid_shadow {
                 Some(g) => g,
                 None => {
                     let cell = options
                         .grid_cell
-                        .unwrap_or(hair.bounds().extent().max() / 64.0)
+                        .unwrap_or(frame.hair.bounds().extent().max() / 64.0)
                         .max(1e-6);
                     built = GridShadow::from_hair(&caster, cell)?;
                     &built
                 }
             };
             Shadows::Grid(
-                lights
+                frame
+                    .lights
                     .iter()
                     .map(|l| grid.bake(l.direction))
                     .collect::<Result<_, _>>()?,
             )
         }
-    };
-    stats.shadow_s = t0.elapsed().as_secs_f64();
+    })
+}
 
-    // Phase 2a: head z-buffer.
-    let t1 = Instant::now();
-    let tiling = Tiling::new(w, h);
-    let tris = head
-        .map(|m| project_triangles(&m.vertices, &m.triangles, &proj))
-        .unwrap_or_default();
-    // Four samples per pixel antialias the head's edges; hair is hidden only
-    // behind all four (`opaque` is their farthest depth).
-    const SS: usize = ROTATED_GRID_4.len();
-    let gbuffer: Vec<Vec<SurfaceHit>> = (0..tiling.count())
-        .into_par_iter()
-        .map(|t| raster_triangles(&tris, &tiling.rect(t), true, &ROTATED_GRID_4))
-        .collect();
-    let opaque: Vec<Vec<f32>> = gbuffer
-        .par_iter()
-        .map(|hits| {
-            hits.chunks(SS)
-                .map(|s| s.iter().map(|h| h.depth).fold(f32::NEG_INFINITY, f32::max))
-                .collect()
-        })
-        .collect();
-    let mut raster_s = t1.elapsed().as_secs_f64();
+/// Samples per pixel of the head: four antialias its edges.
+const SS: usize = ROTATED_GRID_4.len();
 
-    // Phase 3: shading (head pixels, then hair samples).
-    let t2 = Instant::now();
-    let eye = camera.eye;
-    let head_normals = head.map(|m| match &m.normals {
-        Some(n) if n.len() == m.vertices.len() => n.clone(),
-        _ => m.vertex_normals(),
+/// The head rasterised per tile.
+struct HeadBuffer {
+    /// [`SS`] surface hits per pixel of each tile.
+    gbuffer: Vec<Vec<SurfaceHit>>,
+    /// The farthest of each pixel's hits: hair is hidden only behind all
+    /// four.
+    opaque: Vec<Vec<f32>>,
+}
+
+impl HeadBuffer {
+    fn raster(frame: &Frame<'_>, tiling: &Tiling) -> Self {
+        let tris = frame
+            .head
+            .map(|m| project_triangles(&m.vertices, &m.triangles, &frame.proj))
+            .unwrap_or_default();
+        let gbuffer: Vec<Vec<SurfaceHit>> = (0..tiling.count())
+            .into_par_iter()
+            .map(|t| raster_triangles(&tris, &tiling.rect(t), true, &ROTATED_GRID_4))
+            .collect();
+        let opaque: Vec<Vec<f32>> = gbuffer
+            .par_iter()
+            .map(|hits| {
+                hits.chunks(SS)
+                    .map(|s| s.iter().map(|h| h.depth).fold(f32::NEG_INFINITY, f32::max))
+                    .collect()
+            })
+            .collect();
+        Self { gbuffer, opaque }
+    }
+}
+
+/// The colour of every head pixel of every tile (the background where no
+/// sample hits the head): shaded once at the mean sample position inside
+/// one triangle, else the mean of the samples' colours.
+fn shade_head_pixels(
+    frame: &Frame<'_>,
+    shadows: &Shadows,
+    gbuffer: &[Vec<SurfaceHit>],
+) -> Vec<Vec<[f32; 3]>> {
+    let head = frame.head.map(|m| {
+        let normals = match &m.normals {
+            Some(n) if n.len() == m.vertices.len() => n.clone(),
+            _ => m.vertex_normals(),
+        };
+        (m, normals)
     });
-    let background: [f32; 3] = options.background.into();
-    let head_rgb: Vec<Vec<[f32; 3]>> = gbuffer
+    let background: [f32; 3] = frame.options.background.into();
+    let shade_hit = |hit: &SurfaceHit| -> [f32; 3] {
+        match &head {
+            Some((m, normals)) if hit.triangle != u32::MAX => head_hit_color(frame, shadows, m, normals, hit),
+            _ => background,
+        }
+    };
+    gbuffer
         .par_iter()
         .map(|hits| {
-            let shade_hit = |hit: &SurfaceHit| -> [f32; 3] {
-                match (head, &head_normals) {
-                    (Some(m), Some(normals)) if hit.triangle != u32::MAX => {
-                        let t = m.triangles[hit.triangle as usize].map(|i| i as usize);
-                        let b0 = 1.0 - hit.b1 - hit.b2;
-                        let p = m.vertices[t[0]] * b0 + m.vertices[t[1]] * hit.b1 + m.vertices[t[2]] * hit.b2;
-                        let n = normals[t[0]] * b0 + normals[t[1]] * hit.b1 + normals[t[2]] * hit.b2;
-                        let ray = normalize_or(p - eye, proj.forward());
-                        let mut n = normalize_or(n, -ray);
-                        if n.dot(&ray) > 0.0 {
-                            n = -n;
-                        }
-                        shade_head(&lights, &shadows, options.head_color, p, n, ray, hair_width).into()
-                    }
-                    _ => background,
-                }
-            };
             hits.chunks(SS)
                 .map(|s| {
-                    // Inside one triangle, shade once at the mean sample position.
                     if s.iter().all(|h| h.triangle == s[0].triangle) {
                         let mean = SurfaceHit {
                             b1: s.iter().map(|h| h.b1).sum::<f32>() / SS as f32,
@@ -381,19 +495,58 @@ fn render_impl(
                 })
                 .collect()
         })
-        .collect();
+        .collect()
+}
+
+/// The head's colour at a surface hit, its normal interpolated from the
+/// vertex normals and turned toward the eye.
+fn head_hit_color(
+    frame: &Frame<'_>,
+    shadows: &Shadows,
+    m: &TriangleMesh,
+    normals: &[Vec3],
+    hit: &SurfaceHit,
+) -> [f32; 3] {
+    let t = m.triangles[hit.triangle as usize].map(|i| i as usize);
+    let b0 = 1.0 - hit.b1 - hit.b2;
+    let p = m.vertices[t[0]] * b0 + m.vertices[t[1]] * hit.b1 + m.vertices[t[2]] * hit.b2;
+    let n = normals[t[0]] * b0 + normals[t[1]] * hit.b1 + normals[t[2]] * hit.b2;
+    let ray = normalize_or(p - frame.camera.eye, frame.proj.forward());
+    let mut n = normalize_or(n, -ray);
+    if n.dot(&ray) > 0.0 {
+        n = -n;
+    }
+    shade_head(
+        &frame.lights,
+        shadows,
+        frame.options.head_color,
+        p,
+        n,
+        ray,
+        frame.hair_width,
+    )
+    .into()
+}
+
+/// The hair tessellated into ribbon samples, each shaded once with the
+/// options' model (Kajiya-Kay, volumetric normals, or a blend) under every
+/// light, shadowed.
+fn shade_hair_samples(frame: &Frame<'_>, shadows: &Shadows) -> Vec<Sample> {
+    let options = frame.options;
+    let material = options.material;
     let style = StrandStyle {
-        root_half_width: 0.5 * hair_width,
+        root_half_width: 0.5 * frame.hair_width,
         tip_ratio: options.tip_ratio,
         min_half_width_px: 0.35,
         max_segment_px: options.max_segment_px,
         max_subdivisions: 16,
     };
-    let ambient = material.color * material.ambient;
-    let shade = |c: &crate::curves::CurvePoint| {
-        let ray = normalize_or(c.position - eye, proj.forward());
+    let ambient = frame.ambient();
+    let eye = frame.camera.eye;
+    let shade = |c: &CurvePoint| {
+        let ray = normalize_or(c.position - eye, frame.proj.forward());
         let mut rgb = ambient;
-        for (li, l) in lights.iter().enumerate() {
+        for (li, l) in frame.lights.iter().enumerate() {
             let tr = shadows.transmittance(li, c.position);
             rgb += shade_hair(
                 options.shading,
@@ -408,58 +561,85 @@ fn render_impl(
         }
         (rgb.into(), material.opacity)
     };
-    let samples = if shell.is_some() {
-        Vec::new()
-    } else {
-        tessellate_groom(hair, input.normals, &proj, &style, &shade)
-    };
-    let shell_rgb: Option<Vec<Vec<Option<[f32; 3]>>>> = shell.map(|sdf| {
-        (0..tiling.count())
-            .into_par_iter()
-            .map(|t| {
-                let rect = tiling.rect(t);
-                let mut out = Vec::with_capacity(rect.pixel_count());
-                for y in rect.y0..rect.y1 {
-                    for x in rect.x0..rect.x1 {
-                        let local = ((y - rect.y0) * rect.width() + (x - rect.x0)) as usize;
-                        let dir = proj.ray_direction(x as f32 + 0.5, y as f32 + 0.5);
-                        let max_t = opaque[t][local] / dir.dot(&proj.forward()).max(1e-6);
-                        out.push(trace_shell(sdf, eye, dir, max_t).map(|p| {
-                            let n = sdf.sample_normal(&p).unwrap_or(-dir);
-                            let mut rgb = ambient;
-                            for (li, l) in lights.iter().enumerate() {
-                                let tr = shadows.transmittance(li, p);
-                                let k = volumetric_phong(
-                                    n,
-                                    l.direction,
-                                    dir,
-                                    material.kd,
-                                    material.ks,
-                                    material.shininess,
-                                );
-                                rgb += (material.color * k.diffuse + material.specular_color * k.specular)
-                                    .component_mul(&l.color)
-                                    * tr;
-                            }
-                            rgb.into()
-                        }));
-                    }
-                }
-                out
-            })
-            .collect()
-    });
-    stats.shading_s = t2.elapsed().as_secs_f64();
+    tessellate_groom(frame.hair, frame.normals, &frame.proj, &style, &shade)
+}
 
-    // Phase 2b: hair fragments, sorted per pixel and composited over the head.
-    let t3 = Instant::now();
-    let bins = bin_segments(&samples, &tiling);
-    let tiles: Vec<(Vec<[f32; 3]>, usize)> = (0..tiling.count())
+/// The shell's colour at every pixel of every tile whose ray enters the
+/// shell in front of the head (`None` elsewhere): Phong-like about `grad S`
+/// (paper eq. 2) in the hair's colour, shadowed.
+fn shade_shell(
+    frame: &Frame<'_>,
+    shadows: &Shadows,
+    sdf: &SdfGrid,
+    tiling: &Tiling,
+    opaque: &[Vec<f32>],
+) -> Vec<Vec<Option<[f32; 3]>>> {
+    let proj = &frame.proj;
+    let eye = frame.camera.eye;
+    (0..tiling.count())
         .into_par_iter()
         .map(|t| {
             let rect = tiling.rect(t);
-            let (offs, frags) = tile_fragments(&samples, &bins[t], &rect, &opaque[t]);
-            let out = (0..rect.pixel_count())
+            let mut out = Vec::with_capacity(rect.pixel_count());
+            for y in rect.y0..rect.y1 {
+                for x in rect.x0..rect.x1 {
+                    let local = ((y - rect.y0) * rect.width() + (x - rect.x0)) as usize;
+                    let dir = proj.ray_direction(x as f32 + 0.5, y as f32 + 0.5);
+                    let max_t = opaque[t][local] / dir.dot(&proj.forward()).max(1e-6);
+                    out.push(
+                        trace_shell(sdf, eye, dir, max_t).map(|p| shell_color(frame, shadows, sdf, p, dir)),
+                    );
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The shell's colour at `p`, seen along `dir`.
+fn shell_color(frame: &Frame<'_>, shadows: &Shadows, sdf: &SdfGrid, p: Vec3, dir: Vec3) -> [f32; 3] {
+    let material = &frame.options.material;
+    let n = sdf.sample_normal(&p).unwrap_or(-dir);
+    let mut rgb = frame.ambient();
+    for (li, l) in frame.lights.iter().enumerate() {
+        let tr = shadows.transmittance(li, p);
+        let k = volumetric_phong(n, l.direction, dir, material.kd, material.ks, material.shininess);
+        rgb +=
+            (material.color * k.diffuse + material.specular_color * k.specular).component_mul(&l.color) * tr;
+    }
+    rgb.into()
+}
+
+/// What lies behind the hair at each pixel of each tile: the shell where a
+/// ray hit it, else the head (or background).
+struct Behind<'a> {
+    head: &'a [Vec<[f32; 3]>],
+    shell: Option<&'a [Vec<Option<[f32; 3]>>]>,
+}
+
+/// One tile's composited pixels.
+struct TilePixels {
+    pixels: Vec<[f32; 3]>,
+    /// Hair fragments composited.
+    fragments: usize,
+}
+
+/// The hair fragments of each tile, sorted per pixel by depth and
+/// composited front to back over what lies behind (stopping once the
+/// transmittance falls under 1e-4).
+fn composite(
+    samples: &[Sample],
+    tiling: &Tiling,
+    opaque: &[Vec<f32>],
+    behind: &Behind<'_>,
+) -> Vec<TilePixels> {
+    let bins = bin_segments(samples, tiling);
+    (0..tiling.count())
+        .into_par_iter()
+        .map(|t| {
+            let rect = tiling.rect(t);
+            let (offs, frags) = tile_fragments(samples, &bins[t], &rect, &opaque[t]);
+            let pixels = (0..rect.pixel_count())
                 .map(|p| {
                     let mut c = [0.0f32; 3];
                     let mut tr = 1.0f32;
@@ -473,22 +653,27 @@ fn render_impl(
                             break;
                         }
                     }
-                    let behind = match shell_rgb.as_ref().and_then(|s| s[t][p]) {
+                    let back = match behind.shell.and_then(|s| s[t][p]) {
                         Some(rgb) => rgb,
-                        None => head_rgb[t][p],
+                        None => behind.head[t][p],
                     };
-                    [
-                        c[0] + tr * behind[0],
-                        c[1] + tr * behind[1],
-                        c[2] + tr * behind[2],
-                    ]
+                    [c[0] + tr * back[0], c[1] + tr * back[1], c[2] + tr * back[2]]
                 })
                 .collect();
-            (out, frags.len())
+            TilePixels {
+                pixels,
+                fragments: frags.len(),
+            }
         })
-        .collect();
-    let mut image = Image::filled(w, h, background);
-    for (t, (px, _)) in tiles.iter().enumerate() {
+        .collect()
+}
+
+/// The tiles' pixels copied into one image.
+fn assemble_image(options: &RenderOptions, tiling: &Tiling, tiles: &[TilePixels]) -> Image {
+    let w = options.width;
+    let mut image = Image::filled(w, options.height, options.background.into());
+    for (t, tile) in tiles.iter().enumerate() {
+        let px = &tile.pixels;
         let rect = tiling.rect(t);
         for y in rect.y0..rect.y1 {
             let row = ((y - rect.y0) * rect.width()) as usize;
@@ -497,13 +682,7 @@ fn render_impl(
                 .copy_from_slice(&px[row..row + rect.width() as usize]);
         }
     }
-    raster_s += t3.elapsed().as_secs_f64();
-    stats.raster_s = raster_s;
-    stats.curves = hair.strand_count();
-    stats.samples = samples.len();
-    stats.fragments = tiles.iter().map(|t| t.1).sum();
-    stats.total_s = t_start.elapsed().as_secs_f64();
-    Ok(Rendered { image, stats, camera })
+    image
 }
 
 /// Lambert plus Blinn-Phong for the head, shadowed by the hair.
