@@ -142,6 +142,34 @@ pub fn interpolate_render_hairs(
     normals: Option<&[Vec3]>,
     params: &InterpolationParams,
 ) -> Result<RenderHairs, ShadeError> {
+    let roots = check_keyhairs(keyhairs, normals, params)?;
+    let neighbours = nearest_roots(&roots);
+    let keys = Keyhairs {
+        groom: keyhairs,
+        normals,
+        roots,
+        neighbours,
+    };
+    let spread = if params.spread.is_finite() {
+        params.spread.max(0.0)
+    } else {
+        1.0
+    };
+    let per_key: Vec<Spawned> = (0..keyhairs.strand_count())
+        .into_par_iter()
+        .map(|i| keys.spawn(i, spread, params))
+        .collect();
+    join_render_hairs(&keys, per_key, params.per_keyhair)
+}
+
+/// Rejects normals of the wrong length, zero render hairs per keyhair,
+/// keyhairs of fewer than two vertices and non-finite roots; returns the
+/// roots.
+fn check_keyhairs(
+    keyhairs: &Groom,
+    normals: Option<&[Vec3]>,
+    params: &InterpolationParams,
+) -> Result<Vec<Vec3>, ShadeError> {
     if let Some(n) = normals
         && n.len() != keyhairs.vertex_count()
     {
@@ -176,104 +204,166 @@ pub fn interpolate_render_hairs(
             what: "root position",
         });
     }
-    let neighbours = nearest_roots(&roots);
-    let k = params.per_keyhair;
-    let spread = if params.spread.is_finite() {
-        params.spread.max(0.0)
-    } else {
-        1.0
-    };
-    let per_key: Vec<(Vec<Vec3>, Vec<Vec3>, Vec<u32>)> = (0..keyhairs.strand_count())
-        .into_par_iter()
-        .map(|i| {
-            let key = keyhairs.strand(i);
-            let n_vert = key.len();
-            let r = roots[i];
-            let nb = &neighbours[i];
-            let spacing = if nb.is_empty() {
-                0.0
-            } else {
-                let m = nb.len().min(3);
-                nb[..m]
-                    .iter()
-                    .map(|&j| (roots[j as usize] - r).norm())
-                    .sum::<f32>()
-                    / m as f32
-            };
-            let radius = 0.5 * spacing * spread;
-            // Scalp plane from the two nearest roots; else perpendicular to the root segment.
-            let root_dir = normalize_or(key.positions[1] - key.positions[0], Vec3::y());
-            let plane_n = match nb.as_slice() {
-                [a, b, ..] => normalize_or(
-                    (roots[*a as usize] - r).cross(&(roots[*b as usize] - r)),
-                    root_dir,
-                ),
-                _ => root_dir,
-            };
-            let e1 = any_perpendicular(plane_n);
-            let e2 = plane_n.cross(&e1);
-            let eps2 = (1e-3 * radius).powi(2) + 1e-30;
-            let mut pos = Vec::with_capacity(k * n_vert);
-            let mut nrm = Vec::new();
-            let mut off = Vec::with_capacity(k + 1);
-            for j in 0..k {
-                off.push(pos.len() as u32);
-                if j == 0 {
-                    pos.extend_from_slice(key.positions);
-                    if let Some(nv) = normals {
-                        nrm.extend_from_slice(&nv[keyhairs.strand_range(i)]);
-                    }
-                    continue;
+    Ok(roots)
+}
+
+/// The keyhairs render hairs are blended from, with their roots and each
+/// root's nearest other roots.
+struct Keyhairs<'a> {
+    groom: &'a Groom,
+    normals: Option<&'a [Vec3]>,
+    roots: Vec<Vec3>,
+    neighbours: Vec<Vec<u32>>,
+}
+
+/// The render hairs spawned from one keyhair.
+struct Spawned {
+    positions: Vec<Vec3>,
+    /// Empty without keyhair normals.
+    normals: Vec<Vec3>,
+    /// Offset of each render hair's first vertex in `positions`.
+    offsets: Vec<u32>,
+}
+
+/// Where a keyhair's render hairs are rooted: a disk around its root in the
+/// plane of the nearest roots.
+struct RootDisk {
+    centre: Vec3,
+    radius: f32,
+    /// Orthonormal axes of the disk's plane.
+    e1: Vec3,
+    e2: Vec3,
+}
+
+impl Keyhairs<'_> {
+    /// Keyhair `i`'s root disk: radius `spread * s_i / 2`, `s_i` the mean
+    /// distance to its three nearest roots; the scalp plane from the two
+    /// nearest roots, else perpendicular to the root segment.
+    fn root_disk(&self, i: usize, spread: f32) -> RootDisk {
+        let key = self.groom.strand(i);
+        let r = self.roots[i];
+        let nb = &self.neighbours[i];
+        let spacing = if nb.is_empty() {
+            0.0
+        } else {
+            let m = nb.len().min(3);
+            nb[..m]
+                .iter()
+                .map(|&j| (self.roots[j as usize] - r).norm())
+                .sum::<f32>()
+                / m as f32
+        };
+        let radius = 0.5 * spacing * spread;
+        let root_dir = normalize_or(key.positions[1] - key.positions[0], Vec3::y());
+        let plane_n = match nb.as_slice() {
+            [a, b, ..] => normalize_or(
+                (self.roots[*a as usize] - r).cross(&(self.roots[*b as usize] - r)),
+                root_dir,
+            ),
+            _ => root_dir,
+        };
+        let e1 = any_perpendicular(plane_n);
+        let e2 = plane_n.cross(&e1);
+        RootDisk {
+            centre: r,
+            radius,
+            e1,
+            e2,
+        }
+    }
+
+    /// Keyhair `i`'s `per_keyhair` render hairs: itself, then hairs rooted
+    /// at jittered points of its root disk.
+    fn spawn(&self, i: usize, spread: f32, params: &InterpolationParams) -> Spawned {
+        let k = params.per_keyhair;
+        let key = self.groom.strand(i);
+        let n_vert = key.len();
+        let disk = self.root_disk(i, spread);
+        let eps2 = (1e-3 * disk.radius).powi(2) + 1e-30;
+        let mut out = Spawned {
+            positions: Vec::with_capacity(k * n_vert),
+            normals: Vec::new(),
+            offsets: Vec::with_capacity(k + 1),
+        };
+        for j in 0..k {
+            out.offsets.push(out.positions.len() as u32);
+            if j == 0 {
+                out.positions.extend_from_slice(key.positions);
+                if let Some(nv) = self.normals {
+                    out.normals.extend_from_slice(&nv[self.groom.strand_range(i)]);
                 }
-                let u1 = hash01(params.seed, i as u64, 2 * j as u64);
-                let u2 = hash01(params.seed, i as u64, 2 * j as u64 + 1);
-                let rho = radius * u1.sqrt();
-                let theta = std::f32::consts::TAU * u2;
-                let p = r + (e1 * theta.cos() + e2 * theta.sin()) * rho;
-                // The three nearest candidate roots to p, inverse-square weights.
-                let mut cand: Vec<(f32, u32)> = std::iter::once(i as u32)
-                    .chain(nb.iter().copied())
-                    .map(|c| ((roots[c as usize] - p).norm_squared(), c))
-                    .collect();
-                cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                cand.truncate(3);
-                let wsum: f32 = cand.iter().map(|c| 1.0 / (c.0 + eps2)).sum();
-                let weights: Vec<(f32, usize)> = cand
-                    .iter()
-                    .map(|c| (1.0 / (c.0 + eps2) / wsum, c.1 as usize))
-                    .collect();
-                for v in 0..n_vert {
-                    let s = v as f32 / (n_vert - 1) as f32;
-                    let mut x = p;
-                    for &(w, c) in &weights {
-                        x += offset_at(keyhairs.strand(c).positions, s) * w;
-                    }
-                    pos.push(x);
-                    if let Some(nv) = normals {
-                        let mut acc = Vec3::zeros();
-                        for &(w, c) in &weights {
-                            acc += value_at(&nv[keyhairs.strand_range(c)], s) * w;
-                        }
-                        let own = nv[keyhairs.strand_range(i)][v];
-                        nrm.push(normalize_or(acc, own));
-                    }
-                }
+                continue;
             }
-            (pos, nrm, off)
-        })
-        .collect();
-    let mut positions = Vec::with_capacity(per_key.iter().map(|p| p.0.len()).sum());
+            let u1 = hash01(params.seed, i as u64, 2 * j as u64);
+            let u2 = hash01(params.seed, i as u64, 2 * j as u64 + 1);
+            let rho = disk.radius * u1.sqrt();
+            let theta = std::f32::consts::TAU * u2;
+            let p = disk.centre + (disk.e1 * theta.cos() + disk.e2 * theta.sin()) * rho;
+            let weights = self.blend_weights(i, p, eps2);
+            self.blend(i, p, &weights, n_vert, &mut out);
+        }
+        out
+    }
+
+    /// The three roots nearest `p` among keyhair `i`'s and its neighbours',
+    /// with normalised inverse-square weights `1 / (|p - r_k|^2 + eps2)`.
+    fn blend_weights(&self, i: usize, p: Vec3, eps2: f32) -> Vec<(f32, usize)> {
+        let mut cand: Vec<(f32, u32)> = std::iter::once(i as u32)
+            .chain(self.neighbours[i].iter().copied())
+            .map(|c| ((self.roots[c as usize] - p).norm_squared(), c))
+            .collect();
+        cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        cand.truncate(3);
+        let wsum: f32 = cand.iter().map(|c| 1.0 / (c.0 + eps2)).sum();
+        cand.iter()
+            .map(|c| (1.0 / (c.0 + eps2) / wsum, c.1 as usize))
+            .collect()
+    }
+
+    /// Appends the render hair rooted at `p` with `n_vert` vertices:
+    /// `x_j = p + sum_k w_k (P_k(s_j) - r_k)`, and with normals
+    /// `N_j = normalize(sum_k w_k N_k(s_j))` (keyhair `i`'s own where the
+    /// sum vanishes).
+    fn blend(&self, i: usize, p: Vec3, weights: &[(f32, usize)], n_vert: usize, out: &mut Spawned) {
+        for v in 0..n_vert {
+            let s = v as f32 / (n_vert - 1) as f32;
+            let mut x = p;
+            for &(w, c) in weights {
+                x += offset_at(self.groom.strand(c).positions, s) * w;
+            }
+            out.positions.push(x);
+            if let Some(nv) = self.normals {
+                let mut acc = Vec3::zeros();
+                for &(w, c) in weights {
+                    acc += value_at(&nv[self.groom.strand_range(c)], s) * w;
+                }
+                let own = nv[self.groom.strand_range(i)][v];
+                out.normals.push(normalize_or(acc, own));
+            }
+        }
+    }
+}
+
+/// The render hairs of every keyhair in keyhair order, as one groom (roots
+/// pinned, thickness from the parent keyhair).
+fn join_render_hairs(
+    keys: &Keyhairs<'_>,
+    per_key: Vec<Spawned>,
+    k: usize,
+) -> Result<RenderHairs, ShadeError> {
+    let keyhairs = keys.groom;
+    let mut positions = Vec::with_capacity(per_key.iter().map(|p| p.positions.len()).sum());
     let mut all_normals = Vec::new();
     let mut offsets = vec![0u32];
     let mut parent = Vec::with_capacity(k * keyhairs.strand_count());
-    for (i, (pos, nrm, off)) in per_key.into_iter().enumerate() {
+    for (i, spawned) in per_key.into_iter().enumerate() {
         let base = positions.len() as u32;
-        for w in off.windows(2) {
+        for w in spawned.offsets.windows(2) {
             offsets.push(base + w[1]);
         }
-        positions.extend(pos);
+        positions.extend(spawned.positions);
         offsets.push(positions.len() as u32);
-        all_normals.extend(nrm);
+        all_normals.extend(spawned.normals);
         parent.extend(std::iter::repeat_n(i as u32, k));
     }
     let pinned = {
@@ -289,7 +379,7 @@ pub fn interpolate_render_hairs(
     let groom = Groom::new(positions, offsets, pinned, thickness)?;
     Ok(RenderHairs {
         groom,
-        normals: normals.map(|_| all_normals),
+        normals: keys.normals.map(|_| all_normals),
         parent,
     })
 }
