@@ -20,6 +20,9 @@ use crate::{Init, LevelSetError, SdfOptions, Solver};
 /// Largest node coordinate whose packed cell key is unique.
 const MAX_NODE_COORD: i32 = 1 << 20;
 
+/// Inclusive lowest and highest node of a box.
+type NodeBounds = ([i32; 3], [i32; 3]);
+
 /// The result of the scan over the stored density.
 struct Scan {
     edges: Vec<Edge>,
@@ -114,9 +117,33 @@ pub(crate) fn build_with(
     let source_bounds = check_inputs(grid, iso, options)?;
     let Scan { edges, inside_blocks } = scan(grid, iso)?;
     let mut arena = Arena::new();
-    match solver {
-        Solver::FastMarching => fast_march(&mut arena, grid, iso, edges, options, hook)?,
-        Solver::ClosestTriangle => exact_band(&mut arena, grid, iso, edges, options, hook)?,
+    let band = options.band_cells as f32;
+    let refine = options.init == Init::Refined;
+    let exact_seeds = match solver {
+        Solver::FastMarching => {
+            init_for_march(&mut arena, grid, iso, &edges, options)?;
+            None
+        }
+        Solver::ClosestTriangle => {
+            // The per-axis initialisation has no triangles: it is read as
+            // the triangulated one, the closest triangles being the point.
+            let mut seeds = Seeds::default();
+            init_triangulated(&mut arena, grid, iso, &edges, refine, Some(&mut seeds), None)?;
+            Some(seeds)
+        }
+    };
+    drop(edges);
+    hook(&mut arena);
+    match exact_seeds {
+        // Fast marching (Sethian) of `|grad S| = 1` from the frozen nodes.
+        None => march(&mut arena, band, options.order)?,
+        // Every band node at its exact distance to the reconstructed shell.
+        Some(mut seeds) => {
+            propagate(&mut arena, &mut seeds, band, None)?;
+            if refine {
+                refine_band(&mut arena, &seeds, grid, iso, band);
+            }
+        }
     }
     Ok(assemble(arena, grid, iso, options, inside_blocks, source_bounds))
 }
@@ -128,7 +155,7 @@ fn check_inputs(
     grid: &dyn Grid,
     iso: f32,
     options: &SdfOptions,
-) -> Result<Option<([i32; 3], [i32; 3])>, LevelSetError> {
+) -> Result<Option<NodeBounds>, LevelSetError> {
     if !(iso >= 0.0 && iso.is_finite()) {
         return Err(LevelSetError::InvalidIso { iso });
     }
@@ -153,24 +180,23 @@ fn check_inputs(
     Ok(source_bounds)
 }
 
-/// [`Solver::FastMarching`]: the nodes next to the shell are initialised,
-/// those near sharp features frozen at their exact distance (the march
-/// rounds there), and the band is marched from them.
-fn fast_march(
+/// The initialisation for [`Solver::FastMarching`]: the nodes next to the
+/// shell, and with a triangulated initialisation those near sharp features
+/// frozen at their exact distance (the march rounds there).
+fn init_for_march(
     arena: &mut Arena,
     grid: &dyn Grid,
     iso: f32,
-    edges: Vec<Edge>,
+    edges: &[Edge],
     options: &SdfOptions,
-    hook: &mut dyn FnMut(&mut Arena),
 ) -> Result<(), LevelSetError> {
     let band = options.band_cells as f32;
     match options.init {
-        Init::AxisCrossings => init_axes(arena, &edges)?,
+        Init::AxisCrossings => init_axes(arena, edges)?,
         Init::Triangulated | Init::Refined => {
             let refine = options.init == Init::Refined;
             let mut seeds = Seeds::default();
-            init_triangulated(arena, grid, iso, &edges, refine, Some(&mut seeds), Some(band))?;
+            init_triangulated(arena, grid, iso, edges, refine, Some(&mut seeds), Some(band))?;
             if let Some(region) = seeds.region.take() {
                 propagate(arena, &mut seeds, band, Some(&region))?;
                 if refine {
@@ -180,9 +206,7 @@ fn fast_march(
             }
         }
     }
-    drop(edges);
-    hook(arena);
-    march(arena, band, options.order)
+    Ok(())
 }
 
 /// Nodes reached by the closest-triangle propagation alone (known, no sign
@@ -200,32 +224,6 @@ fn sign_from_density(arena: &mut Arena, grid: &dyn Grid, iso: f32) {
     }
 }
 
-/// [`Solver::ClosestTriangle`]: every band node at its exact distance to the
-/// reconstructed shell, by closest-triangle propagation from the nodes next
-/// to it.
-fn exact_band(
-    arena: &mut Arena,
-    grid: &dyn Grid,
-    iso: f32,
-    edges: Vec<Edge>,
-    options: &SdfOptions,
-    hook: &mut dyn FnMut(&mut Arena),
-) -> Result<(), LevelSetError> {
-    let band = options.band_cells as f32;
-    // The per-axis initialisation has no triangles: it is read as the
-    // triangulated one, the closest triangles being the point.
-    let refine = options.init == Init::Refined;
-    let mut seeds = Seeds::default();
-    init_triangulated(arena, grid, iso, &edges, refine, Some(&mut seeds), None)?;
-    drop(edges);
-    hook(arena);
-    propagate(arena, &mut seeds, band, None)?;
-    if refine {
-        refine_band(arena, &seeds, grid, iso, band);
-    }
-    Ok(())
-}
-
 /// The stored field from the filled arena: the known nodes within the band
 /// at their signed distance in world units, the other nodes of its blocks
 /// clamped to `+-K h`, and the blocks holding inside nodes that the band
@@ -236,7 +234,7 @@ fn assemble(
     iso: f32,
     options: &SdfOptions,
     inside_blocks: Vec<[i32; 3]>,
-    source_bounds: Option<([i32; 3], [i32; 3])>,
+    source_bounds: Option<NodeBounds>,
 ) -> SdfGrid {
     let geometry = *grid.geometry();
     let values = signed_values(&arena, grid, iso, options.band_cells as f32, geometry.cell_size());
@@ -299,7 +297,7 @@ fn signed_values(
 }
 
 /// Inclusive node bounds of the active blocks of a grid.
-fn active_bounds(grid: &dyn Grid) -> Option<([i32; 3], [i32; 3])> {
+fn active_bounds(grid: &dyn Grid) -> Option<NodeBounds> {
     let blocks = grid.active_blocks();
     let first = *blocks.first()?;
     let (lo, hi) = blocks.iter().fold((first, first), |(lo, hi), k| {
