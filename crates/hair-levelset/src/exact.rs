@@ -2,7 +2,7 @@
 //! propagation (Batty's SDFGen, `make_level_set3`), the second solver.
 //!
 //! The triangles are those of the initialisation (marching tetrahedra, with
-//! the sharp-feature fans of `sharp.rs`). The nodes next to the shell know
+//! the sharp-feature fans of the `sharp` module). The nodes next to the shell know
 //! their closest triangle; from there each node offers its triangle to its
 //! 26 neighbours, which keep it when it is nearer than the one they have.
 //! The waves run until no node changes (a fixed point of SDFGen's sweeps,
@@ -275,7 +275,7 @@ fn polish(arena: &mut Arena, seeds: &mut Seeds, band: f32, reach: Reach<'_>) {
     }
 }
 
-/// Chopp's refinement (see `refine.rs`) of every band node not refined at
+/// Chopp's refinement (the `refine` module) of every band node not refined at
 /// initialisation: its closest point on its triangle is moved onto the iso
 /// surface of the tricubic interpolant, removing the chord error of flat
 /// triangles on a curved shell, except for triangles near sharp features.

@@ -9,7 +9,7 @@
 //!   triangulated by marching tetrahedra (with the sharp-feature fans of
 //!   [`crate::sharp`] in cells holding a kink), and every corner of those
 //!   cells takes its distance to the nearest triangle, optionally refined
-//!   onto the tricubic iso surface (Chopp's Newton iteration, `refine.rs`).
+//!   onto the tricubic iso surface (Chopp's Newton iteration, the `refine` module).
 
 use hair_core::Vec3;
 use hair_grid::Grid;

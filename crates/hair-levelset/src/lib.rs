@@ -1,10 +1,12 @@
 //! # hair-levelset: the hair shell as a narrow-band signed distance field
 //!
-//! The paper's volumetric shading normal (Petrovic, Henne, Anderson, section
-//! 4.1; DESIGN 1.4) comes from a surface that does not exist: the iso
-//! surface `D = D_iso` of the hair density (the *hair shell*). This crate
-//! turns a density grid from `hair-grid` into the signed distance `S` to
-//! that shell, the operation OpenVDB calls `fogToSdf`:
+//! The volumetric shading normal of Petrovic, Henne and Anderson
+//! ("Volumetric Methods for Simulation and Rendering of Hair", paper section
+//! 4.1) comes from a surface that does not exist: the iso surface
+//! `D = D_iso` of the hair density (the *hair shell*). This crate turns a
+//! density grid from `hair-grid` (paper eq. 1) into the signed distance `S`
+//! to that shell, the operation OpenVDB calls `fogToSdf`, and reads the
+//! normal of paper eq. 2 from it:
 //!
 //! ```text
 //! |grad S| = 1,   S = 0 on {D = D_iso},   S < 0 where D > D_iso,
@@ -27,11 +29,13 @@
 //!    holding a kink of the density (a sharp edge or corner of the shell)
 //!    are rebuilt from subcell crossings and a feature point instead, and
 //!    are not refined (rounding is what the tricubic would do there).
-//! 2. **Fast marching** (Sethian) from those frozen nodes, both sides at
-//!    once; the queue is exact (same pop order as one binary heap) but keeps
-//!    only the current 1/16-cell bucket as a heap, so it stays in cache. Per axis the upwind difference is first order,
-//!    `T - t1`, or second order, `(3T - 4 t1 + t2) / 2`, when two upwind nodes
-//!    are known ([`Order`]); the update solves `sum_a (D_a T)^2 = 1`. Stencils
+//! 2. **Fast marching** (Sethian, the level set approach the paper follows)
+//!    from those frozen nodes, both sides at once; the queue is exact (same
+//!    pop order as one binary heap) but keeps only the current 1/16-cell
+//!    bucket as a heap, so it stays in cache. Per axis the upwind difference
+//!    is first order, `T - t1`, or second order, `(3T - 4 t1 + t2) / 2`, when
+//!    two upwind nodes are known ([`Order`]); the update solves
+//!    `sum_a (D_a T)^2 = 1`. Stencils
 //!    reaching across the shell read the far node's value with its sign, so
 //!    second-order differences stay smooth there. Around sharp features the
 //!    march rounds (outside a convex edge or corner the distance is a
@@ -45,7 +49,7 @@
 //! 3. **Normals** `N = grad S / |grad S|` by central differences inside the
 //!    band, one-sided at its edge ([`SdfGrid::normal_at_node`]), and
 //!    trilinear sampling of `S` and `N` at any world point.
-//! 4. **Diagnostics** ([`diagnose`]): non-finite values, band size, and the
+//! 4. **Diagnostics** ([`diagnose()`]): non-finite values, band size, and the
 //!    share of band voxels with `|grad S|` outside `[0.99, 1.01]`.
 //!
 //! On an analytic sphere of radius 20 cells the default settings reach a
@@ -57,7 +61,7 @@
 //! are rebuilt as sharp features instead (found per cell and per grid edge;
 //! subcell crossings past the kink, a feature point from the crossings'
 //! tangent planes, fan triangles with flipped edges between feature cells;
-//! see `sharp.rs`). Over every band voxel, edges and corners included, an
+//! see the `sharp` module). Over every band voxel, edges and corners included, an
 //! axis-aligned box then reaches 0.04-0.06 cell maximum and a mean under
 //! 0.0001 cell, a box turned 30 degrees about (1, 2, 3) 0.13 and 0.0006
 //! (order 2, K = 2-5; the rest is the reconstruction's, next to corners).
@@ -201,7 +205,7 @@ pub fn density_to_sdf_with(
     build::build(density, iso, options, solver)
 }
 
-/// [`density_to_sdf`] followed by [`diagnose`]: the eikonal check of the
+/// [`density_to_sdf`] followed by [`diagnose()`]: the eikonal check of the
 /// shell of a density grid in one call (what the real-groom tests assert on).
 pub fn diagnose_density(
     density: &impl Grid,

@@ -1,5 +1,6 @@
-//! Render hairs interpolated from keyhairs (paper section 4: only keyhairs are
-//! simulated, render hairs follow them).
+//! Render hairs interpolated from keyhairs (paper section 5: only the
+//! keyhairs are simulated, the rest of the hairs interpolated from them; paper
+//! section 4: each render hair is drawn as a B-spline).
 //!
 //! Each keyhair `i` spawns `per_keyhair` render hairs. The first is the
 //! keyhair itself; the others get roots `p = r_i + o`, where `o` is a

@@ -1,17 +1,34 @@
 //! # hair-shade: shading and rendering of hair
 //!
-//! The illumination half of Petrovic, Henne and Anderson (paper section 4,
-//! DESIGN 1.4-1.6).
+//! The illumination half of Petrovic, Henne and Anderson, "Volumetric
+//! Methods for Simulation and Rendering of Hair" (paper section 4): hair
+//! drawn as B-spline curves, lit by Kajiya and Kay's model with deep-shadow
+//! self-shadowing, and the paper's addition, a volumetric normal from the
+//! hair shell (paper section 4.1) that approximates light scattered by
+//! neighbouring hairs. With `T` the hair tangent, `L` the direction to the
+//! light, `E` the viewing ray, `V = -E` and `R = 2 (N.L) N - L`:
 //!
-//! - **Shading** ([`shading`]): Kajiya-Kay from the tangent `T`
-//!   (`Kd sin(T,L)`, `Ks (cos(T,L) cos(T,E) + sin(T,L) sin(T,E))^p`, `E` the
-//!   viewing ray); the paper's *volumetric normal* model, Phong-like about the
-//!   level-set normal `N = grad S` (eq. 2): `Kd max(0, N.L) + Ks max(0, R.V)^p`;
-//!   and a linear blend of the two ([`ShadingModel`]).
+//! ```text
+//! Kajiya-Kay:   Kd sin(T,L) + Ks max(0, cos(T,L) cos(T,E) + sin(T,L) sin(T,E))^p
+//! volumetric:   Kd max(0, N.L) + Ks max(0, R.V)^p,   N = grad S  (paper eq. 2)
+//! blend:        (1 - b) Kajiya-Kay + b volumetric
+//! radiance:     ka albedo + sum_lights T(x) light (diffuse albedo + specular specular_colour)
+//! deep shadow:  T(z) = prod_{fragments i in front of z} (1 - alpha_i)
+//! grid shadow:  T = exp(-integral k D dx),   k = alpha w l / h^3
+//! transport:    N' = F' c,   c = F^-1 N   (F the rest frame, F' the posed one)
+//! render hairs: x_j = p + sum_k w_k (P_k(s_j) - r_k),   w_k ~ 1 / (|p - r_k|^2 + e^2)
+//! ```
+//!
+//! where `S` is the signed distance to the hair shell `D = D_iso` of the
+//! density `D` (paper eq. 1).
+//!
+//! - **Shading** ([`shading`]): Kajiya-Kay from the tangent, the paper's
+//!   *volumetric normal* model, Phong-like about the level-set normal, and a
+//!   linear blend of the two ([`ShadingModel`]).
 //! - **Shadows** ([`shadow`]): deep shadow maps (Lokovic and Veach 2000), a
 //!   compressed piecewise-linear transmittance of depth per light pixel built
 //!   from the hair fragments (each multiplies by `1 - alpha`) and the opaque
-//!   head; or Beer-Lambert transmittance `exp(-k integral D)` through a density
+//!   head; or Beer-Lambert transmittance `exp(-integral k D)` through a density
 //!   grid ([`ShadowMode`]).
 //! - **Renderer** ([`render()`]): a tile rasteriser (rayon, deterministic for
 //!   any thread count) for a z-buffered head mesh and hair drawn as tapering
@@ -37,12 +54,30 @@
 //! `interpolate_render_hairs(frame, normals)` -> `render`.
 //!
 //! ```
-//! use hair_shade::{fixtures, render, RenderInput, RenderOptions, ShadowMode};
 //! use hair_core::Vec3;
+//! use hair_shade::{
+//!     InterpolationParams, RenderInput, RenderOptions, ShadingModel, ShadowMode, ShellParams, fixtures,
+//!     interpolate_render_hairs, render, shell_normals,
+//! };
 //! let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 16, 24);
-//! let hair = fixtures::falling_groom(Vec3::zeros(), 0.1, 300, 12, 1).unwrap();
-//! let input = RenderInput { head: Some(&head), ..RenderInput::hair(&hair) };
-//! let options = RenderOptions { width: 96, height: 72, shadows: ShadowMode::Deep, ..Default::default() };
+//! let keys = fixtures::falling_groom(Vec3::zeros(), 0.1, 300, 12, 1).unwrap();
+//! // N = grad S at every keyhair vertex, then three render hairs per keyhair
+//! // blended from the nearest keyhairs, normals included.
+//! let shell = shell_normals(&keys, &ShellParams::default()).unwrap();
+//! let params = InterpolationParams { per_keyhair: 3, ..Default::default() };
+//! let hairs = interpolate_render_hairs(&keys, Some(&shell.normals), &params).unwrap();
+//! let input = RenderInput {
+//!     normals: hairs.normals.as_deref(),
+//!     head: Some(&head),
+//!     ..RenderInput::hair(&hairs.groom)
+//! };
+//! let options = RenderOptions {
+//!     width: 96,
+//!     height: 72,
+//!     shading: ShadingModel::Volumetric,
+//!     shadows: ShadowMode::Deep,
+//!     ..Default::default()
+//! };
 //! let out = render(&input, &options).unwrap();
 //! assert_eq!(out.image.pixels.len(), 96 * 72);
 //! assert!(out.stats.fragments > 0);

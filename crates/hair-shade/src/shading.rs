@@ -1,4 +1,7 @@
-//! Local illumination of hair (paper section 4; DESIGN 1.6).
+//! Local illumination of hair (paper section 4): Kajiya and Kay's model from
+//! the hair tangent, and the paper's addition, shading with the volumetric
+//! normal `N = grad S` (paper eq. 2) as a surface would, which approximates
+//! the light scattered by neighbouring hairs.
 //!
 //! With `T` the unit hair tangent, `L` the unit direction toward the light and
 //! `E` the unit *viewing ray* (from the eye toward the shaded point, the usual

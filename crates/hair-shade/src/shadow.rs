@@ -13,7 +13,7 @@
 //!
 //! **Grid transmittance.** `T = exp(-integral sigma(x) dx)` along the ray to
 //! the light, with `sigma = k * D(x)` from hair-grid's tent-splatted density
-//! `D` (DESIGN 1.1) of points spaced along the strands, each standing for a
+//! `D` (paper eq. 1) of points spaced along the strands, each standing for a
 //! fixed length `l` of hair, so that `D l / h^3` is the hair length per unit
 //! volume `lambda`. A strand of
 //! width `w` and opacity `alpha` seen side-on removes `alpha w` of the light

@@ -1,4 +1,6 @@
-//! Carrying rest-pose normals with the hair (paper section 4.1, DESIGN 1.5).
+//! Carrying rest-pose normals with the hair (paper section 4.1): the normals
+//! are computed once at rest and re-posed at every frame through local frames
+//! along the hair, propagated by parallel transport (Bishop 1975).
 //!
 //! The normals `N = grad S` are computed once, at rest. Each is stored as its
 //! coordinates in its vertex's parallel-transport frame (hair-core

@@ -1,7 +1,10 @@
-//! Volumetric normals from the hair shell (paper section 4.1, DESIGN 1.4):
-//! splat the keyhair vertices into a density grid (hair-grid, eq. 1), take the
-//! signed distance `S` to the iso surface `D = D_iso` (hair-levelset), and read
-//! `N = grad S / |grad S|` at every control vertex (eq. 2).
+//! Volumetric normals from the hair shell (paper section 4.1): splat the
+//! keyhair vertices into a density grid (hair-grid, paper eq. 1), take the
+//! signed distance `S` to the iso surface `D = D_iso`, the solution of
+//! `|grad S| = 1` with `S = 0` on the shell and `S < 0` inside
+//! (hair-levelset), and read `N = grad S / |grad S|` at every control vertex
+//! (paper eq. 2) instead of projecting the vertices onto the shell, which
+//! the paper notes is slow.
 //!
 //! Vertices deeper inside the hair than the narrow band have no gradient
 //! (`S` is clamped there); they take the normal of the nearest vertex of their
@@ -26,9 +29,9 @@ pub struct ShellParams {
     pub band_cells: u32,
     /// Radius, in cells, of the `[1, 2, 1]` smoothing applied to the density
     /// before the shell is taken (0 for none). The raw splat of strands is a
-    /// sponge of thin tubes whose shell has no useful normal; hair-levelset's
-    /// real-groom test measured the eikonal failures on Sintel at 2 mm fall
-    /// from 96% unsmoothed to 0.5% at 5 cells.
+    /// sponge of thin tubes whose shell has no useful normal: on Sintel at
+    /// 2 mm the share of band voxels failing the eikonal check falls from 96%
+    /// unsmoothed to 0.5% at 5 cells (hair-levelset's real-groom test).
     pub smoothing_cells: f32,
 }
 
