@@ -4,9 +4,10 @@
 //!
 //! The hair shell of paper section 4.1 is smooth on a smoothed groom, but a
 //! density with a kink (the analytic boxes and L-shapes of the tests, a few
-//! hundred cells of the Ratboy groom) gives it convex and concave edges and corners,
-//! where the triangles interpolated from node samples cut the corner by up
-//! to half a cell. This module finds those cells and rebuilds their patch:
+//! hundred cells of the Ratboy groom) gives it convex and concave edges and
+//! corners, where the triangles interpolated from node samples cut the
+//! corner by up to half a cell. This module finds those cells and rebuilds
+//! their patch:
 //!
 //! - [`detect`]: which cells hold a kink (their interpolant's non-linear
 //!   part, a grid line bending between two nodes, linear pieces on either
