@@ -22,6 +22,9 @@ pub use hair_levelset as levelset;
 pub use hair_pipeline as pipeline;
 pub use hair_shade as shade;
 pub use hair_sim as sim;
+/// The exact simulation state as checkpoint bytes (the layout the log's
+/// checkpoint channel names).
+pub use hair_sim::checkpoint;
 
 pub mod bench;
 pub mod picture;

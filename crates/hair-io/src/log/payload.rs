@@ -275,7 +275,7 @@ pub(crate) const STATS_JSON_SCHEMA: &str = r#"{"type":"object","title":"hair.Fra
 
 /// Text stored as the checkpoint schema's data.
 pub(crate) const CHECKPOINT_LAYOUT_DOC: &str = "hair.Checkpoint, little-endian: u64 frame; u8 state[] \
-(opaque to hair-io; hair-sim stores its versioned f64 simulation state, see hair_sim::checkpoint)\n";
+(opaque to hair-io; the hair crate stores its versioned f64 simulation state, see hair::checkpoint)\n";
 
 /// JSON Schema of the timing messages (same shape as the stats).
 pub(crate) const TIMING_JSON_SCHEMA: &str = r#"{"type":"object","title":"hair.FrameTiming","properties":{"frame":{"type":"integer"},"time_s":{"type":"number"},"values":{"type":"object","additionalProperties":{"type":["number","null"]}}}}"#;
