@@ -4,17 +4,18 @@
 //! factorised in place by a block banded Cholesky, `O(n)` fixed-size 3x3
 //! products per strand, with no symbolic phase and no global assembly.
 
+use std::ops::Range;
 use std::sync::Mutex;
 use std::time::Instant;
 
 use rayon::prelude::*;
 
 use super::{
-    CHUNK_STRANDS, ChunkState, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind,
-    accumulate, accumulate_with_potential_force, kinematic_dv, strand_view, update_strand,
+    CHUNK_STRANDS, ChunkOutcome, ChunkState, LineSearch, SolveInput, SolveReport, SolveTimes, Solver,
+    SolverKind, accumulate, accumulate_with_potential_force, kinematic_dv, strand_view, update_strand,
 };
 use crate::packed::PackedBand;
-use crate::system::{BlockBand, ResidualSums, StrandSystem, assemble_blocks, assemble_rhs, strand_residual};
+use crate::system::{BlockBand, StrandSystem, assemble_blocks, assemble_rhs, strand_residual};
 use crate::transform::V3;
 use crate::{SimError, StrandModel};
 
@@ -127,210 +128,267 @@ impl Solver for BandedImplicit {
         input: &SolveInput<'_>,
         parts: &mut [ChunkState<'_>],
     ) -> Result<SolveReport, SimError> {
-        let model = input.ctx.model;
-        let h = input.ctx.dt_s;
         let max_len = self.max_len;
-        let results: Vec<Result<(SolveTimes, ResidualSums, u64, u64), SimError>> = parts
+        let pool = &self.pool;
+        let results: Vec<Result<ChunkOutcome, SimError>> = parts
             .par_iter_mut()
             .map_init(
                 || Pooled {
                     scratch: Some(
-                        self.pool
-                            .lock()
+                        pool.lock()
                             .ok()
                             .and_then(|mut p| p.pop())
                             .unwrap_or_else(|| Scratch::new(max_len)),
                     ),
                     max_len,
-                    pool: &self.pool,
+                    pool,
                 },
-                |pooled, part| {
-                    let sc = pooled.get();
-                    let base = part.chunk.vertices.start;
-                    let strands = part.chunk.strands.clone();
-                    let local = |s: usize| {
-                        let r = model.range(s);
-                        r.start - base..r.end - base
-                    };
-                    let t0 = Instant::now();
-                    for (k, s) in strands.clone().enumerate() {
-                        let view = strand_view(input, s, local(s), part.x, part.v);
-                        if input.energy_guard {
-                            accumulate_with_potential_force(
-                                input,
-                                &view,
-                                &mut sc.systems[k],
-                                true,
-                                &mut sc.potential_force[k],
-                            );
-                        } else {
-                            accumulate(input, &view, &mut sc.systems[k], true);
-                        }
-                    }
-                    let t1 = Instant::now();
-                    // Group consecutive strands of the same length into lanes.
-                    let count = strands.len();
-                    sc.groups.clear();
-                    let mut k = 0;
-                    while k < count {
-                        let len = model.range(strands.start + k).len();
-                        if k + LANES <= count
-                            && (1..LANES).all(|l| model.range(strands.start + k + l).len() == len)
-                        {
-                            sc.groups.push(Group::Packed(k));
-                            k += LANES;
-                        } else {
-                            sc.groups.push(Group::Single(k));
-                            k += 1;
-                        }
-                    }
-                    for (k, s) in strands.clone().enumerate() {
-                        let l = local(s);
-                        let r = model.range(s);
-                        kinematic_dv(
-                            input,
-                            s,
-                            &part.x[l.clone()],
-                            &part.v[l.clone()],
-                            &mut sc.dv_kinematic,
-                        );
-                        assemble_rhs(
-                            &sc.systems[k],
-                            &model.pinned[r],
-                            &sc.dv_kinematic,
-                            h,
-                            &mut sc.rhs[k],
-                        );
-                    }
-                    for (gi, g) in sc.groups.iter().enumerate() {
-                        match *g {
-                            Group::Packed(k0) => {
-                                let systems = &sc.systems;
-                                sc.packed[gi].assemble(std::array::from_fn(|l| {
-                                    let r = model.range(strands.start + k0 + l);
-                                    (&systems[k0 + l], &model.mass[r.clone()], &model.pinned[r])
-                                }));
-                            }
-                            Group::Single(k) => {
-                                let s = strands.start + k;
-                                let l = local(s);
-                                let r = model.range(s);
-                                kinematic_dv(
-                                    input,
-                                    s,
-                                    &part.x[l.clone()],
-                                    &part.v[l.clone()],
-                                    &mut sc.dv_kinematic,
-                                );
-                                assemble_blocks(
-                                    &sc.systems[k],
-                                    &model.mass[r.clone()],
-                                    &model.pinned[r],
-                                    &part.v[l],
-                                    &sc.dv_kinematic,
-                                    h,
-                                    &mut sc.bands[k],
-                                    &mut sc.rhs[k],
-                                );
-                            }
-                        }
-                    }
-                    let t2 = Instant::now();
-                    for (gi, g) in sc.groups.iter().enumerate() {
-                        let failed = match *g {
-                            Group::Packed(k0) => {
-                                let ok = sc.packed[gi].factorize();
-                                ok.iter().position(|&ok| !ok).map(|l| k0 + l)
-                            }
-                            Group::Single(k) => (!sc.bands[k].factorize()).then_some(k),
-                        };
-                        if let Some(k) = failed {
-                            return Err(SimError::NotPositiveDefinite {
-                                frame: input.frame,
-                                step: input.step,
-                                strand: strands.start + k,
-                            });
-                        }
-                    }
-                    let t3 = Instant::now();
-                    let mut residual = ResidualSums::default();
-                    let mut halvings = 0u64;
-                    let mut guarded = 0u64;
-                    for (gi, g) in sc.groups.iter().enumerate() {
-                        let (k0, width) = match *g {
-                            Group::Packed(k0) => (k0, LANES),
-                            Group::Single(k) => (k, 1),
-                        };
-                        if let Group::Packed(_) = g {
-                            for l in 0..LANES {
-                                let n = model.range(strands.start + k0 + l).len();
-                                sc.packed[gi].set_rhs(l, &sc.rhs[k0 + l][..n]);
-                            }
-                            sc.packed[gi].solve_in_place();
-                        }
-                        for k in k0..k0 + width {
-                            let s = strands.start + k;
-                            let l = local(s);
-                            let r = model.range(s);
-                            let n = l.len();
-                            if input.measure_residual {
-                                sc.b[..n].copy_from_slice(&sc.rhs[k][..n]);
-                            }
-                            match g {
-                                Group::Packed(_) => sc.packed[gi].get_rhs(k - k0, &mut sc.rhs[k][..n]),
-                                Group::Single(_) => sc.bands[k].solve_in_place(&mut sc.rhs[k]),
-                            }
-                            if input.measure_residual {
-                                residual = residual.plus(strand_residual(
-                                    &sc.systems[k],
-                                    &model.mass[r.clone()],
-                                    &model.pinned[r],
-                                    &sc.rhs[k],
-                                    &sc.b,
-                                ));
-                            }
-                            let g = sc.line_search.globalise(
-                                input,
-                                s,
-                                &part.x[l.clone()],
-                                &part.v[l.clone()],
-                                &mut sc.rhs[k][..n],
-                                &sc.systems[k].force[..n],
-                                &sc.potential_force[k][..n],
-                            )?;
-                            halvings += u64::from(g.halvings);
-                            guarded += u64::from(g.velocity_scale != 1.0);
-                            update_strand(
-                                input,
-                                s,
-                                &mut part.x[l.clone()],
-                                &mut part.v[l],
-                                &sc.rhs[k],
-                                g.velocity_scale,
-                            );
-                        }
-                    }
-                    let t4 = Instant::now();
-                    let times = SolveTimes {
-                        forces_s: (t1 - t0).as_secs_f64(),
-                        assembly_s: (t2 - t1).as_secs_f64(),
-                        factorisation_s: (t3 - t2).as_secs_f64(),
-                        solve_s: (t4 - t3).as_secs_f64(),
-                    };
-                    Ok((times, residual, halvings, guarded))
-                },
+                |pooled, part| ChunkStep::new(input, part).run(pooled.get()),
             )
             .collect();
-        // Summed in chunk order: the same on any number of threads.
-        let (times, residual, halvings, guarded) = results.into_iter().try_fold(
-            (SolveTimes::default(), ResidualSums::default(), 0, 0),
-            |(t, r, c, g), x| x.map(|(tx, rx, cx, gx)| (t.plus(tx), r.plus(rx), c + cx, g + gx)),
+        Ok(ChunkOutcome::sum_in_order(results)?.report(input))
+    }
+}
+
+/// One chunk's step through the banded solver, phase by phase.
+struct ChunkStep<'i, 'p, 's> {
+    input: &'i SolveInput<'i>,
+    model: &'i StrandModel,
+    part: &'p mut ChunkState<'s>,
+}
+
+impl<'i, 'p, 's> ChunkStep<'i, 'p, 's> {
+    fn new(input: &'i SolveInput<'i>, part: &'p mut ChunkState<'s>) -> Self {
+        Self {
+            input,
+            model: input.ctx.model,
+            part,
+        }
+    }
+
+    /// Chunk-local vertex range of strand `s`.
+    fn local(&self, s: usize) -> Range<usize> {
+        let base = self.part.chunk.vertices.start;
+        let r = self.model.range(s);
+        r.start - base..r.end - base
+    }
+
+    /// Forces, assembly, factorisation, solve and update, each timed.
+    fn run(&mut self, sc: &mut Scratch) -> Result<ChunkOutcome, SimError> {
+        let t0 = Instant::now();
+        self.forces(sc);
+        let t1 = Instant::now();
+        self.group(sc);
+        self.assemble(sc);
+        let t2 = Instant::now();
+        self.factorise(sc)?;
+        let t3 = Instant::now();
+        let mut outcome = self.solve(sc)?;
+        let t4 = Instant::now();
+        outcome.times = SolveTimes {
+            forces_s: (t1 - t0).as_secs_f64(),
+            assembly_s: (t2 - t1).as_secs_f64(),
+            factorisation_s: (t3 - t2).as_secs_f64(),
+            solve_s: (t4 - t3).as_secs_f64(),
+        };
+        Ok(outcome)
+    }
+
+    /// Every force effect on every strand, with the conservative part of
+    /// the force when the energy guard needs it.
+    fn forces(&self, sc: &mut Scratch) {
+        let input = self.input;
+        for (k, s) in self.part.chunk.strands.clone().enumerate() {
+            let view = strand_view(input, s, self.local(s), self.part.x, self.part.v);
+            if input.energy_guard {
+                accumulate_with_potential_force(
+                    input,
+                    &view,
+                    &mut sc.systems[k],
+                    true,
+                    &mut sc.potential_force[k],
+                );
+            } else {
+                accumulate(input, &view, &mut sc.systems[k], true);
+            }
+        }
+    }
+
+    /// Groups consecutive strands of the same length into lanes.
+    fn group(&self, sc: &mut Scratch) {
+        let strands = self.part.chunk.strands.clone();
+        let count = strands.len();
+        sc.groups.clear();
+        let mut k = 0;
+        while k < count {
+            let len = self.model.range(strands.start + k).len();
+            if k + LANES <= count && (1..LANES).all(|l| self.model.range(strands.start + k + l).len() == len)
+            {
+                sc.groups.push(Group::Packed(k));
+                k += LANES;
+            } else {
+                sc.groups.push(Group::Single(k));
+                k += 1;
+            }
+        }
+    }
+
+    /// Right-hand sides of every strand, then the matrices of each group.
+    fn assemble(&self, sc: &mut Scratch) {
+        let (input, model) = (self.input, self.model);
+        let h = input.ctx.dt_s;
+        let strands = self.part.chunk.strands.clone();
+        for (k, s) in strands.clone().enumerate() {
+            let l = self.local(s);
+            let r = model.range(s);
+            kinematic_dv(
+                input,
+                s,
+                &self.part.x[l.clone()],
+                &self.part.v[l],
+                &mut sc.dv_kinematic,
+            );
+            assemble_rhs(
+                &sc.systems[k],
+                &model.pinned[r],
+                &sc.dv_kinematic,
+                h,
+                &mut sc.rhs[k],
+            );
+        }
+        for (gi, g) in sc.groups.iter().enumerate() {
+            match *g {
+                Group::Packed(k0) => {
+                    let systems = &sc.systems;
+                    sc.packed[gi].assemble(std::array::from_fn(|l| {
+                        let r = model.range(strands.start + k0 + l);
+                        (&systems[k0 + l], &model.mass[r.clone()], &model.pinned[r])
+                    }));
+                }
+                Group::Single(k) => {
+                    let s = strands.start + k;
+                    let l = self.local(s);
+                    let r = model.range(s);
+                    kinematic_dv(
+                        input,
+                        s,
+                        &self.part.x[l.clone()],
+                        &self.part.v[l.clone()],
+                        &mut sc.dv_kinematic,
+                    );
+                    assemble_blocks(
+                        &sc.systems[k],
+                        &model.mass[r.clone()],
+                        &model.pinned[r],
+                        &self.part.v[l],
+                        &sc.dv_kinematic,
+                        h,
+                        &mut sc.bands[k],
+                        &mut sc.rhs[k],
+                    );
+                }
+            }
+        }
+    }
+
+    /// Cholesky factorisation of every group; a strand whose matrix is not
+    /// positive definite is an error naming it.
+    fn factorise(&self, sc: &mut Scratch) -> Result<(), SimError> {
+        for (gi, g) in sc.groups.iter().enumerate() {
+            let failed = match *g {
+                Group::Packed(k0) => {
+                    let ok = sc.packed[gi].factorize();
+                    ok.iter().position(|&ok| !ok).map(|l| k0 + l)
+                }
+                Group::Single(k) => (!sc.bands[k].factorize()).then_some(k),
+            };
+            if let Some(k) = failed {
+                return Err(SimError::NotPositiveDefinite {
+                    frame: self.input.frame,
+                    step: self.input.step,
+                    strand: self.part.chunk.strands.start + k,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Triangular solves, the residual when asked, the line search of the
+    /// energy guard, and the state update of every strand.
+    fn solve(&mut self, sc: &mut Scratch) -> Result<ChunkOutcome, SimError> {
+        let mut outcome = ChunkOutcome::default();
+        let strands = self.part.chunk.strands.clone();
+        for gi in 0..sc.groups.len() {
+            let g = sc.groups[gi];
+            let (k0, width) = match g {
+                Group::Packed(k0) => (k0, LANES),
+                Group::Single(k) => (k, 1),
+            };
+            if let Group::Packed(_) = g {
+                for l in 0..LANES {
+                    let n = self.model.range(strands.start + k0 + l).len();
+                    sc.packed[gi].set_rhs(l, &sc.rhs[k0 + l][..n]);
+                }
+                sc.packed[gi].solve_in_place();
+            }
+            for k in k0..k0 + width {
+                match g {
+                    Group::Packed(_) => self.finish_strand(sc, k, Some((gi, k - k0)), &mut outcome)?,
+                    Group::Single(_) => self.finish_strand(sc, k, None, &mut outcome)?,
+                }
+            }
+        }
+        Ok(outcome)
+    }
+
+    /// The solution of chunk strand `k` (from lane `lane` of packed group
+    /// `gi`, or its own band), its residual, line search and update.
+    fn finish_strand(
+        &mut self,
+        sc: &mut Scratch,
+        k: usize,
+        packed: Option<(usize, usize)>,
+        outcome: &mut ChunkOutcome,
+    ) -> Result<(), SimError> {
+        let (input, model) = (self.input, self.model);
+        let s = self.part.chunk.strands.start + k;
+        let l = self.local(s);
+        let r = model.range(s);
+        let n = l.len();
+        if input.measure_residual {
+            sc.b[..n].copy_from_slice(&sc.rhs[k][..n]);
+        }
+        match packed {
+            Some((gi, lane)) => sc.packed[gi].get_rhs(lane, &mut sc.rhs[k][..n]),
+            None => sc.bands[k].solve_in_place(&mut sc.rhs[k]),
+        }
+        if input.measure_residual {
+            outcome.residual = outcome.residual.plus(strand_residual(
+                &sc.systems[k],
+                &model.mass[r.clone()],
+                &model.pinned[r],
+                &sc.rhs[k],
+                &sc.b,
+            ));
+        }
+        let g = sc.line_search.globalise(
+            input,
+            s,
+            &self.part.x[l.clone()],
+            &self.part.v[l.clone()],
+            &mut sc.rhs[k][..n],
+            &sc.systems[k].force[..n],
+            &sc.potential_force[k][..n],
         )?;
-        Ok(SolveReport {
-            times,
-            residual: input.measure_residual.then_some(residual),
-            line_search_halvings: halvings,
-            energy_guarded_strands: guarded,
-        })
+        outcome.add(&g);
+        update_strand(
+            input,
+            s,
+            &mut self.part.x[l.clone()],
+            &mut self.part.v[l],
+            &sc.rhs[k],
+            g.velocity_scale,
+        );
+        Ok(())
     }
 }

@@ -23,8 +23,8 @@ use faer::{Conj, MatMut, Par, Side};
 use rayon::prelude::*;
 
 use super::{
-    ChunkState, Globalised, LineSearch, SolveInput, SolveReport, SolveTimes, Solver, SolverKind, accumulate,
-    accumulate_with_potential_force, kinematic_dv, strand_view, update_strand,
+    ChunkOutcome, ChunkState, Globalised, LineSearch, SolveInput, SolveReport, SolveTimes, Solver,
+    SolverKind, accumulate, accumulate_with_potential_force, kinematic_dv, strand_view, update_strand,
 };
 use crate::system::{Band, BlockBand, HALF_BANDWIDTH, ResidualSums, StrandSystem, assemble_blocks};
 use crate::transform::V3;
@@ -159,6 +159,23 @@ impl Solver for SparseImplicit {
         input: &SolveInput<'_>,
         parts: &mut [ChunkState<'_>],
     ) -> Result<SolveReport, SimError> {
+        let mut times = self.assemble(input, parts);
+        let t0 = Instant::now();
+        self.factorise(input)?;
+        let t1 = Instant::now();
+        self.solve_in_place();
+        let outcome = self.update(input, parts)?;
+        let t2 = Instant::now();
+        times.factorisation_s += (t1 - t0).as_secs_f64();
+        times.solve_s += (t2 - t1).as_secs_f64();
+        Ok(ChunkOutcome { times, ..outcome }.report(input))
+    }
+}
+
+impl SparseImplicit {
+    /// Forces and each strand's band into the global values and
+    /// right-hand side, chunk by chunk in parallel.
+    fn assemble(&mut self, input: &SolveInput<'_>, parts: &mut [ChunkState<'_>]) -> SolveTimes {
         let model = input.ctx.model;
         let h = input.ctx.dt_s;
         let max_len = self.max_len;
@@ -229,13 +246,14 @@ impl Solver for SparseImplicit {
                 },
             )
             .collect();
-        let mut times = assembled
+        assembled
             .into_iter()
-            .fold(SolveTimes::default(), SolveTimes::plus);
-        drop(value_parts);
-        drop(rhs_parts);
+            .fold(SolveTimes::default(), SolveTimes::plus)
+    }
 
-        let t0 = Instant::now();
+    /// The numeric factorisation into the preallocated `L` (the right-hand
+    /// side is kept for the residual first).
+    fn factorise(&mut self, input: &SolveInput<'_>) -> Result<(), SimError> {
         self.b.copy_from_slice(&self.rhs);
         let a = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         let stack = MemStack::new(&mut self.scratch);
@@ -254,8 +272,11 @@ impl Solver for SparseImplicit {
                 frame: input.frame,
                 step: input.step,
                 strand: 0,
-            })?;
-        let t1 = Instant::now();
+            })
+    }
+
+    /// `rhs <- A⁻¹ rhs`.
+    fn solve_in_place(&mut self) {
         let llt = LltRef::new(&self.symbolic, &self.l_values);
         llt.solve_in_place_with_conj(
             Conj::No,
@@ -263,90 +284,97 @@ impl Solver for SparseImplicit {
             Par::Seq,
             MemStack::new(&mut self.scratch),
         );
-        let (rhs, b, values) = (&self.rhs, &self.b, &self.values);
-        let residuals: Vec<Result<(ResidualSums, u64, u64), SimError>> = parts
+    }
+
+    /// Each strand's residual when asked, its line search with the energy
+    /// guard, and its state update, chunk by chunk in parallel; summed in
+    /// chunk order.
+    fn update(&self, input: &SolveInput<'_>, parts: &mut [ChunkState<'_>]) -> Result<ChunkOutcome, SimError> {
+        let max_len = self.max_len;
+        let results: Vec<Result<ChunkOutcome, SimError>> = parts
             .par_iter_mut()
             .map_init(
-                || {
-                    (
-                        Vec::new(),
-                        Vec::new(),
-                        StrandSystem::with_capacity(max_len),
-                        LineSearch::with_capacity(max_len),
-                        vec![V3::zeros(); max_len],
-                    )
+                || UpdateScratch {
+                    dv: Vec::new(),
+                    y: Vec::new(),
+                    sys: StrandSystem::with_capacity(max_len),
+                    line_search: LineSearch::with_capacity(max_len),
+                    potential_force: vec![V3::zeros(); max_len],
                 },
-                |(dv, y, sys, ls, fc), part| {
-                    let base = part.chunk.vertices.start;
-                    let mut residual = ResidualSums::default();
-                    let mut halvings = 0u64;
-                    let mut guarded = 0u64;
+                |sc, part| {
+                    let mut outcome = ChunkOutcome::default();
                     for s in part.chunk.strands.clone() {
-                        let r = model.range(s);
-                        let l = r.start - base..r.end - base;
-                        let dofs = 3 * r.start..3 * r.end;
-                        if input.measure_residual {
-                            residual = residual.plus(csc_band_residual(
-                                &values[offsets[s]..offsets[s + 1]],
-                                &model.pinned[r.clone()],
-                                &rhs[dofs.clone()],
-                                &b[dofs.clone()],
-                                y,
-                            ));
-                        }
-                        dv.clear();
-                        dv.extend(rhs[dofs].chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])));
-                        // The global matrix is block diagonal by strand, so Φ is a sum
-                        // over strands and the line search runs strand by strand. The
-                        // start-of-step force was not kept: evaluate it again (no Jacobians).
-                        let g = if input.energy_guard {
-                            accumulate_with_potential_force(
-                                input,
-                                &strand_view(input, s, l.clone(), part.x, part.v),
-                                sys,
-                                false,
-                                fc,
-                            );
-                            ls.globalise(
-                                input,
-                                s,
-                                &part.x[l.clone()],
-                                &part.v[l.clone()],
-                                dv,
-                                &sys.force[..l.len()],
-                                &fc[..l.len()],
-                            )?
-                        } else {
-                            Globalised::FULL_STEP
-                        };
-                        halvings += u64::from(g.halvings);
-                        guarded += u64::from(g.velocity_scale != 1.0);
-                        update_strand(
-                            input,
-                            s,
-                            &mut part.x[l.clone()],
-                            &mut part.v[l],
-                            dv,
-                            g.velocity_scale,
-                        );
+                        self.update_strand(input, part, s, sc, &mut outcome)?;
                     }
-                    Ok((residual, halvings, guarded))
+                    Ok(outcome)
                 },
             )
             .collect();
-        let (residual, halvings, guarded) = residuals
-            .into_iter()
-            .try_fold((ResidualSums::default(), 0, 0), |(r, c, g), x| {
-                x.map(|(rx, cx, gx)| (r.plus(rx), c + cx, g + gx))
-            })?;
-        let t2 = Instant::now();
-        times.factorisation_s += (t1 - t0).as_secs_f64();
-        times.solve_s += (t2 - t1).as_secs_f64();
-        Ok(SolveReport {
-            times,
-            residual: input.measure_residual.then_some(residual),
-            line_search_halvings: halvings,
-            energy_guarded_strands: guarded,
-        })
+        ChunkOutcome::sum_in_order(results)
     }
+
+    fn update_strand(
+        &self,
+        input: &SolveInput<'_>,
+        part: &mut ChunkState<'_>,
+        s: usize,
+        sc: &mut UpdateScratch,
+        outcome: &mut ChunkOutcome,
+    ) -> Result<(), SimError> {
+        let model = input.ctx.model;
+        let offsets = &self.value_offsets;
+        let base = part.chunk.vertices.start;
+        let r = model.range(s);
+        let l = r.start - base..r.end - base;
+        let dofs = 3 * r.start..3 * r.end;
+        if input.measure_residual {
+            outcome.residual = outcome.residual.plus(csc_band_residual(
+                &self.values[offsets[s]..offsets[s + 1]],
+                &model.pinned[r.clone()],
+                &self.rhs[dofs.clone()],
+                &self.b[dofs.clone()],
+                &mut sc.y,
+            ));
+        }
+        sc.dv.clear();
+        sc.dv
+            .extend(self.rhs[dofs].chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])));
+        // The global matrix is block diagonal by strand, so Φ is a sum
+        // over strands and the line search runs strand by strand. The
+        // start-of-step force was not kept: evaluate it again (no Jacobians).
+        let g = if input.energy_guard {
+            let view = strand_view(input, s, l.clone(), part.x, part.v);
+            accumulate_with_potential_force(input, &view, &mut sc.sys, false, &mut sc.potential_force);
+            sc.line_search.globalise(
+                input,
+                s,
+                &part.x[l.clone()],
+                &part.v[l.clone()],
+                &mut sc.dv,
+                &sc.sys.force[..l.len()],
+                &sc.potential_force[..l.len()],
+            )?
+        } else {
+            Globalised::FULL_STEP
+        };
+        outcome.add(&g);
+        update_strand(
+            input,
+            s,
+            &mut part.x[l.clone()],
+            &mut part.v[l],
+            &sc.dv,
+            g.velocity_scale,
+        );
+        Ok(())
+    }
+}
+
+/// Per-thread buffers of [`SparseImplicit::update`].
+struct UpdateScratch {
+    dv: Vec<V3>,
+    y: Vec<f64>,
+    sys: StrandSystem,
+    line_search: LineSearch,
+    potential_force: Vec<V3>,
 }
