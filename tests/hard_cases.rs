@@ -662,7 +662,7 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn every_effect_at_maximum_strength_at_once() {
     let dir = scratch("max-effects");
-    let target = hair::sim::fixtures::procedural_groom(&hair::sim::scene::ProceduralGroom {
+    let target = hair::core::sphere_groom(&hair::core::SphereGroomParams {
         strands: 30,
         vertices: 10,
         length_m: 0.2,
@@ -671,7 +671,8 @@ fn every_effect_at_maximum_strength_at_once() {
         curl_radius_m: 0.01,
         curl_turns: 3.0,
         seed: 9,
-    });
+    })
+    .unwrap();
     hair::io::save_groom(&target, dir.join("target.hair")).unwrap();
     let text = r#"
         frames = 6

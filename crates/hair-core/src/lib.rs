@@ -68,7 +68,9 @@ pub use error::{GroomError, ParamsError, SplineError};
 pub use frames::{Frame, GroomFrames, RootReference, strand_frames, strand_frames_into};
 pub use groom::{Groom, SegmentStats, StrandRef};
 pub use mesh::TriangleMesh;
-pub use procedural::{Ellipsoid, GroomParams, HairStyle, ScalpParams, generate_groom};
+pub use procedural::{
+    Ellipsoid, GroomParams, HairStyle, ScalpParams, SphereGroomParams, generate_groom, sphere_groom,
+};
 
 /// A 3-vector of `f32`, the position and direction type of the workspace.
 pub type Vec3 = nalgebra::Vector3<f32>;

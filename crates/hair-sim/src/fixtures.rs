@@ -4,7 +4,6 @@
 
 use hair_core::{Groom, TriangleMesh, Vec3};
 
-pub use crate::scene::ProceduralGroom;
 use crate::transform::V3;
 
 fn f32v(p: V3) -> Vec3 {
@@ -30,58 +29,10 @@ pub fn curly_strand(root: V3, n: usize, length_m: f64, radius_m: f64, turns: f64
         .collect()
 }
 
-/// Strands grown along the outward normal of a spherical scalp (upper
-/// hemisphere, roots on a Fibonacci spiral), optionally curled.
-pub fn procedural_groom(spec: &ProceduralGroom) -> Groom {
-    let c = V3::from(spec.center);
-    let n = spec.vertices.max(2);
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    let strands: Vec<Vec<Vec3>> = (0..spec.strands)
-        .map(|k| {
-            // Upper hemisphere: y from 1 down to ~0.
-            let y = 1.0 - (k as f64 + 0.5) / spec.strands as f64;
-            let r = (1.0 - y * y).max(0.0).sqrt();
-            let a = golden * k as f64 + spec.seed as f64 * 0.618;
-            let normal = V3::new(r * a.cos(), y, r * a.sin());
-            let root = c + normal * spec.radius_m;
-            // Grow out, then down: a strand leaves the scalp and falls.
-            let side = normal.cross(&V3::y()).try_normalize(1e-9).unwrap_or_else(V3::x);
-            let binormal = normal.cross(&side);
-            let seg = spec.length_m / (n - 1) as f64;
-            let mut p = root;
-            let mut out = Vec::with_capacity(n);
-            out.push(f32v(p));
-            for i in 1..n {
-                let s = i as f64 / (n - 1) as f64;
-                let dir = (normal * (1.0 - s) - V3::y() * s)
-                    .try_normalize(1e-9)
-                    .unwrap_or(normal);
-                let curl = if spec.curl_radius_m > 0.0 && spec.curl_turns > 0.0 {
-                    let ang = std::f64::consts::TAU * spec.curl_turns * s;
-                    (side * ang.cos() + binormal * ang.sin())
-                        * (spec.curl_radius_m * 2.0 * std::f64::consts::PI * spec.curl_turns / (n - 1) as f64)
-                } else {
-                    V3::zeros()
-                };
-                p += dir * seg + curl;
-                out.push(f32v(p));
-            }
-            out
-        })
-        .collect();
-    // Valid by construction: positive lengths, two or more vertices.
-    Groom::from_strands(strands).unwrap_or_else(|_| unreachable_groom())
-}
-
-fn unreachable_groom() -> Groom {
-    // `from_strands` fails only beyond u32::MAX vertices; keep a valid empty groom.
-    Groom::new(Vec::new(), vec![0], Vec::new(), None).unwrap_or_else(|_| unreachable!("empty groom is valid"))
-}
-
 /// A Sintel-sized synthetic groom: `strands` strands of `vertices` vertices,
 /// 0.25 m long, on a 9 cm scalp at y = 1.5 m.
 pub fn sintel_like(strands: usize, vertices: usize) -> Groom {
-    procedural_groom(&ProceduralGroom {
+    hair_core::sphere_groom(&hair_core::SphereGroomParams {
         strands,
         vertices,
         length_m: 0.25,
@@ -91,6 +42,7 @@ pub fn sintel_like(strands: usize, vertices: usize) -> Groom {
         curl_turns: 0.0,
         seed: 0,
     })
+    .expect("a Sintel-like groom of at most 2^26 vertices")
 }
 
 /// An axis-aligned box mesh, outward-facing triangles.

@@ -39,6 +39,7 @@
 mod ellipsoid;
 mod params;
 mod rng;
+mod sphere;
 
 use std::f32::consts::TAU;
 
@@ -49,6 +50,7 @@ use crate::{Groom, ParamsError, Vec3};
 pub use ellipsoid::Ellipsoid;
 pub use params::{GroomParams, HairStyle, ScalpParams};
 use rng::SplitMix64;
+pub use sphere::{SphereGroomParams, sphere_groom};
 
 /// Free vertices keep at least this relative clearance from the scalp: the
 /// ellipsoid's implicit value `sum((p - c) / r)^2` stays at or above

@@ -2,7 +2,7 @@
 //! frames, output, events.
 //!
 //! The groom is a file (`[groom] path`), a minimal spherical-scalp spec
-//! (`[groom.procedural]`, [`ProceduralGroom`]) or hair-core's generator
+//! (`[groom.procedural]`, [`hair_core::SphereGroomParams`]) or hair-core's generator
 //! (`[groom.generator]`, [`hair_core::GroomParams`]); see [`Scene::generate_groom`].
 //!
 //! Parsing is strict: unknown keys, wrong types and out-of-range values are
@@ -51,7 +51,7 @@ pub(crate) use keys::vector3;
 pub use keys::{Invalid, KeyPath};
 pub use sections::{
     ColliderSpec, EventSpec, GroomSpec, HeadSpec, Integrator, KeyframeSpec, Limits, LinearSolver,
-    ProceduralGroom, SolverSettings, StrandSettings,
+    SolverSettings, StrandSettings,
 };
 
 use serde::Deserialize;
@@ -190,7 +190,7 @@ impl Scene {
     /// groom file, which the caller loads).
     pub fn generate_groom(&self) -> Option<Result<hair_core::Groom, SimError>> {
         if let Some(p) = &self.groom.procedural {
-            return Some(Ok(crate::fixtures::procedural_groom(p)));
+            return Some(hair_core::sphere_groom(p).map_err(SimError::from));
         }
         let p = self.groom.generator.as_ref()?;
         Some(hair_core::generate_groom(p).map_err(SimError::from))

@@ -16,53 +16,11 @@ use crate::transform::{HeadMotion, Keyframe, RigidTransform, V3};
 pub struct GroomSpec {
     /// Path of a groom file (TressFX, cyHair...), relative to the scene file.
     pub path: Option<String>,
-    /// A minimal procedural groom (strands on a spherical scalp).
-    pub procedural: Option<ProceduralGroom>,
+    /// A minimal procedural groom (strands on a spherical scalp,
+    /// [`hair_core::sphere_groom`]).
+    pub procedural: Option<hair_core::SphereGroomParams>,
     /// A groom from hair-core's generator ([`hair_core::GroomParams`]).
     pub generator: Option<hair_core::GroomParams>,
-}
-
-/// Strands grown from a spherical scalp: the minimal procedural spec
-/// (`[groom.procedural]`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ProceduralGroom {
-    /// Number of strands.
-    pub strands: usize,
-    /// Vertices per strand (at least 2).
-    #[serde(default = "default_vertices")]
-    pub vertices: usize,
-    /// Strand length, metres.
-    #[serde(default = "default_length")]
-    pub length_m: f64,
-    /// Scalp sphere centre, metres.
-    #[serde(default = "default_center")]
-    pub center: [f64; 3],
-    /// Scalp sphere radius, metres.
-    #[serde(default = "default_radius")]
-    pub radius_m: f64,
-    /// Curl radius, metres (0 = straight strands).
-    #[serde(default)]
-    pub curl_radius_m: f64,
-    /// Curl turns along the strand.
-    #[serde(default)]
-    pub curl_turns: f64,
-    /// Seed of the root placement.
-    #[serde(default)]
-    pub seed: u64,
-}
-
-fn default_vertices() -> usize {
-    16
-}
-fn default_length() -> f64 {
-    0.25
-}
-fn default_center() -> [f64; 3] {
-    [0.0, 1.5, 0.0]
-}
-fn default_radius() -> f64 {
-    0.09
 }
 
 /// Masses and kinematic vertices.
@@ -322,33 +280,22 @@ impl GroomSpec {
             at.path("path", p)?;
         }
         if let Some(p) = &self.generator {
-            p.check().map_err(|e| {
-                let mut key = at.key("generator");
-                for part in e.field.split('.') {
-                    key = key.key(part);
-                }
-                key.refuse(format!("{} ({})", e.reason, e.value))
-            })?;
+            p.check().map_err(|e| refuse_param(&at.key("generator"), &e))?;
         }
         if let Some(p) = &self.procedural {
-            p.check(&at.key("procedural"))?;
+            p.check().map_err(|e| refuse_param(&at.key("procedural"), &e))?;
         }
         Ok(())
     }
 }
 
-impl ProceduralGroom {
-    fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
-        at.ensure(self.strands >= 1, "strands", || "must be at least 1".into())?;
-        at.ensure(self.vertices >= 2, "vertices", || {
-            format!("must be at least 2, got {}", self.vertices)
-        })?;
-        at.positive("length_m", self.length_m)?;
-        at.positive("radius_m", self.radius_m)?;
-        at.non_negative("curl_radius_m", self.curl_radius_m)?;
-        at.non_negative("curl_turns", self.curl_turns)?;
-        at.finite("center", &self.center)
+/// A generator parameter hair-core refused, at its key under `at`.
+fn refuse_param(at: &KeyPath, e: &hair_core::ParamsError) -> Invalid {
+    let mut key = at.clone();
+    for part in e.field.split('.') {
+        key = key.key(part);
     }
+    key.refuse(format!("{} ({})", e.reason, e.value))
 }
 
 impl StrandSettings {
