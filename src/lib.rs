@@ -27,7 +27,6 @@ pub use hair_sim as sim;
 pub use hair_sim::checkpoint;
 
 pub mod bench;
-pub mod picture;
 
 /// The README's Rust examples, compiled and run as doc-tests.
 #[cfg(doctest)]

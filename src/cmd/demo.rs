@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use hair::picture::{PictureOptions, Pose, figure3, render_pose};
 use hair::pipeline::{LoadedScene, simulate_to_log};
+use hair::shade::picture::{PictureOptions, Pose, figure3, render_pose};
 use hair_core::{Groom, Vec3};
 use hair_io::log::{FrameLogReader, LogOptions};
 use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams};

@@ -7,8 +7,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
-use hair::picture::{PictureOptions, Pose, render_pose};
 use hair::pipeline::SOURCE_METADATA;
+use hair::shade::picture::{PictureOptions, Pose, render_pose};
 use hair_core::{Groom, TriangleMesh, Vec3};
 use hair_io::log::FrameLogReader;
 use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams};

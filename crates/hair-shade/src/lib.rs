@@ -90,6 +90,7 @@ mod error;
 pub mod fixtures;
 mod image;
 pub mod interpolate;
+pub mod picture;
 mod raster;
 mod render;
 pub mod shading;

@@ -1,15 +1,15 @@
 //! From keyhairs to a picture: volumetric normals at rest carried to the
 //! pose by parallel transport (paper section 4.1), render hairs interpolated
-//! from keyhairs, then the hair-shade renderer. Shared by `hair render` and
-//! `hair demo`.
+//! from keyhairs, then the hair-shade renderer. What `hair render` and `hair demo`
+//! draw.
 
-use anyhow::Result;
 use hair_core::{Groom, TriangleMesh, Vec3};
-use hair_shade::{
-    InterpolationParams, RenderInput, RenderOptions, Rendered, ShadingModel, ShellParams, TransportedNormals,
-    interpolate_render_hairs, render, shell_normals,
-};
 use nalgebra::Rotation3;
+
+use crate::{
+    Image, InterpolationParams, RenderInput, RenderOptions, Rendered, ShadeError, ShadingModel, ShellParams,
+    TransportedNormals, interpolate_render_hairs, render, render_shell, shell_normals,
+};
 
 /// A pose to draw.
 pub struct Pose<'a> {
@@ -40,7 +40,7 @@ pub fn posed_normals(
     pose: &Pose<'_>,
     shading: ShadingModel,
     shell: &ShellParams,
-) -> Result<Option<Vec<Vec3>>> {
+) -> Result<Option<Vec<Vec3>>, ShadeError> {
     if shading.volumetric_weight() == 0.0 {
         return Ok(None);
     }
@@ -56,7 +56,7 @@ pub fn posed_normals(
 }
 
 /// Renders one pose.
-pub fn render_pose(pose: &Pose<'_>, options: &PictureOptions) -> Result<Rendered> {
+pub fn render_pose(pose: &Pose<'_>, options: &PictureOptions) -> Result<Rendered, ShadeError> {
     let normals = posed_normals(pose, options.render.shading, &options.shell)?;
     let hairs;
     let (hair, normals) = if options.render_hairs > 1 {
@@ -75,13 +75,13 @@ pub fn render_pose(pose: &Pose<'_>, options: &PictureOptions) -> Result<Rendered
         head: pose.head,
         grid_shadow: None,
     };
-    Ok(render(&input, &options.render)?)
+    render(&input, &options.render)
 }
 
 /// Paper figure 3 as one image: the hair shell (the density isosurface,
 /// shaded with its own normal), the hair with volumetric normals, and the
 /// hair with Kajiya-Kay, side by side. All three share one camera.
-pub fn figure3(pose: &Pose<'_>, options: &PictureOptions) -> Result<hair_shade::Image> {
+pub fn figure3(pose: &Pose<'_>, options: &PictureOptions) -> Result<Image, ShadeError> {
     let rest = pose.rest.unwrap_or(pose.keyhairs);
     let shell = shell_normals(rest, &options.shell)?;
     let mut kajiya = PictureOptions {
@@ -114,8 +114,8 @@ pub fn figure3(pose: &Pose<'_>, options: &PictureOptions) -> Result<hair_shade::
         head: pose.head,
         grid_shadow: None,
     };
-    let shell_img = hair_shade::render_shell(&shell.sdf, &input, &kajiya.render)?;
-    Ok(hair_shade::Image::side_by_side(
+    let shell_img = render_shell(&shell.sdf, &input, &kajiya.render)?;
+    Ok(Image::side_by_side(
         &[shell_img.image, vol.image, kk.image],
         [0.0, 0.0, 0.0],
     ))
