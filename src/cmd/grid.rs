@@ -1,7 +1,8 @@
 //! `hair grid GROOM --cell H [--density D.npy] [--sdf S.npy (--iso X |
 //! --iso-rel F) [--band K] [--normals N.npy] [--order 1|2] [--solver fmm|exact]] [--json]`: splat a
 //! groom's vertices into a sparse density grid (paper eq. 1), optionally build
-//! the hair shell's narrow-band signed distance (DESIGN 1.4), and report both.
+//! the hair shell's narrow-band signed distance (paper section 4.1: the
+//! eikonal equation solved from the density's isosurface), and report both.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -64,7 +65,6 @@ pub struct Args {
     json: bool,
 }
 
-/// Runs `hair grid`.
 /// Cells the dense box around a groom may hold (1 GiB of `f32`): Sintel
 /// at 1 mm holds about 30 M.
 const MAX_BOX_CELLS: f64 = (1u64 << 28) as f64;
@@ -103,9 +103,16 @@ fn check_box_size(args: &Args, groom: &hair_core::Groom) -> Result<()> {
 /// command warns (OpenVDB's bar for fog to SDF: 90% must pass).
 const EIKONAL_BAR_PERCENT: f64 = 10.0;
 
+/// Runs `hair grid`.
 pub fn run(args: Args) -> Result<ExitCode> {
     if !(args.cell.is_finite() && args.cell > 0.0) {
         bail!("--cell {}: the cell size must be finite and positive", args.cell);
+    }
+    if !(args.smooth.is_finite() && args.smooth >= 0.0) {
+        bail!(
+            "--smooth {}: the radius must be finite and non-negative",
+            args.smooth
+        );
     }
     let groom = hair_io::load_groom(&args.groom)?;
     if groom.is_empty() {
@@ -116,16 +123,39 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     // World origin at 0 keeps grids of different frames and grooms aligned.
     let geometry = GridGeometry::new(Vec3::zeros(), args.cell)?;
-    if !(args.smooth.is_finite() && args.smooth >= 0.0) {
-        bail!(
-            "--smooth {}: the radius must be finite and non-negative",
-            args.smooth
-        );
-    }
     check_box_size(&args, &groom)?;
+    let (density, dense_box, mut report) = density_grid(&args, &groom, geometry)?;
+    let wants_shell =
+        args.sdf.is_some() || args.normals.is_some() || args.iso.is_some() || args.iso_rel.is_some();
+    if wants_shell {
+        report["shell"] = shell(&args, &density, &dense_box, &mut report)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_text(&report, 0);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The vertex box of the density's dense export.
+struct DenseBox {
+    /// First vertex, x y z.
+    vertex_min: [i32; 3],
+    /// Vertices along z, y, x.
+    shape: [usize; 3],
+}
+
+/// The groom's (smoothed) density, written to `--density`, its dense box,
+/// and the report of it.
+fn density_grid(
+    args: &Args,
+    groom: &hair_core::Groom,
+    geometry: GridGeometry,
+) -> Result<(SparseGrid, DenseBox, serde_json::Value)> {
     let mut raw = SparseGrid::new(geometry);
     let points = if args.curves {
-        strand_samples(&groom, 0.5 * args.cell)
+        strand_samples(groom, 0.5 * args.cell)
     } else {
         groom.positions().to_vec()
     };
@@ -155,79 +185,91 @@ pub fn run(args: Args) -> Result<ExitCode> {
         dense.save_npy(path)?;
         report["density_npy"] = json!(path.display().to_string());
     }
-    let wants_shell =
-        args.sdf.is_some() || args.normals.is_some() || args.iso.is_some() || args.iso_rel.is_some();
-    if wants_shell {
-        let iso = match (args.iso, args.iso_rel) {
-            (Some(x), None) => x,
-            (None, Some(f)) => {
-                if !(f.is_finite() && f > 0.0) {
-                    bail!("--iso-rel {f}: must be finite and positive");
-                }
-                (mean_positive_density(&density) * f64::from(f)) as f32
+    let dense_box = DenseBox {
+        vertex_min: dense.vertex_min,
+        shape: dense.shape,
+    };
+    Ok((density, dense_box, report))
+}
+
+/// The iso value of the shell: `--iso`, or `--iso-rel` times the mean
+/// positive density.
+fn iso_value(args: &Args, density: &SparseGrid) -> Result<f32> {
+    match (args.iso, args.iso_rel) {
+        (Some(x), None) => Ok(x),
+        (None, Some(f)) => {
+            if !(f.is_finite() && f > 0.0) {
+                bail!("--iso-rel {f}: must be finite and positive");
             }
-            _ => bail!("the shell needs an iso value: --iso X or --iso-rel F"),
-        };
-        if args.band == 0 {
-            bail!("--band 0: the narrow band needs at least one cell");
+            Ok((mean_positive_density(density) * f64::from(f)) as f32)
         }
-        let options = SdfOptions {
-            band_cells: args.band,
-            order: if args.order == 1 {
-                Order::First
-            } else {
-                Order::Second
-            },
-            ..SdfOptions::default()
-        };
-        let start = std::time::Instant::now();
-        let solver = if args.solver == "exact" {
-            Solver::ClosestTriangle
+        _ => bail!("the shell needs an iso value: --iso X or --iso-rel F"),
+    }
+}
+
+/// The hair shell's signed distance (and normals) over the density's box
+/// grown by the band, written where asked; returns the report of it, and
+/// warns when the band fails the eikonal check.
+fn shell(
+    args: &Args,
+    density: &SparseGrid,
+    dense: &DenseBox,
+    report: &mut serde_json::Value,
+) -> Result<serde_json::Value> {
+    let iso = iso_value(args, density)?;
+    if args.band == 0 {
+        bail!("--band 0: the narrow band needs at least one cell");
+    }
+    let options = SdfOptions {
+        band_cells: args.band,
+        order: if args.order == 1 {
+            Order::First
         } else {
-            Solver::FastMarching
-        };
-        let sdf = density_to_sdf_with(&density, iso, &options, solver)?;
-        let seconds = start.elapsed().as_secs_f64();
-        let d = diagnose(&sdf);
-        if d.eikonal_failure_percent > EIKONAL_BAR_PERCENT {
-            eprintln!(
-                "warning: {:.1}% of the band's voxels have |grad S| outside [0.99, 1.01] (bar: {EIKONAL_BAR_PERCENT}%): {}",
-                d.eikonal_failure_percent,
-                if args.smooth < 5.0 || !args.curves {
-                    "the density is likely a sponge of one-cell tubes around single strands; a hair volume needs `--curves --smooth 5` (or more)"
-                } else {
-                    "the shell has features finer than the cells; smooth more or use smaller cells"
-                }
-            );
-        }
-        // Export over the density's box grown by the band, so the whole band fits.
-        let k = args.band as i32;
-        let vmin = dense.vertex_min.map(|c| c - k);
-        let vmax: [i32; 3] = std::array::from_fn(|a| dense.vertex_min[a] + dense.shape[2 - a] as i32 - 1 + k);
-        if let Some(path) = &args.sdf {
-            sdf.save_sdf_npy(path, vmin, vmax)?;
-            report["sdf_npy"] = json!(path.display().to_string());
-        }
-        if let Some(path) = &args.normals {
-            sdf.save_normals_npy(path, vmin, vmax)?;
-            report["normals_npy"] = json!(path.display().to_string());
-        }
-        report["shell"] = json!({
-            "iso": iso,
-            "band_cells": args.band,
-            "order": args.order,
-            "solver": args.solver,
-            "export_vertex_min": vmin,
-            "export_vertex_max": vmax,
-            "seconds": seconds,
-            "us_per_band_voxel": seconds * 1e6 / (d.band_voxels.max(1) as f64),
-            "diagnose": serde_json::to_value(&d)?,
-        });
-    }
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+            Order::Second
+        },
+        ..SdfOptions::default()
+    };
+    let start = std::time::Instant::now();
+    let solver = if args.solver == "exact" {
+        Solver::ClosestTriangle
     } else {
-        print_text(&report, 0);
+        Solver::FastMarching
+    };
+    let sdf = density_to_sdf_with(density, iso, &options, solver)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let d = diagnose(&sdf);
+    if d.eikonal_failure_percent > EIKONAL_BAR_PERCENT {
+        eprintln!(
+            "warning: {:.1}% of the band's voxels have |grad S| outside [0.99, 1.01] (bar: {EIKONAL_BAR_PERCENT}%): {}",
+            d.eikonal_failure_percent,
+            if args.smooth < 5.0 || !args.curves {
+                "the density is likely a sponge of one-cell tubes around single strands; a hair volume needs `--curves --smooth 5` (or more)"
+            } else {
+                "the shell has features finer than the cells; smooth more or use smaller cells"
+            }
+        );
     }
-    Ok(ExitCode::SUCCESS)
+    // Export over the density's box grown by the band, so the whole band fits.
+    let k = args.band as i32;
+    let vmin = dense.vertex_min.map(|c| c - k);
+    let vmax: [i32; 3] = std::array::from_fn(|a| dense.vertex_min[a] + dense.shape[2 - a] as i32 - 1 + k);
+    if let Some(path) = &args.sdf {
+        sdf.save_sdf_npy(path, vmin, vmax)?;
+        report["sdf_npy"] = json!(path.display().to_string());
+    }
+    if let Some(path) = &args.normals {
+        sdf.save_normals_npy(path, vmin, vmax)?;
+        report["normals_npy"] = json!(path.display().to_string());
+    }
+    Ok(json!({
+        "iso": iso,
+        "band_cells": args.band,
+        "order": args.order,
+        "solver": args.solver,
+        "export_vertex_min": vmin,
+        "export_vertex_max": vmax,
+        "seconds": seconds,
+        "us_per_band_voxel": seconds * 1e6 / (d.band_voxels.max(1) as f64),
+        "diagnose": serde_json::to_value(&d)?,
+    }))
 }
