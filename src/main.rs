@@ -1,5 +1,5 @@
 //! The `hair` command-line tool: simulate, inspect, grid, render and compare
-//! hair, following the contract in DESIGN section 3.
+//! hair. The commands and flags are documented in the README.
 //!
 //! Errors go to stderr with the file, position and reason; the exit code is 2
 //! for an error, 1 when `hair diff` finds runs that differ, 0 otherwise.

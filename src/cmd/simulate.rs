@@ -39,8 +39,8 @@ pub struct Args {
     #[arg(long, value_name = "K", default_value_t = 0)]
     foxglove_every: u32,
     /// Chunk compression of the log: none, lz4 or zstd. Simulated f32 state
-    /// hardly compresses (LZ4: 2.5% smaller on Sintel for twice the writer's
-    /// time), so the default is none. A resume follows the log's.
+    /// hardly compresses (its low mantissa bits are noise), so the default
+    /// is none. A resume follows the log's.
     #[arg(long, value_name = "KIND", default_value = "none")]
     compression: LogCompression,
 }

@@ -1,4 +1,4 @@
-//! The step's volumetric grids (DESIGN 1.2, 1.3; paper sections 5.1, 5.2),
+//! The step's volumetric grids (paper sections 5.1 and 5.2),
 //! built by the stepper once per step, only when some effect asks for them
 //! ([`crate::Needs`] of the effects), and shared.
 //!

@@ -1,5 +1,5 @@
-//! Density targets, the directing tool of the paper's section 5.2 (eq. 3,
-//! DESIGN 1.3): `F_i = m_i k (-dE/dP_i)` with `E = 1/2 sum_v (Ds - Dt)^2`.
+//! Density targets, the directing tool of the paper's section 5.2 (eq. 3):
+//! `F_i = m_i k (-dE/dP_i)` with `E = 1/2 sum_v (Ds - Dt)^2`.
 //!
 //! `Ds` is the particles' density and `Dt` the target's (another groom, or
 //! frame N of an earlier run: the caller loads the point set and hands it to

@@ -1,5 +1,5 @@
-//! Velocity smoothing, the hair-hair interaction of the paper's section 5.1
-//! (DESIGN 1.2): drag of every particle toward the smoothed grid velocity
+//! Velocity smoothing, the hair-hair interaction of the paper's section 5.1:
+//! drag of every particle toward the smoothed grid velocity
 //! at its position, `f_i = m_i r (U_i - v_i)`.
 //!
 //! The stepper splats density and momentum on a grid of `cell_size_m`,

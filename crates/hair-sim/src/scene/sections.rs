@@ -67,9 +67,9 @@ pub struct SolverSettings {
     /// Globalise the implicit step so undriven strands never gain energy
     /// (line search on the incremental potential, a second Newton iteration,
     /// a kinetic-energy guard as last resort; see
-    /// [`crate::solver`]). Off by default: on Sintel it costs +17-28% per
-    /// step with the head turning and 2.1x with it still (two thirds of the
-    /// strand-steps then need the second Newton iteration).
+    /// [`crate::solver`]). Off by default: strands that settle under
+    /// gravity with the head still need the second Newton iteration on most
+    /// steps, which is where its cost goes (the README gives the figures).
     pub energy_guard: bool,
 }
 

@@ -196,7 +196,7 @@ impl LineSearch {
         (0.0, MAX_HALVINGS + 1, u0, phi0)
     }
 
-    /// Globalises one strand's backward-Euler step (issue 9): keeps the
+    /// Globalises one strand's backward-Euler step: keeps the
     /// energy of undriven strands from rising at coarse steps.
     ///
     /// Backward Euler is the minimisation of the incremental potential
