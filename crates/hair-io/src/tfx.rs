@@ -201,7 +201,10 @@ fn read_thickness(bin: &Bin<'_>, off: u64, strands: u64) -> Result<Option<Vec<f3
 
 /// Assembles and validates a groom of `strands` strands of `per_strand`
 /// vertices; a bad vertex is reported at its byte offset.
-#[allow(clippy::too_many_arguments)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the arrays of the file as read, each validated here"
+)]
 fn build(
     bin: &Bin<'_>,
     positions: Vec<Vec3>,

@@ -34,7 +34,10 @@ pub struct SdfGrid {
 }
 
 impl SdfGrid {
-    #[allow(clippy::too_many_arguments)]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the parts of the grid, as the builder has them"
+    )]
     pub(crate) fn from_parts(
         geometry: GridGeometry,
         band_cells: u32,

@@ -138,7 +138,10 @@ pub fn volumetric_phong(n: Vec3, l: Vec3, e: Vec3, kd: f32, ks: f32, shininess: 
 /// The reflected radiance of one light at a hair point, in linear RGB:
 /// `transmittance * light * (diffuse * albedo + specular * specular_color)`,
 /// the terms mixed by `model`. `normal` is the volumetric normal, if any.
-#[allow(clippy::too_many_arguments)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "called per shaded sample: plain scalars and vectors, no struct built per call"
+)]
 #[inline]
 pub fn shade_hair(
     model: ShadingModel,

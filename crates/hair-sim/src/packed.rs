@@ -15,8 +15,10 @@
 //! [`BlockBand::factorize`]: crate::system::BlockBand::factorize
 //! [`BlockBand::solve_in_place`]: crate::system::BlockBand::solve_in_place
 
-// 3x3 block kernels index rows and columns of several blocks together.
-#![allow(clippy::needless_range_loop)]
+#![allow(
+    clippy::needless_range_loop,
+    reason = "3x3 block kernels index rows and columns of several blocks together"
+)]
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 

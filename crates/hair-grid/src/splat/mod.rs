@@ -263,7 +263,10 @@ impl Splatter {
 /// blocks (each with its fresh flag) per destination. On an error the
 /// fresh blocks already activated are filled with their background, so no
 /// stale value becomes visible.
-#[allow(clippy::type_complexity)]
+#[allow(
+    clippy::type_complexity,
+    reason = "one array of grids and one of their block slots, by channel"
+)]
 fn activate_all<'g, G: Grid, const C: usize>(
     grids: [&'g mut G; C],
     dest: &[BlockCoord],

@@ -1,5 +1,8 @@
 //! Shared fixtures and the backend parity harness.
-#![allow(dead_code)]
+#![allow(
+    dead_code,
+    reason = "each test binary uses its own part of the shared helpers"
+)]
 
 use hair_core::Vec3;
 use hair_grid::{DenseArray, DenseGrid, Grid, GridGeometry, SparseGrid, to_dense};

@@ -1,7 +1,10 @@
 //! Shared helpers for the integration tests: where the real data lives, and
 //! a small deterministic generator for mutations.
 
-#![allow(dead_code)]
+#![allow(
+    dead_code,
+    reason = "each test binary uses its own part of the shared helpers"
+)]
 
 use std::path::PathBuf;
 

@@ -20,7 +20,10 @@ pub(super) struct QefSolution {
 
 /// Eigen decomposition of a symmetric 3x3 matrix by cyclic Jacobi rotations:
 /// (eigenvalues, eigenvectors as columns).
-#[allow(clippy::needless_range_loop)]
+#[allow(
+    clippy::needless_range_loop,
+    reason = "Jacobi rotations index rows and columns together"
+)]
 fn symmetric_eigen(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     for _ in 0..20 {
@@ -60,7 +63,10 @@ fn symmetric_eigen(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
 /// The point minimising `sum (n_i . (x - p_i))^2`, nearest the mass point
 /// along directions the planes do not fix, with the mean squared residual
 /// and the number of directions fixed; `None` for fewer than two planes.
-#[allow(clippy::needless_range_loop)]
+#[allow(
+    clippy::needless_range_loop,
+    reason = "3x3 normal equations indexed by row and column"
+)]
 pub(super) fn solve_qef(planes: &[Plane]) -> Option<QefSolution> {
     if planes.len() < 2 {
         return None;

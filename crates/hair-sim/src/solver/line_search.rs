@@ -157,7 +157,10 @@ impl LineSearch {
     /// `u_full` is `U(1)` when known (the energy check evaluated it): the
     /// same values, not evaluated again. Returns `(α, j, U(α), Φ(α))`,
     /// with `self.y` at `α`.
-    #[allow(clippy::too_many_arguments)] // the two known values are what saves the work
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the two known values are what saves the work"
+    )]
     fn backtrack(
         &mut self,
         input: &SolveInput<'_>,
@@ -237,7 +240,10 @@ impl LineSearch {
     /// [`accumulate_with_potential_force`] at the start of the step).
     /// `dv` becomes the total change of velocity. Strands are independent
     /// and processed in a fixed order: deterministic on any thread count.
-    #[allow(clippy::too_many_arguments)] // the strand's state, its step and both start-of-step forces
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the strand's state, its step and both start-of-step forces"
+    )]
     pub(crate) fn globalise(
         &mut self,
         input: &SolveInput<'_>,
@@ -362,7 +368,10 @@ impl LineSearch {
     /// its rounding slack). `dv` is the first step's direction (the
     /// iterate is `x + h (w + 0 dv)`). Returns the step taken and its
     /// halvings.
-    #[allow(clippy::too_many_arguments)] // the strand's state and the energies it is bounded by
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the strand's state and the energies it is bounded by"
+    )]
     fn newton_iteration(
         &mut self,
         input: &SolveInput<'_>,
@@ -386,7 +395,7 @@ impl LineSearch {
         // The held-fixed forces' power, re-evaluated at the iterate's velocity
         // (damping then only takes energy out; only a drive like wind adds).
         let mut work = 0.0;
-        #[allow(clippy::needless_range_loop)] // five arrays indexed together
+        #[allow(clippy::needless_range_loop, reason = "five arrays indexed together")]
         for k in 0..n {
             let g = r.start + k;
             if !m.pinned[g] {

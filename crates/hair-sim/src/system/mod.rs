@@ -130,7 +130,10 @@ impl StrandSystem {
     /// `K = k [u uᵀ + t (I - u uᵀ)]`, `C = c u uᵀ` (see [`crate::effects::Springs`]),
     /// written out so it costs no 3x3 products; `dv = v_i - v_j`.
     #[inline]
-    #[allow(clippy::too_many_arguments)] // hot path: scalars, not a struct built per spring
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "hot path: scalars, not a struct built per spring"
+    )]
     pub fn add_spring(&mut self, i: usize, j: usize, u: &V3, k: f64, c: f64, t: f64, dv: &V3) {
         debug_assert!(j > i && j - i <= MAX_SPRING_REACH);
         if !self.jacobians {
@@ -199,7 +202,11 @@ pub fn spring_block(h: f64, u: &V3, k: f64, c: f64, t: f64, dv: &V3) -> (M3, V3)
 /// that the effects accumulate `K v`, and kept for the signature), with the kinematic vertices' `Δv` (`dv_kinematic`, read only where
 /// `pinned`) eliminated: their rows become identity rows whose solution is
 /// the prescribed `Δv`.
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // blocks, masses and flags by vertex
+#[allow(
+    clippy::too_many_arguments,
+    clippy::needless_range_loop,
+    reason = "blocks, masses and flags by vertex"
+)]
 pub fn assemble_blocks(
     sys: &StrandSystem,
     mass: &[f64],
@@ -242,7 +249,7 @@ pub fn assemble_blocks(
 /// hold the prescribed `Δv`): what the lane-packed path
 /// ([`PackedBand`](crate::packed::PackedBand)) pairs with its own packing of
 /// the blocks.
-#[allow(clippy::needless_range_loop)] // forces, kv, flags and rhs by vertex
+#[allow(clippy::needless_range_loop, reason = "forces, kv, flags and rhs by vertex")]
 pub fn assemble_rhs(sys: &StrandSystem, pinned: &[bool], dv_kinematic: &[V3], h: f64, rhs: &mut [V3]) {
     let n = sys.len();
     let h2 = h * h;

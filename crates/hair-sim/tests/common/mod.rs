@@ -1,5 +1,8 @@
 //! Shared helpers for the integration tests.
-#![allow(dead_code)]
+#![allow(
+    dead_code,
+    reason = "each test binary uses its own part of the shared helpers"
+)]
 
 use hair_sim::effects::{CollisionsParams, Drag, Gravity, Springs};
 use hair_sim::scene::{EffectSpec, GroomSpec, Integrator, LinearSolver, SolverSettings};
