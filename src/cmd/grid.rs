@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use hair_core::Vec3;
 use hair_grid::{
     Grid, GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density, strand_samples, to_dense,
@@ -65,38 +65,18 @@ pub struct Args {
     json: bool,
 }
 
-/// Cells the dense box around a groom may hold (1 GiB of `f32`): Sintel
-/// at 1 mm holds about 30 M.
-const MAX_BOX_CELLS: f64 = (1u64 << 28) as f64;
-
 /// Refuses, before any splatting, a cell size so small for the groom that
-/// its box (grown by the smoothing and the band) would not fit: a groom in
-/// centimetres given a cell in metres would otherwise splat and smooth for
-/// minutes before the dense export fails.
-fn check_box_size(args: &Args, groom: &hair_core::Groom) -> Result<()> {
+/// its box (grown by the smoothing and the band) would not fit.
+fn check_box_size(args: &Args, groom: &hair_core::Groom, geometry: &GridGeometry) -> Result<()> {
     let b = groom.bounds();
-    let extent = b.max - b.min;
-    let margin = 2.0 * (f64::from(args.smooth) + args.band as f64 + 2.0);
-    let cells: [f64; 3] =
-        std::array::from_fn(|k| (f64::from(extent[k]) / f64::from(args.cell)).ceil() + margin);
-    let count = cells.iter().product::<f64>();
-    if count > MAX_BOX_CELLS {
-        bail!(
-            "{}: the groom spans {:.4} x {:.4} x {:.4} (its file's length unit), {:.0} x {:.0} x {:.0} cells of {}: {:.2e} cells, over the limit of {:.2e}; the cell size is in the groom's unit (a cell of {:.3} gives about 200 cells across it)",
+    let margin = f64::from(args.smooth) + f64::from(args.band) + 2.0;
+    geometry.check_box(b.min, b.max, margin).with_context(|| {
+        format!(
+            "{}: the groom does not fit a grid of --cell {}",
             args.groom.display(),
-            extent[0],
-            extent[1],
-            extent[2],
-            cells[0],
-            cells[1],
-            cells[2],
-            args.cell,
-            count,
-            MAX_BOX_CELLS,
-            extent.max() / 200.0
-        );
-    }
-    Ok(())
+            args.cell
+        )
+    })
 }
 
 /// Percentage of band voxels allowed to fail the eikonal check before the
@@ -123,7 +103,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     // World origin at 0 keeps grids of different frames and grooms aligned.
     let geometry = GridGeometry::new(Vec3::zeros(), args.cell)?;
-    check_box_size(&args, &groom)?;
+    check_box_size(&args, &groom, &geometry)?;
     let (density, dense_box, mut report) = density_grid(&args, &groom, geometry)?;
     let wants_shell =
         args.sdf.is_some() || args.normals.is_some() || args.iso.is_some() || args.iso_rel.is_some();

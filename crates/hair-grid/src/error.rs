@@ -69,6 +69,27 @@ pub enum GridError {
         /// Bytes requested.
         bytes: u64,
     },
+    /// The box around the points holds more cells than a grid may span.
+    #[error(
+        "the points span {:.4} x {:.4} x {:.4} (their length unit), {:.0} x {:.0} x {:.0} cells of {cell}: \
+         {count:.2e} cells, over the limit of {limit:.2e}; the cell size is in the points' unit (a cell of \
+         {suggested:.3} gives about 200 cells across them)",
+        extent[0], extent[1], extent[2], cells[0], cells[1], cells[2]
+    )]
+    BoxTooLarge {
+        /// Extent of the points' box.
+        extent: [f32; 3],
+        /// Cells along x, y, z, margin included.
+        cells: [f64; 3],
+        /// The cell size.
+        cell: f32,
+        /// Cells of the box.
+        count: f64,
+        /// The largest box allowed ([`crate::MAX_BOX_CELLS`]).
+        limit: f64,
+        /// A cell size giving about 200 cells across the largest side.
+        suggested: f32,
+    },
     /// Writing an export failed.
     #[error("writing {what}: {source}")]
     Io {

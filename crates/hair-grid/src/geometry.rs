@@ -58,7 +58,36 @@ impl CellPoint {
     }
 }
 
+/// Cells the box of a grid's points may hold (1 GiB of `f32` were it
+/// dense): a sparse grid allocates only the blocks its points touch, but a
+/// box this large means the cell size is in the wrong unit (a groom in
+/// centimetres given a cell in metres), and its splat, smoothing or export
+/// would run for minutes and take gigabytes before failing.
+pub const MAX_BOX_CELLS: f64 = (1u64 << 28) as f64;
+
 impl GridGeometry {
+    /// Refuses, before anything is splatted, points whose box `lo..hi`
+    /// grown by `margin_cells` cells on every side would hold more than
+    /// [`MAX_BOX_CELLS`] cells of this grid.
+    pub fn check_box(&self, lo: Vec3, hi: Vec3, margin_cells: f64) -> Result<(), GridError> {
+        let extent = hi - lo;
+        let cell = self.cell_size_m;
+        let cells: [f64; 3] =
+            std::array::from_fn(|k| (f64::from(extent[k]) / f64::from(cell)).ceil() + 2.0 * margin_cells);
+        let count = cells.iter().product::<f64>();
+        if count.is_nan() || count > MAX_BOX_CELLS {
+            return Err(GridError::BoxTooLarge {
+                extent: extent.into(),
+                cells,
+                cell,
+                count,
+                limit: MAX_BOX_CELLS,
+                suggested: extent.max() / 200.0,
+            });
+        }
+        Ok(())
+    }
+
     /// A grid with the given world origin (position of vertex `(0, 0, 0)`) and
     /// cell size `h`.
     pub fn new(origin_world: Vec3, cell_size_m: f32) -> Result<Self, GridError> {

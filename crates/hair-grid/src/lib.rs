@@ -121,7 +121,7 @@ pub use dense::DenseGrid;
 pub use diagnose::{GridDiagnosis, diagnose};
 pub use error::GridError;
 pub use export::{DenseArray, to_dense, to_dense_box};
-pub use geometry::{CellPoint, GridGeometry, MAX_GRID_COORD, Vertex};
+pub use geometry::{CellPoint, GridGeometry, MAX_BOX_CELLS, MAX_GRID_COORD, Vertex};
 pub use grid::{
     BLOCK_DIM, BLOCK_LEN, Block, BlockCoord, BlockReader, Grid, block_of, block_order, block_origin,
     block_vertex, local_index,

@@ -2,7 +2,10 @@
 //! examples and tests, through hair-io's readers (a dev-dependency: hair-io
 //! depends only on hair-core).
 
-#![allow(dead_code, reason = "each test binary uses its own part of the shared helpers")]
+#![allow(
+    dead_code,
+    reason = "each test binary uses its own part of the shared helpers"
+)]
 
 use std::path::PathBuf;
 

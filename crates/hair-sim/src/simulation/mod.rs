@@ -109,6 +109,9 @@ impl Simulation {
             volume,
         };
         sim.reset();
+        if let Some(v) = sim.volume.as_mut() {
+            v.check_fits(&sim.x)?;
+        }
         Ok(sim)
     }
 

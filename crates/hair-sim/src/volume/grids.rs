@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use hair_core::Vec3;
+use hair_core::{Aabb, Vec3};
 use hair_grid::{
     BlockReader, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
     density_target_forces, filter_121_into, sample,
@@ -75,6 +75,23 @@ fn grid_error(effect: &'static str, e: GridError) -> SimError {
         effect,
         reason: e.to_string(),
     }
+}
+
+/// Refuses, before anything is splatted, points whose box would not fit a
+/// grid of `cell_m` grown by `margin_cells` (hair-grid's bound on the box of
+/// a grid, the one `hair grid` applies): a groom in centimetres with cells
+/// in metres would otherwise take gigabytes and minutes before failing.
+fn check_fits(points: &[Vec3], cell_m: f64, margin_cells: f64, effect: &'static str) -> Result<(), SimError> {
+    let b = points
+        .par_chunks(CHUNK)
+        .map(Aabb::from_points)
+        .reduce(Aabb::empty, |a, b| a.union(&b));
+    if b.is_empty() {
+        return Ok(());
+    }
+    geometry(cell_m)?
+        .check_box(b.min, b.max, margin_cells)
+        .map_err(|e| grid_error(effect, e))
 }
 
 fn positive_cell(v: f64, key: &str) -> Result<(), SimError> {
@@ -199,6 +216,19 @@ impl Volume {
     }
 
     /// Sets the target point set (world, metres); drops cached target grids.
+    /// Refuses positions `x` whose box no grid of the effects could span
+    /// (checked again at every splat, since the hair moves).
+    pub(crate) fn check_fits(&mut self, x: &[V3]) -> Result<(), SimError> {
+        self.mirror(x, None);
+        if let Some((cell, passes)) = self.smoothing {
+            check_fits(&self.x32, cell, passes as f64 + 2.0, "smoothing")?;
+        }
+        if let Some(cfg) = self.target {
+            check_fits(&self.x32, cfg.cell(cfg.last()), 2.0, "density_target")?;
+        }
+        Ok(())
+    }
+
     pub(crate) fn set_target(&mut self, points: &[Vec3]) -> Result<(), SimError> {
         if self.target.is_none() {
             return Err(SimError::Parameter {
@@ -211,6 +241,9 @@ impl Volume {
                 key: "density_target.source".into(),
                 reason: format!("target point {i} is not finite: {:?}", points[i]),
             });
+        }
+        if let Some(cfg) = self.target {
+            check_fits(points, cfg.cell(cfg.last()), 2.0, "density_target")?;
         }
         self.target_points = Some(points.to_vec());
         self.target_grids.iter_mut().for_each(|g| *g = None);
@@ -242,6 +275,8 @@ impl Volume {
         self.mirror(x, self.smoothing.map(|_| v));
         let mut shared_cell = None;
         if let Some((cell, passes)) = self.smoothing {
+            // The filter spreads the splat by one cell per pass.
+            check_fits(&self.x32, cell, passes as f64 + 2.0, "smoothing")?;
             let g = geometry(cell)?;
             if *self.velocity.density.geometry() != g {
                 self.velocity = VelocityGrid::new(SparseGrid::new(g));
@@ -271,7 +306,9 @@ impl Volume {
             let Some(points) = self.target_points.as_deref() else {
                 return Err(missing_target());
             };
+            check_fits(&self.x32, cell, 2.0, "density_target")?;
             if self.target_grids[level].is_none() {
+                check_fits(points, cell, 2.0, "density_target")?;
                 let mut tg = SparseGrid::new(g);
                 self.splatter
                     .density(&mut tg, points)
@@ -336,6 +373,7 @@ impl Volume {
         let last = cfg.last();
         let g = geometry(cfg.cell(last))?;
         if self.target_grids[last].is_none() {
+            check_fits(points, cfg.cell(last), 2.0, "density_target")?;
             let mut tg = SparseGrid::new(g);
             self.splatter
                 .density(&mut tg, points)
@@ -344,6 +382,7 @@ impl Volume {
             self.target_grids[last] = Some(tg);
         }
         self.mirror(x, None);
+        check_fits(&self.x32, cfg.cell(last), 2.0, "density_target")?;
         reuse(&mut self.density, g);
         self.splatter
             .density(&mut self.density, &self.x32)

@@ -50,6 +50,10 @@ impl Volume {
         match *self {}
     }
 
+    pub(crate) fn check_fits(&mut self, _: &[V3]) -> Result<(), SimError> {
+        match *self {}
+    }
+
     pub(crate) fn set_target(&mut self, _: &[Vec3]) -> Result<(), SimError> {
         match *self {}
     }
