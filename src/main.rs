@@ -41,11 +41,15 @@ enum Command {
     Bench(cmd::bench::Args),
 }
 
+/// Most worker threads `--threads` may ask for (each has its own stack and
+/// scratch memory; results never depend on the count).
+const MAX_THREADS: usize = 256;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Some(n) = cli.threads {
-        if n == 0 {
-            eprintln!("error: --threads must be at least 1");
+        if !(1..=MAX_THREADS).contains(&n) {
+            eprintln!("error: --threads {n}: must be in 1..={MAX_THREADS}");
             return ExitCode::from(2);
         }
         if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {

@@ -1,11 +1,12 @@
-//! `hair diff A.mcap B.mcap [--tol T] [--json]`: exit 0 when the runs match
-//! within T, 1 when they differ, 2 on error.
+//! `hair diff A.mcap B.mcap [--tol T] [--tol-velocity V] [--json]`: exit 0
+//! when the runs match (positions within T, velocities within V, every
+//! checkpoint readable), 1 when they differ, 2 on error.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Result, bail};
-use hair_io::log::diff_logs;
+use hair_io::log::{LogDiff, Tolerance, diff_logs};
 use serde_json::json;
 
 /// Arguments of `hair diff`.
@@ -18,6 +19,10 @@ pub struct Args {
     /// Largest position deviation (in the groom's length unit) still a match.
     #[arg(long, default_value_t = 0.0)]
     tol: f64,
+    /// Largest velocity difference (length unit per second) still a match
+    /// (default: the value of --tol).
+    #[arg(long, value_name = "V")]
+    tol_velocity: Option<f64>,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -28,10 +33,17 @@ pub struct Args {
 
 /// Runs `hair diff`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    if !(args.tol.is_finite() && args.tol >= 0.0) {
-        bail!("--tol {}: must be finite and non-negative", args.tol);
+    let tol_velocity = args.tol_velocity.unwrap_or(args.tol);
+    for (flag, v) in [("--tol", args.tol), ("--tol-velocity", tol_velocity)] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("{flag} {v}: must be finite and non-negative");
+        }
     }
-    let d = diff_logs(&args.a, &args.b, args.tol)?;
+    let tol = Tolerance {
+        position: args.tol,
+        velocity: tol_velocity,
+    };
+    let d = diff_logs(&args.a, &args.b, tol)?;
     let verdict = if d.matches() {
         ExitCode::SUCCESS
     } else {
@@ -62,6 +74,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "max": d.max,
             "first_exceeding": d.first_exceeding.map(|(f, s, v, dev)| json!({
                 "frame": f, "strand": s, "vertex": v, "deviation": dev })),
+            "tol_velocity": d.tol_velocity,
+            "max_velocity": d.max_velocity,
+            "first_velocity_exceeding": d.first_velocity_exceeding.map(|(f, s, v, dev)| json!({
+                "frame": f, "strand": s, "vertex": v, "difference": dev })),
+            "checkpoints": checkpoints_json(&d),
             "scene_differences": scene,
             "per_frame": frames,
         });
@@ -73,8 +90,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
         println!("the grooms differ in topology; no frame compared");
     }
     println!("largest position deviation: {:e} (tolerance {:e})", d.max, d.tol);
+    println!(
+        "largest velocity difference: {:e} (tolerance {:e})",
+        d.max_velocity, d.tol_velocity
+    );
     if d.identical {
-        println!("every compared frame is bit-for-bit identical");
+        println!("every compared frame and checkpoint is bit-for-bit identical");
     }
     if let (Some(first), Some(last)) = (d.per_frame.first(), d.per_frame.last()) {
         let worst = d
@@ -97,8 +118,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     if let Some((f, s, v, dev)) = d.first_exceeding {
-        println!("first beyond tolerance: frame {f}, strand {s}, vertex {v} ({dev:e})");
+        println!("first position beyond tolerance: frame {f}, strand {s}, vertex {v} ({dev:e})");
     }
+    if let Some((f, s, v, dev)) = d.first_velocity_exceeding {
+        println!("first velocity beyond tolerance: frame {f}, strand {s}, vertex {v} ({dev:e})");
+    }
+    print_checkpoints(&d);
     for p in &d.scene {
         println!(
             "scene differs: {}: {} -> {}",
@@ -109,4 +134,45 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     println!("{}", if d.matches() { "match" } else { "differ" });
     Ok(verdict)
+}
+
+/// The checkpoint comparison as JSON.
+fn checkpoints_json(d: &LogDiff) -> serde_json::Value {
+    let damaged = |list: &[hair_io::log::DamagedCheckpoint]| -> Vec<serde_json::Value> {
+        list.iter()
+            .map(|c| json!({ "offset": c.offset, "frame": c.frame, "reason": c.reason }))
+            .collect()
+    };
+    let c = &d.checkpoints;
+    json!({
+        "compared": c.compared,
+        "differing_frames": c.differing,
+        "damaged_a": damaged(&c.damaged_a),
+        "damaged_b": damaged(&c.damaged_b),
+    })
+}
+
+/// The checkpoint comparison as text.
+fn print_checkpoints(d: &LogDiff) {
+    let c = &d.checkpoints;
+    if c.compared > 0 {
+        println!(
+            "checkpoints: {} compared, {} differ{}",
+            c.compared,
+            c.differing.len(),
+            if c.differing.is_empty() {
+                String::new()
+            } else {
+                format!(" (frames {:?})", c.differing)
+            }
+        );
+    }
+    for (side, list) in [("first", &c.damaged_a), ("second", &c.damaged_b)] {
+        for damaged in list {
+            println!(
+                "damaged checkpoint in the {side} log at byte {}: {}",
+                damaged.offset, damaged.reason
+            );
+        }
+    }
 }

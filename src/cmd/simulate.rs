@@ -69,6 +69,9 @@ pub fn print_report(r: &RunReport, out: &std::path::Path) {
             ),
             None => println!("resumed {}: {} frames read back", out.display(), i.frames_read),
         }
+        for skipped in &i.skipped_checkpoints {
+            println!("passed over {skipped}");
+        }
         println!(
             "continued from the checkpoint at frame {}; simulated frames {}..={}",
             i.checkpoint_frame,

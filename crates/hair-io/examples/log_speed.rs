@@ -224,7 +224,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (read_a, _) = stream(&a)?;
     let (read_b, _) = stream(&b)?;
     let t = Instant::now();
-    let d = diff_logs(&a, &b, 0.0)?;
+    let d = diff_logs(&a, &b, hair_io::log::Tolerance::both(0.0))?;
     let diff = t.elapsed().as_secs_f64();
     assert_eq!(d.per_frame.len() as u64, long);
     assert!(!d.identical && d.max > 0.0);

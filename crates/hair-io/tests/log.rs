@@ -395,7 +395,7 @@ fn diff_of_identical_runs_is_zero_and_a_perturbation_is_located() {
     );
     let mut ra = FrameLogReader::from_bytes(a.clone(), Path::new("a.mcap")).unwrap();
     let mut rb = FrameLogReader::from_bytes(b, Path::new("b.mcap")).unwrap();
-    let d = diff_readers(&mut ra, &mut rb, 0.0).unwrap();
+    let d = diff_readers(&mut ra, &mut rb, hair_io::log::Tolerance::both(0.0)).unwrap();
     assert!(d.matches() && d.identical, "{d:?}");
     assert_eq!(d.max, 0.0);
     assert_eq!(d.per_frame.len(), 5);
@@ -413,7 +413,7 @@ fn diff_of_identical_runs_is_zero_and_a_perturbation_is_located() {
     }
     let c = w.finish().unwrap().into_inner();
     let mut rc = FrameLogReader::from_bytes(c, Path::new("c.mcap")).unwrap();
-    let d = diff_readers(&mut ra, &mut rc, 1e-4).unwrap();
+    let d = diff_readers(&mut ra, &mut rc, hair_io::log::Tolerance::both(1e-4)).unwrap();
     assert!(!d.matches() && !d.identical);
     let (frame, strand, vertex, dev) = d.first_exceeding.unwrap();
     assert_eq!((frame, strand, vertex), (3, 3, 2));
@@ -428,7 +428,11 @@ fn diff_of_identical_runs_is_zero_and_a_perturbation_is_located() {
     // Within a loose tolerance the runs match.
     let mut ra = FrameLogReader::from_bytes(a, Path::new("a.mcap")).unwrap();
     let mut rc2 = FrameLogReader::from_bytes(rc_bytes(&g, &scene_b), Path::new("c.mcap")).unwrap();
-    assert!(diff_readers(&mut ra, &mut rc2, 1e-2).unwrap().matches());
+    assert!(
+        diff_readers(&mut ra, &mut rc2, hair_io::log::Tolerance::both(1e-2))
+            .unwrap()
+            .matches()
+    );
 }
 
 fn rc_bytes(g: &Groom, scene: &str) -> Vec<u8> {
@@ -738,7 +742,7 @@ fn checkpoints_and_timings_round_trip_resume_and_stay_out_of_diffs() {
     assert_ne!(other, full);
     let mut a = FrameLogReader::from_bytes(full.clone(), Path::new("a.mcap")).unwrap();
     let mut b = FrameLogReader::from_bytes(other, Path::new("b.mcap")).unwrap();
-    let d = diff_readers(&mut a, &mut b, 0.0).unwrap();
+    let d = diff_readers(&mut a, &mut b, hair_io::log::Tolerance::both(0.0)).unwrap();
     assert!(d.identical && d.matches() && d.scene.is_empty());
     // With timing off the channel is not written at all.
     let untimed = LogOptions {

@@ -22,6 +22,8 @@ pub struct ResumeInfo {
     /// The frame of the checkpoint the run continued from; frames after it
     /// were simulated again.
     pub checkpoint_frame: u64,
+    /// Newer checkpoints that were damaged and passed over, and why.
+    pub skipped_checkpoints: Vec<String>,
 }
 
 /// What a run did.
@@ -145,8 +147,11 @@ pub fn simulate_to_log(
 /// the rest is simulated again, so the finished log is the one an
 /// uninterrupted run writes (byte for byte with the same options).
 ///
-/// Refuses a log written from another scene text, or one without a
-/// checkpoint, naming the file.
+/// A damaged newest checkpoint is passed over for the newest good one (the
+/// report says which were skipped). Refuses a log written from another
+/// scene text, one without a usable checkpoint, and a `frames` short of the
+/// frames the log already holds (that would drop completed frames), naming
+/// the file.
 pub fn resume_log(
     loaded: &LoadedScene,
     frames: Option<u64>,
@@ -196,21 +201,39 @@ pub fn resume_log(
         bail!("{name}: no complete frame could be read back; run again without --resume");
     };
     let last = first + summary.frames - 1;
-    let Some((ck_frame, bytes)) = reader.latest_checkpoint(last.min(frames))? else {
+    if frames < last {
         bail!(
-            "{name}: no checkpoint at or before frame {} (the run was logged with checkpoints off, or by an older hair); run again without --resume",
-            last.min(frames)
-        );
-    };
-    drop(reader);
-    let state = checkpoint::decode(&bytes, loaded.groom.vertex_count())
-        .with_context(|| format!("{name}: checkpoint of frame {ck_frame}"))?;
-    if state.frame != ck_frame {
-        bail!(
-            "{name}: the checkpoint logged at frame {ck_frame} holds the state after frame {}",
-            state.frame
+            "{name} holds frames up to {last}: resuming to frame {frames} would drop the completed frames {}..={last}; resume with --frames {last} or more",
+            frames + 1
         );
     }
+    let vertices = loaded.groom.vertex_count();
+    let (found, skipped) = reader.latest_good_checkpoint(last, |frame, bytes| {
+        let state = checkpoint::decode(bytes, vertices).map_err(|e| e.to_string())?;
+        if state.frame == frame {
+            Ok(state)
+        } else {
+            Err(format!("it holds the state after frame {}", state.frame))
+        }
+    });
+    drop(reader);
+    let skipped: Vec<String> = skipped
+        .into_iter()
+        .map(|d| match d.frame {
+            Some(f) => format!("the checkpoint of frame {f} (byte {}): {}", d.offset, d.reason),
+            None => format!("the checkpoint chunk at byte {}: {}", d.offset, d.reason),
+        })
+        .collect();
+    let Some((ck_frame, state)) = found else {
+        bail!(
+            "{name}: no usable checkpoint at or before frame {last} (the run was logged with checkpoints off, or by an older hair{}); run again without --resume",
+            if skipped.is_empty() {
+                String::new()
+            } else {
+                format!("; damaged: {}", skipped.join("; "))
+            }
+        );
+    };
     let mut sim = new_simulation(loaded)?;
     sim.restore(&state)
         .with_context(|| format!("{name}: checkpoint of frame {ck_frame}"))?;
@@ -223,6 +246,7 @@ pub fn resume_log(
         frames_read: summary.frames,
         recovered: summary.recovered.map(|r| r.reason),
         checkpoint_frame: ck_frame,
+        skipped_checkpoints: skipped,
     };
     run.finish(sim, log, wall, effects, Some(info), progress)
 }

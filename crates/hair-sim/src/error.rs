@@ -12,6 +12,10 @@ pub enum BlowUpQuantity {
     Speed,
     /// An edge spring's strain passed [`crate::Limits::max_strain`].
     Strain,
+    /// A vertex went farther from the origin than
+    /// [`crate::scene::MAX_COORDINATE_M`] (its `f32` output would be
+    /// meaningless or infinite).
+    Position,
 }
 
 impl std::fmt::Display for BlowUpQuantity {
@@ -20,6 +24,7 @@ impl std::fmt::Display for BlowUpQuantity {
             Self::NonFinite => "non-finite state",
             Self::Speed => "speed",
             Self::Strain => "strain",
+            Self::Position => "coordinate",
         })
     }
 }

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::{Frame, FrameLogReader, Topology};
+use super::{DamagedCheckpoint, Frame, FrameLogReader, Topology};
 use crate::IoError;
 
 /// Position deviation between the two logs at one frame. Deviations are
@@ -37,11 +37,46 @@ pub struct ParamDiff {
     pub b: Option<String>,
 }
 
+/// How far two logs may be apart and still match.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Largest vertex position deviation, in the groom's length unit.
+    pub position: f64,
+    /// Largest vertex velocity difference, length unit per second.
+    pub velocity: f64,
+}
+
+impl Tolerance {
+    /// Positions within `tol` and velocities within `tol` per second.
+    pub fn both(tol: f64) -> Self {
+        Self {
+            position: tol,
+            velocity: tol,
+        }
+    }
+}
+
+/// The checkpoints (exact simulation states) of two logs, compared at the
+/// frames both hold.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CheckpointComparison {
+    /// Frames whose checkpoints both logs hold.
+    pub compared: u64,
+    /// Of those, the frames whose checkpoint bytes differ.
+    pub differing: Vec<u64>,
+    /// Checkpoints of the first log that do not read back.
+    pub damaged_a: Vec<DamagedCheckpoint>,
+    /// Checkpoints of the second log that do not read back.
+    pub damaged_b: Vec<DamagedCheckpoint>,
+}
+
 /// The difference between two logs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogDiff {
-    /// The tolerance the comparison was made with.
+    /// The position tolerance the comparison was made with.
     pub tol: f64,
+    /// The velocity tolerance.
+    pub tol_velocity: f64,
     /// Frame counts of the two logs.
     pub frames: (u64, u64),
     /// Whether the grooms have the same topology (otherwise no frame is compared).
@@ -53,6 +88,13 @@ pub struct LogDiff {
     pub first_exceeding: Option<(u64, usize, usize, f64)>,
     /// Largest deviation over all frames compared.
     pub max: f64,
+    /// First frame whose largest velocity difference exceeds
+    /// `tol_velocity`: (frame, strand, vertex within the strand, difference).
+    pub first_velocity_exceeding: Option<(u64, usize, usize, f64)>,
+    /// Largest velocity difference over all frames compared.
+    pub max_velocity: f64,
+    /// The checkpoints of both logs.
+    pub checkpoints: CheckpointComparison,
     /// Whether positions and velocities of every frame compared are
     /// bit-for-bit equal.
     pub identical: bool,
@@ -61,23 +103,34 @@ pub struct LogDiff {
 }
 
 impl LogDiff {
-    /// The runs match: same topology and frames, and no position deviation
-    /// above the tolerance. Scene differences are reported, not judged.
+    /// The runs match: same topology and frames, no position or velocity
+    /// deviation above its tolerance, and every checkpoint readable. Scene
+    /// differences are reported, not judged; checkpoints that differ make
+    /// the logs not [`LogDiff::identical`] but may still match.
     pub fn matches(&self) -> bool {
-        self.same_topology && self.frames.0 == self.frames.1 && self.first_exceeding.is_none()
+        self.same_topology
+            && self.frames.0 == self.frames.1
+            && self.first_exceeding.is_none()
+            && self.first_velocity_exceeding.is_none()
+            && self.checkpoints.damaged_a.is_empty()
+            && self.checkpoints.damaged_b.is_empty()
     }
 }
 
-/// Compares the logs at `a` and `b` with tolerance `tol` (length units of
-/// the groom). Reads both streams once, one chunk at a time.
-pub fn diff_logs(a: impl AsRef<Path>, b: impl AsRef<Path>, tol: f64) -> Result<LogDiff, IoError> {
+/// Compares the logs at `a` and `b` within `tol`. Reads both streams once,
+/// one chunk at a time, then their checkpoints, one at a time.
+pub fn diff_logs(a: impl AsRef<Path>, b: impl AsRef<Path>, tol: Tolerance) -> Result<LogDiff, IoError> {
     let mut ra = FrameLogReader::open(a)?;
     let mut rb = FrameLogReader::open(b)?;
     diff_readers(&mut ra, &mut rb, tol)
 }
 
 /// [`diff_logs`] on open readers.
-pub fn diff_readers(a: &mut FrameLogReader, b: &mut FrameLogReader, tol: f64) -> Result<LogDiff, IoError> {
+pub fn diff_readers(
+    a: &mut FrameLogReader,
+    b: &mut FrameLogReader,
+    tol: Tolerance,
+) -> Result<LogDiff, IoError> {
     let scene = diff_scenes(
         a.summary().scene_toml.as_deref().unwrap_or(""),
         b.summary().scene_toml.as_deref().unwrap_or(""),
@@ -85,15 +138,23 @@ pub fn diff_readers(a: &mut FrameLogReader, b: &mut FrameLogReader, tol: f64) ->
     let topology: Topology = a.topology().clone();
     let same_topology = topology == *b.topology();
     let mut diff = LogDiff {
-        tol,
+        tol: tol.position,
+        tol_velocity: tol.velocity,
         frames: (a.frame_count(), b.frame_count()),
         same_topology,
         per_frame: Vec::new(),
         first_exceeding: None,
         max: 0.0,
+        first_velocity_exceeding: None,
+        max_velocity: 0.0,
+        checkpoints: compare_checkpoints(a, b),
         identical: same_topology,
         scene,
     };
+    let c = &diff.checkpoints;
+    if !(c.differing.is_empty() && c.damaged_a.is_empty() && c.damaged_b.is_empty()) {
+        diff.identical = false;
+    }
     if !same_topology {
         return Ok(diff);
     }
@@ -138,32 +199,55 @@ fn feed<'scope>(
     rx
 }
 
-/// Adds the deviation of frame `x` from `y` to `diff`.
-fn compare_frame(x: &Frame, y: &Frame, topology: &Topology, diff: &mut LogDiff) {
-    let (mut max, mut sum, mut sum2, mut max_v, mut argmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
-    let mut same = true;
-    for (i, (p, q)) in x.positions.iter().zip(&y.positions).enumerate() {
-        same &= p.iter().zip(q.iter()).all(|(a, b)| a.to_bits() == b.to_bits());
-        let d = (p.cast::<f64>() - q.cast::<f64>()).norm();
-        if d > max || d.is_nan() {
-            max = if d.is_nan() { f64::INFINITY } else { d };
+/// The distance between two vertex vectors, 0 when they are the same bits
+/// (so an infinite or NaN state compares equal to itself).
+fn distance(p: &hair_core::Vec3, q: &hair_core::Vec3) -> f64 {
+    if p.iter().zip(q.iter()).all(|(a, b)| a.to_bits() == b.to_bits()) {
+        return 0.0;
+    }
+    let d = (p.cast::<f64>() - q.cast::<f64>()).norm();
+    // A NaN on one side only is as far as it gets.
+    if d.is_nan() { f64::INFINITY } else { d }
+}
+
+/// Largest distance between corresponding vectors, and its index.
+fn largest(xs: &[hair_core::Vec3], ys: &[hair_core::Vec3]) -> (f64, usize, f64, f64) {
+    let (mut max, mut argmax, mut sum, mut sum2) = (0.0f64, 0usize, 0.0f64, 0.0f64);
+    for (i, (p, q)) in xs.iter().zip(ys).enumerate() {
+        let d = distance(p, q);
+        if d > max {
+            max = d;
             argmax = i;
         }
         sum += d;
         sum2 += d * d;
     }
-    for (p, q) in x.velocities.iter().zip(&y.velocities) {
-        same &= p.iter().zip(q.iter()).all(|(a, b)| a.to_bits() == b.to_bits());
-        max_v = max_v.max((p.cast::<f64>() - q.cast::<f64>()).norm());
-    }
-    diff.identical &= same;
+    (max, argmax, sum, sum2)
+}
+
+/// Adds the deviation of frame `x` from `y` to `diff`.
+fn compare_frame(x: &Frame, y: &Frame, topology: &Topology, diff: &mut LogDiff) {
+    let (max, argmax, sum, sum2) = largest(&x.positions, &y.positions);
+    let (max_v, argmax_v, _, _) = largest(&x.velocities, &y.velocities);
+    diff.identical &= max == 0.0 && max_v == 0.0;
     let n = x.positions.len().max(1) as f64;
-    let strand = topology.strand_of(argmax);
-    let vertex = argmax - topology.strand_offsets.get(strand).map_or(0, |&o| o as usize);
+    let at = |i: usize| {
+        let strand = topology.strand_of(i);
+        (
+            strand,
+            i - topology.strand_offsets.get(strand).map_or(0, |&o| o as usize),
+        )
+    };
+    let (strand, vertex) = at(argmax);
     if max > diff.tol && diff.first_exceeding.is_none() {
         diff.first_exceeding = Some((x.frame, strand, vertex, max));
     }
+    if max_v > diff.tol_velocity && diff.first_velocity_exceeding.is_none() {
+        let (s, v) = at(argmax_v);
+        diff.first_velocity_exceeding = Some((x.frame, s, v, max_v));
+    }
     diff.max = diff.max.max(max);
+    diff.max_velocity = diff.max_velocity.max(max_v);
     diff.per_frame.push(FrameDeviation {
         frame: x.frame,
         max,
@@ -172,6 +256,34 @@ fn compare_frame(x: &Frame, y: &Frame, topology: &Topology, diff: &mut LogDiff) 
         max_velocity: max_v,
         max_at: (strand, vertex),
     });
+}
+
+/// The checkpoints of both logs, each read once and reduced to a digest of
+/// its bytes (one checkpoint in memory at a time), compared by frame.
+fn compare_checkpoints(a: &mut FrameLogReader, b: &mut FrameLogReader) -> CheckpointComparison {
+    let digests = |r: &mut FrameLogReader| {
+        let mut out = BTreeMap::new();
+        let damaged = r.for_each_checkpoint(|frame, bytes| {
+            out.insert(frame, (bytes.len(), crc32fast::hash(bytes)));
+        });
+        (out, damaged)
+    };
+    let (da, damaged_a) = digests(a);
+    let (db, damaged_b) = digests(b);
+    let mut c = CheckpointComparison {
+        damaged_a,
+        damaged_b,
+        ..CheckpointComparison::default()
+    };
+    for (frame, digest) in &da {
+        if let Some(other) = db.get(frame) {
+            c.compared += 1;
+            if other != digest {
+                c.differing.push(*frame);
+            }
+        }
+    }
+    c
 }
 
 /// Differences between two scene files, key by key: dotted keys of the

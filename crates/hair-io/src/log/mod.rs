@@ -84,9 +84,11 @@ mod reader;
 mod records;
 mod writer;
 
-pub use diff::{FrameDeviation, LogDiff, ParamDiff, diff_logs, diff_readers, diff_scenes};
+pub use diff::{
+    CheckpointComparison, FrameDeviation, LogDiff, ParamDiff, Tolerance, diff_logs, diff_readers, diff_scenes,
+};
 pub use payload::{Frame, FrameRecord, Topology};
-pub use reader::{ChannelInfo, FrameIter, FrameLogReader, LogSummary, Recovery};
+pub use reader::{ChannelInfo, DamagedCheckpoint, FrameIter, FrameLogReader, LogSummary, Recovery};
 pub use writer::{FrameLogWriter, LogCompression, LogOptions};
 
 /// Topic of the exact per-frame state.

@@ -5,6 +5,11 @@
 
 use std::fmt;
 
+/// Largest coordinate a scene may place anything at, and a vertex may reach,
+/// metres: beyond it `f32` output loses centimetres, and a teleport to
+/// `1e308` would log infinite positions.
+pub const MAX_COORDINATE_M: f64 = 1.0e6;
+
 /// One step of a key path: a table key or an array index.
 #[derive(Debug, Clone, PartialEq)]
 enum Seg {
@@ -85,6 +90,23 @@ impl KeyPath {
     pub fn finite(&self, key: &'static str, v: &[f64]) -> Result<(), Invalid> {
         self.ensure(v.iter().all(|c| c.is_finite()), key, || {
             format!("must be finite, got {v:?}")
+        })
+    }
+
+    /// `key` must be a position or offset: finite, every coordinate within
+    /// [`MAX_COORDINATE_M`].
+    pub fn coordinates(&self, key: &'static str, v: &[f64]) -> Result<(), Invalid> {
+        self.ensure(
+            v.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE_M),
+            key,
+            || format!("must be finite and within {MAX_COORDINATE_M:e} m of the origin, got {v:?}"),
+        )
+    }
+
+    /// `key` must be a count in `lo..=hi`.
+    pub fn count(&self, key: &'static str, v: u64, lo: u64, hi: u64) -> Result<(), Invalid> {
+        self.ensure((lo..=hi).contains(&v), key, || {
+            format!("must be in {lo}..={hi}, got {v}")
         })
     }
 

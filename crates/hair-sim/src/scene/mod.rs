@@ -48,7 +48,7 @@ mod keys;
 mod sections;
 
 pub(crate) use keys::vector3;
-pub use keys::{Invalid, KeyPath};
+pub use keys::{Invalid, KeyPath, MAX_COORDINATE_M};
 pub use sections::{
     ColliderSpec, EventSpec, GroomSpec, HeadSpec, Integrator, KeyframeSpec, Limits, LinearSolver,
     SolverSettings, StrandSettings,
@@ -100,6 +100,9 @@ pub struct Scene {
     #[serde(default)]
     pub limits: Limits,
 }
+
+/// Most frames a scene may ask for (11.5 hours at 24 frames per second).
+pub const MAX_FRAMES: u64 = 1_000_000;
 
 fn default_frames() -> u64 {
     24
@@ -159,14 +162,14 @@ impl Scene {
         self.groom.check(&top.key("groom"))?;
         self.strands.check(&top.key("strands"))?;
         self.solver.check(&top.key("solver"))?;
-        top.ensure(self.frames >= 1, "frames", || "must be at least 1".into())?;
+        top.count("frames", self.frames, 1, MAX_FRAMES)?;
         for (i, c) in self.colliders.iter().enumerate() {
             c.check(&top.key("colliders").index(i))?;
         }
         self.head.check(&top.key("head"))?;
         self.check_effects(&top.key("effects"))?;
         for (i, e) in self.events.iter().enumerate() {
-            e.check(&top.key("events").index(i))?;
+            e.check(&top.key("events").index(i), self.frames)?;
         }
         self.limits.check(&top.key("limits"))
     }

@@ -6,6 +6,13 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use serde::Deserialize;
 
 use super::{Invalid, KeyPath};
+
+/// Most steps a frame may be cut into.
+pub const MAX_SUBSTEPS: u64 = 65_536;
+/// Longest frame, seconds.
+pub const MAX_FRAME_S: f64 = 10.0;
+/// Most kinematic vertices at a strand's root.
+pub const MAX_KINEMATIC_VERTICES: u64 = 1024;
 use crate::model::StrandParams;
 use crate::solver::SolverKind;
 use crate::transform::{HeadMotion, Keyframe, RigidTransform, V3};
@@ -188,9 +195,11 @@ fn identity_quaternion() -> [f64; 4] {
     [1.0, 0.0, 0.0, 0.0]
 }
 
-/// Something that happens at the start of a frame.
+/// Something that happens at the start of a frame (`[[events]] kind =
+/// "teleport"` or `"reset"`; `action =` is read as `kind =`, the key of
+/// earlier scene files).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(tag = "action", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(remote = "Self", tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum EventSpec {
     /// Jump the head to a pose, keeping each strand's shape relative to the
     /// head and zeroing velocities (no bounce).
@@ -209,6 +218,22 @@ pub enum EventSpec {
         /// Frame at whose start it happens.
         frame: u64,
     },
+}
+
+impl<'de> Deserialize<'de> for EventSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut table = toml::Table::deserialize(d)?;
+        if let Some(action) = table.remove("action") {
+            if table.contains_key("kind") {
+                return Err(D::Error::custom(
+                    "give the event's `kind`, not both `kind` and `action`",
+                ));
+            }
+            table.insert("kind".into(), action);
+        }
+        EventSpec::deserialize(toml::Value::Table(table)).map_err(|e| D::Error::custom(e.message().trim()))
+    }
 }
 
 impl EventSpec {
@@ -306,9 +331,12 @@ impl StrandSettings {
             at.positive("vertex_mass_kg", m)?;
         }
         at.non_negative("min_dynamic_length_m", self.min_dynamic_length_m)?;
-        at.ensure(self.kinematic_vertices >= 1, "kinematic_vertices", || {
-            "must be at least 1 (the root)".into()
-        })
+        at.count(
+            "kinematic_vertices",
+            self.kinematic_vertices as u64,
+            1,
+            MAX_KINEMATIC_VERTICES,
+        )
     }
 
     /// The settings as model parameters.
@@ -326,7 +354,10 @@ impl StrandSettings {
 impl SolverSettings {
     pub(crate) fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
         at.positive("dt_s", self.dt_s)?;
-        at.ensure(self.substeps >= 1, "substeps", || "must be at least 1".into())
+        at.ensure(self.dt_s <= MAX_FRAME_S, "dt_s", || {
+            format!("must be at most {MAX_FRAME_S} s, got {}", self.dt_s)
+        })?;
+        at.count("substeps", u64::from(self.substeps), 1, MAX_SUBSTEPS)
     }
 }
 
@@ -334,12 +365,12 @@ impl ColliderSpec {
     pub(crate) fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
         match self {
             Self::Sphere { center, radius_m } => {
-                at.finite("center", center)?;
+                at.coordinates("center", center)?;
                 at.positive("radius_m", *radius_m)
             }
             Self::Capsule { a, b, radius_m } => {
-                at.finite("a", a)?;
-                at.finite("b", b)?;
+                at.coordinates("a", a)?;
+                at.coordinates("b", b)?;
                 at.positive("radius_m", *radius_m)
             }
             Self::Mesh {
@@ -356,7 +387,7 @@ impl ColliderSpec {
 
 impl HeadSpec {
     pub(crate) fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
-        at.finite("pivot", &self.pivot)?;
+        at.coordinates("pivot", &self.pivot)?;
         let keys = at.key("keyframes");
         for (i, k) in self.keyframes.iter().enumerate() {
             let at = keys.index(i);
@@ -369,7 +400,7 @@ impl HeadSpec {
                     format!("keyframe times must increase ({} after {prev})", k.time_s)
                 })?;
             }
-            at.finite("translation", &k.translation)?;
+            at.coordinates("translation", &k.translation)?;
             at.quaternion("rotation", &k.rotation)?;
         }
         Ok(())
@@ -393,14 +424,23 @@ impl HeadSpec {
 }
 
 impl EventSpec {
-    pub(crate) fn check(&self, at: &KeyPath) -> Result<(), Invalid> {
+    /// The values, and a frame the run reaches: events happen at the start
+    /// of frames `1..frames` (frame 0 is the rest pose the run starts from).
+    pub(crate) fn check(&self, at: &KeyPath, frames: u64) -> Result<(), Invalid> {
+        let frame = self.frame();
+        at.ensure((1..frames).contains(&frame), "frame", || {
+            format!(
+                "must be in 1..={}: an event happens at the start of a frame the run steps, after the rest pose (frame 0) of a scene of {frames} frames; got {frame}",
+                frames.saturating_sub(1)
+            )
+        })?;
         match self {
             Self::Teleport {
                 translation,
                 rotation,
                 ..
             } => {
-                at.finite("translation", translation)?;
+                at.coordinates("translation", translation)?;
                 at.quaternion("rotation", rotation)
             }
             Self::Reset { .. } => Ok(()),

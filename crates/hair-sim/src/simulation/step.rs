@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use super::{FrameStats, Simulation, Stage, StageTimes};
 use crate::effects::{ChunkProjection, Effect, Phase, ProjectionCounts, StepContext, StrandView};
-use crate::scene::{EventSpec, Limits};
+use crate::scene::{EventSpec, Limits, MAX_COORDINATE_M};
 use crate::solver::{ChunkState, SolveInput, SolveReport, SolveTimes, SolverKind};
 use crate::transform::V3;
 use crate::volume::{GridStep, Volume};
@@ -412,6 +412,10 @@ impl StrandCheck<'_> {
         for k in 0..x.len() {
             if !(x[k].iter().all(|c| c.is_finite()) && v[k].iter().all(|c| c.is_finite())) {
                 return Err(self.blow_up(k, BlowUpQuantity::NonFinite, f64::NAN, 0.0));
+            }
+            let far = x[k].amax();
+            if far > MAX_COORDINATE_M {
+                return Err(self.blow_up(k, BlowUpQuantity::Position, far, MAX_COORDINATE_M));
             }
             let speed = v[k].norm();
             if speed > limits.max_speed_m_s {

@@ -42,6 +42,18 @@ impl CheckpointChunk {
     }
 }
 
+/// A checkpoint that could not be used: its chunk does not read back (CRC
+/// mismatch, a malformed record) or its bytes were refused by the caller.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DamagedCheckpoint {
+    /// Byte offset of its chunk.
+    pub offset: u64,
+    /// The frame it is of, when its chunk could be read.
+    pub frame: Option<u64>,
+    /// Why it could not be used.
+    pub reason: String,
+}
+
 /// The checkpoint chunks that may hold a checkpoint of a frame or one
 /// before it.
 struct CheckpointReach {
@@ -103,6 +115,65 @@ impl FrameLogReader {
             }
         }
         Ok(None)
+    }
+
+    /// Visits every checkpoint of the log in file order, one chunk in memory
+    /// at a time; the chunks that do not read back are returned, not fatal.
+    pub fn for_each_checkpoint(&mut self, mut visit: impl FnMut(u64, &[u8])) -> Vec<DamagedCheckpoint> {
+        let mut damaged = Vec::new();
+        for i in 0..self.checkpoint_chunks.len() {
+            match self.checkpoints_in(i) {
+                Ok(list) => list.iter().for_each(|(frame, bytes)| visit(*frame, bytes)),
+                Err(e) => damaged.push(DamagedCheckpoint {
+                    offset: self.checkpoint_chunks[i].offset,
+                    frame: None,
+                    reason: e.to_string(),
+                }),
+            }
+        }
+        damaged
+    }
+
+    /// The newest checkpoint at or before `at_or_before` that reads back
+    /// and that `accept` takes (the caller decodes and checks it there),
+    /// with the checkpoints passed over on the way: a run can resume from
+    /// the last good one when the newest is damaged.
+    pub fn latest_good_checkpoint<T>(
+        &mut self,
+        at_or_before: u64,
+        mut accept: impl FnMut(u64, &[u8]) -> Result<T, String>,
+    ) -> (Option<(u64, T)>, Vec<DamagedCheckpoint>) {
+        let mut damaged = Vec::new();
+        let Some(reach) = self.checkpoint_reach(at_or_before) else {
+            return (None, damaged);
+        };
+        for i in (0..reach.chunks).rev() {
+            let offset = self.checkpoint_chunks[i].offset;
+            let mut list = match self.checkpoints_in(i) {
+                Ok(list) => list,
+                Err(e) => {
+                    damaged.push(DamagedCheckpoint {
+                        offset,
+                        frame: None,
+                        reason: e.to_string(),
+                    });
+                    continue;
+                }
+            };
+            list.retain(|(frame, _)| *frame <= at_or_before);
+            list.sort_by(|a, b| b.0.cmp(&a.0));
+            for (frame, bytes) in list {
+                match accept(frame, &bytes) {
+                    Ok(t) => return (Some((frame, t)), damaged),
+                    Err(reason) => damaged.push(DamagedCheckpoint {
+                        offset,
+                        frame: Some(frame),
+                        reason,
+                    }),
+                }
+            }
+        }
+        (None, damaged)
     }
 
     /// The checkpoints (frame, bytes) of checkpoint chunk `i`.

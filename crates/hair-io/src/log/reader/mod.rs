@@ -21,6 +21,7 @@ use self::chunk::{Msg, Registry, decode_chunk, record_limit};
 use super::payload::Topology;
 use crate::{ErrorKind, IoError, Location};
 
+pub use self::checkpoints::DamagedCheckpoint;
 pub use self::iter::FrameIter;
 pub use self::summary::{ChannelInfo, LogSummary, Recovery};
 
