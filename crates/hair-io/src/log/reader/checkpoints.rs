@@ -161,7 +161,7 @@ impl FrameLogReader {
                 }
             };
             list.retain(|(frame, _)| *frame <= at_or_before);
-            list.sort_by(|a, b| b.0.cmp(&a.0));
+            list.sort_by_key(|c| std::cmp::Reverse(c.0));
             for (frame, bytes) in list {
                 match accept(frame, &bytes) {
                     Ok(t) => return (Some((frame, t)), damaged),
