@@ -21,7 +21,6 @@ pub use hair_levelset as levelset;
 pub use hair_shade as shade;
 pub use hair_sim as sim;
 
-pub mod bench;
 mod log_thread;
 pub mod picture;
 pub mod pipeline;

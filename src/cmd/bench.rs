@@ -1,5 +1,5 @@
 //! `hair bench (accuracy|speed) [--out DIR] [--quick]`: the user-facing
-//! reports. `accuracy` writes `DIR/accuracy.md` and one SVG and one PNG of error against
+//! reports of hair-bench. `accuracy` writes `DIR/accuracy.md` and one SVG and one PNG of error against
 //! time (or step) per knob; `speed` writes `DIR/speed.md`.
 
 use std::path::PathBuf;
@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::ValueEnum;
-use hair::bench::{self, Effort};
+use hair_bench::{Effort, accuracy, speed};
 
 /// Which report.
 #[derive(Clone, Copy, ValueEnum)]
@@ -44,13 +44,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     match args.report {
         Report::Accuracy => {
-            let report = bench::accuracy::run(&args.out, effort)?;
+            let report = accuracy::run(&args.out, effort)?;
             for f in &report.files {
                 println!("wrote {}", f.display());
             }
         }
         Report::Speed => {
-            let report = bench::speed::run(&args.out, effort)?;
+            let report = speed::run(&args.out, effort)?;
             println!("wrote {}", report.path.display());
         }
     }

@@ -100,7 +100,6 @@
 //! assert_eq!(&npy[..6], b"\x93NUMPY");
 //! ```
 
-pub mod bench;
 mod dense;
 mod diagnose;
 mod error;

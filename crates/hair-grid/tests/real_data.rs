@@ -1,7 +1,7 @@
 //! Checks on the real Sintel groom (../shared/data): the block hash on its
 //! real key patterns, and splat invariants at the benchmark's cell size.
 
-#[path = "../benches/support/tfx4.rs"]
+#[path = "support/tfx4.rs"]
 mod tfx4;
 
 use hair_core::Vec3;

@@ -486,34 +486,3 @@ fn a_failed_splat_leaves_the_splatter_usable() {
     splat_density(&mut b, &good).unwrap();
     assert_eq!(bits(&a), bits(&b));
 }
-
-#[test]
-fn bench_report_covers_every_configuration() {
-    let points = bench::shell_cloud(200, 16, 7);
-    assert_eq!(points.len(), 3200);
-    assert_eq!(
-        points,
-        bench::shell_cloud(200, 16, 7),
-        "synthetic groom must be deterministic"
-    );
-    let r = bench::run_splat_bench(&points, 0.004, 1).unwrap();
-    for backend in ["dense", "sparse"] {
-        for channels in [1, 4] {
-            for threads in [1, 2] {
-                let row = r.row(backend, channels, threads).expect("row");
-                assert!(row.median_ms > 0.0 && row.points_per_s.is_finite());
-            }
-        }
-    }
-    assert!(r.row("dense-direct", 1, 1).is_some());
-    assert!(r.row("flat-direct", 1, 1).is_some());
-    let g = GridGeometry::new(Vec3::zeros(), 0.004).unwrap();
-    let flat_total = bench::splat_flat_baseline(&g, &points).unwrap();
-    assert!((flat_total - points.len() as f64).abs() < 1e-3, "{flat_total}");
-    assert!(r.rows.iter().any(|row| row.op == "smooth") && r.rows.iter().any(|row| row.op == "target"));
-    // Sparse memory follows occupied blocks: the 10x box adds only the markers' blocks.
-    assert!(r.memory.sparse_wide_bytes < r.memory.sparse_bytes * 12 / 10);
-    assert!(r.memory.dense_wide_bytes > 100 * r.memory.dense_bytes);
-    let md = r.to_markdown();
-    assert!(md.contains("| splat | sparse | 4 | 2 |"), "{md}");
-}

@@ -51,7 +51,7 @@
 //! On an analytic sphere of radius 20 cells the default settings reach a
 //! maximum error of about 0.004 cell and a mean of 0.001 (scikit-fmm: 0.4
 //! cell maximum), with every band voxel passing the eikonal check; see
-//! [`accuracy_rows`] for the table against order, band width and
+//! `hair bench accuracy` (crate hair-bench) for the table against order, band width and
 //! initialisation. At convex edges and corners a reconstruction from node
 //! samples cuts the corner (0.64 cell); cells holding a kink of the density
 //! are rebuilt as sharp features instead (found per cell and per grid edge;
@@ -94,7 +94,6 @@
 //! assert_eq!(diagnose(&sdf).non_finite, 0);
 //! ```
 
-mod accuracy;
 mod blocks;
 mod build;
 mod diagnose;
@@ -109,7 +108,6 @@ mod shell;
 
 use hair_grid::Grid;
 
-pub use accuracy::{AccuracyRow, accuracy_rows, measure_accuracy, measure_accuracy_with, report_sphere};
 pub use diagnose::{EIKONAL_TOLERANCE, KINK_CELLS, SdfDiagnostics, diagnose};
 pub use error::LevelSetError;
 pub use march::Order;

@@ -577,38 +577,3 @@ fn npy_exports_hold_the_field_and_unit_normals() {
     assert!((n.norm() - 1.0).abs() < 1e-5);
     std::fs::remove_dir_all(&dir).unwrap();
 }
-
-#[test]
-fn accuracy_rows_rank_order_and_initialisation_as_claimed() {
-    let rows = accuracy_rows().unwrap();
-    assert_eq!(rows.len(), 8);
-    for r in &rows {
-        assert!(
-            r.max_error_cells.is_finite() && r.mean_error_cells <= r.max_error_cells,
-            "{r:?}"
-        );
-        assert!(r.seconds > 0.0 && r.band_voxels > 1000, "{r:?}");
-    }
-    let find = |order: Order, band: u32, init: Init| {
-        rows.iter()
-            .find(|r| r.order == order && r.band_cells == band && r.init == init)
-            .unwrap()
-    };
-    for band in [2, 3, 5] {
-        let (first, second) = (
-            find(Order::First, band, Init::Refined),
-            find(Order::Second, band, Init::Refined),
-        );
-        assert!(second.max_error_cells < first.max_error_cells, "K={band}");
-        assert!(
-            second.max_error_cells < 0.15 && second.mean_error_cells < 0.03,
-            "K={band}"
-        );
-    }
-    let axis = find(Order::Second, 3, Init::AxisCrossings);
-    let tri = find(Order::Second, 3, Init::Triangulated);
-    let refined = find(Order::Second, 3, Init::Refined);
-    assert!(refined.max_error_cells < tri.max_error_cells && tri.max_error_cells < axis.max_error_cells);
-    let json = serde_json::to_string(&rows).unwrap();
-    assert!(json.contains("\"max_error_cells\""));
-}

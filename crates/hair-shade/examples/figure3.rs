@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release -p hair-shade --example figure3 -- OUT.png [per_keyhair]`
 
-#[path = "../benches/support/sintel.rs"]
+#[path = "../tests/support/sintel.rs"]
 mod sintel;
 
 use hair_shade::{

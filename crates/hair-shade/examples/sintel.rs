@@ -1,11 +1,13 @@
 //! Renders the Sintel groom on its bust (if ../shared/data is present):
 //! `cargo run --release -p hair-shade --example sintel -- OUT.png [per_keyhair] [kajiya|volumetric|blend] [deep|grid|none]`.
 
-#[path = "../benches/support/sintel.rs"]
+#[path = "../tests/support/sintel.rs"]
 mod sintel;
 
-use hair_shade::bench::time_render;
-use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams, shell_normals};
+use hair_shade::{
+    InterpolationParams, RenderInput, RenderOptions, ShadingModel, ShadowMode, ShellParams,
+    interpolate_render_hairs, render, shell_normals,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -34,8 +36,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         shadows,
         ..Default::default()
     };
-    let (r, report) = time_render(&groom, Some(&normals), Some(&head), per_keyhair, &options, 2)?;
+    let params = InterpolationParams {
+        per_keyhair,
+        ..Default::default()
+    };
+    let hairs = interpolate_render_hairs(&groom, Some(&normals), &params)?;
+    let input = RenderInput {
+        hair: &hairs.groom,
+        normals: hairs.normals.as_deref(),
+        head: Some(&head),
+        grid_shadow: None,
+    };
+    let r = render(&input, &options)?;
     r.image.write_png(out)?;
-    println!("{out}: {report}");
+    let s = &r.stats;
+    println!(
+        "{out}: {} curves, render {:.2} s = shadow map {:.2} s + rasterisation {:.2} s + shading {:.2} s",
+        s.curves, s.total_s, s.shadow_s, s.raster_s, s.shading_s
+    );
     Ok(())
 }

@@ -20,7 +20,7 @@
 //!   depth-sorted compositing of every fragment over the head.
 //!   [`render_shell`] draws the hair shell itself as a surface (paper fig. 3a).
 //!   [`Image::write_png`] writes 8-bit sRGB. Per-phase timings come back in
-//!   [`RenderStats`]; [`bench::time_render`] times the whole pipeline.
+//!   [`RenderStats`]; hair-bench's `render::time_render` times the whole pipeline.
 //! - **Volumetric normals** ([`volumetric`]): density splat (hair-grid) ->
 //!   signed distance to the iso surface (hair-levelset) -> `N = grad S` at
 //!   each keyhair vertex ([`shell_normals`]).
@@ -48,7 +48,6 @@
 //! assert!(out.stats.fragments > 0);
 //! ```
 
-pub mod bench;
 pub mod camera;
 mod curves;
 mod error;

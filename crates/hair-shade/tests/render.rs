@@ -1,15 +1,22 @@
 //! End-to-end rendering: determinism across thread counts, visible hair,
 //! occlusion by the head, and option validation.
 
-#[path = "../benches/support/sintel.rs"]
+#[path = "support/sintel.rs"]
 mod sintel;
 
 use hair_core::{Groom, Vec3};
-use hair_shade::bench::with_threads;
 use hair_shade::{
     InterpolationParams, RenderInput, RenderOptions, ShadeError, ShadingModel, ShadowMode, fixtures,
     interpolate_render_hairs, render,
 };
+
+/// A pool of `threads` threads: results must not depend on the count.
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+}
 
 fn scene() -> (Groom, hair_core::TriangleMesh, Vec<Vec3>) {
     let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 24, 32);
@@ -50,9 +57,9 @@ fn same_image_twice_and_on_one_and_two_threads() {
             },
             ..Default::default()
         };
-        let one = with_threads(1, || render(&input, &options).unwrap().image).unwrap();
-        let two = with_threads(2, || render(&input, &options).unwrap().image).unwrap();
-        let again = with_threads(2, || render(&input, &options).unwrap().image).unwrap();
+        let one = pool(1).install(|| render(&input, &options).unwrap().image);
+        let two = pool(2).install(|| render(&input, &options).unwrap().image);
+        let again = pool(2).install(|| render(&input, &options).unwrap().image);
         assert!(one.pixels == two.pixels, "{shadows:?}: 1 and 2 threads differ");
         assert!(two.pixels == again.pixels, "{shadows:?}: two runs differ");
     }
@@ -287,14 +294,8 @@ fn shell_rendering_is_deterministic_and_covers_the_hair() {
         height: 90,
         ..Default::default()
     };
-    let one = with_threads(1, || {
-        hair_shade::render_shell(&shell.sdf, &input, &options).unwrap()
-    })
-    .unwrap();
-    let two = with_threads(2, || {
-        hair_shade::render_shell(&shell.sdf, &input, &options).unwrap()
-    })
-    .unwrap();
+    let one = pool(1).install(|| hair_shade::render_shell(&shell.sdf, &input, &options).unwrap());
+    let two = pool(2).install(|| hair_shade::render_shell(&shell.sdf, &input, &options).unwrap());
     assert!(one.image.pixels == two.image.pixels);
     let head_only = render(
         &RenderInput {

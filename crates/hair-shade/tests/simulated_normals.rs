@@ -32,7 +32,7 @@
 //! strands bend, while parallel transport turns each normal with its strand's
 //! tangent and accumulates the twist (holonomy) of the frames from the root.
 
-#[path = "../benches/support/sintel.rs"]
+#[path = "support/sintel.rs"]
 mod sintel;
 
 use hair_core::{Groom, TriangleMesh, Vec3};

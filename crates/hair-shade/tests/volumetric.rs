@@ -13,7 +13,7 @@
 //! 23.7 against 23.4), because the recomputed shell changes shape in ways the
 //! tangent frames do not see.
 
-#[path = "../benches/support/sintel.rs"]
+#[path = "support/sintel.rs"]
 mod sintel;
 
 use hair_core::{Groom, Vec3};

@@ -63,7 +63,6 @@
 //! assert!(sim.positions().iter().all(|p| p.iter().all(|c| c.is_finite())));
 //! ```
 
-pub mod bench;
 pub mod checkpoint;
 pub mod collider;
 pub mod effects;
