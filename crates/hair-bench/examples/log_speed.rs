@@ -134,7 +134,7 @@ fn main() -> Res<()> {
     long_logs(&groom, long, seek_only)
 }
 
-/// 1. Write time, size per frame and stream read per compression and chunking.
+/// Part 1: write time, size per frame and stream read per compression and chunking.
 fn compression(groom: &Groom, short: u64) -> Res<()> {
     println!("\n1. compression ({short} frames, no checkpoints)\n");
     println!("| compression | frames/chunk | write ms/frame | MB/frame | stream ms/frame |");
@@ -170,7 +170,7 @@ fn lz4() -> LogOptions {
     }
 }
 
-/// 2. The cost of checkpoints every 10 frames and every frame.
+/// Part 2: the cost of checkpoints every 10 frames and every frame.
 fn checkpoints(groom: &Groom, short: u64) -> Res<()> {
     println!("\n2. checkpoints (lz4, 1 frame per chunk, {short} frames)\n");
     println!("| checkpoint every | write ms/frame | MB/frame |");
@@ -190,7 +190,7 @@ fn checkpoints(groom: &Groom, short: u64) -> Res<()> {
     Ok(())
 }
 
-/// 3. Two long logs: seek, open, stream read and `diff_logs` (the second
+/// Part 3: two long logs: seek, open, stream read and `diff_logs` (the second
 /// log and the diff are left out when `seek_only`).
 fn long_logs(groom: &Groom, long: u64, seek_only: bool) -> Res<()> {
     println!("\n3. two {long}-frame logs (lz4, 1 frame per chunk, checkpoints every 10)\n");
