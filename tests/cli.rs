@@ -649,3 +649,36 @@ fn timing_channel_is_optional_and_ignored_by_diff() {
     let o = hair(&["replay", timed.to_str().unwrap(), "--frame", "2"]);
     assert!(text(&o).contains("solve_residual"), "{}", text(&o));
 }
+
+#[test]
+fn bench_records_its_report_in_the_history_only_when_asked() {
+    let dir = scratch("bench-history");
+    std::fs::create_dir_all(dir.join("docs")).unwrap();
+    let out = dir.join("out");
+    let history = dir.join("history.md");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["bench", "speed", "--smoke", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = Command::new(env!("CARGO_BIN_EXE_hair"))
+            .args(&args)
+            .current_dir(&dir)
+            .output()
+            .expect("the hair binary runs");
+        assert!(o.status.success(), "{}", text(&o));
+        text(&o)
+    };
+    // A smoke (or quick) run never writes the default docs/benchmarks.md.
+    run(&[]);
+    assert!(!dir.join("docs/benchmarks.md").exists());
+    // Given a file it records there, twice: the first run moves under History.
+    let flag = ["--history", history.to_str().unwrap()];
+    assert!(run(&flag).contains("updated "));
+    run(&flag);
+    let md = std::fs::read_to_string(&history).unwrap();
+    assert_eq!(md.matches("| band voxels |").count(), 2, "{md}");
+    assert!(
+        md.contains("\n## History\n") && md.contains("\n### Speed, 20"),
+        "{md}"
+    );
+    assert!(!run(&["--history", "none"]).contains("updated "));
+}

@@ -1,13 +1,15 @@
-//! `hair bench (accuracy|speed) [--out DIR] [--quick]`: the user-facing
-//! reports of hair-bench. `accuracy` writes `DIR/accuracy.md` and one SVG and one PNG of error against
-//! time (or step) per knob; `speed` writes `DIR/speed.md`.
+//! `hair bench (accuracy|speed) [--out DIR] [--quick] [--history FILE|none]`:
+//! the user-facing reports of hair-bench. `accuracy` writes
+//! `DIR/accuracy.md` and one SVG and one PNG of error against time (or step)
+//! per knob; `speed` writes `DIR/speed.md`. Both then record the report in
+//! the history file (see `hair_bench::history`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::ValueEnum;
-use hair_bench::{Effort, accuracy, speed};
+use hair_bench::{Effort, accuracy, history, speed};
 
 /// Which report.
 #[derive(Clone, Copy, ValueEnum)]
@@ -33,26 +35,37 @@ pub struct Args {
     /// The smallest run that fills every table (for tests; not representative).
     #[arg(long, hide = true, conflicts_with = "quick")]
     smoke: bool,
+    /// History file to record the report in (`none`: do not record).
+    /// Default: docs/benchmarks.md when ./docs exists, for full runs only.
+    #[arg(long, value_name = "FILE")]
+    history: Option<String>,
 }
 
-/// Runs the chosen report and prints where it went.
+/// Runs the chosen report, records it in the history and prints where it went.
 pub fn run(args: Args) -> Result<ExitCode> {
     let effort = match (args.quick, args.smoke) {
         (_, true) => Effort::Smoke,
         (true, false) => Effort::Quick,
         (false, false) => Effort::Full,
     };
-    match args.report {
+    let (kind, markdown) = match args.report {
         Report::Accuracy => {
             let report = accuracy::run(&args.out, effort)?;
             for f in &report.files {
                 println!("wrote {}", f.display());
             }
+            ("accuracy", report.markdown)
         }
         Report::Speed => {
             let report = speed::run(&args.out, effort)?;
             println!("wrote {}", report.path.display());
+            ("speed", report.markdown)
         }
+    };
+    let cwd = std::env::current_dir().context("cannot read the current directory")?;
+    if let Some(path) = history::target(args.history.as_deref(), effort, &cwd) {
+        history::record(&path, kind, &markdown)?;
+        println!("updated {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -7,6 +7,7 @@
 //! |---|---|
 //! | [`accuracy`] | `hair bench accuracy`: each accuracy knob's error next to its cost, with plots |
 //! | [`speed`] | `hair bench speed`: throughput of every stage on the real grooms, 1 and 2 threads |
+//! | [`history`] | the history file (`docs/benchmarks.md`) both reports update |
 //! | [`splat`] | density and momentum splats (paper eq. 1, section 5.1), dense and sparse grids, memory |
 //! | [`sdf`] | the narrow-band hair-shell SDF (section 4.1) against analytic shapes |
 //! | [`step`] | implicit keyhair steps (section 5), split by stage |
@@ -23,6 +24,7 @@
 
 pub mod accuracy;
 pub mod data;
+pub mod history;
 pub mod plot;
 pub mod render;
 pub mod report;

@@ -2,6 +2,7 @@
 //! formatting and output files.
 
 use std::path::Path;
+use std::process::Command;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
@@ -22,6 +23,10 @@ pub struct Machine {
     /// The 1, 5 and 15 minute load averages from `/proc/loadavg` when the
     /// report started (other work on the machine slows every row).
     pub load: String,
+    /// The commit of the working directory's git checkout (short hash,
+    /// `+ uncommitted changes` when the tracked files differ from it), or
+    /// `None` outside a checkout or without git.
+    pub commit: Option<String>,
 }
 
 impl Machine {
@@ -46,13 +51,18 @@ impl Machine {
                 .ok()
                 .map(|t| t.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
                 .unwrap_or_else(|| "unknown".to_string()),
+            commit: git_commit(),
         }
     }
 
     /// The report header lines (markdown).
     pub fn header(&self, effort: Effort) -> String {
+        let commit = self
+            .commit
+            .as_ref()
+            .map_or_else(String::new, |c| format!("- commit: {c}\n"));
         format!(
-            "- machine: {} ({} logical CPUs), load average at start {}\n- threads: {} (rayon global pool; rows that name a thread count use their own pool)\n- date: {}\n- effort: {}\n- build: {}\n",
+            "- machine: {} ({} logical CPUs), load average at start {}\n- threads: {} (rayon global pool; rows that name a thread count use their own pool)\n- date: {}\n- effort: {}\n- build: {}\n{commit}",
             self.cpu,
             self.cpus,
             self.load,
@@ -91,6 +101,26 @@ pub fn utc_now() -> String {
         rem / 3600,
         (rem % 3600) / 60
     )
+}
+
+/// The short hash of `HEAD` in the current directory's checkout, marked
+/// when tracked files have uncommitted changes; `None` without git.
+fn git_commit() -> Option<String> {
+    let git = |args: &[&str]| {
+        Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let hash = git(&["rev-parse", "--short=12", "HEAD"])?;
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    Some(if dirty {
+        format!("{hash} + uncommitted changes")
+    } else {
+        hash
+    })
 }
 
 /// A markdown table built row by row.

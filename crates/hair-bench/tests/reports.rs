@@ -1,11 +1,12 @@
 //! The reports of `hair bench accuracy` and `hair bench speed` end to end:
 //! each writes its report with a machine header, markdown tables with
-//! measured numeric rows and (accuracy) one SVG and one PNG plot per knob;
-//! a bad output directory is a clear error.
+//! measured numeric rows and (accuracy) one SVG and one PNG plot per knob,
+//! and records it in a history file; a bad output directory is a clear
+//! error.
 
 use std::path::{Path, PathBuf};
 
-use hair_bench::{Effort, accuracy, speed};
+use hair_bench::{Effort, accuracy, history, speed};
 
 /// The effort the accuracy test runs at: smoke keeps it to seconds (quick
 /// is CI's; it runs the same code on larger settings).
@@ -169,6 +170,15 @@ fn accuracy_report_has_a_measured_table_per_knob_and_plots() {
         let info = reader.info();
         assert_eq!((info.width, info.height), (640, 440), "{plot}.png");
     }
+    // Recorded twice in a history file: the first run moves under History.
+    let file = dir.join("history.md");
+    history::record(&file, "accuracy", &md).unwrap();
+    history::record(&file, "accuracy", &md).unwrap();
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(text.matches("| cell h (mm) |").count(), 2, "{text}");
+    let at = text.find("\n## History\n").expect("a History heading");
+    assert!(text[..at].contains("\n## Accuracy versus time\n"), "{text}");
+    assert!(text[at..].contains("\n### Accuracy versus time, 20"), "{text}");
 }
 
 #[test]
