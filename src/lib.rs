@@ -26,8 +26,6 @@ pub use hair_sim as sim;
 /// checkpoint channel names).
 pub use hair_sim::checkpoint;
 
-pub mod bench;
-
 /// The README's Rust examples, compiled and run as doc-tests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
