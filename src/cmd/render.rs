@@ -160,12 +160,7 @@ pub fn collider_meshes(scene: &Scene, scene_dir: Option<&Path>, log_path: &Path)
         match c {
             ColliderSpec::Sphere { center, radius_m } => {
                 let c = Vec3::new(center[0] as f32, center[1] as f32, center[2] as f32);
-                out.push(hair_shade::fixtures::sphere_mesh(
-                    c,
-                    *radius_m as f32 * 0.97,
-                    48,
-                    64,
-                ));
+                out.push(TriangleMesh::uv_sphere(c, *radius_m as f32 * 0.97, 48, 64));
             }
             ColliderSpec::Mesh { path, .. } => {
                 let candidates = [scene_dir, log_path.parent()]

@@ -44,4 +44,40 @@ impl TriangleMesh {
         }
         n
     }
+
+    /// A UV sphere with outward unit normals: `rings + 1` rows of `segments`
+    /// vertices from the north pole (`+y`) to the south pole, each pole a row
+    /// of coincident vertices (so every row is a plain ring and the shading
+    /// normals stay exact there). `rings` is at least 2 and `segments` at
+    /// least 3. The renderer draws sphere colliders with it.
+    pub fn uv_sphere(center: Vec3, radius: f32, rings: u32, segments: u32) -> Self {
+        let (rings, segments) = (rings.max(2), segments.max(3));
+        let mut vertices = Vec::new();
+        let mut normals = Vec::new();
+        for r in 0..=rings {
+            let theta = std::f32::consts::PI * r as f32 / rings as f32;
+            for s in 0..segments {
+                let phi = std::f32::consts::TAU * s as f32 / segments as f32;
+                let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                vertices.push(center + n * radius);
+                normals.push(n);
+            }
+        }
+        let mut triangles = Vec::new();
+        for r in 0..rings {
+            for s in 0..segments {
+                let a = r * segments + s;
+                let b = r * segments + (s + 1) % segments;
+                let c = a + segments;
+                let d = b + segments;
+                triangles.push([a, b, d]);
+                triangles.push([a, d, c]);
+            }
+        }
+        Self {
+            vertices,
+            normals: Some(normals),
+            triangles,
+        }
+    }
 }

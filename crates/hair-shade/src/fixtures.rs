@@ -3,47 +3,11 @@
 
 use hair_core::{Groom, GroomError, TriangleMesh, Vec3};
 
-/// A UV sphere with outward normals.
-pub fn sphere_mesh(center: Vec3, radius: f32, rings: u32, segments: u32) -> TriangleMesh {
-    let (rings, segments) = (rings.max(2), segments.max(3));
-    let mut vertices = Vec::new();
-    let mut normals = Vec::new();
-    for r in 0..=rings {
-        let theta = std::f32::consts::PI * r as f32 / rings as f32;
-        for s in 0..segments {
-            let phi = std::f32::consts::TAU * s as f32 / segments as f32;
-            let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-            vertices.push(center + n * radius);
-            normals.push(n);
-        }
-    }
-    let mut triangles = Vec::new();
-    for r in 0..rings {
-        for s in 0..segments {
-            let a = r * segments + s;
-            let b = r * segments + (s + 1) % segments;
-            let c = a + segments;
-            let d = b + segments;
-            triangles.push([a, b, d]);
-            triangles.push([a, d, c]);
-        }
-    }
-    TriangleMesh {
-        vertices,
-        normals: Some(normals),
-        triangles,
-    }
-}
+use crate::interpolate::hash01;
 
-/// A small deterministic hash to `[0, 1)`.
-pub(crate) fn hash01(seed: u64, a: u64, b: u64) -> f32 {
-    let mut x = seed ^ a.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
-    x ^= x >> 30;
-    x = x.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x ^= x >> 27;
-    x = x.wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^= x >> 31;
-    (x >> 40) as f32 / (1u64 << 24) as f32
+/// A UV sphere with outward normals: [`TriangleMesh::uv_sphere`].
+pub fn sphere_mesh(center: Vec3, radius: f32, rings: u32, segments: u32) -> TriangleMesh {
+    TriangleMesh::uv_sphere(center, radius, rings, segments)
 }
 
 /// `strands` strands of `vertices` vertices rooted on the upper back of a

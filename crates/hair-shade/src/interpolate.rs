@@ -24,7 +24,19 @@ use rayon::prelude::*;
 
 use crate::ShadeError;
 use crate::camera::{any_perpendicular, normalize_or};
-use crate::fixtures::hash01;
+
+/// A small deterministic hash of `(seed, a, b)` to `[0, 1)` (SplitMix64's
+/// finaliser): the root jitter of the render hairs, reproducible on every
+/// platform and thread count.
+pub fn hash01(seed: u64, a: u64, b: u64) -> f32 {
+    let mut x = seed ^ a.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    x ^= x >> 30;
+    x = x.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x ^= x >> 27;
+    x = x.wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^= x >> 31;
+    (x >> 40) as f32 / (1u64 << 24) as f32
+}
 
 /// How many render hairs to make and how far to spread them.
 #[derive(Debug, Clone, Copy, PartialEq)]
