@@ -1,10 +1,10 @@
 //! Sampling, smoothing, density targets and export; every case on both backends.
 
-mod common;
-
-use common::*;
 use hair_core::Vec3;
 use hair_grid::*;
+use hair_testkit::grids::*;
+use hair_testkit::strands::random_walks;
+use hair_testkit::threads::with_threads;
 
 /// Fills `g` with the linear field `a . v + c` on vertices in the box `lo..=hi`.
 fn fill_linear<G: Grid>(g: &mut G, a: [f32; 3], c: f32, lo: i32, hi: i32) {
@@ -157,7 +157,7 @@ fn check_smoothing(points: &[Vec3], velocities: &[Vec3], passes: usize) -> Smoot
 
 #[test]
 fn smoothing_conserves_momentum_and_never_raises_kinetic_energy() {
-    let points = strands(400, 16, 0.002, 22);
+    let points = random_walks(400, 16, 0.002, 22);
     let vel = random_points(points.len(), -1.0, 1.0, 23);
     for passes in [1, 3] {
         let out = check_smoothing(&points, &vel, passes);
@@ -174,7 +174,7 @@ fn smoothing_conserves_momentum_and_never_raises_kinetic_energy() {
 #[test]
 fn smoothing_two_opposing_locks_keeps_zero_net_momentum() {
     // Two interpenetrating locks moving through each other (paper Fig. 4).
-    let a = strands(100, 16, 0.001, 24);
+    let a = random_walks(100, 16, 0.001, 24);
     let b: Vec<Vec3> = a.iter().map(|p| p + Vec3::new(0.001, 0.0005, 0.0)).collect();
     let points: Vec<Vec3> = a.iter().chain(&b).copied().collect();
     let vel: Vec<Vec3> = (0..points.len())
@@ -192,7 +192,7 @@ fn smoothing_two_opposing_locks_keeps_zero_net_momentum() {
 #[test]
 fn smoothing_a_uniform_velocity_leaves_it_unchanged() {
     let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
-    let points = strands(200, 16, 0.002, 25);
+    let points = random_walks(200, 16, 0.002, 25);
     let u = Vec3::new(0.5, 0.25, -1.0);
     let mut vg = VelocityGrid::new(SparseGrid::new(g));
     vg.splat(&points, &vec![u; points.len()]).unwrap();
@@ -346,7 +346,7 @@ fn target_force_is_exactly_zero_across_grid_planes() {
 #[test]
 fn target_force_toward_own_density_is_zero() {
     let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
-    let points = strands(100, 16, 0.002, 28);
+    let points = random_walks(100, 16, 0.002, 28);
     let out = on_both_backends(
         &Target {
             points: &points,
@@ -382,8 +382,8 @@ fn density_target_energy_counts_vertices_active_in_either_grid() {
 #[test]
 fn forces_and_smoothing_are_thread_independent() {
     let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
-    let points = strands(500, 16, 0.002, 29);
-    let target = strands(500, 16, 0.002, 30);
+    let points = random_walks(500, 16, 0.002, 29);
+    let target = random_walks(500, 16, 0.002, 30);
     let vel = random_points(points.len(), -1.0, 1.0, 31);
     let run = |t| {
         with_threads(t, || {
@@ -508,7 +508,7 @@ fn blocks_mut_rejects_repeated_keys() {
 #[test]
 fn sparse_memory_follows_occupied_blocks_not_the_bounding_box() {
     let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
-    let points = strands(300, 16, 0.002, 32);
+    let points = random_walks(300, 16, 0.002, 32);
     let mut a = SparseGrid::new(g);
     splat_density(&mut a, &points).unwrap();
     // The same points plus two markers stretching the box 10x per axis.
@@ -607,9 +607,9 @@ impl Case for ReuseCase {
 #[test]
 fn cleared_grids_reused_match_fresh_grids_and_never_show_old_values() {
     let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
-    let a = strands(200, 16, 0.002, 60);
+    let a = random_walks(200, 16, 0.002, 60);
     // B overlaps A's region but is sparser, so many of A's blocks are not rewritten.
-    let b = strands(30, 16, 0.002, 61);
+    let b = random_walks(30, 16, 0.002, 61);
     let all: Vec<Vec3> = a.iter().chain(&b).copied().collect();
     let out = on_both_backends(&ReuseCase { a, b }, g, &all, 2);
     assert_eq!(out.reused, out.fresh);
@@ -618,7 +618,7 @@ fn cleared_grids_reused_match_fresh_grids_and_never_show_old_values() {
 #[test]
 fn a_clone_of_a_cleared_and_refilled_sparse_grid_holds_only_its_blocks() {
     let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
-    let (a, b) = (strands(200, 16, 0.002, 62), strands(20, 16, 0.002, 63));
+    let (a, b) = (random_walks(200, 16, 0.002, 62), random_walks(20, 16, 0.002, 63));
     let mut s = SparseGrid::new(g);
     splat_density(&mut s, &a).unwrap();
     s.clear();

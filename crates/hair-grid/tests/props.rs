@@ -1,11 +1,10 @@
 //! Property tests: splat invariants and backend parity on arbitrary inputs,
 //! including points snapped onto grid vertices and planes.
 
-mod common;
-
-use common::*;
 use hair_core::Vec3;
 use hair_grid::*;
+use hair_testkit::grids::*;
+use hair_testkit::threads::with_threads;
 use proptest::prelude::*;
 
 /// A coordinate in grid units: anywhere, or snapped to a plane.

@@ -1,19 +1,14 @@
 //! Checks on the real Sintel groom (../shared/data): the block hash on its
 //! real key patterns, and splat invariants at the benchmark's cell size.
 
-#[path = "../benches/support/tfx4.rs"]
-mod tfx4;
-
 use hair_core::Vec3;
 use hair_grid::hash::{HashSpread, hash_spread, mix_block_key};
 use hair_grid::*;
+use hair_testkit::data;
+use hair_testkit::threads::with_threads;
 
 fn sintel() -> Option<Vec<Vec3>> {
-    let points = tfx4::sintel_path().and_then(|p| tfx4::read_positions(&p));
-    if points.is_none() {
-        println!("skipped: no real data");
-    }
-    points
+    Some(data::groom(data::SINTEL_GROOM)?.positions().to_vec())
 }
 
 #[test]
@@ -82,11 +77,7 @@ fn sintel_splats_are_bit_identical_on_1_and_2_threads_with_reused_scratch_and_gr
         .map(|p| Vec3::new(p.y.sin(), p.z.cos(), 0.5 * p.x))
         .collect();
     let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        with_threads(threads, || {
             // Each grid and the splatter are used twice: the second splat
             // runs on recycled blocks and scratch memory, as in a simulation.
             let mut splatter = Splatter::new();

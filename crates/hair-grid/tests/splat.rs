@@ -1,11 +1,11 @@
 //! Splatting: partition of unity, first moment, velocity round trip, hard
 //! coordinates, thread independence; every case on both backends.
 
-mod common;
-
-use common::*;
 use hair_core::Vec3;
 use hair_grid::*;
+use hair_testkit::grids::*;
+use hair_testkit::strands::random_walks;
+use hair_testkit::threads::with_threads;
 
 /// Density of a point set: exported bits, total, first moment, and the
 /// largest difference from the direct (8 adds per point) splat.
@@ -93,7 +93,7 @@ fn partition_of_unity_and_first_moment_random_points() {
 #[test]
 fn partition_of_unity_strand_ordered_points() {
     let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
-    check_density(g, &strands(500, 32, 0.002, 2));
+    check_density(g, &random_walks(500, 32, 0.002, 2));
 }
 
 #[test]
@@ -315,7 +315,7 @@ impl Case for Momentum<'_> {
 #[test]
 fn uniform_velocity_round_trips_exactly() {
     let g = GridGeometry::new(Vec3::new(0.001, 0.0, -0.003), 0.002).unwrap();
-    let points = strands(300, 24, 0.002, 6);
+    let points = random_walks(300, 24, 0.002, 6);
     // A power-of-two scale times small integers: every product w * u is exact
     // relative to w, so M / D returns u bit for bit.
     let u = Vec3::new(0.5, -2.0, 0.25);
@@ -357,7 +357,7 @@ fn general_uniform_velocity_round_trips_to_rounding() {
 #[test]
 fn random_velocities_agree_between_backends() {
     let g = GridGeometry::new(Vec3::zeros(), 0.003).unwrap();
-    let points = strands(200, 16, 0.003, 8);
+    let points = random_walks(200, 16, 0.003, 8);
     let vel = random_points(points.len(), -1.0, 1.0, 9);
     on_both_backends(
         &Momentum {
@@ -373,7 +373,7 @@ fn random_velocities_agree_between_backends() {
 #[test]
 fn one_and_two_threads_give_bit_identical_grids() {
     let g = GridGeometry::new(Vec3::new(0.0005, 0.0, 0.0), 0.002).unwrap();
-    let points = strands(2000, 16, 0.002, 10);
+    let points = random_walks(2000, 16, 0.002, 10);
     let vel = random_points(points.len(), -1.0, 1.0, 11);
     let run = |threads| {
         with_threads(threads, || {
@@ -446,9 +446,9 @@ fn points_at_the_edge_of_the_addressable_range() {
 fn one_splatter_reused_for_growing_and_shrinking_inputs_matches_fresh_splats() {
     let g = GridGeometry::new(Vec3::zeros(), 0.002).unwrap();
     let sets = [
-        strands(300, 16, 0.002, 40),
-        strands(20, 8, 0.004, 41),
-        strands(900, 16, 0.002, 42),
+        random_walks(300, 16, 0.002, 40),
+        random_walks(20, 8, 0.004, 41),
+        random_walks(900, 16, 0.002, 42),
         vec![],
     ];
     let mut splatter = Splatter::new();

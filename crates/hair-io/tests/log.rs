@@ -1,19 +1,17 @@
 //! Frame logs: exact round trips, random access, determinism, recovery of
 //! files cut short, damaged files, and diffs.
 
-mod common;
-
 use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
 
-use common::Rng;
 use hair_core::{Groom, Vec3};
 use hair_io::ErrorKind;
 use hair_io::log::{
     FrameLogReader, FrameLogWriter, LogCompression, LogOptions, STATE_TOPIC, STATS_TOPIC, TOPOLOGY_TOPIC,
     diff_readers, diff_scenes,
 };
+use hair_testkit::mutation::{Rng, mutate, mutation_count};
 
 const SCENE: &str = "[solver]\ndt = 0.004\nsubsteps = 4\n\n[groom]\nfile = \"emit001.tfx\"\n";
 
@@ -264,7 +262,7 @@ fn truncated_logs_recover_every_complete_chunk() {
 #[test]
 fn damaged_logs_give_errors_or_correct_frames_never_panics() {
     let g = groom(8, 4);
-    let n = common::mutation_count(10_000) / 3;
+    let n = mutation_count("HAIR_IO_MUTATIONS", 10_000) / 3;
     for (seed, compression, frames_per_chunk) in [
         (42, LogCompression::Lz4, 2),
         (43, LogCompression::None, 1),
@@ -281,7 +279,7 @@ fn damaged_logs_give_errors_or_correct_frames_never_panics() {
         for i in 0..n {
             // Half the field overwrites aim at the header, half anywhere (the
             // summary and footer sit at the end).
-            let input = common::mutate(&base, &mut rng, if i % 2 == 0 { 64 } else { base.len() });
+            let input = mutate(&base, &mut rng, Some(if i % 2 == 0 { 64 } else { base.len() }));
             let result = std::panic::catch_unwind(|| {
                 let mut r = FrameLogReader::from_bytes(input, Path::new("bad.mcap"))?;
                 let mut good = Vec::new();

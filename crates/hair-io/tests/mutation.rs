@@ -8,14 +8,13 @@
 //! `HAIR_IO_MUTATIONS=N` sets the count per small input (default 10,000 per
 //! format); big files get a tenth of it.
 
-mod common;
-
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
-use common::{Rng, data_dir, mutate, mutation_count};
 use hair_core::Groom;
 use hair_io::{IoError, parse_cyhair, parse_obj_mesh, parse_obj_polylines, parse_tfx, parse_tfxmesh};
+use hair_testkit::data::data_dir;
+use hair_testkit::mutation::{Rng, mutate};
 
 /// Runs `count` mutations of `base` through `parse`, checking that an `Ok`
 /// passes `check`. Returns (ok, err) counts.
@@ -31,7 +30,7 @@ fn fuzz<T>(
     let mut rng = Rng(seed);
     let (mut ok, mut err) = (0, 0);
     for i in 0..count {
-        let input = mutate(base, &mut rng, header_len);
+        let input = mutate(base, &mut rng, Some(header_len));
         match catch_unwind(AssertUnwindSafe(|| parse(&input))) {
             Ok(Ok(v)) => {
                 assert!(
@@ -50,6 +49,11 @@ fn fuzz<T>(
     }
     println!("{name}: {count} mutations, {ok} parsed, {err} refused");
     (ok, err)
+}
+
+/// Mutations per small input: `HAIR_IO_MUTATIONS` or `default`.
+fn mutation_count(default: usize) -> usize {
+    hair_testkit::mutation::mutation_count("HAIR_IO_MUTATIONS", default)
 }
 
 fn groom_ok(g: &Groom) -> bool {

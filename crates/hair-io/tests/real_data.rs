@@ -1,12 +1,11 @@
 //! Every reader reads every matching file in `../shared/data` with the counts
 //! and bounds the data README gives.
 
-mod common;
-
 use std::path::Path;
 
 use hair_core::{Aabb, Groom, Vec3};
 use hair_io::{load_groom, load_mesh};
+use hair_testkit::data::data_dir;
 
 /// Bounds within the README's three printed decimals.
 fn assert_bounds(b: &Aabb, min: [f32; 3], max: [f32; 3], tol: f32, what: &str) {
@@ -33,7 +32,7 @@ fn assert_uniform(g: &Groom, strands: usize, per_strand: usize, what: &str) {
 
 #[test]
 fn ratboy_mohawk_tfx4() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     let g = load_groom(d.join("tressfx4_ratboy/Ratboy_mohawk.tfx")).unwrap();
     assert_uniform(&g, 2228, 32, "mohawk");
     // The mohawk pins two vertices per strand (w = 0).
@@ -53,7 +52,7 @@ fn ratboy_mohawk_tfx4() {
 
 #[test]
 fn sintel_tfx4() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     let g = load_groom(d.join("sintel/SintelHairOriginal-sintel_hair.16points.tfx")).unwrap();
     assert_uniform(&g, 11400, 16, "sintel");
     assert_eq!(g.pinned_count(), 11400);
@@ -68,7 +67,7 @@ fn sintel_tfx4() {
 
 #[test]
 fn emit001_tfx_and_derived_hair_agree() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     let tfx = load_groom(d.join("sintel/sintel_lite_emit001_hair.tfx")).unwrap();
     assert_uniform(&tfx, 228, 32, "emit001.tfx");
     assert_bounds(
@@ -90,7 +89,7 @@ fn emit001_tfx_and_derived_hair_agree() {
 
 #[test]
 fn mohawk_hair_without_segments_array() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     let hair = load_groom(d.join("derived/ratboy_mohawk_noseg.hair")).unwrap();
     assert_uniform(&hair, 2228, 32, "mohawk.hair");
     let tfx = load_groom(d.join("tressfx4_ratboy/Ratboy_mohawk.tfx")).unwrap();
@@ -101,7 +100,7 @@ fn mohawk_hair_without_segments_array() {
 
 #[test]
 fn obj_meshes() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     for (file, v, t, min, max, tol) in [
         (
             "sintel/sintel-collider.obj",
@@ -137,7 +136,7 @@ fn obj_meshes() {
 
 #[test]
 fn ratboy_body_tfxmesh() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     let m = load_mesh(d.join("tressfx4_ratboy/Ratboy_body.tfxmesh")).unwrap();
     assert_eq!(m.vertices.len(), 12909);
     assert_eq!(m.triangles.len(), 25814);
@@ -159,7 +158,7 @@ fn ratboy_body_tfxmesh() {
 
 #[test]
 fn real_grooms_round_trip_through_both_writers() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     let dir = std::env::temp_dir().join(format!("hair-io-rt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for file in [
@@ -189,7 +188,7 @@ fn real_grooms_round_trip_through_both_writers() {
 
 #[test]
 fn obj_polylines_are_not_a_mesh_and_faces_are_not_a_groom() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     let err = load_groom(d.join("sintel/sintel-collider.obj")).unwrap_err();
     assert!(err.to_string().contains("no polylines"), "{err}");
     let g = Groom::from_strands([vec![Vec3::zeros(), Vec3::x()]]).unwrap();
@@ -213,7 +212,7 @@ fn usda_array(text: &str, name: &str) -> Vec<f64> {
 
 #[test]
 fn usda_export_of_a_real_groom_reads_back_with_counts_and_bounds() {
-    let Some(d) = common::data_dir() else { return };
+    let Some(d) = data_dir() else { return };
     let g = load_groom(d.join("sintel/sintel_lite_emit001_hair.tfx")).unwrap();
     for basis in [
         hair_io::UsdCurveBasis::Linear,

@@ -320,7 +320,7 @@ mod tests {
     /// node within `radius` cells) set to the exact distance. Returns (max,
     /// mean) error in cells over the band.
     fn box_error_with_exact_values_within(radius: f32) -> (f32, f32) {
-        use crate::fixtures::{Shape, dense_density};
+        use hair_testkit::shapes::{Shape, dense_density};
         let cell = 1.0f32 / 64.0;
         let shape = Shape::Box {
             center: Vec3::new(0.503, 0.49, 0.511),

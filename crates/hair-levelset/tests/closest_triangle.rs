@@ -14,8 +14,8 @@
 
 use hair_core::Vec3;
 use hair_grid::{Grid, GridGeometry, SparseGrid};
-use hair_levelset::fixtures::{Shape, dense_density, sparse_density};
 use hair_levelset::*;
+use hair_testkit::shapes::{Shape, dense_density, sparse_density};
 
 const ISO: f32 = 8.0;
 const N: i32 = 64;

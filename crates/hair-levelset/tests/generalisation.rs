@@ -1,6 +1,6 @@
 //! Does the sharp-feature reconstruction tuned on two boxes
 //! (`tests/analytic.rs`) hold on other shapes? Order 2 fast marching, K = 3,
-//! on the shapes of `fixtures::generalisation_shapes` (64^3 grid of 1/64
+//! on the shapes of `hair_testkit::shapes::generalisation_shapes` (64^3 grid of 1/64
 //! cells): boxes at six seeded random rotations, other aspect ratios, sizes
 //! and sub-cell offsets, L-shapes (concave edges), cylinders with flat caps
 //! and two overlapping balls. The bounds are what is measured (see
@@ -9,8 +9,8 @@
 //! bounds it, so that a regression, or an improvement left unrecorded, fails.
 
 use hair_core::Vec3;
-use hair_levelset::fixtures::{Shape, dense_density, generalisation_shapes};
 use hair_levelset::{EIKONAL_TOLERANCE, Order, SdfGrid, SdfOptions, density_to_sdf};
+use hair_testkit::shapes::{Shape, dense_density, generalisation_shapes};
 
 const ISO: f32 = 8.0;
 const N: i32 = 64;

@@ -3,16 +3,9 @@
 //! a minimal TressFX 4 reader (hair-io sits above this crate), its segments
 //! are sampled every half cell and splatted with hair-grid's tent splat.
 
-use std::path::PathBuf;
-
 use hair_core::Vec3;
 use hair_grid::{GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density, strand_samples};
 use hair_levelset::{SdfOptions, Solver, density_to_sdf_with, diagnose, mean_positive_density};
-
-fn data_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    dir.is_dir().then_some(dir)
-}
 
 /// The bar holds on a hair *volume*: the splatted density smoothed over
 /// about 5 cells (hair-grid's `[1, 2, 1]` passes), the shell at 0.3 of the
@@ -26,8 +19,7 @@ fn data_dir() -> Option<PathBuf> {
 /// cells and 5% at 4 (not run here: the smoothing alone takes tens of seconds).
 #[test]
 fn eikonal_holds_on_90_percent_of_the_band_on_sintel_and_ratboy() {
-    let Some(dir) = data_dir() else {
-        println!("skipped: no real data");
+    let Some(dir) = hair_testkit::data::data_dir() else {
         return;
     };
     let cases = [
