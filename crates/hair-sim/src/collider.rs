@@ -375,11 +375,10 @@ impl ColliderSet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fixtures;
 
     #[test]
     fn baked_sdf_matches_exact_distances_near_a_sphere_mesh() {
-        let mesh = fixtures::sphere_mesh(V3::zeros(), 0.1, 24);
+        let mesh = hair_testkit::meshes::closed_sphere(hair_core::Vec3::zeros(), 0.1, 24, 48);
         let shape = ColliderShape::mesh(&mesh, 48, false).unwrap();
         let ColliderShape::Mesh { sdf, mesh: tm, .. } = &shape else {
             unreachable!()
@@ -412,7 +411,7 @@ mod tests {
     /// a distance of at least the band, for every kind of shape.
     #[test]
     fn clearance_bounds_the_query_nearby() {
-        let mesh = fixtures::sphere_mesh(V3::new(0.01, -0.02, 0.0), 0.1, 24);
+        let mesh = hair_testkit::meshes::closed_sphere(hair_core::Vec3::new(0.01, -0.02, 0.0), 0.1, 24, 48);
         let sets = [
             ColliderShape::mesh(&mesh, 40, false).unwrap(),
             ColliderShape::mesh(&mesh, 40, true).unwrap(),

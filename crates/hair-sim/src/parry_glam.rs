@@ -61,7 +61,7 @@ mod tests {
     fn conversions_round_trip_and_cube_distance_is_signed() {
         let v = V3::new(0.25, -1.5, 3.0);
         assert_eq!(from_glam(to_glam(&v)), v);
-        let mesh = crate::fixtures::box_mesh(V3::new(-1.0, -1.0, -1.0), V3::new(1.0, 1.0, 1.0));
+        let mesh = hair_testkit::meshes::box_mesh(V3::new(-1.0, -1.0, -1.0), V3::new(1.0, 1.0, 1.0));
         let tm = trimesh(&mesh).unwrap();
         let (d_in, _) = signed_distance(&tm, &V3::new(0.5, 0.0, 0.0));
         let (d_out, c) = signed_distance(&tm, &V3::new(3.0, 0.0, 0.0));

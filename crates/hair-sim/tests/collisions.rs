@@ -1,14 +1,14 @@
 //! Collisions: no vertex ends a step inside a collider; strands that start
 //! inside leave gently; teleport and reset.
 
-mod common;
-
-use common::*;
-use hair_core::Groom;
+use hair_core::{Groom, Vec3};
 use hair_sim::collider::ColliderShape;
 use hair_sim::effects::CollisionsParams;
-use hair_sim::scene::{ColliderSpec, EffectSpec, Integrator};
-use hair_sim::{RigidTransform, Simulation, V3, fixtures};
+use hair_sim::scene::{ColliderSpec, EffectSpec};
+use hair_sim::{RigidTransform, Simulation, V3};
+use hair_testkit::meshes::closed_sphere;
+use hair_testkit::scenes::*;
+use hair_testkit::states::*;
 use nalgebra::UnitQuaternion;
 
 /// Strands that start above a ball and fall onto it.
@@ -37,15 +37,10 @@ fn no_vertex_ends_a_step_inside_a_sphere_or_a_mesh() {
         sdf_resolution: 48,
         exact: false,
     };
-    let ball_mesh = fixtures::sphere_mesh(V3::new(0.0, 0.0, 0.0), 0.1, 24);
+    let ball_mesh = closed_sphere(Vec3::zeros(), 0.1, 24, 48);
     let exact = ColliderShape::mesh(&ball_mesh, 8, true).unwrap();
     for (collider, meshes) in [(ball, vec![]), (mesh, vec![ball_mesh.clone()])] {
-        let mut s = scene(
-            vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()],
-            1.0 / 24.0,
-            8,
-            Integrator::Implicit,
-        );
+        let mut s = supplied(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()]).substeps(8);
         s.colliders = vec![collider.clone()];
         // Only the roots are kinematic, above the ball: the strands swing down and drape over it.
         s.strands.kinematic_vertices = 1;
@@ -84,12 +79,7 @@ fn buried_strand() -> Groom {
 
 #[test]
 fn strand_started_5mm_inside_leaves_within_10_frames_with_bounded_speed() {
-    let mut s = scene(
-        vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()],
-        1.0 / 24.0,
-        8,
-        Integrator::Implicit,
-    );
+    let mut s = supplied(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()]).substeps(8);
     s.colliders = vec![ColliderSpec::Sphere {
         center: [0.0, 0.0, 0.0],
         radius_m: 0.09,
@@ -129,12 +119,7 @@ fn static_friction_holds_a_particle_on_a_slope_and_kinetic_friction_slows_it() {
     let root = V3::new(0.0, 1.5, 0.0);
     let groom = Groom::from_strands([vec![root.cast::<f32>(), tip.cast::<f32>()]]).unwrap();
     let slide = |mu_s: f64, mu_k: f64| {
-        let mut s = scene(
-            vec![gravity(), springs(1e-12, 0.0, 0.0, 0.0)],
-            1.0 / 24.0,
-            8,
-            Integrator::Implicit,
-        );
+        let mut s = supplied(vec![gravity(), springs(1e-12, 0.0, 0.0, 0.0)]).substeps(8);
         s.effects.push(EffectSpec::new(CollisionsParams {
             friction_static: mu_s,
             friction_kinetic: mu_k,
@@ -165,19 +150,7 @@ fn static_friction_holds_a_particle_on_a_slope_and_kinetic_friction_slows_it() {
 
 #[test]
 fn teleport_10_m_keeps_shape_relative_to_head_and_has_no_bounce() {
-    let text = r#"
-        [groom.generator]
-        strand_count = 60
-        vertices_per_strand = 12
-        [groom.generator.scalp]
-        center_m = [0.0, 1.5, 0.0]
-        radii_m = [0.09, 0.09, 0.09]
-        [[colliders]]
-        kind = "sphere"
-        center = [0.0, 1.5, 0.0]
-        radius_m = 0.09
-    "#;
-    let s = hair_sim::Scene::from_toml_str(text, "teleport.toml").unwrap();
+    let s = generated(60, 12).head_sphere();
     let g = s.generate_groom().unwrap().unwrap();
     let mut sim = Simulation::new(&s, &g, &[]).unwrap();
     for _ in 0..6 {
@@ -258,12 +231,7 @@ fn fine_segments_next_to_a_root_on_the_skin_are_not_stretched_by_the_contact_she
     // The contact shell (0.5 mm) is ten segments thick: pushing vertex 2 out
     // to it would stretch segment 1 from 50 µm to 0.5 mm (strain 9, as
     // Ratboy's 9.8). Each vertex is pushed only as far as the strand reaches.
-    let mut s = scene(
-        vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()],
-        1.0 / 24.0,
-        8,
-        Integrator::Implicit,
-    );
+    let mut s = supplied(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()]).substeps(8);
     s.colliders = vec![ColliderSpec::Sphere {
         center: [0.0, 0.0, 0.0],
         radius_m: 0.09,
@@ -304,14 +272,9 @@ fn contact_cache_changes_no_result() {
         center: [0.15, 0.0, 0.0],
         radius_m: 0.05,
     };
-    let ball_mesh = fixtures::sphere_mesh(V3::new(0.0, 0.0, 0.0), 0.1, 24);
+    let ball_mesh = closed_sphere(Vec3::zeros(), 0.1, 24, 48);
     for colliders in [vec![mesh.clone()], vec![mesh, ball]] {
-        let mut s = scene(
-            vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()],
-            1.0 / 24.0,
-            4,
-            Integrator::Implicit,
-        );
+        let mut s = supplied(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4), collisions()]).substeps(4);
         s.colliders = colliders;
         s.strands.kinematic_vertices = 1;
         s.strands.vertex_mass_kg = Some(1e-5);

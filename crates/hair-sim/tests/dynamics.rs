@@ -1,21 +1,17 @@
 //! The "must hold" dynamics properties of issue 4: statics, a pendulum's
 //! period, energy, stiffness, rest-shape drift, solver parity, determinism.
 
-mod common;
-
-use common::*;
 use hair_core::Groom;
 use hair_sim::effects::StrainLimit;
 use hair_sim::scene::{EffectSpec, Integrator, LinearSolver};
-use hair_sim::{BlowUpQuantity, SimError, Simulation, V3, fixtures};
+use hair_sim::{BlowUpQuantity, SimError, Simulation, V3};
+use hair_testkit::scenes::*;
+use hair_testkit::states::*;
+use hair_testkit::strands;
+use hair_testkit::threads::with_threads;
 
 fn chain_scene(linear_solver: LinearSolver) -> hair_sim::Scene {
-    let mut s = scene(
-        vec![gravity(), springs(50.0, 0.0, 0.0, 0.01), drag(5.0)],
-        1.0 / 24.0,
-        4,
-        Integrator::Implicit,
-    );
+    let mut s = supplied(vec![gravity(), springs(50.0, 0.0, 0.0, 0.01), drag(5.0)]).substeps(4);
     s.solver.linear_solver = linear_solver;
     s.strands.vertex_mass_kg = Some(1e-3);
     s.strands.kinematic_vertices = 1;
@@ -27,7 +23,7 @@ fn hanging_chain_tensions_equal_the_weight_below() {
     for solver in [LinearSolver::Banded, LinearSolver::Sparse] {
         let n = 10;
         let seg = 0.05;
-        let groom = Groom::from_strands([fixtures::hanging_chain(V3::new(0.0, 1.0, 0.0), n, seg)]).unwrap();
+        let groom = Groom::from_strands([strands::hanging_chain(V3::new(0.0, 1.0, 0.0), n, seg)]).unwrap();
         let mut sim = Simulation::new(&chain_scene(solver), &groom, &[]).unwrap();
         for _ in 0..60 {
             sim.step_frame().unwrap();
@@ -52,12 +48,9 @@ fn small_pendulum_has_the_analytic_period_at_240_steps_per_second() {
     let theta0: f64 = 0.05;
     let bob = V3::new(length * theta0.sin(), -length * theta0.cos(), 0.0);
     let groom = Groom::from_strands([vec![V3::zeros().cast::<f32>(), bob.cast::<f32>()]]).unwrap();
-    let mut s = scene(
-        vec![gravity(), springs(1e6, 0.0, 0.0, 0.0)],
-        1.0 / 240.0,
-        1,
-        Integrator::Implicit,
-    );
+    let mut s = supplied(vec![gravity(), springs(1e6, 0.0, 0.0, 0.0)])
+        .dt(1.0 / 240.0)
+        .substeps(1);
     s.strands.vertex_mass_kg = Some(1.0);
     s.strands.kinematic_vertices = 1;
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
@@ -90,12 +83,9 @@ fn damped_energy_never_rises() {
         .collect();
     let groom = Groom::from_strands([strand]).unwrap();
     for solver in [LinearSolver::Banded, LinearSolver::Sparse] {
-        let mut s = scene(
-            vec![gravity(), springs(2.0, 0.05, 0.02, 1e-3)],
-            1.0 / 240.0,
-            1,
-            Integrator::Implicit,
-        );
+        let mut s = supplied(vec![gravity(), springs(2.0, 0.05, 0.02, 1e-3)])
+            .dt(1.0 / 240.0)
+            .substeps(1);
         s.solver.linear_solver = solver;
         s.strands.vertex_mass_kg = Some(1e-4);
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
@@ -122,12 +112,9 @@ fn very_stiff_springs_stay_bounded_implicitly_and_explicit_blow_up_is_caught() {
         .collect();
     let groom = Groom::from_strands([strand]).unwrap();
     let limit = EffectSpec::new(StrainLimit { max_strain: 0.05 });
-    let mut s = scene(
-        vec![gravity(), springs(stretch, stretch, stretch, 0.0), limit],
-        dt,
-        1,
-        Integrator::Implicit,
-    );
+    let mut s = supplied(vec![gravity(), springs(stretch, stretch, stretch, 0.0), limit])
+        .dt(dt)
+        .substeps(1);
     s.strands.vertex_mass_kg = Some(m);
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
     let length = seg * 9.0;
@@ -191,15 +178,10 @@ fn very_stiff_springs_stay_bounded_implicitly_and_explicit_blow_up_is_caught() {
 
 #[test]
 fn curly_rest_shape_without_gravity_drifts_less_than_1e4_of_its_length() {
-    let strand = fixtures::curly_strand(V3::new(0.0, 1.5, 0.0), 32, 0.2, 0.01, 4.0);
+    let strand = strands::curly_strand(V3::new(0.0, 1.5, 0.0), 32, 0.2, 0.01, 4.0);
     let groom = Groom::from_strands([strand]).unwrap();
     let length = groom.strand(0).length() as f64;
-    let s = scene(
-        vec![springs(5.0, 0.05, 0.02, 1e-4), drag(0.5)],
-        1.0 / 24.0,
-        10,
-        Integrator::Implicit,
-    );
+    let s = supplied(vec![springs(5.0, 0.05, 0.02, 1e-4), drag(0.5)]).substeps(10);
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
     let rest: Vec<V3> = sim.positions_f64().to_vec();
     for _ in 0..100 {
@@ -211,15 +193,10 @@ fn curly_rest_shape_without_gravity_drifts_less_than_1e4_of_its_length() {
 
 #[test]
 fn torsion_springs_hold_a_curl_under_gravity_better_than_edges_alone() {
-    let strand = fixtures::curly_strand(V3::new(0.0, 1.5, 0.0), 24, 0.1, 0.01, 3.0);
+    let strand = strands::curly_strand(V3::new(0.0, 1.5, 0.0), 24, 0.1, 0.01, 3.0);
     let groom = Groom::from_strands([strand]).unwrap();
     let sag = |bend: f64, twist: f64| {
-        let s = scene(
-            vec![gravity(), springs(5.0, bend, twist, 1e-4), drag(5.0)],
-            1.0 / 24.0,
-            8,
-            Integrator::Implicit,
-        );
+        let s = supplied(vec![gravity(), springs(5.0, bend, twist, 1e-4), drag(5.0)]).substeps(8);
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
         let rest = sim.positions_f64().to_vec();
         for _ in 0..48 {
@@ -297,8 +274,8 @@ fn run(scene: &hair_sim::Scene, groom: &Groom, frames: usize) -> Simulation {
 fn one_and_two_threads_are_bit_identical() {
     for solver in [LinearSolver::Banded, LinearSolver::Sparse] {
         let (s, g) = busy_scene(solver);
-        let a = in_pool(1, || run(&s, &g, 3));
-        let b = in_pool(2, || run(&s, &g, 3));
+        let a = with_threads(1, || run(&s, &g, 3));
+        let b = with_threads(2, || run(&s, &g, 3));
         assert_eq!(bits(a.positions_f64()), bits(b.positions_f64()), "{solver:?}");
         assert_eq!(bits(a.velocities_f64()), bits(b.velocities_f64()), "{solver:?}");
     }
@@ -366,7 +343,7 @@ fn frame_stats_report_the_solve_residual_reproducibly_and_keep_time_apart() {
     for solver in [LinearSolver::Banded, LinearSolver::Sparse] {
         let (s, g) = busy_scene(solver);
         let frames = |threads| {
-            in_pool(threads, || {
+            with_threads(threads, || {
                 let mut sim = Simulation::new(&s, &g, &[]).unwrap();
                 (0..3).map(|_| sim.step_frame().unwrap()).collect::<Vec<_>>()
             })
@@ -395,7 +372,7 @@ fn frame_stats_report_the_solve_residual_reproducibly_and_keep_time_apart() {
     let mut s = chain_scene(LinearSolver::Banded);
     s.solver.integrator = Integrator::Explicit;
     s.solver.substeps = 400;
-    let groom = Groom::from_strands([fixtures::hanging_chain(V3::new(0.0, 1.0, 0.0), 4, 0.05)]).unwrap();
+    let groom = Groom::from_strands([strands::hanging_chain(V3::new(0.0, 1.0, 0.0), 4, 0.05)]).unwrap();
     let st = Simulation::new(&s, &groom, &[]).unwrap().step_frame().unwrap();
     assert_eq!(st.solve_residual, None, "explicit integration solves nothing");
     assert!(

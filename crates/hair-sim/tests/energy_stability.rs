@@ -9,13 +9,11 @@
 //! (`solver::LineSearch`, `[solver] energy_guard = true`) is what keeps
 //! them monotone; the last test checks that without it they do gain.
 
-mod common;
-
-use common::*;
 use hair_core::Groom;
 use hair_sim::effects::Springs;
-use hair_sim::scene::{EffectSpec, Integrator, LinearSolver};
+use hair_sim::scene::{EffectSpec, LinearSolver};
 use hair_sim::{Simulation, V3};
+use hair_testkit::scenes::*;
 
 const FRAME_S: f64 = 1.0 / 24.0;
 
@@ -41,12 +39,9 @@ fn strands() -> Vec<(&'static str, Vec<V3>)> {
 /// Gravity, the default damped springs and drag, at `steps` steps per frame
 /// (one step per reported frame, so every step's energy is seen).
 fn undriven(steps: u32, solver: LinearSolver, energy_guard: bool) -> hair_sim::Scene {
-    let mut s = scene(
-        vec![gravity(), EffectSpec::new(Springs::default()), drag(0.5)],
-        FRAME_S / f64::from(steps),
-        1,
-        Integrator::Implicit,
-    );
+    let mut s = supplied(vec![gravity(), EffectSpec::new(Springs::default()), drag(0.5)])
+        .dt(FRAME_S / f64::from(steps))
+        .substeps(1);
     s.solver.linear_solver = solver;
     s.solver.energy_guard = energy_guard;
     s.strands.kinematic_vertices = 1;

@@ -3,26 +3,23 @@
 //! strand's length allows, and for undriven cases energy bounded by its
 //! initial value.
 
-mod common;
-
-use common::*;
 use hair_core::{Groom, Vec3};
 use hair_sim::effects::{StrainLimit, WindParams};
-use hair_sim::scene::{EffectSpec, Integrator};
-use hair_sim::{Scene, Simulation, V3, fixtures};
+use hair_sim::scene::EffectSpec;
+use hair_sim::{Scene, Simulation, V3};
+use hair_testkit::scenes::*;
+use hair_testkit::states::*;
+use hair_testkit::strands;
 
 fn default_scene(dt_s: f64, substeps: u32) -> Scene {
-    scene(
-        vec![
-            gravity(),
-            springs(5.0, 0.05, 0.02, 1e-4),
-            drag(0.5),
-            EffectSpec::new(StrainLimit { max_strain: 0.1 }),
-        ],
-        dt_s,
-        substeps,
-        Integrator::Implicit,
-    )
+    supplied(vec![
+        gravity(),
+        springs(5.0, 0.05, 0.02, 1e-4),
+        drag(0.5),
+        EffectSpec::new(StrainLimit { max_strain: 0.1 }),
+    ])
+    .dt(dt_s)
+    .substeps(substeps)
 }
 
 /// Runs `frames` frames and checks the bounds; returns the simulation.
@@ -83,7 +80,7 @@ fn two_vertex_and_256_vertex_strands_stay_stable() {
 
 #[test]
 fn step_sizes_from_1_24_to_1_2400_stay_stable() {
-    let groom = fixtures::sintel_like(20, 16);
+    let groom = strands::sintel_like(20, 16);
     for substeps in [1, 10, 100] {
         run_bounded(&default_scene(1.0 / 24.0, substeps), &groom, 6, true);
     }
@@ -91,7 +88,7 @@ fn step_sizes_from_1_24_to_1_2400_stay_stable() {
 
 #[test]
 fn wind_of_100_m_s_stays_stable() {
-    let groom = fixtures::sintel_like(30, 16);
+    let groom = strands::sintel_like(30, 16);
     let mut s = default_scene(1.0 / 24.0, 8);
     s.effects.push(EffectSpec::new(WindParams {
         velocity_m_s: V3::new(100.0, 0.0, 0.0),
@@ -122,7 +119,7 @@ fn every_strand_sharing_one_root_stays_stable() {
 
 #[test]
 fn groom_far_from_the_origin_moves_like_one_at_the_origin() {
-    let near = fixtures::sintel_like(10, 12);
+    let near = strands::sintel_like(10, 12);
     let offset = Vec3::new(1e4, 0.0, 0.0);
     let far = near
         .with_positions(near.positions().iter().map(|p| p + offset).collect())
@@ -146,29 +143,9 @@ fn groom_far_from_the_origin_moves_like_one_at_the_origin() {
 
 #[test]
 fn fast_spinning_head_stays_stable() {
-    let text = r#"
-        [groom.generator]
-        strand_count = 40
-        vertices_per_strand = 16
-        [groom.generator.scalp]
-        center_m = [0.0, 1.5, 0.0]
-        radii_m = [0.09, 0.09, 0.09]
-        [head]
-        pivot = [0.0, 1.5, 0.0]
-        [[head.keyframes]]
-        time_s = 0.0
-        [[head.keyframes]]
-        time_s = 0.25
-        rotation = [0.0, 0.0, 1.0, 0.0]
-        [[head.keyframes]]
-        time_s = 0.5
-        rotation = [-1.0, 0.0, 0.0, 0.0]
-        [[colliders]]
-        kind = "sphere"
-        center = [0.0, 1.5, 0.0]
-        radius_m = 0.09
-    "#;
-    let s = Scene::from_toml_str(text, "spin.toml").unwrap();
+    let s = generated(40, 16)
+        .head_keys(HEAD_CENTER, &HALF_TURNS)
+        .head_sphere();
     let g = s.generate_groom().unwrap().unwrap();
     run_bounded(&s, &g, 24, false);
 }
@@ -183,7 +160,7 @@ fn fast_spinning_head_stays_stable() {
 /// 5.8e-3 J at 240 steps/s).
 #[test]
 fn wind_of_100_m_s_adds_no_more_energy_than_its_work() {
-    let groom = fixtures::sintel_like(30, 16);
+    let groom = strands::sintel_like(30, 16);
     let spec = WindParams {
         velocity_m_s: V3::new(100.0, 0.0, 0.0),
         turbulence: 0.5,

@@ -3,24 +3,16 @@
 //! run stays stable, the hair drapes onto the head, and no free vertex ends
 //! inside. Skipped when ../shared/data is absent.
 
-use std::path::PathBuf;
-
 use hair_sim::{Scene, Simulation};
-
-fn data_dir() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/sintel");
-    d.is_dir().then_some(d)
-}
+use hair_testkit::data;
 
 #[test]
 fn sintel_on_its_collider_stays_stable_and_outside() {
-    let Some(dir) = data_dir() else {
-        println!("skipped: no real data");
+    let (Some(full), Some(mesh)) = (data::groom(data::SINTEL_GROOM), data::mesh(data::SINTEL_COLLIDER))
+    else {
         return;
     };
-    let full = hair_io::load_groom(dir.join("SintelHairOriginal-sintel_hair.16points.tfx")).unwrap();
     let groom = full.select_strands((0..full.strand_count()).step_by(20));
-    let mesh = hair_io::load_mesh(dir.join("sintel-collider.obj")).unwrap();
     let text = r#"
         frames = 12
         [groom]
@@ -79,16 +71,10 @@ fn sintel_on_its_collider_stays_stable_and_outside() {
 /// vertices are now pushed out only as far as their strand reaches.
 #[test]
 fn ratboy_on_his_body_is_not_stretched_by_the_contact_shell() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let dir = root.join("../shared/data/tressfx4_ratboy");
-    let (Ok(groom), Ok(mesh), Ok(text)) = (
-        hair_io::load_groom(dir.join("Ratboy_mohawk.tfx")),
-        hair_io::load_mesh(dir.join("Ratboy_body.tfxmesh")),
-        std::fs::read_to_string(root.join("scenes/ratboy.toml")),
-    ) else {
-        println!("skipped: no real data");
+    let (Some(groom), Some(mesh)) = (data::groom(data::RATBOY_GROOM), data::mesh(data::RATBOY_BODY)) else {
         return;
     };
+    let text = std::fs::read_to_string(data::workspace_root().join("scenes/ratboy.toml")).unwrap();
     let scene = Scene::from_toml_str(&text, "ratboy.toml").unwrap();
     let mut sim = Simulation::new(&scene, &groom, std::slice::from_ref(&mesh)).unwrap();
     let mut max_strain: f64 = 0.0;

@@ -179,7 +179,7 @@ fn wrong_types_and_syntax_errors_have_lines() {
 #[test]
 fn missing_mesh_for_a_mesh_collider_is_an_error() {
     let s = Scene::from_toml_str(GOOD, "good.toml").unwrap();
-    let g = hair_sim::fixtures::sintel_like(4, 4);
+    let g = hair_testkit::strands::sintel_like(4, 4);
     let e = hair_sim::Simulation::new(&s, &g, &[]).unwrap_err();
     assert!(
         matches!(e, hair_sim::SimError::MeshCount { expected: 1, got: 0 }),

@@ -3,40 +3,17 @@
 //! building their grids only when asked, once per step.
 #![cfg(feature = "volumetric")]
 
-mod common;
-
-use common::*;
-use hair_core::fixtures::{LocksParams, TwoLocks, parallel_locks};
 use hair_core::{Groom, Vec3};
 use hair_grid::{GridGeometry, SparseGrid, VelocityGrid};
-use hair_sim::effects::{DensityTarget, Smoothing, TargetSource, WindParams};
+use hair_sim::effects::WindParams;
 use hair_sim::interpenetration::close_segment_pairs;
-use hair_sim::scene::{EffectSpec, Integrator};
+use hair_sim::scene::EffectSpec;
 use hair_sim::volume::momentum_conserving_targets;
 use hair_sim::{Scene, SimError, Simulation, Stage, V3};
-
-fn smoothing(cell_size_m: f64, rate_per_s: f64, passes: usize) -> EffectSpec {
-    EffectSpec::new(Smoothing {
-        cell_size_m,
-        rate_per_s,
-        passes,
-        radius_cells: None,
-    })
-}
-
-fn target(strength: f64, cell_size_m: f64, coarse_to_fine: bool, levels: usize) -> EffectSpec {
-    EffectSpec::new(DensityTarget {
-        source: TargetSource {
-            groom: Some("supplied-by-test".into()),
-            log: None,
-            frame: None,
-        },
-        strength,
-        cell_size_m,
-        coarse_to_fine,
-        levels,
-    })
-}
+use hair_testkit::scenes::*;
+use hair_testkit::states::*;
+use hair_testkit::strands::{LocksParams, TwoLocks, parallel_locks};
+use hair_testkit::threads::with_threads;
 
 fn locks(strands_per_lock: usize, vertices: usize, separation_m: f32) -> TwoLocks {
     parallel_locks(&LocksParams {
@@ -76,12 +53,7 @@ fn kinetic(v: &[V3], m: &[f64]) -> f64 {
 #[test]
 fn a_scene_without_volumetric_effects_builds_no_grid() {
     let l = locks(8, 8, 0.04);
-    let s = scene(
-        vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4)],
-        1.0 / 24.0,
-        4,
-        Integrator::Implicit,
-    );
+    let s = supplied(vec![gravity(), springs(5.0, 0.05, 0.02, 1e-4)]).substeps(4);
     let mut sim = Simulation::new(&s, &l.groom, &[]).unwrap();
     assert!(!sim.needs().density_grid && !sim.needs().velocity_grid);
     for _ in 0..2 {
@@ -102,16 +74,12 @@ fn a_scene_without_volumetric_effects_builds_no_grid() {
 fn smoothing_and_target_at_one_cell_splat_density_once_per_step() {
     let l = locks(8, 8, 0.04);
     let substeps = 4;
-    let s = scene(
-        vec![
-            springs(5.0, 0.05, 0.02, 1e-4),
-            smoothing(0.01, 5.0, 1),
-            target(0.01, 0.01, false, 1),
-        ],
-        1.0 / 24.0,
-        substeps,
-        Integrator::Implicit,
-    );
+    let s = supplied(vec![
+        springs(5.0, 0.05, 0.02, 1e-4),
+        smoothing(0.01, 5.0, 1),
+        density_target(0.01, 0.01, false, 1),
+    ])
+    .substeps(substeps);
     let mut sim = Simulation::new(&s, &l.groom, &[]).unwrap();
     // Stepping before the caller loaded the target is a typed error.
     assert!(matches!(sim.step_frame(), Err(SimError::Parameter { .. })));
@@ -138,12 +106,11 @@ fn smoothing_and_target_at_one_cell_splat_density_once_per_step() {
     assert_eq!(c.report_splats, frames);
 
     // Different cell sizes cannot share: two density splats per step.
-    let s2 = scene(
-        vec![smoothing(0.01, 5.0, 1), target(0.01, 0.005, false, 1)],
-        1.0 / 24.0,
-        substeps,
-        Integrator::Implicit,
-    );
+    let s2 = supplied(vec![
+        smoothing(0.01, 5.0, 1),
+        density_target(0.01, 0.005, false, 1),
+    ])
+    .substeps(substeps);
     let mut sim2 = Simulation::new(&s2, &l.groom, &[]).unwrap();
     sim2.set_density_target(l.groom.positions()).unwrap();
     sim2.step_frame().unwrap();
@@ -208,12 +175,7 @@ fn smoothing_conserves_momentum_and_never_raises_kinetic_energy() {
 
     // In the stepper (smoothing the only effect, head at rest): kinetic energy never rises.
     // No springs hold the strands together here: lift the strain limit.
-    let mut s = scene(
-        vec![smoothing(0.004, 30.0, 1)],
-        1.0 / 24.0,
-        2,
-        Integrator::Implicit,
-    );
+    let mut s = supplied(vec![smoothing(0.004, 30.0, 1)]).substeps(2);
     s.limits.max_strain = 1e9;
     let mut sim = Simulation::new(&s, &l.groom, &[]).unwrap();
     let mut st = sim.state();
@@ -240,12 +202,7 @@ fn smoothing_conserves_momentum_and_never_raises_kinetic_energy() {
 fn drag_from_zero_to_huge_is_stable_at_a_frame_step() {
     let l = locks(12, 10, 0.0);
     for rate in [0.0, 1.0, 1e3, 1e6, 1e12] {
-        let s = scene(
-            vec![springs(5.0, 0.05, 0.02, 1e-4), smoothing(0.01, rate, 2)],
-            1.0 / 24.0,
-            1,
-            Integrator::Implicit,
-        );
+        let s = supplied(vec![springs(5.0, 0.05, 0.02, 1e-4), smoothing(0.01, rate, 2)]).substeps(1);
         let mut sim = Simulation::new(&s, &l.groom, &[]).unwrap();
         opposing_velocities(&mut sim, &l, 1.0);
         let v0 = sim.velocities_f64().iter().map(|v| v.norm()).fold(0.0, f64::max);
@@ -260,12 +217,7 @@ fn drag_from_zero_to_huge_is_stable_at_a_frame_step() {
 fn the_target_force_of_a_groom_toward_its_own_density_is_zero() {
     let l = locks(8, 10, 0.04);
     for cell in [0.003, 0.01] {
-        let s = scene(
-            vec![target(10.0, cell, false, 1)],
-            1.0 / 24.0,
-            2,
-            Integrator::Implicit,
-        );
+        let s = supplied(vec![density_target(10.0, cell, false, 1)]).substeps(2);
         let mut sim = Simulation::new(&s, &l.groom, &[]).unwrap();
         sim.set_density_target(l.groom.positions()).unwrap();
         assert_eq!(sim.density_target_energy().unwrap(), Some(0.0));
@@ -284,7 +236,7 @@ fn figure4(with_smoothing: bool) -> Vec<usize> {
     if with_smoothing {
         effects.push(smoothing(0.01, 60.0, 2));
     }
-    let s = scene(effects, 1.0 / 24.0, 4, Integrator::Implicit);
+    let s = supplied(effects).substeps(4);
     let mut sim = Simulation::new(&s, &l.groom, &[]).unwrap();
     opposing_velocities(&mut sim, &l, 1.5);
     (0..12)
@@ -316,12 +268,7 @@ fn wind_blown(groom: &Groom, speed: f64, frames: usize) -> Vec<Vec3> {
         rate_per_s: 5.0,
         ..WindParams::default()
     });
-    let s = scene(
-        vec![springs(5.0, 0.01, 0.005, 1e-4), wind],
-        1.0 / 24.0,
-        4,
-        Integrator::Implicit,
-    );
+    let s = supplied(vec![springs(5.0, 0.01, 0.005, 1e-4), wind]).substeps(4);
     let mut sim = Simulation::new(&s, groom, &[]).unwrap();
     for _ in 0..frames {
         sim.step_frame().unwrap();
@@ -343,16 +290,12 @@ fn figure5_with(
     cell: f64,
     rate: f64,
 ) -> Vec<f64> {
-    let s = scene(
-        vec![
-            springs(5.0, 0.01, 0.005, 1e-4),
-            drag(rate),
-            target(k, cell, coarse_to_fine, 4),
-        ],
-        1.0 / 24.0,
-        4,
-        Integrator::Implicit,
-    );
+    let s = supplied(vec![
+        springs(5.0, 0.01, 0.005, 1e-4),
+        drag(rate),
+        density_target(k, cell, coarse_to_fine, 4),
+    ])
+    .substeps(4);
     let mut sim = Simulation::new(&s, groom, &[]).unwrap();
     sim.set_density_target(goal).unwrap();
     let mut e = vec![sim.density_target_energy().unwrap().unwrap()];
@@ -364,7 +307,7 @@ fn figure5_with(
 }
 
 #[test]
-fn figure5_density_target_pulls_the_start_shape_to_the_target() {
+fn figure5_density_target_pulls_the_start_shape_to_the_density_target() {
     let l = locks(12, 12, 0.03);
     // Tips move about 5 cm from the start shape: several fine cells.
     let goal = wind_blown(&l.groom, 0.1, 24);
@@ -400,18 +343,14 @@ fn figure5_coarse_to_fine_beats_a_single_fine_grid_on_a_large_change() {
 fn volumetric_steps_are_bit_identical_on_one_and_two_threads_and_resume() {
     let l = locks(16, 10, 0.03);
     let goal = wind_blown(&l.groom, 2.0, 6);
-    let s = scene(
-        vec![
-            springs(5.0, 0.01, 0.005, 1e-4),
-            smoothing(0.008, 10.0, 1),
-            target(1.0, 0.004, true, 3),
-        ],
-        1.0 / 24.0,
-        2,
-        Integrator::Implicit,
-    );
+    let s = supplied(vec![
+        springs(5.0, 0.01, 0.005, 1e-4),
+        smoothing(0.008, 10.0, 1),
+        density_target(1.0, 0.004, true, 3),
+    ])
+    .substeps(2);
     let run = |threads| {
-        in_pool(threads, || {
+        with_threads(threads, || {
             let mut sim = Simulation::new(&s, &l.groom, &[]).unwrap();
             sim.set_density_target(&goal).unwrap();
             opposing_velocities(&mut sim, &l, 0.5);
