@@ -54,13 +54,14 @@
 //! `interpolate_render_hairs(frame, normals)` -> `render`.
 //!
 //! ```
-//! use hair_core::Vec3;
+//! use hair_core::{TriangleMesh, Vec3};
 //! use hair_shade::{
-//!     InterpolationParams, RenderInput, RenderOptions, ShadingModel, ShadowMode, ShellParams, fixtures,
+//!     InterpolationParams, RenderInput, RenderOptions, ShadingModel, ShadowMode, ShellParams,
 //!     interpolate_render_hairs, render, shell_normals,
 //! };
-//! let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 16, 24);
-//! let keys = fixtures::falling_groom(Vec3::zeros(), 0.1, 300, 12, 1).unwrap();
+//! let head = TriangleMesh::uv_sphere(Vec3::zeros(), 0.1, 16, 24);
+//! // A test groom: 300 keyhairs falling over the upper back of the head.
+//! let keys = hair_testkit::strands::falling_groom(Vec3::zeros(), 0.1, 300, 12, 1).unwrap();
 //! // N = grad S at every keyhair vertex, then three render hairs per keyhair
 //! // blended from the nearest keyhairs, normals included.
 //! let shell = shell_normals(&keys, &ShellParams::default()).unwrap();

@@ -126,7 +126,9 @@ impl TransportedNormals {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fixtures::{falling_groom, hash01};
+    use hair_testkit::strands::falling_groom;
+
+    use crate::interpolate::hash01;
 
     fn some_normals(g: &Groom) -> Vec<Vec3> {
         (0..g.vertex_count() as u64)

@@ -1,19 +1,18 @@
 //! End-to-end rendering: determinism across thread counts, visible hair,
 //! occlusion by the head, and option validation.
 
-#[path = "../benches/support/sintel.rs"]
-mod sintel;
-
-use hair_core::{Groom, Vec3};
-use hair_shade::bench::with_threads;
+use hair_core::{Groom, TriangleMesh, Vec3};
 use hair_shade::{
-    InterpolationParams, RenderInput, RenderOptions, ShadeError, ShadingModel, ShadowMode, fixtures,
+    InterpolationParams, RenderInput, RenderOptions, ShadeError, ShadingModel, ShadowMode,
     interpolate_render_hairs, render,
 };
+use hair_testkit::data;
+use hair_testkit::strands::falling_groom;
+use hair_testkit::threads::with_threads;
 
 fn scene() -> (Groom, hair_core::TriangleMesh, Vec<Vec3>) {
-    let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 24, 32);
-    let keys = fixtures::falling_groom(Vec3::zeros(), 0.1, 400, 12, 5).unwrap();
+    let head = TriangleMesh::uv_sphere(Vec3::zeros(), 0.1, 24, 32);
+    let keys = falling_groom(Vec3::zeros(), 0.1, 400, 12, 5).unwrap();
     let normals: Vec<Vec3> = keys.positions().iter().map(|p| p.normalize()).collect();
     let r = interpolate_render_hairs(
         &keys,
@@ -50,9 +49,9 @@ fn same_image_twice_and_on_one_and_two_threads() {
             },
             ..Default::default()
         };
-        let one = with_threads(1, || render(&input, &options).unwrap().image).unwrap();
-        let two = with_threads(2, || render(&input, &options).unwrap().image).unwrap();
-        let again = with_threads(2, || render(&input, &options).unwrap().image).unwrap();
+        let one = with_threads(1, || render(&input, &options).unwrap().image);
+        let two = with_threads(2, || render(&input, &options).unwrap().image);
+        let again = with_threads(2, || render(&input, &options).unwrap().image);
         assert!(one.pixels == two.pixels, "{shadows:?}: 1 and 2 threads differ");
         assert!(two.pixels == again.pixels, "{shadows:?}: two runs differ");
     }
@@ -97,7 +96,7 @@ fn hair_shows_where_strands_project_and_nowhere_else() {
 
 #[test]
 fn hair_hidden_behind_the_head_changes_nothing() {
-    let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 32, 48);
+    let head = TriangleMesh::uv_sphere(Vec3::zeros(), 0.1, 32, 48);
     // One strand right behind the sphere as seen from +z.
     let hidden = Groom::from_strands([vec![
         Vec3::new(-0.03, 0.0, -0.12),
@@ -195,7 +194,7 @@ fn bad_inputs_are_rejected_with_reasons() {
         ),
         "{e}"
     );
-    let mut head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 8, 8);
+    let mut head = TriangleMesh::uv_sphere(Vec3::zeros(), 0.1, 8, 8);
     head.triangles[5][1] = 10_000;
     let e = render(
         &RenderInput {
@@ -289,12 +288,10 @@ fn shell_rendering_is_deterministic_and_covers_the_hair() {
     };
     let one = with_threads(1, || {
         hair_shade::render_shell(&shell.sdf, &input, &options).unwrap()
-    })
-    .unwrap();
+    });
     let two = with_threads(2, || {
         hair_shade::render_shell(&shell.sdf, &input, &options).unwrap()
-    })
-    .unwrap();
+    });
     assert!(one.image.pixels == two.image.pixels);
     let head_only = render(
         &RenderInput {
@@ -323,8 +320,7 @@ fn shell_rendering_is_deterministic_and_covers_the_hair() {
 
 #[test]
 fn sintel_hair_shows_where_its_strands_project() {
-    let Some((groom, bust)) = sintel::sintel() else {
-        println!("skipped: no real data");
+    let Some((groom, bust)) = data::sintel() else {
         return;
     };
     let options = RenderOptions {

@@ -96,8 +96,8 @@ fn deep_shadow_of_a_hair_slab_follows_beer_lambert_within_5_percent() {
 
 #[test]
 fn compression_shrinks_a_groom_map_and_stays_within_its_tolerance() {
-    let head = hair_shade::fixtures::sphere_mesh(Vec3::zeros(), 0.1, 24, 32);
-    let g = hair_shade::fixtures::falling_groom(Vec3::zeros(), 0.1, 6000, 16, 2).unwrap();
+    let head = hair_core::TriangleMesh::uv_sphere(Vec3::zeros(), 0.1, 24, 32);
+    let g = hair_testkit::strands::falling_groom(Vec3::zeros(), 0.1, 6000, 16, 2).unwrap();
     let hair = ShadowCaster {
         groom: &g,
         root_width: 0.0004,
@@ -170,7 +170,7 @@ fn grid_transmittance_through_the_slab_follows_beer_lambert_within_5_percent() {
 
 #[test]
 fn the_head_shadows_everything_behind_it() {
-    let head = hair_shade::fixtures::sphere_mesh(Vec3::zeros(), 0.1, 24, 32);
+    let head = hair_core::TriangleMesh::uv_sphere(Vec3::zeros(), 0.1, 24, 32);
     let g = Groom::from_strands([vec![Vec3::new(0.0, 0.3, 0.0), Vec3::new(0.01, 0.3, 0.0)]]).unwrap();
     let bounds = head.bounds().union(&g.bounds());
     let map = DeepShadowMap::build(

@@ -38,6 +38,7 @@ mod sintel;
 use hair_core::{Groom, TriangleMesh, Vec3};
 use hair_shade::{ShellParams, TransportedNormals, angles_deg, shell_normals};
 use hair_sim::{Scene, Simulation};
+use hair_testkit::data;
 use nalgebra::Rotation3;
 
 /// Frames of settling (the head still), then of the turn.
@@ -185,12 +186,8 @@ fn transported_normals_stay_within_20_degrees_median_on_a_simulated_head_turn() 
 
 #[test]
 fn sintel_transported_normals_on_a_simulated_head_turn() {
-    let Some((full, _)) = sintel::sintel() else {
-        println!("skipped: no real data");
-        return;
-    };
-    let Ok(collider) = hair_io::load_mesh(sintel::data_dir().join("sintel/sintel-collider.obj")) else {
-        println!("skipped: no real data");
+    let (Some(full), Some(collider)) = (data::groom(data::SINTEL_GROOM), data::mesh(data::SINTEL_COLLIDER))
+    else {
         return;
     };
     // Every other keyhair (5,700 x 16) keeps the test to seconds.

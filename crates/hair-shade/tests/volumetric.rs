@@ -13,11 +13,10 @@
 //! 23.7 against 23.4), because the recomputed shell changes shape in ways the
 //! tangent frames do not see.
 
-#[path = "../benches/support/sintel.rs"]
-mod sintel;
-
 use hair_core::{Groom, Vec3};
-use hair_shade::{ShellParams, TransportedNormals, angles_deg, fixtures, shell_normals};
+use hair_shade::{ShellParams, TransportedNormals, angles_deg, shell_normals};
+use hair_testkit::data;
+use hair_testkit::strands::falling_groom;
 use nalgebra::{Rotation3, Unit};
 
 /// Each strand swung about `axis` through its root by an angle growing
@@ -72,7 +71,7 @@ fn turned(g: &Groom, rot: &Rotation3<f32>) -> Groom {
 
 #[test]
 fn transported_normals_follow_a_rigid_turn_to_the_discretisation_floor() {
-    let rest = fixtures::falling_groom(Vec3::zeros(), 0.1, 3000, 16, 11).unwrap();
+    let rest = falling_groom(Vec3::zeros(), 0.1, 3000, 16, 11).unwrap();
     let params = ShellParams {
         cell_size: Some(0.006),
         ..Default::default()
@@ -89,7 +88,7 @@ fn transported_normals_follow_a_rigid_turn_to_the_discretisation_floor() {
 
 #[test]
 fn transported_normals_follow_a_moderate_swing_within_20_degrees_median() {
-    let rest = fixtures::falling_groom(Vec3::zeros(), 0.1, 3000, 16, 11).unwrap();
+    let rest = falling_groom(Vec3::zeros(), 0.1, 3000, 16, 11).unwrap();
     let params = ShellParams {
         cell_size: Some(0.006),
         ..Default::default()
@@ -109,8 +108,7 @@ fn transported_normals_follow_a_moderate_swing_within_20_degrees_median() {
 
 #[test]
 fn sintel_transported_normals_under_turn_and_swing() {
-    let Some((rest, _)) = sintel::sintel() else {
-        println!("skipped: no real data");
+    let Some(rest) = data::groom(data::SINTEL_GROOM) else {
         return;
     };
     let params = ShellParams::default();
