@@ -12,10 +12,7 @@ fn hair(args: &[&str]) -> Output {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    hair_testkit::files::scratch("cli", name)
 }
 
 fn text(o: &Output) -> String {

@@ -15,17 +15,13 @@
 //! `docs/hard_cases.md` lists every case of the catalogue with its bound and
 //! the test that checks it.
 
-use std::path::PathBuf;
-
 use hair::core::{Groom, Vec3, resample_groom};
 use hair::grid::{DenseGrid, Grid, GridGeometry, SparseGrid, splat_density};
 use hair::levelset::{LevelSetError, SdfOptions, density_to_sdf, diagnose};
+use hair::sim::effects::Drag;
+use hair::sim::scene::EffectSpec;
 use hair::sim::{FrameStats, Scene, SimError, Simulation, V3};
-
-/// A scene from TOML text; the groom is supplied by the test unless the text names one.
-fn scene(text: &str) -> Scene {
-    Scene::from_toml_str(text, "hard.toml").unwrap_or_else(|e| panic!("{e}"))
-}
+use hair_testkit::scenes::*;
 
 /// The rest pose's energy: gravity only (springs at rest, at rest), as the
 /// simulator counts it (`-m g . x` summed over every vertex).
@@ -127,7 +123,7 @@ const STEPPINGS: [Stepping; 3] = [
 
 /// An undriven scene (no head motion, no wind): gravity, damped springs,
 /// drag and a strain limit, stepped at `substeps` per 1/24 s frame.
-fn undriven(springs: &str, substeps: u32) -> Scene {
+fn undriven(springs: EffectSpec, substeps: u32) -> Scene {
     undriven_with(
         springs,
         Stepping {
@@ -138,34 +134,11 @@ fn undriven(springs: &str, substeps: u32) -> Scene {
 }
 
 /// [`undriven`] with the energy guard chosen too.
-fn undriven_with(springs: &str, stepping: Stepping) -> Scene {
-    let Stepping {
-        substeps,
-        energy_guard,
-    } = stepping;
-    scene(&format!(
-        r#"
-        [groom]
-        path = "supplied-by-the-test"
-        [strands]
-        kinematic_vertices = 1
-        [solver]
-        dt_s = 0.041666666666666664
-        substeps = {substeps}
-        energy_guard = {energy_guard}
-        [[effects]]
-        kind = "gravity"
-        [[effects]]
-        kind = "springs"
-        {springs}
-        [[effects]]
-        kind = "drag"
-        rate_per_s = 0.5
-        [[effects]]
-        kind = "strain_limit"
-        max_strain = 0.1
-        "#
-    ))
+fn undriven_with(springs: EffectSpec, stepping: Stepping) -> Scene {
+    supplied([gravity(), springs, drag(0.5), strain_limit(0.1)])
+        .kinematic_vertices(1)
+        .substeps(stepping.substeps)
+        .energy_guard(stepping.energy_guard)
 }
 
 fn straight(root: Vec3, dir: Vec3, n: usize, seg: f32) -> Vec<Vec3> {
@@ -189,7 +162,7 @@ fn resampling_a_hull_with_repeated_points_gives_even_segments_that_simulate() {
     hull.insert(3, hull[3]);
     hull.insert(3, hull[3]);
     let raw = Groom::from_strands([hull]).unwrap();
-    let s = undriven("", 24);
+    let s = undriven(default_springs(), 24);
     match Simulation::new(&s, &raw, &[]) {
         Err(e @ SimError::Groom(_)) => {
             let msg = e.to_string();
@@ -222,45 +195,34 @@ fn resampled_stub_with_near_zero_segments_stays_finite() {
         (Groom::DEFAULT_MIN_SEGMENT..4e-7).contains(&shortest),
         "{shortest}"
     );
-    let dynamic = "min_dynamic_length_m = 0.0";
-    for (min_dynamic, stepping) in [("", STEPPINGS[2])]
+    // Short strands are kinematic as a whole unless `min_dynamic_length_m = 0`.
+    for (made_dynamic, stepping) in [(false, STEPPINGS[2])]
         .into_iter()
-        .chain(STEPPINGS.map(|s| (dynamic, s)))
+        .chain(STEPPINGS.map(|s| (true, s)))
     {
-        let Stepping {
-            substeps,
-            energy_guard,
-        } = stepping;
-        let text = format!(
-            r#"
-            [groom]
-            path = "supplied-by-the-test"
-            [strands]
-            kinematic_vertices = 1
-            {min_dynamic}
-            [solver]
-            substeps = {substeps}
-            energy_guard = {energy_guard}
-            [[effects]]
-            kind = "gravity"
-            [[effects]]
-            kind = "springs"
-            [[effects]]
-            kind = "drag"
-            [[effects]]
-            kind = "strain_limit"
-            "#
-        );
-        let s = scene(&text);
+        let s = supplied([
+            gravity(),
+            default_springs(),
+            Drag::default().into(),
+            strain_limit(0.1),
+        ])
+        .kinematic_vertices(1)
+        .substeps(stepping.substeps)
+        .energy_guard(stepping.energy_guard);
+        let s = if made_dynamic {
+            s.min_dynamic_length(0.0)
+        } else {
+            s
+        };
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
         let e0 = rest_energy(&sim, GRAVITY);
         let m = run(&mut sim, 24, 0.1, stepping.energy_guard.then_some(e0));
         println!(
-            "stub {min_dynamic:?}, {stepping:?}: energy gain {:e} J, reach {:.4}",
+            "stub, dynamic {made_dynamic}, {stepping:?}: energy gain {:e} J, reach {:.4}",
             m.energy_gain_j(e0),
             m.worst_reach
         );
-        if min_dynamic.is_empty() {
+        if !made_dynamic {
             let r = sim.model().range(0);
             assert_eq!(&sim.positions_f64()[r.clone()], &sim.model().rest[r]);
         }
@@ -276,7 +238,7 @@ fn resampling_below_the_segment_tolerance_is_refused_by_name() {
     let hair = straight(root, Vec3::x(), 4, 0.05 / 3.0);
     let stub = straight(root, Vec3::y(), 3, 1e-6);
     let groom = resample_groom(&Groom::from_strands([hair, stub]).unwrap(), 64).unwrap();
-    let err = Simulation::new(&undriven("", 8), &groom, &[]).unwrap_err();
+    let err = Simulation::new(&undriven(default_springs(), 8), &groom, &[]).unwrap_err();
     assert!(matches!(err, SimError::Groom(_)), "{err}");
     assert!(err.to_string().contains("strand 1"), "{err}");
 }
@@ -307,7 +269,7 @@ fn strands_folding_back_on_themselves_stay_stable() {
     for (name, strand) in [("hairpin", hairpin), ("zigzag", zigzag), ("near-hairpin", near)] {
         let groom = Groom::from_strands([strand]).unwrap();
         for stepping in STEPPINGS {
-            let s = undriven_with("", stepping);
+            let s = undriven_with(default_springs(), stepping);
             let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
             let e0 = rest_energy(&sim, GRAVITY);
             let m = run(&mut sim, 48, 0.1, stepping.energy_guard.then_some(e0));
@@ -337,12 +299,9 @@ fn very_soft_springs_stay_bounded() {
     // The speed of a mass falling the strand's whole length, doubled for the
     // tip's whip as the strand swings through.
     let fall_speed = 2.0 * (2.0 * 9.81 * length).sqrt();
-    for k in ["0.0", "1e-9", "1e-6"] {
-        let springs = format!(
-            "stretch = {k}\nbend = {k}\ntwist = {k}\nstretch_damping = 0.0\nbend_damping = 0.0\ntwist_damping = 0.0"
-        );
+    for k in [0.0, 1e-9, 1e-6] {
         for stepping in STEPPINGS {
-            let s = undriven_with(&springs, stepping);
+            let s = undriven_with(springs(k, k, k, 0.0), stepping);
             let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
             let e0 = rest_energy(&sim, GRAVITY);
             let m = run(&mut sim, 48, 0.1, Some(e0));
@@ -359,27 +318,14 @@ fn very_soft_springs_stay_bounded() {
 
 // --- density targets from an empty groom and to an empty grid ----------------
 
-fn target_scene(cell: f64, extra: &str) -> Scene {
-    scene(&format!(
-        r#"
-        [groom]
-        path = "supplied-by-the-test"
-        [strands]
-        kinematic_vertices = 1
-        [solver]
-        substeps = 4
-        [[effects]]
-        kind = "springs"
-        [[effects]]
-        kind = "strain_limit"
-        [[effects]]
-        kind = "density_target"
-        source = {{ groom = "supplied-by-the-test" }}
-        strength = 1.0
-        cell_size_m = {cell}
-        {extra}
-        "#
-    ))
+fn target_scene(cell: f64, coarse_to_fine: bool) -> Scene {
+    supplied([
+        default_springs(),
+        strain_limit(0.1),
+        density_target(1.0, cell, coarse_to_fine, 3),
+    ])
+    .kinematic_vertices(1)
+    .substeps(4)
 }
 
 fn locks_groom() -> Groom {
@@ -410,8 +356,8 @@ fn half_sum_of_squares(points: &[Vec3], cell: f32) -> f64 {
 fn density_target_from_an_empty_groom_is_a_zero_force_and_the_target_energy() {
     let empty = Groom::from_strands(Vec::<Vec<Vec3>>::new()).unwrap();
     let target = locks_groom();
-    for (cell, extra) in [(0.005, ""), (0.005, "coarse_to_fine = true\nlevels = 3")] {
-        let s = target_scene(cell, extra);
+    for (cell, coarse_to_fine) in [(0.005, false), (0.005, true)] {
+        let s = target_scene(cell, coarse_to_fine);
         let mut sim = Simulation::new(&s, &empty, &[]).unwrap();
         sim.set_density_target(target.positions()).unwrap();
         let expected = half_sum_of_squares(target.positions(), cell as f32);
@@ -438,8 +384,8 @@ fn density_target_from_an_empty_groom_is_a_zero_force_and_the_target_energy() {
 #[test]
 fn density_target_to_an_empty_grid_spreads_the_hair_boundedly() {
     let groom = locks_groom();
-    for (cell, extra) in [(0.005, ""), (0.005, "coarse_to_fine = true\nlevels = 3")] {
-        let s = target_scene(cell, extra);
+    for (cell, coarse_to_fine) in [(0.005, false), (0.005, true)] {
+        let s = target_scene(cell, coarse_to_fine);
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
         sim.set_density_target(&[]).unwrap();
         let e_start = sim.density_target_energy().unwrap().unwrap();
@@ -449,10 +395,15 @@ fn density_target_to_an_empty_grid_spreads_the_hair_boundedly() {
         );
         let m = run(&mut sim, 24, 0.1, None);
         let e_end = sim.density_target_energy().unwrap().unwrap();
-        assert!(e_end < e_start, "{extra}: E {e_start} -> {e_end}");
+        assert!(
+            e_end < e_start,
+            "coarse to fine {coarse_to_fine}: E {e_start} -> {e_end}"
+        );
         let fastest = m.frames.iter().map(|f| f.max_speed_m_s).fold(0.0, f64::max);
-        assert!(fastest < 10.0, "{extra}: {fastest} m/s");
-        println!("empty target {extra:?}: E {e_start:.3e} -> {e_end:.3e}, fastest {fastest:.3} m/s");
+        assert!(fastest < 10.0, "coarse to fine {coarse_to_fine}: {fastest} m/s");
+        println!(
+            "empty target, coarse to fine {coarse_to_fine}: E {e_start:.3e} -> {e_end:.3e}, fastest {fastest:.3} m/s"
+        );
     }
 }
 
@@ -518,23 +469,9 @@ fn one_voxel_smoothing_and_target_grids_stay_bounded() {
         straight(root, Vec3::new(0.3, -1.0, 0.0).normalize(), 10, 0.02)
     }))
     .unwrap();
-    let s = scene(
-        r#"
-        [groom]
-        path = "supplied-by-the-test"
-        [strands]
-        kinematic_vertices = 1
-        [solver]
-        substeps = 24
-        [[effects]]
-        kind = "springs"
-        [[effects]]
-        kind = "smoothing"
-        cell_size_m = 1.0
-        rate_per_s = 1000.0
-        passes = 64
-        "#,
-    );
+    let s = supplied([default_springs(), smoothing(1.0, 1000.0, 64)])
+        .kinematic_vertices(1)
+        .substeps(24);
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
     // Give the strands opposite velocities, so smoothing has something to do.
     let mut st = sim.state();
@@ -564,25 +501,13 @@ fn one_voxel_smoothing_and_target_grids_stay_bounded() {
     }
     assert!(sim.grid_counters().momentum_splats > 0);
 
-    let s = scene(
-        r#"
-        [groom]
-        path = "supplied-by-the-test"
-        [strands]
-        kinematic_vertices = 1
-        [[effects]]
-        kind = "gravity"
-        [[effects]]
-        kind = "springs"
-        [[effects]]
-        kind = "strain_limit"
-        [[effects]]
-        kind = "density_target"
-        source = { groom = "supplied-by-the-test" }
-        strength = 1000.0
-        cell_size_m = 1.0
-        "#,
-    );
+    let s = supplied([
+        gravity(),
+        default_springs(),
+        strain_limit(0.1),
+        density_target(1000.0, 1.0, false, 3),
+    ])
+    .kinematic_vertices(1);
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
     let target: Vec<Vec3> = groom
         .positions()
@@ -602,7 +527,7 @@ fn one_voxel_smoothing_and_target_grids_stay_bounded() {
 /// holding the maximum are inside and the field is finite.
 #[test]
 fn iso_at_the_exact_maximum_density() {
-    let groom = hair::sim::fixtures::sintel_like(40, 16);
+    let groom = hair_testkit::strands::sintel_like(40, 16);
     let mut density = SparseGrid::new(GridGeometry::new(Vec3::zeros(), 0.004).unwrap());
     splat_density(&mut density, groom.positions()).unwrap();
     let values: Vec<f32> = density
@@ -643,53 +568,8 @@ fn iso_at_the_exact_maximum_density() {
 
 // --- every effect at its maximum strength at once -----------------------------
 
-/// A scratch directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hair-hard-cases-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// Every effect of the scene reference at once, each at the strongest
-/// setting the catalogue covers (the largest allowed value where the scene
-/// caps it): 100 m/s wind with 100 % turbulence, springs with `k dt^2 / m`
-/// near 1e6, drag 1e3/s, 64-pass smoothing at 1e6/s, a density target of
-/// strength 1e3 on 8 coarse-to-fine levels, full friction, a fast-turning
-/// head — at one step per 1/24 s frame, through the pipeline into a log. The
-/// run must finish, or stop with a typed blow-up whose log keeps every good
-/// frame; every logged frame is finite, within reach, and outside the head.
-#[test]
-fn every_effect_at_maximum_strength_at_once() {
-    let dir = scratch("max-effects");
-    let target = hair::core::sphere_groom(&hair::core::SphereGroomParams {
-        strands: 30,
-        vertices: 10,
-        length_m: 0.2,
-        center: [0.0, 1.5, 0.0],
-        radius_m: 0.09,
-        curl_radius_m: 0.01,
-        curl_turns: 3.0,
-        seed: 9,
-    })
-    .unwrap();
-    hair::io::save_groom(&target, dir.join("target.hair")).unwrap();
-    let text = r#"
-        frames = 6
-        [groom.procedural]
-        strands = 30
-        vertices = 10
-        length_m = 0.2
-        center = [0.0, 1.5, 0.0]
-        radius_m = 0.09
-        seed = 3
-        [solver]
-        dt_s = 0.041666666666666664
-        substeps = 1
-        [[colliders]]
-        kind = "sphere"
-        center = [0.0, 1.5, 0.0]
-        radius_m = 0.09
+/// The head motion and effects of [`every_effect_at_maximum_strength_at_once`].
+const MAX_EFFECTS: &str = r#"
         [head]
         pivot = [0.0, 1.5, 0.0]
         [[head.keyframes]]
@@ -737,7 +617,70 @@ fn every_effect_at_maximum_strength_at_once() {
         cell_size_m = 0.005
         coarse_to_fine = true
         levels = 8
-    "#;
+"#;
+
+/// Over logged `frames` of `sim`'s scene: the farthest any vertex got from
+/// its root (in strand lengths), and the deepest a free vertex went into the
+/// head sphere beyond where it started (metres; every vertex finite).
+fn reach_and_new_depth(sim: &Simulation, frames: &[hair::io::log::Frame]) -> (f64, f64) {
+    let m = sim.model();
+    let centre = V3::new(0.0, 1.5, 0.0);
+    let depth_at = |f: &hair::io::log::Frame, i: usize| {
+        let local = sim
+            .head_at(f.time_s)
+            .inverse()
+            .apply(&f.positions[i].cast::<f64>());
+        0.09 - (local - centre).norm()
+    };
+    let start_depth: Vec<f64> = (0..m.vertex_count()).map(|i| depth_at(&frames[0], i)).collect();
+    let (mut worst_reach, mut worst_extra_depth) = (0.0f64, f64::MIN);
+    for f in frames {
+        for s in 0..m.strand_count() {
+            let r = m.range(s);
+            let root = f.positions[r.start].cast::<f64>();
+            for i in r {
+                let p = f.positions[i].cast::<f64>();
+                assert!(p.iter().all(|c| c.is_finite()), "frame {}: vertex {i}", f.frame);
+                worst_reach = worst_reach.max((p - root).norm() / m.strand_length[s]);
+                if !m.pinned[i] {
+                    // Collisions resolved: a vertex that started outside the
+                    // head stays outside, one that started inside (pushed out
+                    // gently) never goes deeper.
+                    worst_extra_depth = worst_extra_depth.max(depth_at(f, i) - start_depth[i].max(0.0));
+                }
+            }
+        }
+    }
+    (worst_reach, worst_extra_depth)
+}
+
+/// Every effect of the scene reference at once, each at the strongest
+/// setting the catalogue covers (the largest allowed value where the scene
+/// caps it): 100 m/s wind with 100 % turbulence, springs with `k dt^2 / m`
+/// near 1e6, drag 1e3/s, 64-pass smoothing at 1e6/s, a density target of
+/// strength 1e3 on 8 coarse-to-fine levels, full friction, a fast-turning
+/// head — at one step per 1/24 s frame, through the pipeline into a log. The
+/// run must finish, or stop with a typed blow-up whose log keeps every good
+/// frame; every logged frame is finite, within reach, and outside the head.
+#[test]
+fn every_effect_at_maximum_strength_at_once() {
+    let dir = hair_testkit::files::scratch("hard-cases", "max-effects");
+    let target = hair::core::sphere_groom(&hair::core::SphereGroomParams {
+        strands: 30,
+        vertices: 10,
+        length_m: 0.2,
+        center: [0.0, 1.5, 0.0],
+        radius_m: 0.09,
+        curl_radius_m: 0.01,
+        curl_turns: 3.0,
+        seed: 9,
+    })
+    .unwrap();
+    hair::io::save_groom(&target, dir.join("target.hair")).unwrap();
+    let text = format!(
+        "frames = 6\n{}length_m = 0.2\nseed = 3\n[solver]\nsubsteps = 1\n{HEAD_SPHERE_TOML}{MAX_EFFECTS}",
+        procedural_toml(30, 10)
+    );
     let path = dir.join("max.toml");
     std::fs::write(&path, text).unwrap();
     let loaded = hair::pipeline::LoadedScene::load(&path).unwrap();
@@ -763,35 +706,8 @@ fn every_effect_at_maximum_strength_at_once() {
     let mut log = hair::io::log::FrameLogReader::open(&out).unwrap();
     assert_eq!(log.frame_count(), 7);
     let sim = Simulation::new(&loaded.scene, &loaded.groom, &[]).unwrap();
-    let m = sim.model();
-    let centre = V3::new(0.0, 1.5, 0.0);
-    let depth_at = |f: &hair::io::log::Frame, i: usize| {
-        let local = sim
-            .head_at(f.time_s)
-            .inverse()
-            .apply(&f.positions[i].cast::<f64>());
-        0.09 - (local - centre).norm()
-    };
     let frames: Vec<_> = log.frames().map(Result::unwrap).collect();
-    let start_depth: Vec<f64> = (0..m.vertex_count()).map(|i| depth_at(&frames[0], i)).collect();
-    let (mut worst_reach, mut worst_extra_depth) = (0.0f64, f64::MIN);
-    for f in &frames {
-        for s in 0..m.strand_count() {
-            let r = m.range(s);
-            let root = f.positions[r.start].cast::<f64>();
-            for i in r {
-                let p = f.positions[i].cast::<f64>();
-                assert!(p.iter().all(|c| c.is_finite()), "frame {}: vertex {i}", f.frame);
-                worst_reach = worst_reach.max((p - root).norm() / m.strand_length[s]);
-                if !m.pinned[i] {
-                    // Collisions resolved: a vertex that started outside the
-                    // head stays outside, one that started inside (pushed out
-                    // gently) never goes deeper.
-                    worst_extra_depth = worst_extra_depth.max(depth_at(f, i) - start_depth[i].max(0.0));
-                }
-            }
-        }
-    }
+    let (worst_reach, worst_extra_depth) = reach_and_new_depth(&sim, &frames);
     println!(
         "max effects: worst reach {worst_reach:.4} strand lengths, deepest new penetration {worst_extra_depth:e} m"
     );
@@ -814,17 +730,14 @@ fn every_effect_at_maximum_strength_at_once() {
 /// for bit what a run stopped just before the blow-up gives.
 #[test]
 fn a_blow_up_names_frame_strand_vertex_and_quantity_and_the_log_keeps_every_good_frame() {
-    let dir = scratch("blow-up");
-    let text = r#"
-        frames = 48
-        [groom.procedural]
-        strands = 5
-        vertices = 10
+    let dir = hair_testkit::files::scratch("hard-cases", "blow-up");
+    let text = "frames = 48\n".to_string()
+        + &procedural_toml(5, 10)
+        + r#"
         length_m = 0.1
         [strands]
         vertex_mass_kg = 1e-3
         [solver]
-        dt_s = 0.041666666666666664
         substeps = 1
         integrator = "explicit"
         [[effects]]

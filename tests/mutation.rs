@@ -17,143 +17,17 @@ use std::path::{Path, PathBuf};
 use hair::io::log::{Frame, FrameLogReader, LogCompression, LogOptions};
 use hair::pipeline::{LoadedScene, simulate_to_log};
 use hair::sim::{Scene, SceneError};
+use hair_testkit::mutation::Rng;
+use hair_testkit::scenes::{HEAD_SPHERE_TOML, procedural_toml};
 
 /// Mutated inputs per format: `HAIR_MUTATIONS` or the default.
 fn mutation_count(default: usize) -> usize {
-    std::env::var("HAIR_MUTATIONS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(default)
+    hair_testkit::mutation::mutation_count("HAIR_MUTATIONS", default)
 }
 
-/// SplitMix64.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
-
-/// Characters that break TOML structure or numbers.
-const TEXT_BYTES: &[u8] = b"\"'[]{}=.,#\n -+0e9_x\\\t\x00\xff";
-/// Values that stress numeric fields.
-const EXTREMES: &[&str] = &[
-    "0",
-    "-0",
-    "1e308",
-    "-1e308",
-    "1e-320",
-    "nan",
-    "inf",
-    "-inf",
-    "18446744073709551616",
-    "-1",
-    "4294967295",
-    "0.0",
-    "[]",
-    "\"\"",
-    "true",
-    "{}",
-];
-
-/// One mutation of `base`. `binary` adds overwrites of 4- and 8-byte fields
-/// with absurd counts (header and length fields of binary formats).
+/// One mutation of a text input, or of a binary one (with field overwrites anywhere).
 fn mutate(base: &[u8], rng: &mut Rng, binary: bool) -> Vec<u8> {
-    let mut b = base.to_vec();
-    let n = b.len().max(1);
-    let ops = if binary { 9 } else { 8 };
-    match rng.below(ops) {
-        0 => {
-            for _ in 0..1 + rng.below(4) {
-                let i = rng.below(n);
-                if let Some(x) = b.get_mut(i) {
-                    *x ^= 1 << rng.below(8);
-                }
-            }
-        }
-        1 => {
-            let i = rng.below(n);
-            if let Some(x) = b.get_mut(i) {
-                *x = TEXT_BYTES[rng.below(TEXT_BYTES.len())];
-            }
-        }
-        2 => b.truncate(rng.below(n)),
-        3 => {
-            // Extend: random bytes, or a copy of the tail.
-            if rng.below(2) == 0 {
-                b.extend((0..1 + rng.below(64)).map(|_| rng.next() as u8));
-            } else {
-                let from = rng.below(n).min(b.len());
-                let tail = b[from..].to_vec();
-                b.extend(tail);
-            }
-        }
-        4 => {
-            // Splice a copied range over or into another place.
-            let from = rng.below(n).min(b.len());
-            let len = rng.below(256).min(b.len() - from);
-            let chunk = b[from..from + len].to_vec();
-            let to = rng.below(n).min(b.len());
-            let end = if rng.below(2) == 0 {
-                to
-            } else {
-                (to + len).min(b.len())
-            };
-            b.splice(to..end, chunk);
-        }
-        5 => {
-            let from = rng.below(n).min(b.len());
-            let to = (from + 1 + rng.below(64)).min(b.len());
-            b.drain(from..to);
-        }
-        6 => {
-            // Duplicate a line (repeated keys and tables), at its place or elsewhere.
-            let lines: Vec<&[u8]> = base.split_inclusive(|&c| c == b'\n').collect();
-            if !lines.is_empty() {
-                let line = lines[rng.below(lines.len())].to_vec();
-                let at = rng.below(lines.len() + 1);
-                let mut out: Vec<u8> = lines[..at].concat();
-                out.extend_from_slice(&line);
-                out.extend(lines[at..].concat());
-                b = out;
-            }
-        }
-        7 => {
-            // Replace a run of number characters by an extreme value.
-            let starts: Vec<usize> = (0..b.len())
-                .filter(|&i| b[i].is_ascii_digit() && (i == 0 || !b[i - 1].is_ascii_alphanumeric()))
-                .collect();
-            if !starts.is_empty() {
-                let s = starts[rng.below(starts.len())];
-                let e = (s..b.len())
-                    .find(|&i| !(b[i].is_ascii_alphanumeric() || b"._-+".contains(&b[i])))
-                    .unwrap_or(b.len());
-                let v = EXTREMES[rng.below(EXTREMES.len())].as_bytes().to_vec();
-                b.splice(s..e, v);
-            }
-        }
-        _ => {
-            // An absurd u32 or u64 over an aligned field.
-            let i = rng.below(n) & !3;
-            let v: u64 = [0, 1, u64::from(u32::MAX), u64::MAX, 1 << 31, 1 << 40, rng.next()][rng.below(7)];
-            let width = if rng.below(2) == 0 { 4 } else { 8 };
-            for (k, byte) in v.to_le_bytes().iter().take(width).enumerate() {
-                if let Some(x) = b.get_mut(i + k) {
-                    *x = *byte;
-                }
-            }
-        }
-    }
-    b
+    hair_testkit::mutation::mutate(base, rng, binary.then_some(base.len()))
 }
 
 fn workspace() -> PathBuf {
@@ -161,10 +35,7 @@ fn workspace() -> PathBuf {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hair-mutation-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    hair_testkit::files::scratch("mutation", name)
 }
 
 // --- scene TOML ------------------------------------------------------------------
@@ -279,18 +150,10 @@ fn frame_key(f: &Frame) -> FrameKey {
 
 /// A small scene's log, as `hair simulate` writes it.
 fn pipeline_log(dir: &Path, options: &LogOptions) -> Vec<u8> {
-    let text = r#"
-        frames = 5
-        [groom.procedural]
-        strands = 6
-        vertices = 8
-        length_m = 0.1
-        [solver]
-        substeps = 2
-        [[colliders]]
-        kind = "sphere"
-        center = [0.0, 1.5, 0.0]
-        radius_m = 0.09
+    let text = format!(
+        "frames = 5\n{}length_m = 0.1\n[solver]\nsubsteps = 2\n{HEAD_SPHERE_TOML}{}",
+        procedural_toml(6, 8),
+        r#"
         [[effects]]
         kind = "gravity"
         [[effects]]
@@ -299,7 +162,8 @@ fn pipeline_log(dir: &Path, options: &LogOptions) -> Vec<u8> {
         kind = "wind"
         [[effects]]
         kind = "collisions"
-    "#;
+    "#
+    );
     let path = dir.join("small.toml");
     std::fs::write(&path, text).unwrap();
     let loaded = LoadedScene::load(&path).unwrap();

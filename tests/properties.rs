@@ -14,9 +14,12 @@
 
 use hair::core::{Groom, Vec3};
 use hair::grid::Grid;
-use hair::levelset::fixtures::{Shape, sparse_density};
 use hair::levelset::{SdfOptions, density_to_sdf, diagnose};
 use hair::sim::{Scene, Simulation, V3};
+use hair_testkit::mutation::Rng;
+use hair_testkit::scenes::{SceneExt, springs, supplied};
+use hair_testkit::shapes::{Shape, sparse_density};
+use hair_testkit::threads::with_threads;
 use proptest::prelude::*;
 
 fn cases(default: u32) -> ProptestConfig {
@@ -92,13 +95,9 @@ fn energy_case() -> impl Strategy<Value = EnergyCase> {
         })
 }
 
-/// SplitMix64 in [-1, 1).
-fn unit(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+/// Uniform in [-1, 1).
+fn unit(rng: &mut Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
 }
 
 proptest! {
@@ -112,38 +111,16 @@ proptest! {
     /// at h = 1/576 s (see crates/hair-sim/tests/energy_stability.rs).
     #[test]
     fn implicit_step_never_adds_energy_without_forcing(c in energy_case()) {
-        let text = format!(
-            r#"
-            [groom]
-            path = "supplied-by-the-test"
-            [strands]
-            vertex_mass_kg = {mass}
-            kinematic_vertices = 1
-            [solver]
-            dt_s = {dt}
-            substeps = 1
-            energy_guard = true
-            [[effects]]
-            kind = "springs"
-            stretch = {s}
-            bend = {b}
-            twist = {t}
-            stretch_damping = {c}
-            bend_damping = {c}
-            twist_damping = {c}
-            "#,
-            mass = c.mass,
-            dt = 1.0 / 24.0 / f64::from(c.steps_per_24th),
-            s = c.stretch,
-            b = c.bend,
-            t = c.twist,
-            c = c.damping,
-        );
-        let scene = Scene::from_toml_str(&text, "energy.toml").unwrap();
+        let scene = supplied([springs(c.stretch, c.bend, c.twist, c.damping)])
+            .vertex_mass(c.mass)
+            .kinematic_vertices(1)
+            .dt(1.0 / 24.0 / f64::from(c.steps_per_24th))
+            .substeps(1)
+            .energy_guard(true);
         let groom = Groom::from_strands(&c.strands).unwrap();
         let mut sim = Simulation::new(&scene, &groom, &[]).unwrap();
         let mut st = sim.state();
-        let mut rng = c.seed;
+        let mut rng = Rng(c.seed);
         for (i, v) in st.velocities.iter_mut().enumerate() {
             if !sim.model().pinned[i] {
                 *v = V3::new(unit(&mut rng), unit(&mut rng), unit(&mut rng)) * c.speed;
@@ -280,7 +257,7 @@ fn full_scene(seed: u64, turbulence: f64) -> String {
         passes = 2
         [[effects]]
         kind = "density_target"
-        source = {{ groom = "supplied-by-the-test" }}
+        source = {{ groom = "supplied-by-test" }}
         strength = 0.5
         cell_size_m = 0.01
         coarse_to_fine = true
@@ -320,14 +297,6 @@ fn run_bits(scene: &Scene, groom: &Groom, target: &[Vec3], frames: usize) -> Vec
         .collect()
 }
 
-fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
-}
-
 proptest! {
     #![proptest_config(cases(4))]
 
@@ -340,8 +309,8 @@ proptest! {
         let mut target_params = scene.groom.generator.clone().unwrap();
         target_params.seed = seed + 1;
         let target = hair::core::generate_groom(&target_params).unwrap();
-        let one = in_pool(1, || run_bits(&scene, &groom, target.positions(), 3));
-        let two = in_pool(2, || run_bits(&scene, &groom, target.positions(), 3));
+        let one = with_threads(1, || run_bits(&scene, &groom, target.positions(), 3));
+        let two = with_threads(2, || run_bits(&scene, &groom, target.positions(), 3));
         for (f, (a, b)) in one.iter().zip(&two).enumerate() {
             prop_assert!(a.0 == b.0, "frame {}: state differs between 1 and 2 threads", f);
             prop_assert_eq!(&a.1, &b.1, "frame {}: statistics differ:\n{}\n{}", f, &a.1, &b.1);

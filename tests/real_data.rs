@@ -1,17 +1,8 @@
 //! The CLI on the real grooms in `../shared/data` (skipped when absent).
 
-use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn data() -> Option<PathBuf> {
-    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if d.is_dir() {
-        Some(d)
-    } else {
-        println!("skipped: no real data ({} not found)", d.display());
-        None
-    }
-}
+use hair_testkit::data::data_dir;
 
 fn hair_json(args: &[&str]) -> serde_json::Value {
     let o = Command::new(env!("CARGO_BIN_EXE_hair"))
@@ -29,7 +20,7 @@ fn hair_json(args: &[&str]) -> serde_json::Value {
 
 #[test]
 fn inspect_reports_the_counts_of_the_data_readme() {
-    let Some(d) = data() else { return };
+    let Some(d) = data_dir() else { return };
     for (file, strands, vertices) in [
         ("tressfx4_ratboy/Ratboy_mohawk.tfx", 2228, 2228 * 32),
         (
@@ -56,7 +47,7 @@ fn inspect_reports_the_counts_of_the_data_readme() {
 
 #[test]
 fn sintel_shell_from_smoothed_curves_passes_the_eikonal_check() {
-    let Some(d) = data() else { return };
+    let Some(d) = data_dir() else { return };
     let groom = d.join("sintel/SintelHairOriginal-sintel_hair.16points.tfx");
     let v = hair_json(&[
         "grid",
