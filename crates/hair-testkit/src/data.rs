@@ -34,31 +34,24 @@ pub fn data_location() -> PathBuf {
     }
 }
 
-fn skipped(what: &Path) {
-    println!("skipped: no real data ({} not found)", what.display());
+/// `path` if `present` says so, else `None` after the skip line.
+fn present(path: PathBuf, present: impl Fn(&Path) -> bool) -> Option<PathBuf> {
+    if present(&path) {
+        return Some(path);
+    }
+    println!("skipped: no real data ({} not found)", path.display());
+    None
 }
 
 /// The data directory, or `None` after printing `skipped: no real data`.
 pub fn data_dir() -> Option<PathBuf> {
-    let dir = data_location();
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        skipped(&dir);
-        None
-    }
+    present(data_location(), Path::is_dir)
 }
 
 /// The path of a file under the data directory, or `None` after printing
 /// `skipped: no real data` when it is absent.
 pub fn file(relative: &str) -> Option<PathBuf> {
-    let path = data_location().join(relative);
-    if path.is_file() {
-        Some(path)
-    } else {
-        skipped(&path);
-        None
-    }
+    present(data_location().join(relative), Path::is_file)
 }
 
 /// A groom under the data directory, read with hair-io (`None`, after the

@@ -111,42 +111,29 @@ pub trait SceneExt: Sized {
     fn head_keys(self, pivot: [f64; 3], keys: &[(f64, [f64; 4])]) -> Self;
 }
 
+/// Trait methods that set one field of the scene to their argument.
+macro_rules! setters {
+    ($(fn $name:ident($arg:ident: $ty:ty) => $($field:ident).+ = $value:expr;)*) => {
+        $(
+            fn $name(mut self, $arg: $ty) -> Self {
+                self.$($field).+ = $value;
+                self
+            }
+        )*
+    };
+}
+
 impl SceneExt for Scene {
-    fn frames(mut self, frames: u64) -> Self {
-        self.frames = frames;
-        self
-    }
-    fn dt(mut self, dt_s: f64) -> Self {
-        self.solver.dt_s = dt_s;
-        self
-    }
-    fn substeps(mut self, substeps: u32) -> Self {
-        self.solver.substeps = substeps;
-        self
-    }
-    fn integrator(mut self, integrator: Integrator) -> Self {
-        self.solver.integrator = integrator;
-        self
-    }
-    fn linear_solver(mut self, linear_solver: LinearSolver) -> Self {
-        self.solver.linear_solver = linear_solver;
-        self
-    }
-    fn energy_guard(mut self, on: bool) -> Self {
-        self.solver.energy_guard = on;
-        self
-    }
-    fn kinematic_vertices(mut self, n: usize) -> Self {
-        self.strands.kinematic_vertices = n;
-        self
-    }
-    fn vertex_mass(mut self, kg: f64) -> Self {
-        self.strands.vertex_mass_kg = Some(kg);
-        self
-    }
-    fn min_dynamic_length(mut self, m: f64) -> Self {
-        self.strands.min_dynamic_length_m = m;
-        self
+    setters! {
+        fn frames(frames: u64) => frames = frames;
+        fn dt(dt_s: f64) => solver.dt_s = dt_s;
+        fn substeps(substeps: u32) => solver.substeps = substeps;
+        fn integrator(integrator: Integrator) => solver.integrator = integrator;
+        fn linear_solver(linear_solver: LinearSolver) => solver.linear_solver = linear_solver;
+        fn energy_guard(on: bool) => solver.energy_guard = on;
+        fn kinematic_vertices(n: usize) => strands.kinematic_vertices = n;
+        fn vertex_mass(kg: f64) => strands.vertex_mass_kg = Some(kg);
+        fn min_dynamic_length(m: f64) => strands.min_dynamic_length_m = m;
     }
     fn effects(mut self, effects: impl IntoIterator<Item = EffectSpec>) -> Self {
         self.effects = effects.into_iter().collect();

@@ -441,88 +441,90 @@ pub fn seeded_rotation(seed: u32) -> (Vec3, f32) {
 pub fn generalisation_shapes() -> Vec<(String, Shape)> {
     let cell = 1.0 / 64.0;
     let center = Vec3::new(0.503, 0.49, 0.511);
-    let mut out = Vec::new();
-    for seed in 1..=6 {
+    let rotated = |seed: u32, half_extent: Vec3| {
         let (axis, angle) = seeded_rotation(seed);
-        out.push((
-            format!("box rot seed {seed}"),
-            Shape::rotated_box(center, Vec3::new(0.25, 0.18, 0.21), axis, angle),
-        ));
-    }
+        Shape::rotated_box(center, half_extent, axis, angle)
+    };
+    let mut out: Vec<(String, Shape)> = (1..=6)
+        .map(|seed| {
+            let shape = rotated(seed, Vec3::new(0.25, 0.18, 0.21));
+            (format!("box rot seed {seed}"), shape)
+        })
+        .collect();
     // Faces on grid planes (offset 0), and 0.25, 0.5, 0.99 cell off them.
-    for off in [0.0f32, 0.25, 0.5, 0.99] {
-        out.push((
-            format!("box aligned, faces +{off} cell"),
-            Shape::Box {
-                center: Vec3::repeat(0.5 + off * cell) + Vec3::new(0.0, 0.3, 0.7) * (off * cell),
-                half_extent: Vec3::new(16.0, 13.0, 10.0) * cell,
-            },
-        ));
-    }
-    let (axis, angle) = seeded_rotation(7);
-    out.push((
-        "slab 26x6x20 cells, rot".to_string(),
-        Shape::rotated_box(center, Vec3::new(13.0, 3.0, 10.0) * cell, axis, angle),
-    ));
-    out.push((
-        "slab 40x4x24 cells, aligned".to_string(),
-        Shape::Box {
-            center,
-            half_extent: Vec3::new(20.0, 2.0, 12.0) * cell,
-        },
-    ));
-    let (axis, angle) = seeded_rotation(8);
-    out.push((
-        "small box 8x10x7 cells, rot".to_string(),
-        Shape::rotated_box(center, Vec3::new(4.0, 5.0, 3.5) * cell, axis, angle),
-    ));
-    out.push((
-        "L aligned".to_string(),
-        Shape::l_shape(center, 18.3 * cell, 14.6 * cell, 20.2 * cell, Vec3::z(), 0.0),
-    ));
-    out.push((
-        "L turned 30 deg about (1,2,3)".to_string(),
-        Shape::l_shape(
-            center,
-            15.3 * cell,
-            12.6 * cell,
-            17.2 * cell,
-            Vec3::new(1.0, 2.0, 3.0),
-            30f32.to_radians(),
+    out.extend([0.0f32, 0.25, 0.5, 0.99].map(|off| {
+        let shape = Shape::Box {
+            center: Vec3::repeat(0.5 + off * cell) + Vec3::new(0.0, 0.3, 0.7) * (off * cell),
+            half_extent: Vec3::new(16.0, 13.0, 10.0) * cell,
+        };
+        (format!("box aligned, faces +{off} cell"), shape)
+    }));
+    let (axis9, angle9) = seeded_rotation(9);
+    let tilted = Vec3::new(1.0, 2.0, 3.0);
+    let named = [
+        (
+            "slab 26x6x20 cells, rot",
+            rotated(7, Vec3::new(13.0, 3.0, 10.0) * cell),
         ),
-    ));
-    let (axis, angle) = seeded_rotation(9);
-    out.push((
-        "L rot seed 9".to_string(),
-        Shape::l_shape(center, 15.3 * cell, 12.6 * cell, 17.2 * cell, axis, angle),
-    ));
-    out.push((
-        "cylinder along z".to_string(),
-        Shape::Cylinder {
-            center,
-            axis: Vec3::z(),
-            radius: 14.3 * cell,
-            half_height: 12.2 * cell,
-        },
-    ));
-    out.push((
-        "cylinder tilted".to_string(),
-        Shape::Cylinder {
-            center,
-            axis: Vec3::new(1.0, 2.0, 3.0).normalize(),
-            radius: 13.3 * cell,
-            half_height: 11.2 * cell,
-        },
-    ));
-    out.push((
-        "two balls".to_string(),
-        Shape::SphereUnion {
-            centers: [
-                center - Vec3::new(7.1, 3.2, 2.3) * cell,
-                center + Vec3::new(7.9, 2.8, 1.7) * cell,
-            ],
-            radii: [13.3 * cell, 11.6 * cell],
-        },
-    ));
+        (
+            "slab 40x4x24 cells, aligned",
+            Shape::Box {
+                center,
+                half_extent: Vec3::new(20.0, 2.0, 12.0) * cell,
+            },
+        ),
+        (
+            "small box 8x10x7 cells, rot",
+            rotated(8, Vec3::new(4.0, 5.0, 3.5) * cell),
+        ),
+        (
+            "L aligned",
+            Shape::l_shape(center, 18.3 * cell, 14.6 * cell, 20.2 * cell, Vec3::z(), 0.0),
+        ),
+        (
+            "L turned 30 deg about (1,2,3)",
+            Shape::l_shape(
+                center,
+                15.3 * cell,
+                12.6 * cell,
+                17.2 * cell,
+                tilted,
+                30f32.to_radians(),
+            ),
+        ),
+        (
+            "L rot seed 9",
+            Shape::l_shape(center, 15.3 * cell, 12.6 * cell, 17.2 * cell, axis9, angle9),
+        ),
+        (
+            "cylinder along z",
+            Shape::Cylinder {
+                center,
+                axis: Vec3::z(),
+                radius: 14.3 * cell,
+                half_height: 12.2 * cell,
+            },
+        ),
+        (
+            "cylinder tilted",
+            Shape::Cylinder {
+                center,
+                axis: tilted.normalize(),
+                radius: 13.3 * cell,
+                half_height: 11.2 * cell,
+            },
+        ),
+        (
+            "two balls",
+            Shape::SphereUnion {
+                centers: [
+                    center - Vec3::new(7.1, 3.2, 2.3) * cell,
+                    center + Vec3::new(7.9, 2.8, 1.7) * cell,
+                ],
+                radii: [13.3 * cell, 11.6 * cell],
+            },
+        ),
+    ];
+    out.extend(named.map(|(name, shape)| (name.to_string(), shape)));
     out
 }
