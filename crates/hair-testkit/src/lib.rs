@@ -7,6 +7,7 @@
 //! | [`meshes`] | a box mesh (the sphere is [`hair_core::TriangleMesh::uv_sphere`]) |
 //! | [`shapes`] | shapes with a closed-form signed distance and density fields whose iso surface is that shape |
 //! | [`grids`] | the sparse/dense backend parity harness, bitwise grid copies, random points, moments |
+//! | [`logs`] | a small groom, deterministic frame states and in-memory frame logs of them |
 //! | [`scenes`] | scene builders (supplied, procedural, generated grooms) with chainable settings, effect shorthands, shared scene text |
 //! | [`states`] | comparisons of simulated positions and velocities |
 //! | [`mutation`] | a seedable generator and the byte mutations of the robustness tests |
@@ -23,6 +24,7 @@
 pub mod data;
 pub mod files;
 pub mod grids;
+pub mod logs;
 pub mod meshes;
 pub mod mutation;
 pub mod scenes;
