@@ -11,11 +11,11 @@ use hair_testkit::strands;
 use hair_testkit::threads::with_threads;
 
 fn chain_scene(linear_solver: LinearSolver) -> hair_sim::Scene {
-    let mut s = supplied(vec![gravity(), springs(50.0, 0.0, 0.0, 0.01), drag(5.0)]).substeps(4);
-    s.solver.linear_solver = linear_solver;
-    s.strands.vertex_mass_kg = Some(1e-3);
-    s.strands.kinematic_vertices = 1;
-    s
+    supplied(vec![gravity(), springs(50.0, 0.0, 0.0, 0.01), drag(5.0)])
+        .substeps(4)
+        .linear_solver(linear_solver)
+        .vertex_mass(1e-3)
+        .kinematic_vertices(1)
 }
 
 #[test]
@@ -48,11 +48,11 @@ fn small_pendulum_has_the_analytic_period_at_240_steps_per_second() {
     let theta0: f64 = 0.05;
     let bob = V3::new(length * theta0.sin(), -length * theta0.cos(), 0.0);
     let groom = Groom::from_strands([vec![V3::zeros().cast::<f32>(), bob.cast::<f32>()]]).unwrap();
-    let mut s = supplied(vec![gravity(), springs(1e6, 0.0, 0.0, 0.0)])
+    let s = supplied(vec![gravity(), springs(1e6, 0.0, 0.0, 0.0)])
         .dt(1.0 / 240.0)
-        .substeps(1);
-    s.strands.vertex_mass_kg = Some(1.0);
-    s.strands.kinematic_vertices = 1;
+        .substeps(1)
+        .vertex_mass(1.0)
+        .kinematic_vertices(1);
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
     let h = 1.0 / 240.0;
     let mut crossings = Vec::new();
@@ -83,11 +83,11 @@ fn damped_energy_never_rises() {
         .collect();
     let groom = Groom::from_strands([strand]).unwrap();
     for solver in [LinearSolver::Banded, LinearSolver::Sparse] {
-        let mut s = supplied(vec![gravity(), springs(2.0, 0.05, 0.02, 1e-3)])
+        let s = supplied(vec![gravity(), springs(2.0, 0.05, 0.02, 1e-3)])
             .dt(1.0 / 240.0)
-            .substeps(1);
-        s.solver.linear_solver = solver;
-        s.strands.vertex_mass_kg = Some(1e-4);
+            .substeps(1)
+            .linear_solver(solver)
+            .vertex_mass(1e-4);
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
         let mut prev = f64::INFINITY;
         for frame in 0..600 {
@@ -114,8 +114,8 @@ fn very_stiff_springs_stay_bounded_implicitly_and_explicit_blow_up_is_caught() {
     let limit = EffectSpec::new(StrainLimit { max_strain: 0.05 });
     let mut s = supplied(vec![gravity(), springs(stretch, stretch, stretch, 0.0), limit])
         .dt(dt)
-        .substeps(1);
-    s.strands.vertex_mass_kg = Some(m);
+        .substeps(1)
+        .vertex_mass(m);
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
     let length = seg * 9.0;
     // One linearised step per frame stretches a fast-turning stiff strand
@@ -369,9 +369,9 @@ fn frame_stats_report_the_solve_residual_reproducibly_and_keep_time_apart() {
             assert!(names.iter().all(|n| !clock.contains(n)), "{names:?} / {clock:?}");
         }
     }
-    let mut s = chain_scene(LinearSolver::Banded);
-    s.solver.integrator = Integrator::Explicit;
-    s.solver.substeps = 400;
+    let s = chain_scene(LinearSolver::Banded)
+        .integrator(Integrator::Explicit)
+        .substeps(400);
     let groom = Groom::from_strands([strands::hanging_chain(V3::new(0.0, 1.0, 0.0), 4, 0.05)]).unwrap();
     let st = Simulation::new(&s, &groom, &[]).unwrap().step_frame().unwrap();
     assert_eq!(st.solve_residual, None, "explicit integration solves nothing");

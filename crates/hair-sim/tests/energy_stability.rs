@@ -39,13 +39,12 @@ fn strands() -> Vec<(&'static str, Vec<V3>)> {
 /// Gravity, the default damped springs and drag, at `steps` steps per frame
 /// (one step per reported frame, so every step's energy is seen).
 fn undriven(steps: u32, solver: LinearSolver, energy_guard: bool) -> hair_sim::Scene {
-    let mut s = supplied(vec![gravity(), EffectSpec::new(Springs::default()), drag(0.5)])
+    supplied(vec![gravity(), EffectSpec::new(Springs::default()), drag(0.5)])
         .dt(FRAME_S / f64::from(steps))
-        .substeps(1);
-    s.solver.linear_solver = solver;
-    s.solver.energy_guard = energy_guard;
-    s.strands.kinematic_vertices = 1;
-    s
+        .substeps(1)
+        .linear_solver(solver)
+        .energy_guard(energy_guard)
+        .kinematic_vertices(1)
 }
 
 /// Steps `seconds` of simulated time and returns the largest rise of the

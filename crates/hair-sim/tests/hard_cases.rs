@@ -69,8 +69,7 @@ fn two_vertex_and_256_vertex_strands_stay_stable() {
     let short = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.05, 0.0, 0.0)];
     let long: Vec<Vec3> = (0..256).map(|i| Vec3::new(0.002 * i as f32, 0.0, 0.3)).collect();
     let groom = Groom::from_strands([short, long]).unwrap();
-    let mut s = default_scene(1.0 / 24.0, 4);
-    s.strands.kinematic_vertices = 1;
+    let mut s = default_scene(1.0 / 24.0, 4).kinematic_vertices(1);
     // Strands released horizontally swing fast, and one linearised step per
     // substep stores some stretch energy; with the energy guard it never rises.
     run_bounded(&s, &groom, 48, false);
@@ -110,8 +109,7 @@ fn every_strand_sharing_one_root_stays_stable() {
         })
         .collect();
     let groom = Groom::from_strands(strands).unwrap();
-    let mut s = default_scene(1.0 / 24.0, 4);
-    s.strands.kinematic_vertices = 1;
+    let mut s = default_scene(1.0 / 24.0, 4).kinematic_vertices(1);
     run_bounded(&s, &groom, 24, false);
     s.solver.energy_guard = true;
     run_bounded(&s, &groom, 24, true);
@@ -170,8 +168,7 @@ fn wind_of_100_m_s_adds_no_more_energy_than_its_work() {
     let wind = spec.wind();
     for (steps_per_s, guard) in [(24.0, true), (240.0, true), (240.0, false)] {
         let h = 1.0 / steps_per_s;
-        let mut s = default_scene(h, 1);
-        s.solver.energy_guard = guard;
+        let mut s = default_scene(h, 1).energy_guard(guard);
         s.effects.push(EffectSpec::new(spec));
         let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
         let mut e = sim.step_frame().unwrap().total_energy_j();
