@@ -12,10 +12,7 @@ fn hair(args: &[&str]) -> Output {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    hair_testkit::files::scratch("cli", name)
 }
 
 fn text(o: &Output) -> String {
@@ -579,7 +576,7 @@ fn resume_refuses_another_scene_and_a_log_without_checkpoints() {
     let o = hair(&["simulate", scene, "--resume", log.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
-        text(&o).contains("none.mcap") && text(&o).contains("no checkpoint"),
+        text(&o).contains("none.mcap") && text(&o).contains("no usable checkpoint"),
         "{}",
         text(&o)
     );

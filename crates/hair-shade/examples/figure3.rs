@@ -5,9 +5,6 @@
 //!
 //! `cargo run --release -p hair-shade --example figure3 -- OUT.png [per_keyhair]`
 
-#[path = "../tests/support/sintel.rs"]
-mod sintel;
-
 use hair_shade::{
     Image, InterpolationParams, RenderInput, RenderOptions, ShadingModel, ShadowMode, ShellParams,
     interpolate_render_hairs, render, render_shell, shell_normals,
@@ -17,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let out = args.get(1).map_or("/tmp/hair-shade-figure3.png", String::as_str);
     let per_keyhair = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
-    let Some((keys, head)) = sintel::sintel() else {
+    let Some((keys, head)) = hair_testkit::data::sintel() else {
         println!("skipped: no real data");
         return Ok(());
     };

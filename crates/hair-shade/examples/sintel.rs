@@ -1,9 +1,6 @@
 //! Renders the Sintel groom on its bust (if ../shared/data is present):
 //! `cargo run --release -p hair-shade --example sintel -- OUT.png [per_keyhair] [kajiya|volumetric|blend] [deep|grid|none]`.
 
-#[path = "../tests/support/sintel.rs"]
-mod sintel;
-
 use hair_shade::{
     InterpolationParams, RenderInput, RenderOptions, ShadingModel, ShadowMode, ShellParams,
     interpolate_render_hairs, render, shell_normals,
@@ -23,7 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some("none") => ShadowMode::None,
         _ => ShadowMode::Deep,
     };
-    let Some((groom, head)) = sintel::sintel() else {
+    let Some((groom, head)) = hair_testkit::data::sintel() else {
         println!("skipped: no real data");
         return Ok(());
     };

@@ -1,18 +1,17 @@
-//! Shared fixtures and the backend parity harness.
-#![allow(
-    dead_code,
-    reason = "each test binary uses its own part of the shared helpers"
-)]
+//! Grid test helpers: the backend parity harness (a case written once
+//! against the [`Grid`] trait, run on the sparse and the dense backend and
+//! compared bit for bit), bitwise copies, random points and moments.
 
 use hair_core::Vec3;
 use hair_grid::{DenseArray, DenseGrid, Grid, GridGeometry, SparseGrid, to_dense};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
-/// A test case written once against the grid trait (ripgrep-style: run on every backend).
+/// A test case written once against the grid trait, to run on every backend.
 pub trait Case {
     /// What the case produces; compared bit for bit between backends.
     type Out: PartialEq + std::fmt::Debug;
+    /// Runs the case on `empty`, a grid with nothing splatted yet.
     fn run<G: Grid>(&self, empty: G) -> Self::Out;
 }
 
@@ -28,11 +27,15 @@ pub fn on_both_backends<C: Case>(case: &C, geometry: GridGeometry, points: &[Vec
 /// Dense copy with values as bit patterns, so equality is bitwise.
 #[derive(PartialEq, Debug)]
 pub struct Bits {
+    /// Nodes along x, y, z.
     pub shape: [usize; 3],
+    /// Index of the first node.
     pub vertex_min: [i32; 3],
+    /// Values as bit patterns, x fastest.
     pub data: Vec<u32>,
 }
 
+/// The grid exported to a dense array, as bit patterns.
 pub fn bits<G: Grid>(g: &G) -> Bits {
     let a: DenseArray = to_dense(g).expect("export");
     Bits {
@@ -42,6 +45,7 @@ pub fn bits<G: Grid>(g: &G) -> Bits {
     }
 }
 
+/// The seeded generator of the grid tests.
 pub fn rng(seed: u64) -> Pcg64 {
     Pcg64::seed_from_u64(seed)
 }
@@ -68,20 +72,6 @@ pub fn points_off_planes(g: &GridGeometry, n: usize, cells: i32, margin: f32, se
         .collect()
 }
 
-/// Strand-like polylines: `strands` random walks of `per` vertices.
-pub fn strands(strands: usize, per: usize, step: f32, seed: u64) -> Vec<Vec3> {
-    let mut r = rng(seed);
-    let mut out = Vec::new();
-    for _ in 0..strands {
-        let mut p = Vec3::from_fn(|_, _| r.random_range(-0.05f32..0.05));
-        for _ in 0..per {
-            out.push(p);
-            p += Vec3::from_fn(|_, _| r.random_range(-step..step));
-        }
-    }
-    out
-}
-
 /// Sum over active vertices of `D(v) * (v - c)` in grid units (f64).
 pub fn first_moment<G: Grid>(g: &G, c: [i32; 3]) -> [f64; 3] {
     let mut m = [0f64; 3];
@@ -95,13 +85,4 @@ pub fn first_moment<G: Grid>(g: &G, c: [i32; 3]) -> [f64; 3] {
         }
     }
     m
-}
-
-/// Runs `f` on a rayon pool of `threads` threads.
-pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("pool")
-        .install(f)
 }
