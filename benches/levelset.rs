@@ -13,8 +13,8 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use hair_bench::sdf::accuracy_rows;
 use hair_core::Vec3;
 use hair_grid::{DenseGrid, Grid, GridGeometry, SparseGrid};
-use hair_levelset::fixtures::{Shape, density_grid};
 use hair_levelset::{Order, SdfOptions, Solver, density_to_sdf, density_to_sdf_with};
+use hair_testkit::shapes::{Shape, density_grid};
 
 const ISO: f32 = 2.0;
 

@@ -8,16 +8,17 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use hair_bench::data::sintel_with_bust;
 use hair_bench::process_cpu_s;
 use hair_bench::render::time_render;
-use hair_core::Vec3;
-use hair_shade::{RenderOptions, ShadowMode, fixtures};
+use hair_core::{TriangleMesh, Vec3};
+use hair_shade::{RenderOptions, ShadowMode};
+use hair_testkit::strands;
 
 fn scene() -> (hair_core::Groom, hair_core::TriangleMesh, &'static str) {
     match sintel_with_bust() {
         Some((g, m)) => (g, m, "sintel"),
         None => (
-            fixtures::falling_groom(Vec3::zeros(), 0.1, 11_400, 16, 1)
+            strands::falling_groom(Vec3::zeros(), 0.1, 11_400, 16, 1)
                 .expect("the procedural groom fits u32 indices"),
-            fixtures::sphere_mesh(Vec3::zeros(), 0.1, 48, 64),
+            TriangleMesh::uv_sphere(Vec3::zeros(), 0.1, 48, 64),
             "procedural",
         ),
     }

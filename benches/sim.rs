@@ -10,22 +10,23 @@ use criterion::Criterion;
 use hair_bench::data::{SINTEL_COLLIDER, load_mesh};
 use hair_bench::process_cpu_s;
 use hair_bench::step::{benchmark_scene, measure_step_throughput};
-use hair_core::TriangleMesh;
+use hair_core::{TriangleMesh, Vec3};
 use hair_sim::scene::ColliderSpec;
-use hair_sim::{Simulation, SolverKind, V3, fixtures};
+use hair_sim::{Simulation, SolverKind};
+use hair_testkit::{meshes, strands};
 
 fn head_mesh() -> (TriangleMesh, &'static str) {
     match load_mesh(SINTEL_COLLIDER) {
         Some(m) => (m, "sintel-collider.obj"),
         None => (
-            fixtures::sphere_mesh(V3::new(0.0, 1.5, 0.0), 0.09, 24),
+            meshes::closed_sphere(Vec3::new(0.0, 1.5, 0.0), 0.09, 24, 48),
             "sphere mesh",
         ),
     }
 }
 
 fn main() {
-    let groom = fixtures::sintel_like(11_400, 16);
+    let groom = strands::sintel_like(11_400, 16);
     let (mesh, mesh_name) = head_mesh();
     let colliders = vec![ColliderSpec::Mesh {
         path: mesh_name.into(),
@@ -78,7 +79,7 @@ fn main() {
 
     // Best frame of many short frames on a smaller groom: an estimate of the
     // uncontended per-vertex cost when the shared machine is loaded.
-    let small = fixtures::sintel_like(1_000, 16);
+    let small = strands::sintel_like(1_000, 16);
     for threads in [1, 2] {
         let scene = benchmark_scene(SolverKind::Banded, 1, colliders.clone());
         if let Ok(t) = measure_step_throughput(&scene, &small, &meshes, threads, 200) {

@@ -13,8 +13,8 @@
 
 use hair_bench::sdf::{AccuracyRow, eikonal_off_medial_axis, measure_accuracy_with, report_sphere};
 use hair_core::Vec3;
-use hair_levelset::fixtures::{Shape, dense_density};
 use hair_levelset::{Order, SdfOptions, Solver, density_to_sdf_with};
+use hair_testkit::shapes::{Shape, dense_density};
 
 fn print_row(r: &AccuracyRow, off_medial: f64) {
     println!(

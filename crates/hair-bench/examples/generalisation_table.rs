@@ -14,8 +14,8 @@
 
 use hair_bench::sdf::eikonal_off_medial_axis;
 use hair_core::Vec3;
-use hair_levelset::fixtures::{Shape, dense_density, generalisation_shapes, seeded_rotation};
 use hair_levelset::{Order, SdfOptions, density_to_sdf};
+use hair_testkit::shapes::{Shape, dense_density, generalisation_shapes, seeded_rotation};
 
 const CELL: f32 = 1.0 / 64.0;
 

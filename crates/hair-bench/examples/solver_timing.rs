@@ -12,8 +12,8 @@ use hair_core::Vec3;
 use hair_grid::{
     DenseGrid, Grid, GridGeometry, SparseGrid, passes_for_radius, smooth, splat_density, strand_samples,
 };
-use hair_levelset::fixtures::{Shape, density_grid};
 use hair_levelset::{SdfOptions, Solver, density_to_sdf_with, diagnose, mean_positive_density};
+use hair_testkit::shapes::{Shape, density_grid};
 
 fn time(name: &str, density: &impl Grid, iso: f32) -> Result<(), Box<dyn std::error::Error>> {
     let mut per = [0.0f64; 2];

@@ -1,12 +1,14 @@
 //! Runs the Sintel-sized benchmark scene for a few frames on one thread, for
 //! profiling: `perf record cargo run --release -p hair-bench --example step_profile`.
 use hair_bench::step::benchmark_scene;
+use hair_core::Vec3;
 use hair_sim::scene::ColliderSpec;
-use hair_sim::{Simulation, SolverKind, V3, fixtures};
+use hair_sim::{Simulation, SolverKind};
+use hair_testkit::{meshes, strands};
 
 fn main() {
-    let groom = fixtures::sintel_like(11_400, 16);
-    let mesh = fixtures::sphere_mesh(V3::new(0.0, 1.5, 0.0), 0.09, 24);
+    let groom = strands::sintel_like(11_400, 16);
+    let mesh = meshes::closed_sphere(Vec3::new(0.0, 1.5, 0.0), 0.09, 24, 48);
     let colliders = vec![ColliderSpec::Mesh {
         path: "sphere".into(),
         sdf_resolution: 32,

@@ -6,10 +6,10 @@ use std::time::Instant;
 
 use hair_core::Vec3;
 use hair_grid::Grid;
-use hair_levelset::fixtures::{Shape, dense_density};
 use hair_levelset::{
     EIKONAL_TOLERANCE, Init, LevelSetError, Order, SdfGrid, SdfOptions, Solver, density_to_sdf_with, diagnose,
 };
+use hair_testkit::shapes::{Shape, dense_density};
 use serde::Serialize;
 
 /// One setting of the solver measured on an analytic shape.

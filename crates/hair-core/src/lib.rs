@@ -26,8 +26,7 @@
 //!   and first segment pinned to the head (paper section 5), its direction
 //!   bent towards gravity `g` at `droop` radians per metre per segment of
 //!   length `h`, `d <- normalize(d + droop h (g - (g . d) d))`, with TOML-deserialisable
-//!   [`GroomParams`]; [`fixtures`]: analytic strands (straight, hanging
-//!   chain, helix, two locks).
+//!   [`GroomParams`].
 //!
 //! Positions are `f32` (`Vec3 = nalgebra::Vector3<f32>`), in the groom's own
 //! length unit (metres for the procedural grooms and the real data); `+y` is
@@ -56,7 +55,6 @@
 mod bounds;
 pub mod bspline;
 mod error;
-pub mod fixtures;
 pub mod frames;
 mod groom;
 mod mesh;

@@ -103,7 +103,6 @@ mod build;
 mod diagnose;
 mod error;
 mod exact;
-pub mod fixtures;
 mod init;
 mod march;
 mod refine;

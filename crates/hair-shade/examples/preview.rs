@@ -1,8 +1,9 @@
 //! Renders the procedural sphere-head scene to a PNG:
 //! `cargo run --release -p hair-shade --example preview -- OUT.png [kajiya|volumetric|blend] [deep|grid|none]`.
 
-use hair_core::Vec3;
-use hair_shade::{RenderInput, RenderOptions, ShadingModel, ShadowMode, fixtures, render};
+use hair_core::{TriangleMesh, Vec3};
+use hair_shade::{RenderInput, RenderOptions, ShadingModel, ShadowMode, render};
+use hair_testkit::strands;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -17,8 +18,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some("none") => ShadowMode::None,
         _ => ShadowMode::Deep,
     };
-    let head = fixtures::sphere_mesh(Vec3::zeros(), 0.1, 48, 64);
-    let hair = fixtures::falling_groom(Vec3::zeros(), 0.1, 20_000, 16, 7)?;
+    let head = TriangleMesh::uv_sphere(Vec3::zeros(), 0.1, 48, 64);
+    let hair = strands::falling_groom(Vec3::zeros(), 0.1, 20_000, 16, 7)?;
     // Stand-in volumetric normals: radial from the head centre.
     let normals: Vec<Vec3> = hair.positions().iter().map(|p| p.normalize()).collect();
     let input = RenderInput {

@@ -87,7 +87,6 @@
 pub mod camera;
 mod curves;
 mod error;
-pub mod fixtures;
 mod image;
 pub mod interpolate;
 pub mod picture;

@@ -67,7 +67,6 @@ pub mod checkpoint;
 pub mod collider;
 pub mod effects;
 mod error;
-pub mod fixtures;
 pub mod interpenetration;
 mod model;
 pub mod packed;

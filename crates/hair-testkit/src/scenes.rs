@@ -8,9 +8,9 @@
 
 use hair_core::{GroomParams, ScalpParams};
 use hair_sim::Scene;
-use hair_sim::effects::{
-    CollisionsParams, DensityTarget, Drag, Gravity, Smoothing, Springs, StrainLimit, TargetSource,
-};
+use hair_sim::effects::{CollisionsParams, Drag, Gravity, Springs, StrainLimit};
+#[cfg(feature = "volumetric")]
+use hair_sim::effects::{DensityTarget, Smoothing, TargetSource};
 use hair_sim::scene::{ColliderSpec, EffectSpec, GroomSpec, Integrator, KeyframeSpec, LinearSolver};
 
 /// Centre of the tests' head sphere (scalp and collider), metres.
@@ -197,6 +197,7 @@ pub fn collisions() -> EffectSpec {
     EffectSpec::new(CollisionsParams::default())
 }
 
+#[cfg(feature = "volumetric")]
 /// Velocity smoothing on a grid of `cell_size_m` at `rate_per_s`, `passes`
 /// filter passes (the default radius).
 pub fn smoothing(cell_size_m: f64, rate_per_s: f64, passes: usize) -> EffectSpec {
@@ -208,6 +209,7 @@ pub fn smoothing(cell_size_m: f64, rate_per_s: f64, passes: usize) -> EffectSpec
     })
 }
 
+#[cfg(feature = "volumetric")]
 /// A density target toward the points the test sets
 /// ([`hair_sim::Simulation::set_density_target`]; the source groom is [`SUPPLIED`]).
 pub fn density_target(strength: f64, cell_size_m: f64, coarse_to_fine: bool, levels: usize) -> EffectSpec {

@@ -8,12 +8,12 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use hair_core::fixtures::{LocksParams, TwoLocks, parallel_locks};
 use hair_core::{Groom, Vec3};
 use hair_sim::effects::{DensityTarget, Smoothing, TargetSource, WindParams};
 use hair_sim::interpenetration::close_segment_pairs;
 use hair_sim::scene::EffectSpec;
 use hair_sim::{Simulation, V3};
+use hair_testkit::strands::{LocksParams, TwoLocks, parallel_locks};
 
 use super::Section;
 use crate::Effort;

@@ -12,7 +12,8 @@
 use hair_bench::data::{SINTEL_GROOM, load_groom};
 use hair_sim::effects::{Gravity, Springs};
 use hair_sim::scene::{EffectSpec, GroomSpec};
-use hair_sim::{Scene, Simulation, fixtures};
+use hair_sim::{Scene, Simulation};
+use hair_testkit::strands;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -20,7 +21,7 @@ fn main() {
     let threads: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(0);
     let (groom, name) = match load_groom(SINTEL_GROOM) {
         Some(g) => (g, "Sintel"),
-        None => (fixtures::sintel_like(11_400, 16), "generated Sintel-sized"),
+        None => (strands::sintel_like(11_400, 16), "generated Sintel-sized"),
     };
     let mut scene = Scene::generated(hair_core::GroomParams::default());
     scene.groom = GroomSpec {

@@ -207,7 +207,7 @@ mod tests {
             ..hair_core::GroomParams::default()
         })
         .unwrap();
-        let mesh = hair_sim::fixtures::sphere_mesh(V3::new(0.0, 0.0, 0.0), 0.08, 12);
+        let mesh = hair_testkit::meshes::closed_sphere(Vec3::zeros(), 0.08, 12, 24);
         let md = effect_costs(&groom, Some(&mesh), 0.004, Effort::Smoke).unwrap();
         let rows: Vec<&str> = md
             .lines()
