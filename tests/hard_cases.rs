@@ -469,9 +469,12 @@ fn one_voxel_smoothing_and_target_grids_stay_bounded() {
         straight(root, Vec3::new(0.3, -1.0, 0.0).normalize(), 10, 0.02)
     }))
     .unwrap();
-    let s = supplied([default_springs(), smoothing(1.0, 1000.0, 64)])
+    // Each pass spreads the grid by a cell in every direction, so the
+    // passes, not the groom, set the cost: 16 passes over 6 substeps already
+    // reach 16 cells beyond the one holding the hair.
+    let s = supplied([default_springs(), smoothing(1.0, 1000.0, 16)])
         .kinematic_vertices(1)
-        .substeps(24);
+        .substeps(6);
     let mut sim = Simulation::new(&s, &groom, &[]).unwrap();
     // Give the strands opposite velocities, so smoothing has something to do.
     let mut st = sim.state();
