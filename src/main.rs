@@ -5,6 +5,8 @@
 //! for an error, 1 when `hair diff` finds runs that differ, 0 otherwise.
 
 mod cmd;
+mod interrupt;
+mod output;
 
 use std::process::ExitCode;
 
@@ -47,6 +49,10 @@ const MAX_THREADS: usize = 256;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = interrupt::report_file_size_limits() {
+        eprintln!("error: {}", error_chain(&e));
+        return ExitCode::from(2);
+    }
     if let Some(n) = cli.threads {
         if !(1..=MAX_THREADS).contains(&n) {
             eprintln!("error: --threads {n}: must be in 1..={MAX_THREADS}");

@@ -61,6 +61,14 @@ fn demo_runs_without_input_files_and_its_outputs_are_readable() {
     for e in ["collisions", "wind", "smoothing", "density_target"] {
         assert!(effects.contains(e), "{effects}");
     }
+    // scenes/demo.toml names the target groom shipped beside it, which
+    // must be the one the demo generates.
+    let shipped = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/target.hair")).unwrap();
+    assert!(
+        std::fs::read(dir.join("target.hair")).unwrap() == shipped,
+        "scenes/target.hair differs from the demo's target groom: copy {} over it",
+        dir.join("target.hair").display()
+    );
 }
 
 #[test]

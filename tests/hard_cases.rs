@@ -690,8 +690,10 @@ fn every_effect_at_maximum_strength_at_once() {
     assert_eq!(loaded.scene.effects.len(), 8);
     let out = dir.join("max.mcap");
     let report =
-        hair::pipeline::simulate_to_log(&loaded, 6, &out, &hair::io::log::LogOptions::default(), |_| {})
-            .unwrap();
+        hair::pipeline::simulate_to_log(&loaded, 6, &out, &hair::io::log::LogOptions::default(), |_| {
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap();
     if let Some(e) = &report.stopped_by {
         // A stop must be a typed blow-up naming frame, strand and vertex.
         assert!(matches!(e, SimError::BlowUp { .. }), "{e}");
@@ -756,8 +758,10 @@ fn a_blow_up_names_frame_strand_vertex_and_quantity_and_the_log_keeps_every_good
     let loaded = hair::pipeline::LoadedScene::load(&path).unwrap();
     let out = dir.join("explicit.mcap");
     let report =
-        hair::pipeline::simulate_to_log(&loaded, 48, &out, &hair::io::log::LogOptions::default(), |_| {})
-            .unwrap();
+        hair::pipeline::simulate_to_log(&loaded, 48, &out, &hair::io::log::LogOptions::default(), |_| {
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap();
     let Some(
         e @ SimError::BlowUp {
             frame,

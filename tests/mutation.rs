@@ -168,7 +168,7 @@ fn pipeline_log(dir: &Path, options: &LogOptions) -> Vec<u8> {
     std::fs::write(&path, text).unwrap();
     let loaded = LoadedScene::load(&path).unwrap();
     let out = dir.join("small.mcap");
-    let report = simulate_to_log(&loaded, 5, &out, options, |_| {}).unwrap();
+    let report = simulate_to_log(&loaded, 5, &out, options, |_| std::ops::ControlFlow::Continue(())).unwrap();
     assert!(report.stopped_by.is_none());
     std::fs::read(&out).unwrap()
 }

@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use crate::output::out;
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 use hair_bench::{Effort, accuracy, history, speed};
@@ -52,20 +53,20 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Report::Accuracy => {
             let report = accuracy::run(&args.out, effort)?;
             for f in &report.files {
-                println!("wrote {}", f.display());
+                out!("wrote {}", f.display());
             }
             ("accuracy", report.markdown)
         }
         Report::Speed => {
             let report = speed::run(&args.out, effort)?;
-            println!("wrote {}", report.path.display());
+            out!("wrote {}", report.path.display());
             ("speed", report.markdown)
         }
     };
     let cwd = std::env::current_dir().context("cannot read the current directory")?;
     if let Some(path) = history::target(args.history.as_deref(), effort, &cwd) {
         history::record(&path, kind, &markdown)?;
-        println!("updated {}", path.display());
+        out!("updated {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -2,11 +2,12 @@
 //! progress bar, log every frame to `DIR/run.mcap`, render a few frames and
 //! the paper's figure 3 comparison, and print what ran and what it cost.
 
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use hair::pipeline::{LoadedScene, simulate_to_log};
 use hair::shade::picture::{PictureOptions, Pose, figure3, render_pose};
 use hair_core::{Groom, Vec3};
@@ -15,7 +16,9 @@ use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams};
 use nalgebra::Rotation3;
 
 use super::render::{collider_meshes, merged_posed, parse_size};
-use super::simulate::{print_report, progress_bar};
+use super::simulate::{conclude, print_report, progress_bar};
+use crate::interrupt::Interrupts;
+use crate::output::out;
 
 /// The built-in scene (also in `scenes/demo.toml`).
 pub const DEMO_SCENE: &str = include_str!("../../scenes/demo.toml");
@@ -60,7 +63,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     hair_io::save_groom(&fuller(&rest, &Vec3::from(center))?, &target_path)?;
     let loaded = LoadedScene::from_text(DEMO_SCENE.to_string(), Some(&scene_path))?;
     let frames = args.frames.unwrap_or(loaded.scene.frames);
-    println!(
+    out!(
         "hair demo: {} keyhairs x {} vertices on a spherical head, {} frames at {} steps per frame",
         loaded.groom.strand_count(),
         loaded.groom.vertex_count() / loaded.groom.strand_count().max(1),
@@ -69,14 +72,24 @@ pub fn run(args: Args) -> Result<ExitCode> {
     );
     let log_path = args.out.join("run.mcap");
     let bar = progress_bar(frames);
+    let interrupts = Interrupts::install()?;
     let report = simulate_to_log(&loaded, frames, &log_path, &LogOptions::default(), |f| {
-        bar.set_position(f)
+        bar.set_position(f);
+        match interrupts.received() {
+            Some(_) => ControlFlow::Break(()),
+            None => ControlFlow::Continue(()),
+        }
     })?;
     bar.finish_and_clear();
-    print_report(&report, &log_path);
-    if let Some(e) = &report.stopped_by {
-        bail!("the demo simulation stopped: {e}");
+    if report.interrupted || report.stopped_by.is_some() {
+        let hint = format!(
+            "hair simulate {} --resume {}",
+            scene_path.display(),
+            log_path.display()
+        );
+        return conclude(&report, &log_path, false, &interrupts, &hint);
     }
+    print_report(&report, &log_path)?;
 
     let render_start = Instant::now();
     let mut log = FrameLogReader::open(&log_path)?;
@@ -129,26 +142,26 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     let render_s = render_start.elapsed().as_secs_f64();
-    println!(
+    out!(
         "rendered {} frames and the figure-3 comparison (frame {}) in {:.1} s",
         picks.len(),
         figure_pose_frame.unwrap_or(last),
         render_s
     );
-    println!("files written:");
+    out!("files written:");
     for w in &written {
-        println!("  {}", w.display());
+        out!("  {}", w.display());
     }
     let log_s = display(&log_path);
-    println!("total {:.1} s. Next, try:", wall.elapsed().as_secs_f64());
-    println!("  hair inspect {log_s}");
-    println!("  hair render {log_s} --frame 24 --shading volumetric --out frame24.png");
-    println!("  hair replay {log_s} --frame {last} --export frame.obj");
-    println!(
+    out!("total {:.1} s. Next, try:", wall.elapsed().as_secs_f64());
+    out!("  hair inspect {log_s}");
+    out!("  hair render {log_s} --frame 24 --shading volumetric --out frame24.png");
+    out!("  hair replay {log_s} --frame {last} --export frame.obj");
+    out!(
         "  hair simulate {} --out my-run.mcap   # the same scene, from its file",
         display(&scene_path)
     );
-    println!("  hair diff {log_s} my-run.mcap");
+    out!("  hair diff {log_s} my-run.mcap");
     Ok(ExitCode::SUCCESS)
 }
 

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use crate::output::out;
 use anyhow::{Result, bail};
 use hair_io::log::{LogDiff, Tolerance, diff_logs};
 use serde_json::json;
@@ -82,20 +83,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "scene_differences": scene,
             "per_frame": frames,
         });
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        out!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(verdict);
     }
-    println!("frames: {} vs {}", d.frames.0, d.frames.1);
+    out!("frames: {} vs {}", d.frames.0, d.frames.1);
     if !d.same_topology {
-        println!("the grooms differ in topology; no frame compared");
+        out!("the grooms differ in topology; no frame compared");
     }
-    println!("largest position deviation: {:e} (tolerance {:e})", d.max, d.tol);
-    println!(
+    out!("largest position deviation: {:e} (tolerance {:e})", d.max, d.tol);
+    out!(
         "largest velocity difference: {:e} (tolerance {:e})",
-        d.max_velocity, d.tol_velocity
+        d.max_velocity,
+        d.tol_velocity
     );
     if d.identical {
-        println!("every compared frame and checkpoint is bit-for-bit identical");
+        out!("every compared frame and checkpoint is bit-for-bit identical");
     }
     if let (Some(first), Some(last)) = (d.per_frame.first(), d.per_frame.last()) {
         let worst = d
@@ -103,36 +105,44 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .iter()
             .max_by(|a, b| a.max.total_cmp(&b.max))
             .unwrap_or(last);
-        println!(
+        out!(
             "frames {}..={}: worst frame {} (max {:e}, mean {:e}, rms {:e})",
-            first.frame, last.frame, worst.frame, worst.max, worst.mean, worst.rms
+            first.frame,
+            last.frame,
+            worst.frame,
+            worst.max,
+            worst.mean,
+            worst.rms
         );
     }
     if args.per_frame {
-        println!("{:>7} {:>12} {:>12} {:>12}", "frame", "max", "mean", "rms");
+        out!("{:>7} {:>12} {:>12} {:>12}", "frame", "max", "mean", "rms");
         for f in &d.per_frame {
-            println!(
+            out!(
                 "{:>7} {:>12.4e} {:>12.4e} {:>12.4e}",
-                f.frame, f.max, f.mean, f.rms
+                f.frame,
+                f.max,
+                f.mean,
+                f.rms
             );
         }
     }
     if let Some((f, s, v, dev)) = d.first_exceeding {
-        println!("first position beyond tolerance: frame {f}, strand {s}, vertex {v} ({dev:e})");
+        out!("first position beyond tolerance: frame {f}, strand {s}, vertex {v} ({dev:e})");
     }
     if let Some((f, s, v, dev)) = d.first_velocity_exceeding {
-        println!("first velocity beyond tolerance: frame {f}, strand {s}, vertex {v} ({dev:e})");
+        out!("first velocity beyond tolerance: frame {f}, strand {s}, vertex {v} ({dev:e})");
     }
-    print_checkpoints(&d);
+    print_checkpoints(&d)?;
     for p in &d.scene {
-        println!(
+        out!(
             "scene differs: {}: {} -> {}",
             p.key,
             p.a.as_deref().unwrap_or("(absent)"),
             p.b.as_deref().unwrap_or("(absent)")
         );
     }
-    println!("{}", if d.matches() { "match" } else { "differ" });
+    out!("{}", if d.matches() { "match" } else { "differ" });
     Ok(verdict)
 }
 
@@ -153,10 +163,10 @@ fn checkpoints_json(d: &LogDiff) -> serde_json::Value {
 }
 
 /// The checkpoint comparison as text.
-fn print_checkpoints(d: &LogDiff) {
+fn print_checkpoints(d: &LogDiff) -> Result<()> {
     let c = &d.checkpoints;
     if c.compared > 0 {
-        println!(
+        out!(
             "checkpoints: {} compared, {} differ{}",
             c.compared,
             c.differing.len(),
@@ -169,10 +179,12 @@ fn print_checkpoints(d: &LogDiff) {
     }
     for (side, list) in [("first", &c.damaged_a), ("second", &c.damaged_b)] {
         for damaged in list {
-            println!(
+            out!(
                 "damaged checkpoint in the {side} log at byte {}: {}",
-                damaged.offset, damaged.reason
+                damaged.offset,
+                damaged.reason
             );
         }
     }
+    Ok(())
 }

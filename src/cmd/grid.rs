@@ -15,7 +15,10 @@ use hair_grid::{
 use hair_levelset::{Order, SdfOptions, Solver, density_to_sdf_with, diagnose, mean_positive_density};
 use serde_json::json;
 
+use hair::pipeline::refuse_overwriting;
+
 use super::inspect::print_text;
+use crate::output::out;
 
 /// Arguments of `hair grid`.
 #[derive(clap::Args)]
@@ -94,6 +97,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
             args.smooth
         );
     }
+    for out in [&args.density, &args.sdf, &args.normals].into_iter().flatten() {
+        refuse_overwriting(out, std::slice::from_ref(&args.groom))?;
+    }
     let groom = hair_io::load_groom(&args.groom)?;
     if groom.is_empty() {
         bail!(
@@ -111,9 +117,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         report["shell"] = shell(&args, &density, &dense_box, &mut report)?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        out!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_text(&report, 0);
+        print_text(&report, 0)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use crate::output::out;
 use anyhow::{Context, Result};
 use hair_core::{Aabb, Groom, TriangleMesh};
 use hair_io::log::FrameLogReader;
@@ -49,29 +50,30 @@ fn mesh_summary(mesh: &TriangleMesh) -> Value {
 }
 
 /// Prints a summary value as indented `key: value` lines.
-pub fn print_text(v: &Value, indent: usize) {
+pub fn print_text(v: &Value, indent: usize) -> Result<()> {
     if let Value::Object(map) = v {
         for (k, v) in map {
             match v {
                 Value::Object(_) if !v.as_object().is_some_and(|m| m.is_empty()) => {
-                    println!("{:indent$}{k}:", "");
-                    print_text(v, indent + 2);
+                    out!("{:indent$}{k}:", "");
+                    print_text(v, indent + 2)?;
                 }
                 Value::Array(a) if a.iter().all(|x| x.is_object()) && !a.is_empty() => {
-                    println!("{:indent$}{k}:", "");
+                    out!("{:indent$}{k}:", "");
                     for x in a {
-                        println!("{:indent$}  -", "");
-                        print_text(x, indent + 4);
+                        out!("{:indent$}  -", "");
+                        print_text(x, indent + 4)?;
                     }
                 }
                 Value::Array(a) if a.iter().all(|x| x.is_number()) => {
                     let parts: Vec<String> = a.iter().map(|x| x.to_string()).collect();
-                    println!("{:indent$}{k}: [{}]", "", parts.join(", "));
+                    out!("{:indent$}{k}: [{}]", "", parts.join(", "));
                 }
-                _ => println!("{:indent$}{k}: {v}", ""),
+                _ => out!("{:indent$}{k}: {v}", ""),
             }
         }
     }
+    Ok(())
 }
 
 /// Channels, frames, time range, compression, stages and recovery of a log.
@@ -177,11 +179,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     summary["file"] = json!(path.display().to_string());
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        out!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
-        print_text(&summary, 0);
+        print_text(&summary, 0)?;
         if let Some(line) = recovery_line(&summary) {
-            println!("{line}");
+            out!("{line}");
         }
     }
     Ok(ExitCode::SUCCESS)

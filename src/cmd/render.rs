@@ -5,9 +5,11 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use crate::output::out;
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use hair::pipeline::SOURCE_METADATA;
+use hair::pipeline::refuse_overwriting;
 use hair::shade::picture::{PictureOptions, Pose, render_pose};
 use hair_core::{Groom, TriangleMesh, Vec3};
 use hair_io::log::FrameLogReader;
@@ -15,6 +17,7 @@ use hair_shade::{RenderOptions, ShadingModel, ShadowMode, ShellParams};
 use hair_sim::Scene;
 use hair_sim::scene::ColliderSpec;
 use nalgebra::{Rotation3, UnitQuaternion};
+use serde_json::{Value, json};
 
 /// Shading model names on the command line.
 #[derive(Clone, Copy, ValueEnum)]
@@ -72,6 +75,10 @@ pub struct Args {
     /// colliders are drawn by default when their files are found.
     #[arg(long)]
     head: Option<PathBuf>,
+    /// Print JSON instead of text: per image its file, curves, fragments
+    /// and times.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Parses `WxH`.
@@ -203,11 +210,24 @@ pub fn merged_posed(
     out
 }
 
-fn render_one(pose: &Pose<'_>, options: &PictureOptions, out: &Path) -> Result<()> {
+/// Renders `pose` to `out`; prints what it drew unless `json`, and returns it.
+fn render_one(pose: &Pose<'_>, options: &PictureOptions, out: &Path, json: bool) -> Result<Value> {
     let r = render_pose(pose, options)?;
     r.image.write_png(out)?;
     let s = r.stats;
-    println!(
+    let report = json!({
+        "file": out.display().to_string(),
+        "curves": s.curves,
+        "fragments": s.fragments,
+        "total_s": s.total_s,
+        "shadow_s": s.shadow_s,
+        "raster_s": s.raster_s,
+        "shading_s": s.shading_s,
+    });
+    if json {
+        return Ok(report);
+    }
+    out!(
         "{}: {} curves, {} fragments; {:.2} s (shadows {:.2}, raster {:.2}, shading {:.2})",
         out.display(),
         s.curves,
@@ -217,7 +237,7 @@ fn render_one(pose: &Pose<'_>, options: &PictureOptions, out: &Path) -> Result<(
         s.raster_s,
         s.shading_s
     );
-    Ok(())
+    Ok(report)
 }
 
 fn is_log(path: &Path) -> bool {
@@ -228,6 +248,12 @@ fn is_log(path: &Path) -> bool {
 
 /// Runs `hair render`.
 pub fn run(args: Args) -> Result<ExitCode> {
+    let inputs: Vec<PathBuf> = [Some(&args.input), args.head.as_ref()]
+        .into_iter()
+        .flatten()
+        .cloned()
+        .collect();
+    refuse_overwriting(&args.out, &inputs)?;
     let options = picture_options(&args)?;
     let extra_head = args.head.as_ref().map(hair_io::load_mesh).transpose()?;
     if !is_log(&args.input) {
@@ -244,7 +270,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
             head_rotation: Rotation3::identity(),
             head: extra_head.as_ref(),
         };
-        render_one(&pose, &options, &args.out)?;
+        let report = render_one(&pose, &options, &args.out, args.json)?;
+        if args.json {
+            out!("{}", serde_json::to_string_pretty(&json!([report]))?);
+        }
         return Ok(ExitCode::SUCCESS);
     }
     let mut log = FrameLogReader::open(&args.input)?;
@@ -282,6 +311,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
         (None, None) => Vec::new(),
     };
+    if args.frames.is_some() {
+        for &f in &frames {
+            refuse_overwriting(&numbered(&args.out, f), &inputs)?;
+        }
+    }
+    let mut reports = Vec::new();
     let rest_frame = log.read_frame(first)?;
     let rest = log.topology().to_groom(rest_frame.positions)?;
     for f in frames {
@@ -304,7 +339,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
         } else {
             args.out.clone()
         };
-        render_one(&pose, &options, &out)?;
+        reports.push(render_one(&pose, &options, &out, args.json)?);
+    }
+    if args.json {
+        out!("{}", serde_json::to_string_pretty(&reports)?);
     }
     Ok(ExitCode::SUCCESS)
 }

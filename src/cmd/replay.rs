@@ -5,10 +5,14 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Result, bail};
+use hair::pipeline::refuse_overwriting;
 use hair_io::log::FrameLogReader;
+use hair_sim::Scene;
+use serde_json::{Value, json};
 
 use super::inspect::{log_summary, print_text, recovery_line};
 use super::render::{numbered, parse_range};
+use crate::output::out;
 
 /// Arguments of `hair replay`.
 #[derive(clap::Args)]
@@ -24,14 +28,20 @@ pub struct Args {
     /// Export the frame as USD (.usda BasisCurves), OBJ polylines or cyHair.
     #[arg(long)]
     export: Option<PathBuf>,
+    /// Print JSON instead of text: the log's summary, each frame's
+    /// statistics and the files exported.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Runs `hair replay`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let summary = log_summary(&args.log)?;
-    print_text(&summary, 0);
-    if let Some(line) = recovery_line(&summary) {
-        println!("{line}");
+    if !args.json {
+        print_text(&summary, 0)?;
+        if let Some(line) = recovery_line(&summary) {
+            out!("{line}");
+        }
     }
     let mut log = FrameLogReader::open(&args.log)?;
     let s = log.summary().clone();
@@ -50,32 +60,76 @@ pub fn run(args: Args) -> Result<ExitCode> {
         (None, Some(f)) => vec![f],
         (None, None) => vec![last],
     };
+    if let Some(out) = &args.export {
+        let inputs = [args.log.clone()];
+        refuse_overwriting(out, &inputs)?;
+        if args.frames.is_some() {
+            for &f in &frames {
+                refuse_overwriting(&numbered(out, f), &inputs)?;
+            }
+        }
+    }
+    // A groom with no thickness of its own was simulated with the scene's
+    // strand diameter: exported files carry it (cyHair's header default,
+    // 1.0, would draw hair a unit thick).
+    let mut topology = log.topology().clone();
+    if topology.thickness.is_none()
+        && let Some(scene) = s.scene_toml.as_deref()
+    {
+        let scene = Scene::from_toml_str(scene, &format!("{}: the scene in the log", args.log.display()))?;
+        let strands = topology.strand_offsets.len().saturating_sub(1);
+        topology.thickness = Some(vec![scene.strands.thickness_m as f32; strands]);
+    }
+    let mut reported = Vec::new();
     for &f in &frames {
         let frame = log.read_frame(f)?;
-        let groom = log.topology().to_groom(frame.positions.clone())?;
+        let groom = topology.to_groom(frame.positions.clone())?;
+        let b = groom.bounds();
+        let speed = frame.velocities.iter().map(|v| v.norm()).fold(0.0f32, f32::max);
+        let exported = match &args.export {
+            Some(out) => {
+                let path = if args.frames.is_some() {
+                    numbered(out, f)
+                } else {
+                    out.clone()
+                };
+                hair_io::save_groom(&groom, &path)?;
+                Some(path)
+            }
+            None => None,
+        };
+        if args.json {
+            let stats: serde_json::Map<String, Value> =
+                frame.stats.iter().map(|(k, v)| (k.clone(), json!(v))).collect();
+            reported.push(json!({
+                "frame": f,
+                "time_s": frame.time_s,
+                "bounds": { "min": [b.min.x, b.min.y, b.min.z], "max": [b.max.x, b.max.y, b.max.z] },
+                "max_speed_m_s": speed,
+                "stats": stats,
+                "exported": exported.as_ref().map(|p| p.display().to_string()),
+            }));
+            continue;
+        }
         if frames.len() == 1 {
-            let b = groom.bounds();
-            let speed = frame.velocities.iter().map(|v| v.norm()).fold(0.0f32, f32::max);
-            println!("frame {f} at t = {:.4} s:", frame.time_s);
-            println!(
+            out!("frame {f} at t = {:.4} s:", frame.time_s);
+            out!(
                 "  bounds: {:?} .. {:?}",
                 [b.min.x, b.min.y, b.min.z],
                 [b.max.x, b.max.y, b.max.z]
             );
-            println!("  max speed: {speed:.4} m/s");
+            out!("  max speed: {speed:.4} m/s");
             for (name, value) in &frame.stats {
-                println!("  {name}: {value}");
+                out!("  {name}: {value}");
             }
         }
-        if let Some(out) = &args.export {
-            let path = if args.frames.is_some() {
-                numbered(out, f)
-            } else {
-                out.clone()
-            };
-            hair_io::save_groom(&groom, &path)?;
-            println!("exported frame {f} to {}", path.display());
+        if let Some(path) = exported {
+            out!("exported frame {f} to {}", path.display());
         }
+    }
+    if args.json {
+        let report = json!({ "log": summary, "frames": reported });
+        out!("{}", serde_json::to_string_pretty(&report)?);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -50,7 +50,9 @@ fn main() -> Result<()> {
                 compression,
                 ..LogOptions::default()
             };
-            let r = simulate_to_log(&loaded, frames, &out, &options, |_| {})?;
+            let r = simulate_to_log(&loaded, frames, &out, &options, |_| {
+                std::ops::ControlFlow::Continue(())
+            })?;
             let after = bare_run()?;
             let bare = 0.5 * (before + after);
             let overhead = 100.0 * (r.loop_s / bare - 1.0);

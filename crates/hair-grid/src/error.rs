@@ -72,8 +72,7 @@ pub enum GridError {
     /// The box around the points holds more cells than a grid may span.
     #[error(
         "the points span {:.4} x {:.4} x {:.4} (their length unit), {:.0} x {:.0} x {:.0} cells of {cell}: \
-         {count:.2e} cells, over the limit of {limit:.2e}; the cell size is in the points' unit (a cell of \
-         {suggested:.3} gives about 200 cells across them)",
+         {count:.2e} cells, over the limit of {limit:.2e}; {hint}",
         extent[0], extent[1], extent[2], cells[0], cells[1], cells[2]
     )]
     BoxTooLarge {
@@ -87,8 +86,9 @@ pub enum GridError {
         count: f64,
         /// The largest box allowed ([`crate::MAX_BOX_CELLS`]).
         limit: f64,
-        /// A cell size giving about 200 cells across the largest side.
-        suggested: f32,
+        /// What to change: the margin when it is most of the box, else a
+        /// cell size giving about 200 cells across the largest side.
+        hint: String,
     },
     /// Writing an export failed.
     #[error("writing {what}: {source}")]

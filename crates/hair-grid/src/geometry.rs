@@ -82,7 +82,7 @@ impl GridGeometry {
                 cell,
                 count,
                 limit: MAX_BOX_CELLS,
-                suggested: extent.max() / 200.0,
+                hint: box_hint(&cells, margin_cells, extent.max()),
             });
         }
         Ok(())
@@ -213,5 +213,22 @@ impl GridGeometry {
         } else {
             Err(GridError::GeometryMismatch(format!("{self:?} vs {other:?}")))
         }
+    }
+}
+
+/// What to change when a box is too large: with the margin (band, smoothing
+/// radius) making most of its cells, a finer cell only makes it worse.
+fn box_hint(cells: &[f64; 3], margin_cells: f64, largest_side: f32) -> String {
+    let margin_share = cells.iter().map(|c| 2.0 * margin_cells / c).fold(0.0, f64::max);
+    if margin_share > 0.5 {
+        format!(
+            "{margin_cells:.0} cells of margin on each side (the band and smoothing around the points) make most of it: \
+             lower them, or use a coarser cell"
+        )
+    } else {
+        format!(
+            "the cell size is in the points' unit (a cell of {:.3} gives about 200 cells across them)",
+            largest_side / 200.0
+        )
     }
 }

@@ -27,6 +27,10 @@ pub struct LoadedScene {
     /// Points of the density target (another groom's vertices, or a frame of
     /// an earlier run), when the scene has a `density_target` effect.
     pub target_points: Option<Vec<Vec3>>,
+    /// Every file the scene was read from (the scene file, its groom,
+    /// meshes and density-target source, resolved), which no output of the
+    /// run may overwrite ([`crate::refuse_overwriting`]).
+    pub inputs: Vec<PathBuf>,
 }
 
 /// Resolves a path from a scene file relative to the scene's directory.
@@ -50,19 +54,32 @@ impl LoadedScene {
     pub fn from_text(text: String, path: Option<&Path>) -> Result<Self> {
         let origin = path.map_or("<built-in scene>".to_string(), |p| p.display().to_string());
         let scene = Scene::from_toml_str(&text, &origin)?;
+        let mut inputs: Vec<PathBuf> = path.map(Path::to_path_buf).into_iter().collect();
         let groom = match (scene.generate_groom(), &scene.groom.path) {
             (Some(generated), _) => generated?,
-            (None, Some(p)) => hair_io::load_groom(resolve(path, p))?,
+            (None, Some(p)) => {
+                inputs.push(resolve(path, p));
+                hair_io::load_groom(resolve(path, p))?
+            }
             (None, None) => bail!("{origin}: [groom] needs a `path`, `procedural` or `generator` table"),
         };
-        let meshes = scene
-            .mesh_paths()
-            .into_iter()
-            .map(|p| hair_io::load_mesh(resolve(path, p)).map_err(anyhow::Error::from))
+        let mesh_paths: Vec<PathBuf> = scene.mesh_paths().into_iter().map(|p| resolve(path, p)).collect();
+        let meshes = mesh_paths
+            .iter()
+            .map(|p| hair_io::load_mesh(p).map_err(anyhow::Error::from))
             .collect::<Result<Vec<_>>>()?;
+        inputs.extend(mesh_paths);
         let target_points = match scene.density_target_sources().first() {
             None => None,
-            Some((i, source)) => Some(load_target(path, &origin, *i, source)?),
+            Some((i, source)) => {
+                inputs.extend(
+                    [&source.groom, &source.log]
+                        .into_iter()
+                        .flatten()
+                        .map(|p| resolve(path, p)),
+                );
+                Some(load_target(path, &origin, *i, source)?)
+            }
         };
         Ok(Self {
             scene,
@@ -71,6 +88,7 @@ impl LoadedScene {
             groom,
             meshes,
             target_points,
+            inputs,
         })
     }
 }

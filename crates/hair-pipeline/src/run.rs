@@ -2,6 +2,7 @@
 //! a log whose run was killed from its newest checkpoint.
 
 use std::collections::BTreeMap;
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::time::Instant;
 
@@ -62,6 +63,10 @@ pub struct RunReport {
     /// The blow-up or other simulation error that stopped the run early; the
     /// log holds every frame before it.
     pub stopped_by: Option<SimError>,
+    /// The caller stopped the run (its progress callback returned
+    /// [`ControlFlow::Break`], say on Ctrl-C) after frame `frames`: the log is
+    /// finished with every frame up to it, and `--resume` continues it.
+    pub interrupted: bool,
     /// Set for a run resumed with [`resume_log`].
     pub resumed: Option<ResumeInfo>,
     /// Checkpoints written, and their total bytes.
@@ -82,9 +87,10 @@ fn new_simulation(loaded: &LoadedScene) -> Result<Simulation> {
 }
 
 /// Simulates `frames` frames of `loaded` and logs them to `out`; calls
-/// `progress(frame_done)` after each frame. A simulation that blows up stops
-/// the run: the log is finished with every good frame and the error is
-/// returned in the report, not as `Err`.
+/// `progress(frame_done)` after each frame, which stops the run by returning
+/// [`ControlFlow::Break`]. A simulation that blows up stops the run too: the
+/// log is finished with every good frame and the error is returned in the
+/// report, not as `Err`.
 ///
 /// Every [`LogOptions::checkpoint_every`]-th frame and the last carry the
 /// exact simulation state ([`hair_sim::checkpoint`]), from which
@@ -94,7 +100,7 @@ pub fn simulate_to_log(
     frames: u64,
     out: &Path,
     options: &LogOptions,
-    progress: impl FnMut(u64),
+    progress: impl FnMut(u64) -> ControlFlow<()>,
 ) -> Result<RunReport> {
     let wall = Instant::now();
     let sim = new_simulation(loaded)?;
@@ -157,7 +163,7 @@ pub fn resume_log(
     frames: Option<u64>,
     log_path: &Path,
     options: &LogOptions,
-    progress: impl FnMut(u64),
+    progress: impl FnMut(u64) -> ControlFlow<()>,
 ) -> Result<RunReport> {
     let wall = Instant::now();
     let name = log_path.display();
@@ -280,13 +286,14 @@ impl Run {
         wall: Instant,
         effects: Vec<&'static str>,
         resumed: Option<ResumeInfo>,
-        mut progress: impl FnMut(u64),
+        mut progress: impl FnMut(u64) -> ControlFlow<()>,
     ) -> Result<RunReport> {
         let mut times = StageTimes::default();
         let mut stages: Vec<&'static str> = Vec::new();
         let mut last: Option<FrameStats> = None;
         let mut first_target_energy = None;
         let mut stopped_by = None;
+        let mut interrupted = false;
         let start = sim.frame();
         let (frames, options) = (self.frames, &self.options);
         let mut handing_over_s = 0.0;
@@ -324,11 +331,14 @@ impl Run {
                     // The writer's error is returned below.
                     return;
                 }
-                progress(frame);
                 if last.is_none() {
                     first_target_energy = stats.density_target_energy;
                 }
                 last = Some(stats);
+                if progress(frame).is_break() {
+                    interrupted = frame < frames;
+                    return;
+                }
             }
         });
         let loop_s = frame_loop.elapsed().as_secs_f64();
@@ -351,6 +361,7 @@ impl Run {
             last,
             first_target_energy,
             stopped_by,
+            interrupted,
             resumed,
             checkpoints: self.checkpoints,
         })

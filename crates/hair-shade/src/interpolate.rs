@@ -72,6 +72,17 @@ pub struct RenderHairs {
 
 const NEIGHBOURS: usize = 6;
 
+/// Most render-hair vertices one interpolation makes (2^27). About
+/// [`BYTES_PER_RENDER_VERTEX`] bytes of each are live at the peak (spawned
+/// and joined positions, normals, the renderer's per-vertex shading), so the
+/// cap keeps a render under about 8.6 GB; more is refused with the estimate
+/// before anything is allocated.
+pub const MAX_RENDER_VERTICES: usize = 1 << 27;
+
+/// Bytes per render-hair vertex at the peak of a render (see
+/// [`MAX_RENDER_VERTICES`]).
+pub const BYTES_PER_RENDER_VERTEX: usize = 64;
+
 /// The `NEIGHBOURS` nearest other roots of every root (sweep over roots
 /// sorted by x; ties broken by index, so the result is deterministic).
 fn nearest_roots(roots: &[Vec3]) -> Vec<Vec<u32>> {
@@ -196,6 +207,19 @@ fn check_keyhairs(
         return Err(ShadeError::BadOption {
             option: "per_keyhair",
             reason: "must be at least 1".into(),
+        });
+    }
+    let vertices = keyhairs.vertex_count().max(1);
+    let render_vertices = vertices.saturating_mul(params.per_keyhair);
+    if render_vertices > MAX_RENDER_VERTICES {
+        return Err(ShadeError::BadOption {
+            option: "per_keyhair",
+            reason: format!(
+                "{} render hairs per keyhair make {render_vertices} vertices, about {:.1} GB; at most {MAX_RENDER_VERTICES} vertices, so at most {} per keyhair for these {vertices} keyhair vertices",
+                params.per_keyhair,
+                render_vertices as f64 * BYTES_PER_RENDER_VERTEX as f64 / 1e9,
+                MAX_RENDER_VERTICES / vertices
+            ),
         });
     }
     if let Some(s) = keyhairs.strands().find(|s| s.len() < 2) {

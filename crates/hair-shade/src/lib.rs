@@ -100,7 +100,9 @@ pub mod volumetric;
 pub use camera::{Camera, DirectionalLight};
 pub use error::ShadeError;
 pub use image::Image;
-pub use interpolate::{InterpolationParams, RenderHairs, interpolate_render_hairs};
+pub use interpolate::{
+    BYTES_PER_RENDER_VERTEX, InterpolationParams, MAX_RENDER_VERTICES, RenderHairs, interpolate_render_hairs,
+};
 pub use render::{RenderInput, RenderOptions, RenderStats, Rendered, render, render_shell};
 pub use shading::{HairMaterial, ShadingModel, ShadingTerms, kajiya_kay, shade_hair, volumetric_phong};
 pub use shadow::{BakedGridShadow, DeepShadowMap, DeepShadowParams, GridShadow, ShadowCaster, ShadowMode};

@@ -140,7 +140,9 @@ pub struct FrameLogWriter<W: Write + Seek = BufWriter<File>> {
 }
 
 impl FrameLogWriter<BufWriter<File>> {
-    /// Creates (truncates) the log file at `path`.
+    /// Creates (truncates) the log file at `path`, holding an exclusive lock
+    /// on it while the writer lives: a second writer of the same file gets
+    /// an error instead of interleaving its frames with the first's.
     pub fn create(
         path: impl AsRef<Path>,
         options: &LogOptions,
@@ -148,9 +150,31 @@ impl FrameLogWriter<BufWriter<File>> {
         groom: &Groom,
     ) -> Result<Self, IoError> {
         let path = path.as_ref();
-        let file = File::create(path).map_err(|e| IoError::new(path, Location::File, e.into()))?;
+        let fail = |e: std::io::Error| IoError::new(path, Location::File, e.into());
+        // Opened without truncating: the file is emptied only once the lock
+        // is ours, so a refused writer leaves the other's log intact.
+        let file = File::options()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .map_err(fail)?;
+        lock_exclusively(&file).map_err(fail)?;
+        file.set_len(0).map_err(fail)?;
         Self::with_name(BufWriter::new(file), path, options, scene_toml, groom)
     }
+}
+
+/// Takes the advisory exclusive lock of a log file (held until the file is
+/// closed), failing at once when another process holds it.
+pub(super) fn lock_exclusively(file: &File) -> std::io::Result<()> {
+    file.try_lock().map_err(|e| match e {
+        std::fs::TryLockError::WouldBlock => std::io::Error::new(
+            std::io::ErrorKind::WouldBlock,
+            "another process is writing this log (it holds the file's lock); wait for it to end or write elsewhere",
+        ),
+        std::fs::TryLockError::Error(e) => e,
+    })
 }
 
 impl FrameLogWriter<BufWriter<File>> {
@@ -177,6 +201,10 @@ impl FrameLogWriter<BufWriter<File>> {
         last_kept: Option<u64>,
     ) -> Result<(Self, Option<Frame>), IoError> {
         let path = path.as_ref();
+        // Held until the rewritten log replaces this one, so that no other
+        // writer starts on the file while its frames are being copied.
+        let original = File::open(path).map_err(|e| IoError::new(path, Location::File, e.into()))?;
+        lock_exclusively(&original).map_err(|e| IoError::new(path, Location::File, e.into()))?;
         let mut reader = FrameLogReader::open(path)?;
         let summary = reader.summary().clone();
         let groom = reader
@@ -213,6 +241,7 @@ impl FrameLogWriter<BufWriter<File>> {
         }
         drop(reader);
         std::fs::rename(&tmp, path).map_err(|e| IoError::new(path, Location::File, e.into()))?;
+        drop(original);
         writer.path = path.to_path_buf();
         Ok((writer, last))
     }
