@@ -138,6 +138,48 @@ pub fn parse_cyhair(data: &[u8], path: &Path) -> Result<Groom, IoError> {
     Ok(groom)
 }
 
+/// What the header in `head` (its first [`HEADER_LEN`] bytes or more)
+/// announces: the exact file length (the format has no trailing data) and
+/// the point count. Refuses a wrong signature, a short header and unknown
+/// array bits, as [`parse_cyhair`] does.
+pub(crate) fn announced(head: &[u8], path: &Path) -> Result<(u64, u64), IoError> {
+    let bin = Bin::new(path, head);
+    let magic = bin.need(0, 4, "cyHair signature")?;
+    if magic != MAGIC {
+        return Err(bin.err(
+            0,
+            ErrorKind::BadMagic {
+                expected: "\"HAIR\"",
+                found: format!("{:?}", String::from_utf8_lossy(magic)),
+            },
+        ));
+    }
+    bin.need(0, HEADER_LEN, "cyHair header")?;
+    let strands = u64::from(bin.u32_at(4, "header")?);
+    let points = u64::from(bin.u32_at(8, "header")?);
+    let arrays = bin.u32_at(12, "header")?;
+    if arrays & !31 != 0 {
+        return Err(bin.err(12, ErrorKind::Header(format!("unknown array bits {arrays:#x}"))));
+    }
+    let per_point: u64 = [
+        (HAS_POINTS, 12),
+        (HAS_THICKNESS, 4),
+        (HAS_TRANSPARENCY, 4),
+        (HAS_COLOR, 12),
+    ]
+    .iter()
+    .filter(|(bit, _)| arrays & bit != 0)
+    .map(|(_, stride)| stride)
+    .sum();
+    let segments = if arrays & HAS_SEGMENTS != 0 {
+        2 * strands
+    } else {
+        0
+    };
+    // Two u32 counts times at most 32 bytes: no overflow in u64.
+    Ok((HEADER_LEN + segments + per_point * points, points.max(strands)))
+}
+
 /// Writes `groom` as a cyHair file: header, segments, points, and the
 /// thickness array when the groom has thicknesses. Fails with
 /// [`io::ErrorKind::InvalidInput`] when a strand has no vertex or more than

@@ -62,6 +62,20 @@ pub enum ErrorKind {
     /// The operating system failed to read or write the file.
     #[error("{0}")]
     Io(#[from] std::io::Error),
+    /// The path names something other than a regular file (a directory, a
+    /// FIFO, a device such as `/dev/zero`), which could block or never end.
+    #[error("not a regular file ({0}); only regular files are read")]
+    NotRegularFile(&'static str),
+    /// The file is larger than the reader accepts for its format.
+    #[error("{what} of {size} bytes is over the limit of {limit} bytes")]
+    TooLarge {
+        /// What kind of file.
+        what: &'static str,
+        /// Its size.
+        size: u64,
+        /// The largest size accepted.
+        limit: u64,
+    },
     /// The file ends before a structure the header promises.
     #[error("truncated: {what} needs {needed} bytes but only {available} remain")]
     Truncated {

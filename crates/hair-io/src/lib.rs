@@ -27,7 +27,9 @@
 //! [`Groom::validate`] at tolerance [`READ_MIN_SEGMENT`] = 0 (non-finite
 //! coordinates, strands of fewer than 2 vertices and bad thicknesses are
 //! refused; coincident vertices are left to the simulator's own tolerance),
-//! and a bad vertex is reported at its byte offset or line.
+//! and a bad vertex is reported at its byte offset or line. Files are opened
+//! through [`input`], which refuses anything but a regular file and never
+//! reads more than a binary header announces or a text cap allows.
 //!
 //! ```
 //! use hair_core::{Groom, Vec3};
@@ -45,6 +47,7 @@
 mod bin;
 mod cyhair;
 mod error;
+pub mod input;
 pub mod log;
 mod obj;
 mod text;
@@ -97,14 +100,20 @@ fn extension(path: &Path) -> String {
 /// The groom format of a file: by signature (`HAIR`) first, then extension,
 /// then whether a TressFX header fits.
 pub fn groom_format(data: &[u8], path: &Path) -> Option<GroomFormat> {
-    if data.starts_with(b"HAIR") {
+    groom_format_of(data, data.len() as u64, path)
+}
+
+/// [`groom_format`] of a file of `file_len` bytes of which `head` holds the
+/// first (at least its header).
+fn groom_format_of(head: &[u8], file_len: u64, path: &Path) -> Option<GroomFormat> {
+    if head.starts_with(b"HAIR") {
         return Some(GroomFormat::CyHair);
     }
     match extension(path).as_str() {
         "tfx" => Some(GroomFormat::Tfx),
         "hair" => Some(GroomFormat::CyHair),
         "obj" => Some(GroomFormat::ObjPolylines),
-        _ => detect_tfx(data).map(|_| GroomFormat::Tfx),
+        _ => tfx::detect_layout(head, file_len).map(|_| GroomFormat::Tfx),
     }
 }
 
@@ -126,12 +135,16 @@ pub fn parse_groom(data: &[u8], path: &Path) -> Result<Groom, IoError> {
         Some(GroomFormat::Tfx) => parse_tfx(data, path),
         Some(GroomFormat::CyHair) => parse_cyhair(data, path),
         Some(GroomFormat::ObjPolylines) => parse_obj_polylines(data, path),
-        None => Err(IoError::new(
-            path,
-            Location::File,
-            ErrorKind::UnknownFormat("not a cyHair, TressFX or OBJ groom (use .tfx, .hair or .obj)".into()),
-        )),
+        None => Err(unknown_groom(path)),
     }
+}
+
+fn unknown_groom(path: &Path) -> IoError {
+    IoError::new(
+        path,
+        Location::File,
+        ErrorKind::UnknownFormat("not a cyHair, TressFX or OBJ groom (use .tfx, .hair or .obj)".into()),
+    )
 }
 
 /// Reads a mesh held in memory (see [`mesh_format`]).
@@ -142,20 +155,18 @@ pub fn parse_mesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> {
     }
 }
 
-fn read_file(path: &Path) -> Result<Vec<u8>, IoError> {
-    std::fs::read(path).map_err(|e| IoError::new(path, Location::File, e.into()))
-}
-
-/// Reads a groom file (`.tfx`, `.hair`, `.obj` polylines).
+/// Reads a groom file (`.tfx`, `.hair`, `.obj` polylines), no more of it
+/// than its header announces ([`input::read_groom`]).
 pub fn load_groom(path: impl AsRef<Path>) -> Result<Groom, IoError> {
     let path = path.as_ref();
-    parse_groom(&read_file(path)?, path)
+    parse_groom(&input::read_groom(path)?, path)
 }
 
-/// Reads a mesh file (`.obj`, `.tfxmesh`).
+/// Reads a mesh file (`.obj`, `.tfxmesh`), up to [`input::MAX_OBJ_BYTES`]
+/// or [`input::MAX_TFXMESH_BYTES`] ([`input::read_mesh`]).
 pub fn load_mesh(path: impl AsRef<Path>) -> Result<TriangleMesh, IoError> {
     let path = path.as_ref();
-    parse_mesh(&read_file(path)?, path)
+    parse_mesh(&input::read_mesh(path)?, path)
 }
 
 /// Writes a groom by extension: `.hair` (cyHair), `.obj` (polylines) or

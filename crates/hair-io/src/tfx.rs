@@ -44,7 +44,14 @@ pub enum TfxVersion {
 
 /// Which layout `data` is in, or `None` if it is neither.
 pub fn detect_tfx(data: &[u8]) -> Option<TfxVersion> {
-    let bin = Bin::new(Path::new(""), data);
+    detect_layout(data, data.len() as u64)
+}
+
+/// Which layout a file of `file_len` bytes starting with `head` is in; `head`
+/// needs only the header (the fallback for an unknown version field checks
+/// the position array against `file_len`, not against bytes in memory).
+pub(crate) fn detect_layout(head: &[u8], file_len: u64) -> Option<TfxVersion> {
+    let bin = Bin::new(Path::new(""), head);
     let version = bin.f32_at(0, "version").ok()?;
     if (4.0..5.0).contains(&version) {
         return Some(TfxVersion::V4);
@@ -56,9 +63,8 @@ pub fn detect_tfx(data: &[u8]) -> Option<TfxVersion> {
         let n = u64::from(bin.u32_at(4, "").ok()?);
         let v = u64::from(bin.u32_at(8, "").ok()?);
         let off = u64::from(bin.u32_at(offset_at, "").ok()?);
-        (bin.len() >= header_len && off >= header_len && n * v > 0)
-            .then(|| bin.array("", off, n * v, stride).ok().map(|_| ()))
-            .flatten()
+        let end = (n * v).checked_mul(stride)?.checked_add(off)?;
+        (file_len >= header_len && off >= header_len && n * v > 0 && end <= file_len).then_some(())
     };
     if fits(TFX4_HEADER_LEN, 12, 16).is_some() {
         Some(TfxVersion::V4)
@@ -69,6 +75,65 @@ pub fn detect_tfx(data: &[u8]) -> Option<TfxVersion> {
     }
 }
 
+/// The error for a file in neither layout; `head` is its first bytes and
+/// `file_len` its size.
+pub(crate) fn not_tfx(path: &Path, head: &[u8], file_len: u64) -> IoError {
+    let bin = Bin::new(path, head);
+    let found = match bin.f32_at(0, "version") {
+        Ok(v) => format!("version {v}, and neither layout's positions fit the file"),
+        Err(_) => format!("{file_len} bytes"),
+    };
+    bin.err(
+        0,
+        ErrorKind::BadMagic {
+            expected: "a TressFX 3 or 4 header",
+            found,
+        },
+    )
+}
+
+/// What the header in `head` (at least the header of `version`) announces:
+/// the file length its arrays reach and the vertex count.
+pub(crate) fn announced(head: &[u8], version: TfxVersion) -> Option<(u64, u64)> {
+    let bin = Bin::new(Path::new(""), head);
+    let field = |at: u64| bin.u32_at(at, "").ok().map(u64::from);
+    let (header_len, strands, per_strand) = match version {
+        TfxVersion::V4 => (TFX4_HEADER_LEN, field(4)?, field(8)?),
+        TfxVersion::V3 => (TFX3_HEADER_LEN, field(4)?, field(8)?),
+    };
+    let vertices = strands * per_strand;
+    // (offset field, elements, stride); positions first, always present.
+    let v4 = [
+        (12, vertices, 16),
+        (16, strands, 8),
+        (20, vertices, 8),
+        (24, strands, 4),
+        (28, vertices, 16),
+    ];
+    let v3 = [
+        (144, vertices, 12),
+        (148, strands, 4),
+        (152, strands, 8),
+        (156, vertices, 16),
+        (160, strands, 4),
+        (164, vertices, 8),
+    ];
+    let arrays: &[(u64, u64, u64)] = match version {
+        TfxVersion::V4 => &v4,
+        TfxVersion::V3 => &v3,
+    };
+    let mut end = header_len;
+    for (i, &(at, count, stride)) in arrays.iter().enumerate() {
+        let off = field(at)?;
+        if off != 0 || i == 0 {
+            // Saturating: only an absurd count reaches u64::MAX, and the
+            // caller refuses it by its vertex count.
+            end = end.max(off.saturating_add(count.saturating_mul(stride)));
+        }
+    }
+    Some((end, vertices))
+}
+
 /// Reads a TressFX 3 or 4 groom from the bytes of a `.tfx` file; `path`
 /// names the file in errors.
 pub fn parse_tfx(data: &[u8], path: &Path) -> Result<Groom, IoError> {
@@ -76,19 +141,7 @@ pub fn parse_tfx(data: &[u8], path: &Path) -> Result<Groom, IoError> {
     match detect_tfx(data) {
         Some(TfxVersion::V4) => parse_v4(&bin),
         Some(TfxVersion::V3) => parse_v3(&bin),
-        None => {
-            let found = match bin.f32_at(0, "version") {
-                Ok(v) => format!("version {v}, and neither layout's positions fit the file"),
-                Err(_) => format!("{} bytes", data.len()),
-            };
-            Err(bin.err(
-                0,
-                ErrorKind::BadMagic {
-                    expected: "a TressFX 3 or 4 header",
-                    found,
-                },
-            ))
-        }
+        None => Err(not_tfx(path, data, bin.len())),
     }
 }
 

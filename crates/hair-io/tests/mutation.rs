@@ -198,6 +198,72 @@ fn tfxmesh_mutations_never_panic() {
     );
 }
 
+/// Mutations of real grooms written to disk, with absurd counts put in
+/// otherwise valid headers and the file extended (sparsely) to sizes up to
+/// 64 GiB: reading from disk must refuse them from the header, never read
+/// them whole, and never panic.
+#[test]
+fn groom_files_with_absurd_sizes_never_panic() {
+    let Some(d) = data_dir() else { return };
+    let n = mutation_count(10_000) / 50;
+    let emitter = std::fs::read(d.join("sintel/sintel_lite_emit001_hair.tfx")).unwrap();
+    let g = parse_tfx(&emitter, Path::new("emitter.tfx")).unwrap();
+    let cyhair = std::fs::read(d.join("derived/sintel_lite_emit001.hair")).unwrap();
+    let dir = hair_testkit::files::scratch("mutation", "sizes");
+    // (file name, bytes, header length, count fields)
+    let inputs: [(&str, Vec<u8>, usize, &[usize]); 3] = [
+        ("v4.tfx", emitter, 160, &[4, 8, 12, 16, 20, 24, 28]),
+        (
+            "v3.tfx",
+            formats_support::tfx3_bytes(&g, true),
+            296,
+            &[4, 8, 144, 148],
+        ),
+        ("c.hair", cyhair, 128, &[4, 8, 16]),
+    ];
+    let absurd = [
+        u32::MAX,
+        1 << 31,
+        (hair_io::input::MAX_GROOM_VERTICES + 1) as u32,
+        0,
+    ];
+    let mut rng = Rng(12);
+    for (name, base, header_len, fields) in inputs {
+        let path = dir.join(name);
+        let (mut ok, mut err) = (0, 0);
+        for i in 0..n {
+            let mut input = mutate(&base, &mut rng, Some(header_len));
+            if input.len() >= header_len && rng.below(2) == 0 {
+                let at = fields[rng.below(fields.len())];
+                let v = absurd[rng.below(absurd.len())];
+                input[at..at + 4].copy_from_slice(&v.to_le_bytes());
+            }
+            std::fs::write(&path, &input).unwrap();
+            // No header can announce 64 GiB (at most 2^32 + 2^27 vertices x
+            // 48 bytes), so that size is always refused; sizes a header could
+            // cover (2 GiB) are left out, as reading them is legitimate but slow.
+            let extra = [0, 1, 4097, 1 << 36][rng.below(4)];
+            let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+            file.set_len(input.len() as u64 + extra).unwrap();
+            match catch_unwind(AssertUnwindSafe(|| hair_io::load_groom(&path))) {
+                Ok(Ok(g)) => {
+                    assert!(groom_ok(&g), "{name}: mutation {i} read to an invalid groom");
+                    assert!(extra < 1 << 36, "{name}: mutation {i} read a 64 GiB file");
+                    ok += 1;
+                }
+                Ok(Err(e)) => {
+                    assert_eq!(e.path, path, "{e}");
+                    err += 1;
+                }
+                Err(_) => panic!("{name}: mutation {i} panicked"),
+            }
+        }
+        println!("{name} on disk: {n} mutations, {ok} read, {err} refused");
+        assert!(err > 0);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Helpers that build inputs from real files.
 mod formats_support {
     use hair_core::Groom;

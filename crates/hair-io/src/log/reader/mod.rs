@@ -80,12 +80,11 @@ pub struct FrameLogReader {
 }
 
 impl FrameLogReader {
-    /// Opens a log file.
+    /// Opens a log file; only a regular file ([`crate::input::open_regular`]):
+    /// a FIFO or device has no length to bound the reads by.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, IoError> {
         let path = path.as_ref();
-        let fail = |e: io::Error| IoError::new(path, Location::File, e.into());
-        let file = File::open(path).map_err(fail)?;
-        let len = file.metadata().map_err(fail)?.len();
+        let (file, len) = crate::input::open_regular(path)?;
         Self::init(path, Source::File(file), len)
     }
 
