@@ -8,9 +8,10 @@ use std::path::{Path, PathBuf};
 
 use hair_core::{Groom, Vec3};
 use hair_io::input::{self, MAX_GROOM_VERTICES, MAX_OBJ_BYTES, MAX_SCENE_BYTES, TFX_TRAILING_SLACK};
-use hair_io::log::FrameLogReader;
+use hair_io::log::{FrameLogReader, LogOptions};
 use hair_io::{ErrorKind, IoError, Location, load_groom, load_mesh, write_cyhair};
 use hair_testkit::files::scratch;
+use hair_testkit::logs::{log_groom, write_log};
 
 const GIB: u64 = 1 << 30;
 
@@ -299,5 +300,37 @@ fn text_is_read_up_to_its_cap() {
             "{e}"
         );
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Offset of the Data End record (opcode 0x0F) of an MCAP file.
+fn data_end(bytes: &[u8]) -> usize {
+    let mut at = 8;
+    while bytes[at] != 0x0F {
+        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+    }
+    at
+}
+
+#[test]
+fn a_log_with_a_zero_filled_tail_recovers_its_frames_and_stops_at_the_zeros() {
+    let dir = scratch("input", "log");
+    let g = log_groom(3, 4);
+    let bytes = write_log(&g, 6, &LogOptions::default(), false);
+    let whole = FrameLogReader::from_bytes(bytes.clone(), Path::new("whole.mcap")).unwrap();
+    // Cut before the Data End record (no summary), then pad with zeros to
+    // 2 GiB, as a crash can leave a preallocated file.
+    let data_end = data_end(&bytes);
+    let path = file(&dir, "tail.mcap", &bytes[..data_end], Some(2 * GIB));
+    let log = FrameLogReader::open(&path).unwrap();
+    let rec = log.summary().recovered.clone().expect("recovered");
+    assert!(rec.reason.contains("zero bytes from byte"), "{}", rec.reason);
+    assert_eq!(rec.valid_bytes, data_end as u64);
+    assert_eq!(log.frame_count(), whole.frame_count());
+    // Only the magic, then zeros.
+    let path = file(&dir, "magic.mcap", b"\x89MCAP0\r\n", Some(2 * GIB));
+    let e = FrameLogReader::open(&path).unwrap_err();
+    assert_names(&e, &path);
+    assert!(e.to_string().contains("zero bytes from byte 8"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -105,6 +105,10 @@ impl FrameLogReader {
             },
             op::CHUNK => return self.scan_chunk(scan, at, data),
             op::DATA_END | op::FOOTER => return Ok(Some("end of the data section".into())),
+            // No record has opcode 0: it is what a zero-filled tail (space a
+            // crash left allocated, a sparse file) reads as. Stopping here
+            // keeps the walk from crawling through it 9 bytes at a time.
+            0 => return Ok(Some(format!("zero bytes from byte {at}, not a record"))),
             _ => {}
         }
         scan.valid = scan.valid.max(end);
