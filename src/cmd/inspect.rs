@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use hair_core::{Aabb, Groom, TriangleMesh};
 use hair_io::log::FrameLogReader;
 use hair_sim::Scene;
@@ -127,7 +127,7 @@ pub fn recovery_line(summary: &Value) -> Option<String> {
 
 /// What a scene file asks for (it is parsed and validated, files are not loaded).
 pub fn scene_summary(path: &Path) -> Result<Value> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = hair_io::input::read_scene_text(path)?;
     let scene = Scene::from_toml_str(&text, &path.display().to_string())?;
     Ok(json!({
         "kind": "scene",
@@ -154,7 +154,7 @@ fn is_mesh(path: &Path) -> Result<bool> {
         "tfxmesh" => true,
         // An OBJ is a mesh when it has faces, a groom when it has only polylines.
         "obj" => {
-            let text = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+            let text = hair_io::input::read_obj(path)?;
             text.split(|&b| b == b'\n').any(|l| l.starts_with(b"f "))
         }
         _ => false,

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use hair_core::{Groom, TriangleMesh, Vec3};
 use hair_io::log::FrameLogReader;
 use hair_sim::Scene;
@@ -41,8 +41,7 @@ fn resolve(base: Option<&Path>, p: &str) -> PathBuf {
 impl LoadedScene {
     /// Reads and parses a scene file, then loads its groom and meshes.
     pub fn load(path: &Path) -> Result<Self> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        let text = hair_io::input::read_scene_text(path)?;
         Self::from_text(text, Some(path))
     }
 
