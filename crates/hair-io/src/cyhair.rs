@@ -60,6 +60,10 @@ pub fn parse_cyhair(data: &[u8], path: &Path) -> Result<Groom, IoError> {
     if arrays & HAS_POINTS == 0 {
         return Err(bin.err(12, ErrorKind::Header("no points array".into())));
     }
+    if strands == 0 {
+        // An empty groom would read as valid and then simulate nothing.
+        return Err(bin.err(4, ErrorKind::Header("0 strands: the groom is empty".into())));
+    }
     // Lay the arrays out in order, each checked against the file size before
     // anything is allocated.
     let mut at = HEADER_LEN;

@@ -114,6 +114,10 @@ pub enum ErrorKind {
     /// Header fields contradict each other or the file size.
     #[error("inconsistent header: {0}")]
     Header(String),
+    /// A stored value is impossible for its field (for example a NaN
+    /// TressFX inverse mass); the message names the strand and vertex.
+    #[error("bad value: {0}")]
+    Value(String),
     /// A text line could not be parsed.
     #[error("syntax error: {0}")]
     Syntax(String),

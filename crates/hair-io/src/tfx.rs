@@ -145,10 +145,20 @@ pub fn parse_tfx(data: &[u8], path: &Path) -> Result<Groom, IoError> {
     }
 }
 
+/// Refuses a header of no strands: it would read as a valid empty groom and
+/// then simulate nothing, with success.
+fn require_strands(bin: &Bin<'_>, strands: u64) -> Result<(), IoError> {
+    if strands == 0 {
+        return Err(bin.err(4, ErrorKind::Header("0 strands: the groom is empty".into())));
+    }
+    Ok(())
+}
+
 fn parse_v4(bin: &Bin<'_>) -> Result<Groom, IoError> {
     bin.need(0, TFX4_HEADER_LEN, "TressFX 4 header")?;
     let field = |i: u64| bin.u32_at(4 + 4 * i, "TressFX 4 header").map(u64::from);
     let (strands, per_strand) = (field(0)?, field(1)?);
+    require_strands(bin, strands)?;
     let (off_pos, off_strand_uv, off_vertex_uv, off_thickness, off_color) =
         (field(2)?, field(3)?, field(4)?, field(5)?, field(6)?);
     let vertices = strands * per_strand; // two u32: cannot overflow u64
@@ -174,6 +184,18 @@ fn parse_v4(bin: &Bin<'_>) -> Result<Groom, IoError> {
     while let (Some(x), Some(y), Some(z), Some(w)) =
         (values.next(), values.next(), values.next(), values.next())
     {
+        // `w` is the inverse mass, 0 pinning the vertex; a NaN would compare
+        // unequal to 0 and silently read as a free vertex of undefined mass.
+        if !w.is_finite() {
+            let i = positions.len() as u64;
+            let (strand, vertex) = (i / per_strand, i % per_strand);
+            return Err(bin.err(
+                off_pos + 16 * i + 12,
+                ErrorKind::Value(format!(
+                    "strand {strand}, vertex {vertex}: inverse mass w = {w} is not finite"
+                )),
+            ));
+        }
         positions.push(Vec3::new(x, y, z));
         pinned.push(w == 0.0);
     }
@@ -186,6 +208,7 @@ fn parse_v3(bin: &Bin<'_>) -> Result<Groom, IoError> {
     bin.need(0, TFX3_HEADER_LEN, "TressFX 3 header")?;
     let field = |at: u64| bin.u32_at(at, "TressFX 3 header").map(u64::from);
     let (strands, per_strand, both_ends) = (field(4)?, field(8)?, field(16)? != 0);
+    require_strands(bin, strands)?;
     let (off_pos, off_thickness, off_strand_uv, off_color, off_guide, off_vertex_uv) = (
         field(144)?,
         field(148)?,

@@ -367,3 +367,36 @@ fn unknown_groom_format_is_an_error() {
     let e = hair_io::save_groom(&two_strands(), "/tmp/x.usd").unwrap_err();
     assert!(matches!(e.kind, ErrorKind::UnknownFormat(_)), "{e}");
 }
+
+#[test]
+fn tfx4_non_finite_inverse_mass_is_refused_at_its_vertex() {
+    let g = two_strands();
+    for w in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut b = tfx4(&g, &[true; 6]);
+        // Strand 1, vertex 2: the sixth vertex, its fourth component.
+        let at = 160 + 16 * 5 + 12;
+        put(&mut b, at, w.to_bits());
+        let e = parse_tfx(&b, Path::new("w.tfx")).unwrap_err();
+        assert!(matches!(e.kind, ErrorKind::Value(_)), "{e}");
+        assert_eq!(e.at, Location::Byte(at as u64), "{e}");
+        assert!(e.to_string().contains("strand 1, vertex 2"), "{e}");
+    }
+}
+
+#[test]
+fn grooms_of_no_strands_are_refused() {
+    let g = two_strands();
+    let empty = Groom::from_strands(Vec::<Vec<Vec3>>::new()).unwrap();
+    let mut v4 = tfx4(&g, &[true; 6]);
+    put(&mut v4, 4, 0);
+    let mut v3 = tfx3(&g, false);
+    put(&mut v3, 4, 0);
+    v3.truncate(296);
+    for (name, b) in [("a.tfx", v4), ("b.tfx", v3), ("c.hair", cyhair(&empty))] {
+        let e = parse_groom(&b, Path::new(name)).unwrap_err();
+        assert!(e.to_string().contains("0 strands"), "{name}: {e}");
+        assert_eq!(e.at, Location::Byte(4), "{name}: {e}");
+    }
+    let e = parse_obj_polylines(b"v 0 0 0\nv 0 1 0\n", Path::new("d.obj")).unwrap_err();
+    assert!(e.to_string().contains("no polylines"), "{e}");
+}
