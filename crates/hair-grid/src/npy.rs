@@ -57,12 +57,20 @@ pub fn write_npy<W: Write>(mut w: W, shape: &[usize], data: &[f32]) -> std::io::
 /// [`write_npy`] to the file `path`, atomically: the array is written to a
 /// temporary file beside `path` and renamed over it only once complete, so
 /// a failed write leaves no partial `.npy` (and an existing file intact).
-/// Errors name `path`.
+/// An existing `path` that is not a regular file or directory (a FIFO,
+/// `/dev/null`) is written in place instead. Errors name `path`.
 pub fn save_npy(path: &Path, shape: &[usize], data: &[f32]) -> Result<(), GridError> {
     let io = |source| GridError::Io {
         what: path.display().to_string(),
         source,
     };
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+        // Renaming over a device or FIFO would replace the node itself (as
+        // root, /dev/null with a regular file); a stream holds no partial
+        // file to clean up anyway.
+        let file = std::fs::OpenOptions::new().write(true).open(path).map_err(io)?;
+        return write_npy(std::io::BufWriter::new(file), shape, data).map_err(io);
+    }
     let tmp = temp_path(path).map_err(io)?;
     let written = (|| {
         let file = std::fs::File::create(&tmp)?;

@@ -1,10 +1,12 @@
 //! `save_npy` on failing writes: a write that fails part-way, a rename that
 //! fails after the whole array is written, a directory that does not exist;
-//! none may leave a partial `.npy` or a temporary behind.
+//! none may leave a partial `.npy` or a temporary behind. A target that is
+//! not a regular file (a FIFO, `/dev/null`) is written in place, never
+//! replaced.
 
 use std::path::Path;
 
-use hair_grid::{GridError, save_npy};
+use hair_grid::{GridError, save_npy, write_npy};
 use hair_testkit::files::scratch;
 
 /// The names in `dir`, sorted.
@@ -71,5 +73,42 @@ fn a_failed_rename_after_a_complete_write_leaves_no_temporary() {
     let missing = dir.join("no/such/dir/x.npy");
     assert_io_error_names(save_npy(&missing, &[1], &[1.0]), &missing);
     assert_eq!(names(&dir), ["out.npy"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn a_fifo_target_is_written_in_place_not_replaced() {
+    use std::io::Read;
+    use std::os::unix::fs::FileTypeExt;
+    let dir = scratch("npy", "fifo");
+    let path = dir.join("pipe.npy");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&path)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = {
+        let path = path.clone();
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            std::fs::File::open(&path)
+                .unwrap()
+                .read_to_end(&mut bytes)
+                .unwrap();
+            bytes
+        })
+    };
+    save_npy(&path, &[2], &[1.0, 2.0]).unwrap();
+    // Checked before joining: had the FIFO been replaced, the reader would
+    // wait for a writer forever.
+    let kind = std::fs::symlink_metadata(&path).unwrap().file_type();
+    assert!(kind.is_fifo(), "the FIFO was replaced by {kind:?}");
+    let mut expected = Vec::new();
+    write_npy(&mut expected, &[2], &[1.0, 2.0]).unwrap();
+    assert_eq!(reader.join().unwrap(), expected);
+    assert_eq!(names(&dir), ["pipe.npy"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
