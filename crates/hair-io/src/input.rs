@@ -47,9 +47,11 @@ pub const MAX_OBJ_BYTES: u64 = 1 << 30;
 pub const MAX_TFXMESH_BYTES: u64 = 512 << 20;
 
 /// Largest vertex (or cyHair point) count a binary groom header may announce:
-/// 2^27, some 134 million vertices (2 GiB of TressFX 4 positions), ten times
-/// the largest production grooms, well under the `u32` offsets of a groom.
-pub const MAX_GROOM_VERTICES: u64 = 1 << 27;
+/// 2^24, some 16.8 million vertices (268 MB of TressFX 4 positions), beyond
+/// any guide-strand groom a simulator steps. Reading holds the file and the
+/// groom at once, about twice the file, plus 1 byte of pin flag per vertex
+/// and 4 bytes of offset per strand; this cap keeps that extra under 64 MB.
+pub const MAX_GROOM_VERTICES: u64 = 1 << 24;
 
 /// Bytes a TressFX file may hold after the last array its header places
 /// (an exporter's padding to a page); more is refused as not the file its

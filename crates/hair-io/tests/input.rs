@@ -206,14 +206,15 @@ fn a_file_shorter_than_its_header_announces_is_truncated() {
             _ => panic!("{name}: {e}"),
         }
     }
-    // A header announcing a gigabyte, in a file of a few bytes more than the header.
+    // A header announcing the most vertices allowed, in a file of a few
+    // bytes more than the header.
     let mut b = tfx4(&g);
-    put(&mut b, 4, 1 << 22);
+    put(&mut b, 4, (MAX_GROOM_VERTICES / 16) as u32);
     put(&mut b, 8, 16);
     let path = file(&dir, "big.tfx", &b, None);
     let e = load_groom(&path).unwrap_err();
     assert!(
-        matches!(e.kind, ErrorKind::Truncated { needed, .. } if needed == 160 + 16 * (1 << 26)),
+        matches!(e.kind, ErrorKind::Truncated { needed, .. } if needed == 160 + 16 * MAX_GROOM_VERTICES),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -239,7 +239,7 @@ fn groom_files_with_absurd_sizes_never_panic() {
                 input[at..at + 4].copy_from_slice(&v.to_le_bytes());
             }
             std::fs::write(&path, &input).unwrap();
-            // No header can announce 64 GiB (at most 2^32 + 2^27 vertices x
+            // No header can announce 64 GiB (at most 2^32 + 2^24 vertices x
             // 48 bytes), so that size is always refused; sizes a header could
             // cover (2 GiB) are left out, as reading them is legitimate but slow.
             let extra = [0, 1, 4097, 1 << 36][rng.below(4)];
