@@ -44,7 +44,7 @@ fn tfx4(g: &Groom) -> Vec<u8> {
     put(&mut b, 8, v);
     put(&mut b, 12, 160);
     for (i, p) in g.positions().iter().enumerate() {
-        let w = if i as u32 % v == 0 { 0.0 } else { 1.0 };
+        let w = if (i as u32).is_multiple_of(v) { 0.0 } else { 1.0 };
         for c in [p.x, p.y, p.z, w] {
             b.extend_from_slice(&c.to_le_bytes());
         }
