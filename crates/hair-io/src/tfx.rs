@@ -147,9 +147,20 @@ pub fn parse_tfx(data: &[u8], path: &Path) -> Result<Groom, IoError> {
 
 /// Refuses a header of no strands: it would read as a valid empty groom and
 /// then simulate nothing, with success.
-fn require_strands(bin: &Bin<'_>, strands: u64) -> Result<(), IoError> {
+/// Refuses an empty groom, and strands of fewer than two vertices before
+/// anything is allocated: with 0 vertices per strand no array bounds the
+/// strand count, whose offsets alone could take gigabytes.
+fn require_strands(bin: &Bin<'_>, strands: u64, per_strand: u64) -> Result<(), IoError> {
     if strands == 0 {
         return Err(bin.err(4, ErrorKind::Header("0 strands: the groom is empty".into())));
+    }
+    if per_strand < 2 {
+        return Err(bin.err(
+            8,
+            ErrorKind::Header(format!(
+                "{per_strand} vertices per strand: a strand needs at least 2"
+            )),
+        ));
     }
     Ok(())
 }
@@ -158,7 +169,7 @@ fn parse_v4(bin: &Bin<'_>) -> Result<Groom, IoError> {
     bin.need(0, TFX4_HEADER_LEN, "TressFX 4 header")?;
     let field = |i: u64| bin.u32_at(4 + 4 * i, "TressFX 4 header").map(u64::from);
     let (strands, per_strand) = (field(0)?, field(1)?);
-    require_strands(bin, strands)?;
+    require_strands(bin, strands, per_strand)?;
     let (off_pos, off_strand_uv, off_vertex_uv, off_thickness, off_color) =
         (field(2)?, field(3)?, field(4)?, field(5)?, field(6)?);
     let vertices = strands * per_strand; // two u32: cannot overflow u64
@@ -208,7 +219,7 @@ fn parse_v3(bin: &Bin<'_>) -> Result<Groom, IoError> {
     bin.need(0, TFX3_HEADER_LEN, "TressFX 3 header")?;
     let field = |at: u64| bin.u32_at(at, "TressFX 3 header").map(u64::from);
     let (strands, per_strand, both_ends) = (field(4)?, field(8)?, field(16)? != 0);
-    require_strands(bin, strands)?;
+    require_strands(bin, strands, per_strand)?;
     let (off_pos, off_thickness, off_strand_uv, off_color, off_guide, off_vertex_uv) = (
         field(144)?,
         field(148)?,

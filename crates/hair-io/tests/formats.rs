@@ -400,3 +400,22 @@ fn grooms_of_no_strands_are_refused() {
     let e = parse_obj_polylines(b"v 0 0 0\nv 0 1 0\n", Path::new("d.obj")).unwrap_err();
     assert!(e.to_string().contains("no polylines"), "{e}");
 }
+
+/// With no vertices per strand no array bounds the strand count; the
+/// strand offsets of a billion strands alone would take 4 GB.
+#[test]
+fn strands_of_fewer_than_two_vertices_are_refused_before_allocating() {
+    let g = two_strands();
+    for per_strand in [0, 1] {
+        let mut v4 = tfx4(&g, &[true; 6]);
+        put(&mut v4, 4, 1 << 30);
+        put(&mut v4, 8, per_strand);
+        let mut v3 = tfx3(&g, false);
+        put(&mut v3, 4, 1 << 30);
+        put(&mut v3, 8, per_strand);
+        for (name, b) in [("a.tfx", v4), ("b.tfx", v3)] {
+            let e = parse_groom(&b, Path::new(name)).unwrap_err();
+            assert!(e.to_string().contains("at least 2"), "{name}: {e}");
+        }
+    }
+}

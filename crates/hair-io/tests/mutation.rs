@@ -71,7 +71,9 @@ fn tfx_mutations_never_panic() {
     for (file, count, seed) in [
         ("sintel/sintel_lite_emit001_hair.tfx", n, 1),
         ("tressfx4_ratboy/Ratboy_mohawk.tfx", n / 20, 2),
-        ("sintel/SintelHairOriginal-sintel_hair.16points.tfx", n / 50, 3),
+        // The full groom parses in about 0.2 s: a few mutations of it show a
+        // large file is handled like the small ones, the rest go to those.
+        ("sintel/SintelHairOriginal-sintel_hair.16points.tfx", n / 500, 3),
     ] {
         let base = std::fs::read(d.join(file)).unwrap();
         let name = Path::new(file);
