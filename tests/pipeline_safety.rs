@@ -314,3 +314,64 @@ fn exported_grooms_carry_the_thickness_the_run_used() {
     let t = groom.thickness().expect("a thickness array");
     assert!(t.iter().all(|&x| x == thickness), "{:?} vs {thickness}", &t[..3]);
 }
+
+#[test]
+fn colliders_that_cannot_give_a_signed_distance_are_refused_and_holes_are_warned_of() {
+    let dir = hair_testkit::files::scratch("safety", "colliders");
+    let cube =
+        "v -1 0.5 -1\nv 1 0.5 -1\nv 1 2.5 -1\nv -1 2.5 -1\nv -1 0.5 1\nv 1 0.5 1\nv 1 2.5 1\nv -1 2.5 1\n";
+    let faces = [
+        "f 1 3 2\nf 1 4 3\n",
+        "f 5 6 7\nf 5 7 8\n",
+        "f 1 2 6\nf 1 6 5\n",
+        "f 4 8 7\nf 4 7 3\n",
+        "f 1 5 8\nf 1 8 4\n",
+        "f 2 3 7\nf 2 7 6\n",
+    ];
+    let cases = [
+        ("flat", "v 0 1 0\nv 1 1 0\nv 2 1 0\nf 1 2 3\nf 3 2 1\n".to_string(), Some("zero area")),
+        (
+            "fin",
+            "v 0 1.4 0\nv 0.1 1.4 0\nv 0 1.5 0\nv 0.1 1.5 0.02\nv 0.2 1.45 0\nf 1 2 3\nf 2 4 3\nf 2 5 4\nf 3 4 1\n".to_string(),
+            Some("open sheet"),
+        ),
+        ("holed", format!("{cube}{}", faces[1..].concat()), None),
+    ];
+    for (name, obj, refusal) in cases {
+        let mesh = dir.join(format!("{name}.obj"));
+        std::fs::write(&mesh, obj).unwrap();
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &scene,
+            format!(
+                "frames = 1\n[groom.procedural]\nstrands = 20\nvertices = 8\n[[colliders]]\nkind = \"mesh\"\npath = \"{}\"\n[[effects]]\nkind = \"collisions\"\n",
+                s(&mesh)
+            ),
+        )
+        .unwrap();
+        let o = hair(&[
+            "simulate",
+            s(&scene),
+            "--out",
+            s(&dir.join(format!("{name}.mcap"))),
+        ]);
+        match refusal {
+            Some(why) => {
+                assert_eq!(o.status.code(), Some(2), "{name}: {}", text(&o));
+                assert!(
+                    text(&o).contains("cannot be a collider") && text(&o).contains(why),
+                    "{name}: {}",
+                    text(&o)
+                );
+            }
+            None => {
+                assert!(o.status.success(), "{name}: {}", text(&o));
+                let err = String::from_utf8_lossy(&o.stderr);
+                assert!(
+                    err.contains("warning") && err.contains("4 open edges"),
+                    "{name}: {err}"
+                );
+            }
+        }
+    }
+}

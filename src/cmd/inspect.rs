@@ -42,11 +42,21 @@ pub fn groom_summary(groom: &Groom) -> Value {
 }
 
 fn mesh_summary(mesh: &TriangleMesh) -> Value {
+    let d = mesh.diagnose();
     json!({
         "kind": "mesh",
         "vertices": mesh.vertices.len(),
         "triangles": mesh.triangles.len(),
         "bounds": bounds_json(&mesh.bounds()),
+        "as_collider": {
+            "closed_and_consistent": d.is_clean(),
+            "zero_area_triangles": d.degenerate_triangles,
+            "open_edges": d.open_edges,
+            "non_manifold_edges": d.non_manifold_edges,
+            "inconsistent_edges": d.inconsistent_edges,
+            "enclosed_volume": d.signed_volume,
+            "refused_because": d.unusable(),
+        },
     })
 }
 

@@ -237,6 +237,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .unwrap_or_else(|| PathBuf::from("run.mcap")),
     };
     refuse_overwriting(&out, &loaded.inputs)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
     let interrupts = Interrupts::install()?;
     let frames = args.frames.unwrap_or(loaded.scene.frames);
     let bar = progress_bar(frames);

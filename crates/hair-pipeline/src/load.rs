@@ -31,6 +31,9 @@ pub struct LoadedScene {
     /// meshes and density-target source, resolved), which no output of the
     /// run may overwrite ([`crate::refuse_overwriting`]).
     pub inputs: Vec<PathBuf>,
+    /// What is wrong but usable in what was loaded (a collider mesh with
+    /// holes or flipped triangles), for the caller to show.
+    pub warnings: Vec<String>,
 }
 
 /// Resolves a path from a scene file relative to the scene's directory.
@@ -67,6 +70,22 @@ impl LoadedScene {
             .iter()
             .map(|p| hair_io::load_mesh(p).map_err(anyhow::Error::from))
             .collect::<Result<Vec<_>>>()?;
+        let mut warnings = Vec::new();
+        for (mesh, p) in meshes.iter().zip(&mesh_paths) {
+            // A collider's push-out and friction come from its signed
+            // distance, which needs a closed, consistently wound surface.
+            let d = mesh.diagnose();
+            if let Some(why) = d.unusable() {
+                bail!("{}: cannot be a collider: {why}", p.display());
+            }
+            if let Some(defects) = d.defects() {
+                warnings.push(format!(
+                    "{}: collider mesh of {} triangles has {defects}; its signed distance is unreliable near them (contacts may be missed or pushed the wrong way)",
+                    p.display(),
+                    d.triangles
+                ));
+            }
+        }
         inputs.extend(mesh_paths);
         let target_points = match scene.density_target_sources().first() {
             None => None,
@@ -88,6 +107,7 @@ impl LoadedScene {
             meshes,
             target_points,
             inputs,
+            warnings,
         })
     }
 }

@@ -1,6 +1,10 @@
 //! Triangle meshes (heads, bodies, colliders) shared by readers, colliders
 //! and the renderer.
 
+mod diagnosis;
+
+pub use diagnosis::MeshDiagnosis;
+
 use crate::{Aabb, Vec3};
 
 /// An indexed triangle mesh. Triangles index into `vertices`.
