@@ -35,10 +35,19 @@ const HAS_THICKNESS: u32 = 4;
 const HAS_TRANSPARENCY: u32 = 8;
 const HAS_COLOR: u32 = 16;
 
-/// Reads a cyHair groom from the bytes of a `.hair` file; `path` names the
-/// file in errors.
-pub fn parse_cyhair(data: &[u8], path: &Path) -> Result<Groom, IoError> {
-    let bin = Bin::new(path, data);
+/// The counts of a cyHair header.
+struct Header {
+    strands: u64,
+    points: u64,
+    /// Which arrays follow (the `HAS_*` bits).
+    arrays: u32,
+    /// Segments of every strand when there is no segments array.
+    d_segments: u64,
+}
+
+/// Reads the header: the signature, the counts, and array bits that are
+/// all known.
+fn header(bin: &Bin<'_>) -> Result<Header, IoError> {
     let magic = bin.need(0, 4, "cyHair signature")?;
     if magic != MAGIC {
         return Err(bin.err(
@@ -50,13 +59,31 @@ pub fn parse_cyhair(data: &[u8], path: &Path) -> Result<Groom, IoError> {
         ));
     }
     bin.need(0, HEADER_LEN, "cyHair header")?;
-    let strands = u64::from(bin.u32_at(4, "header")?);
-    let points = u64::from(bin.u32_at(8, "header")?);
-    let arrays = bin.u32_at(12, "header")?;
-    let d_segments = u64::from(bin.u32_at(16, "header")?);
-    if arrays & !31 != 0 {
-        return Err(bin.err(12, ErrorKind::Header(format!("unknown array bits {arrays:#x}"))));
+    let header = Header {
+        strands: u64::from(bin.u32_at(4, "header")?),
+        points: u64::from(bin.u32_at(8, "header")?),
+        arrays: bin.u32_at(12, "header")?,
+        d_segments: u64::from(bin.u32_at(16, "header")?),
+    };
+    if header.arrays & !31 != 0 {
+        return Err(bin.err(
+            12,
+            ErrorKind::Header(format!("unknown array bits {:#x}", header.arrays)),
+        ));
     }
+    Ok(header)
+}
+
+/// Reads a cyHair groom from the bytes of a `.hair` file; `path` names the
+/// file in errors.
+pub fn parse_cyhair(data: &[u8], path: &Path) -> Result<Groom, IoError> {
+    let bin = Bin::new(path, data);
+    let Header {
+        strands,
+        points,
+        arrays,
+        d_segments,
+    } = header(&bin)?;
     if arrays & HAS_POINTS == 0 {
         return Err(bin.err(12, ErrorKind::Header("no points array".into())));
     }
@@ -148,23 +175,12 @@ pub fn parse_cyhair(data: &[u8], path: &Path) -> Result<Groom, IoError> {
 /// array bits, as [`parse_cyhair`] does.
 pub(crate) fn announced(head: &[u8], path: &Path) -> Result<(u64, u64), IoError> {
     let bin = Bin::new(path, head);
-    let magic = bin.need(0, 4, "cyHair signature")?;
-    if magic != MAGIC {
-        return Err(bin.err(
-            0,
-            ErrorKind::BadMagic {
-                expected: "\"HAIR\"",
-                found: format!("{:?}", String::from_utf8_lossy(magic)),
-            },
-        ));
-    }
-    bin.need(0, HEADER_LEN, "cyHair header")?;
-    let strands = u64::from(bin.u32_at(4, "header")?);
-    let points = u64::from(bin.u32_at(8, "header")?);
-    let arrays = bin.u32_at(12, "header")?;
-    if arrays & !31 != 0 {
-        return Err(bin.err(12, ErrorKind::Header(format!("unknown array bits {arrays:#x}"))));
-    }
+    let Header {
+        strands,
+        points,
+        arrays,
+        ..
+    } = header(&bin)?;
     let per_point: u64 = [
         (HAS_POINTS, 12),
         (HAS_THICKNESS, 4),

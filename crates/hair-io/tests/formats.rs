@@ -9,25 +9,8 @@ use hair_io::{
     parse_obj_polylines, parse_tfx, parse_tfxmesh, write_cyhair,
 };
 
-fn two_strands() -> Groom {
-    Groom::from_strands([
-        vec![
-            Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(0.0, -1.0, 0.0),
-            Vec3::new(0.0, -2.0, 0.5),
-        ],
-        vec![
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(1.0, -0.5, 0.25),
-            Vec3::new(1.0, -1.0, 0.0),
-        ],
-    ])
-    .unwrap()
-}
-
-fn put(b: &mut [u8], at: usize, v: u32) {
-    b[at..at + 4].copy_from_slice(&v.to_le_bytes());
-}
+use hair_testkit::mutation::put_u32 as put;
+use hair_testkit::strands::two_strands;
 
 /// A TressFX 4 file: header, positions with `w`, strand UVs.
 fn tfx4(g: &Groom, pinned: &[bool]) -> Vec<u8> {

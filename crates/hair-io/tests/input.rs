@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use hair_core::{Groom, Vec3};
+use hair_core::Groom;
 use hair_io::input::{self, MAX_GROOM_VERTICES, MAX_OBJ_BYTES, MAX_SCENE_BYTES, TFX_TRAILING_SLACK};
 use hair_io::log::{FrameLogReader, LogOptions};
 use hair_io::{ErrorKind, IoError, Location, load_groom, load_mesh, write_cyhair};
@@ -15,25 +15,8 @@ use hair_testkit::logs::{log_groom, write_log};
 
 const GIB: u64 = 1 << 30;
 
-fn two_strands() -> Groom {
-    Groom::from_strands([
-        vec![
-            Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(0.0, -1.0, 0.0),
-            Vec3::new(0.0, -2.0, 0.5),
-        ],
-        vec![
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(1.0, -0.5, 0.25),
-            Vec3::new(1.0, -1.0, 0.0),
-        ],
-    ])
-    .unwrap()
-}
-
-fn put(b: &mut [u8], at: usize, v: u32) {
-    b[at..at + 4].copy_from_slice(&v.to_le_bytes());
-}
+use hair_testkit::mutation::put_u32 as put;
+use hair_testkit::strands::two_strands;
 
 /// A TressFX 4 file of `g`: header and positions (roots pinned), nothing after.
 fn tfx4(g: &Groom) -> Vec<u8> {

@@ -60,6 +60,12 @@ const EXTREMES: &[&str] = &[
     "{}",
 ];
 
+/// Writes `v` as a little-endian `u32` at byte `at` (a header field of a
+/// hand-made binary file).
+pub fn put_u32(b: &mut [u8], at: usize, v: u32) {
+    b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+}
+
 /// One mutation of `base`: bit flips, a byte overwritten with a character
 /// that breaks text, truncation, extension, splicing of a copied range,
 /// deletion of a range, a duplicated line, or a number replaced by an

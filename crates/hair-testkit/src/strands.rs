@@ -176,6 +176,24 @@ pub fn parallel_locks(params: &LocksParams) -> Result<TwoLocks, ParamsError> {
     })
 }
 
+/// Two strands of three vertices each, bent differently (the small groom
+/// of the format tests).
+pub fn two_strands() -> Groom {
+    Groom::from_strands([
+        vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(0.0, -1.0, 0.0),
+            Vec3::new(0.0, -2.0, 0.5),
+        ],
+        vec![
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, -0.5, 0.25),
+            Vec3::new(1.0, -1.0, 0.0),
+        ],
+    ])
+    .expect("two valid strands")
+}
+
 /// A Sintel-sized synthetic groom: `strands` strands of `vertices` vertices,
 /// 0.25 m long, on a 9 cm scalp at y = 1.5 m.
 pub fn sintel_like(strands: usize, vertices: usize) -> Groom {
