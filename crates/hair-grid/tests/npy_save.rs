@@ -47,14 +47,22 @@ fn a_write_that_fails_part_way_leaves_no_partial_file() {
     // An unrelated file, proof the directory listing is read right.
     std::fs::write(dir.join("old.npy"), b"x").unwrap();
     let exe = std::env::current_exe().unwrap();
-    let status = std::process::Command::new("sh")
+    // The child's output is piped: the limit would also fail its writes to
+    // a standard output redirected to a file already past it (a CI log).
+    let child = std::process::Command::new("sh")
         .arg("-c")
         .arg("ulimit -f 8 && trap '' XFSZ && exec \"$0\" --exact a_write_that_fails_part_way_leaves_no_partial_file --test-threads 1")
         .arg(&exe)
         .env(CHILD, &dir)
-        .status()
+        .output()
         .unwrap();
-    assert!(status.success(), "the child run failed: {status}");
+    assert!(
+        child.status.success(),
+        "the child run failed: {}\n{}{}",
+        child.status,
+        String::from_utf8_lossy(&child.stdout),
+        String::from_utf8_lossy(&child.stderr)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
