@@ -23,10 +23,10 @@ fn same_identity(a: &std::fs::Metadata, b: &std::fs::Metadata) -> bool {
 }
 
 #[cfg(not(unix))]
-fn same_identity(a: &std::fs::Metadata, b: &std::fs::Metadata) -> bool {
-    // Without inode numbers: the same length and modification time is the
-    // closest portable test, and callers also compare canonical paths.
-    a.len() == b.len() && a.modified().ok() == b.modified().ok()
+fn same_identity(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
+    // Without inode numbers there is no identity to compare (equal length
+    // and time would refuse unrelated files); callers compare canonical paths.
+    false
 }
 
 /// Refuses to write `output` when it is (a link to) one of `inputs`,
