@@ -1,5 +1,5 @@
 //! Writes a small frame log (the emit001 groom, 24 frames of a sway, with
-//! stats, stages and a Foxglove point cloud) for inspection with other MCAP tools:
+//! stats, stages and the Foxglove strands) for inspection with other MCAP tools:
 //! `cargo run -p hair-io --release --example write_sample_log OUT.mcap [none|lz4|zstd]`.
 
 use std::collections::BTreeMap;
@@ -19,7 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let options = LogOptions {
         compression,
         frames_per_chunk: 2,
-        foxglove_points_every: 1,
+        foxglove_every: 1,
         ..Default::default()
     };
     let mut w = FrameLogWriter::create(&out, &options, "[solver]\ndt = 0.0416667\n", &groom)?;

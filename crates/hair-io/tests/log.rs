@@ -451,64 +451,6 @@ fn resumed_log_equals_uninterrupted_log() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The optional Foxglove channel holds every k-th frame's positions as a
-/// `foxglove.PointCloud` whose base64 data decodes to the exact f32 bytes.
-#[test]
-fn foxglove_point_cloud_channel() {
-    let g = log_groom(4, 3);
-    let options = LogOptions {
-        foxglove_points_every: 2,
-        ..Default::default()
-    };
-    let bytes = write_log(&g, 5, &options, false);
-    let mut clouds = Vec::new();
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        if m.channel.topic == hair_io::log::POINTS_TOPIC {
-            assert_eq!(m.channel.schema.as_ref().unwrap().name, "foxglove.PointCloud");
-            assert_eq!(m.channel.message_encoding, "json");
-            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-            assert_eq!(v["point_stride"], 12);
-            assert_eq!(v["fields"][2]["name"], "z");
-            clouds.push((m.sequence, decode_base64(v["data"].as_str().unwrap())));
-        }
-    }
-    assert_eq!(clouds.iter().map(|c| c.0).collect::<Vec<_>>(), [0, 2, 4]);
-    for (frame, raw) in clouds {
-        let expected: Vec<u8> = frame_state(&g, u64::from(frame))
-            .0
-            .iter()
-            .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()).collect::<Vec<_>>())
-            .collect();
-        assert_eq!(raw, expected, "frame {frame}");
-    }
-    // The reader ignores the extra channel.
-    let mut r = FrameLogReader::from_bytes(bytes, Path::new("f.mcap")).unwrap();
-    assert_eq!(r.frames().count(), 5);
-}
-
-fn decode_base64(s: &str) -> Vec<u8> {
-    let value = |c: u8| match c {
-        b'A'..=b'Z' => c - b'A',
-        b'a'..=b'z' => c - b'a' + 26,
-        b'0'..=b'9' => c - b'0' + 52,
-        b'+' => 62,
-        b'/' => 63,
-        _ => panic!("bad base64 {c}"),
-    };
-    let mut out = Vec::new();
-    for q in s.as_bytes().chunks(4) {
-        let n = q
-            .iter()
-            .take_while(|&&c| c != b'=')
-            .fold(0u32, |n, &c| (n << 6) | u32::from(value(c)));
-        let k = q.iter().filter(|&&c| c != b'=').count();
-        let n = n << (6 * (4 - k));
-        out.extend_from_slice(&n.to_be_bytes()[1..k]);
-    }
-    out
-}
-
 /// A writer dropped without `finish` (a run that stops on an error) still
 /// leaves a summary, without the `hair.chunks` record: the reader then
 /// counts frames from the message indexes, also for irregular chunks made

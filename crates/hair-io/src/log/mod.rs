@@ -14,7 +14,9 @@
 //! | channel [`TOPOLOGY_TOPIC`], one message at `log_time` 0 | strand offsets, pinned flags, thickness |
 //! | channel [`STATE_TOPIC`], one message per frame | the exact state (below) |
 //! | channel [`STATS_TOPIC`] (optional), one per frame | JSON `{"frame", "time_s", "values": {name: number}}` |
-//! | channel [`POINTS_TOPIC`] (optional), every k-th frame | `foxglove.PointCloud` JSON of the positions, for Foxglove's 3D panel |
+//! | channel [`COLLIDER_TOPIC`] (optional), one message at `log_time` 0 | `foxglove.SceneUpdate`: the colliders as triangle lists in the `head` frame |
+//! | channel [`SCENE_TOPIC`] (optional), every k-th frame | `foxglove.SceneUpdate`: the strands as one line list in the `world` frame |
+//! | channel [`TF_TOPIC`] (optional), with each scene update | `foxglove.FrameTransform` `world` → `head`: the head pose |
 //! | channel [`CHECKPOINT_TOPIC`] (optional), some frames | `u64 frame` + opaque bytes: the caller's exact resume state (the `hair` crate stores the f64 simulation state) |
 //! | channel [`TIMING_TOPIC`] (optional), one per frame | JSON like the stats: wall-clock measurements, never part of digests or diffs |
 //!
@@ -42,7 +44,12 @@
 //! [`FrameLogReader::read_frame`] find its chunk from the message indexes
 //! alone.
 //!
-//! The messages of a frame (state, stats, points, timing) share its chunk;
+//! The Foxglove channels ([`LogOptions::foxglove_every`]) are protobuf,
+//! with the `foxglove` crate's schemas, so Foxglove's 3D panel draws the
+//! strands on the moving head (the `viz` module says why the strands are a
+//! line list); they are a function of the frame state and head pose alone.
+//!
+//! The messages of a frame (state, stats, Foxglove, timing) share its chunk;
 //! a checkpoint is written just before, in a chunk of its own (the frame
 //! then starts a chunk), so that
 //! reading or streaming frames never decompresses one (a `hair` checkpoint
@@ -82,6 +89,7 @@ mod diff;
 mod payload;
 mod reader;
 mod records;
+mod viz;
 mod writer;
 
 pub use diff::{
@@ -89,6 +97,7 @@ pub use diff::{
 };
 pub use payload::{Frame, FrameRecord, Topology};
 pub use reader::{ChannelInfo, DamagedCheckpoint, FrameIter, FrameLogReader, LogSummary, Recovery};
+pub use viz::{HEAD_FRAME, HeadPose, WORLD_FRAME};
 pub use writer::{FrameLogWriter, LogCompression, LogOptions};
 
 /// Topic of the exact per-frame state.
@@ -97,8 +106,13 @@ pub const STATE_TOPIC: &str = "/hair/state";
 pub const TOPOLOGY_TOPIC: &str = "/hair/topology";
 /// Topic of the optional per-frame statistics (JSON).
 pub const STATS_TOPIC: &str = "/hair/stats";
-/// Topic of the optional Foxglove point cloud ([`LogOptions::foxglove_points_every`]).
-pub const POINTS_TOPIC: &str = "/hair/points";
+/// Topic of the optional Foxglove strands ([`LogOptions::foxglove_every`]).
+pub const SCENE_TOPIC: &str = "/hair/scene";
+/// Topic of the optional Foxglove colliders ([`LogOptions::foxglove_colliders`]).
+pub const COLLIDER_TOPIC: &str = "/hair/colliders";
+/// Topic of the optional head transforms ([`FrameRecord::head`]); `/tf` is
+/// where Foxglove and ROS tools look for them.
+pub const TF_TOPIC: &str = "/tf";
 /// Topic of the optional resume checkpoints ([`FrameLogWriter::write_record`]).
 pub const CHECKPOINT_TOPIC: &str = "/hair/checkpoint";
 /// Schema name of [`CHECKPOINT_TOPIC`] messages.
@@ -111,15 +125,15 @@ pub const TIMING_TOPIC: &str = "/hair/timing";
 pub const TIMING_SCHEMA: &str = "hair.FrameTiming";
 /// The topics whose content is a function of the run alone (same scene,
 /// same bytes): what determinism and golden tests digest.
-pub const DETERMINISTIC_TOPICS: [&str; 5] = [
+pub const DETERMINISTIC_TOPICS: [&str; 7] = [
     TOPOLOGY_TOPIC,
     STATE_TOPIC,
     STATS_TOPIC,
-    POINTS_TOPIC,
+    SCENE_TOPIC,
+    COLLIDER_TOPIC,
+    TF_TOPIC,
     CHECKPOINT_TOPIC,
 ];
-/// Schema name of [`POINTS_TOPIC`] messages (a Foxglove well-known schema).
-pub const POINTS_SCHEMA: &str = "foxglove.PointCloud";
 /// Schema name of [`STATE_TOPIC`] messages.
 pub const STATE_SCHEMA: &str = "hair.State";
 /// Schema name of [`TOPOLOGY_TOPIC`] messages.

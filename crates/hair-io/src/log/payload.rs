@@ -1,8 +1,9 @@
 //! Encoding and decoding of the topology and state messages (layouts in the
 //! module docs).
 
-use base64::Engine as _;
 use hair_core::{Groom, GroomError, Vec3};
+
+use super::viz::HeadPose;
 
 /// The parts of a groom that do not change during a run: strand offsets,
 /// pinned flags and thicknesses.
@@ -75,6 +76,9 @@ pub struct Frame {
     /// written, as read by [`FrameLogReader::frames_with_checkpoints`](super::FrameLogReader::frames_with_checkpoints);
     /// `read_frame` and `frames` leave it `None` (checkpoints live in chunks of their own).
     pub checkpoint: Option<Vec<u8>>,
+    /// The head pose of the frame's [`TF_TOPIC`](super::TF_TOPIC)
+    /// transform, if one was written (every `foxglove_every`-th frame).
+    pub head: Option<HeadPose>,
 }
 
 /// Everything logged for one frame, for [`FrameLogWriter::write_record`](super::FrameLogWriter::write_record).
@@ -96,6 +100,9 @@ pub struct FrameRecord<'a> {
     pub timing: &'a [(&'a str, f64)],
     /// Opaque resume state for this frame on [`CHECKPOINT_TOPIC`](super::CHECKPOINT_TOPIC).
     pub checkpoint: Option<&'a [u8]>,
+    /// The head's pose, logged as the `world` → `head` transform on the
+    /// frames that get a Foxglove scene update; `None` logs none.
+    pub head: Option<HeadPose>,
 }
 
 impl<'a> FrameRecord<'a> {
@@ -109,6 +116,7 @@ impl<'a> FrameRecord<'a> {
             stats: &[],
             timing: &[],
             checkpoint: None,
+            head: None,
         }
     }
 }
@@ -259,6 +267,7 @@ pub(crate) fn decode_state(b: &[u8]) -> Result<Frame, String> {
         stats: Vec::new(),
         timing: Vec::new(),
         checkpoint: None,
+        head: None,
     })
 }
 
@@ -289,58 +298,9 @@ pub(crate) const TOPOLOGY_LAYOUT_DOC: &str = "hair.Topology, little-endian: u32 
 u32 vertex_count; u32 flags (bit 0: thickness); u32 strand_offsets[strand_count + 1]; u8 pinned[vertex_count]; \
 f32 thickness[strand_count] if flags & 1\n";
 
-/// A `foxglove.PointCloud` JSON Schema (the fields Foxglove's 3D panel reads),
-/// so that the point channel is recognised by schema name.
-pub(crate) const POINTCLOUD_JSON_SCHEMA: &str = r#"{"title":"foxglove.PointCloud","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"frame_id":{"type":"string"},"pose":{"type":"object","properties":{"position":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"orientation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}},"point_stride":{"type":"integer","minimum":0},"fields":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},"offset":{"type":"integer","minimum":0},"type":{"type":"integer"}}}},"data":{"type":"string","contentEncoding":"base64"}},"required":["timestamp","frame_id","pose","point_stride","fields","data"]}"#;
-
-/// A `foxglove.PointCloud` JSON message of `positions` (x, y, z as f32,
-/// stride 12) at `time_ns`, in frame `world`.
-pub(crate) fn encode_pointcloud(time_ns: u64, positions: &[Vec3]) -> Vec<u8> {
-    let mut raw = Vec::with_capacity(12 * positions.len());
-    for p in positions {
-        for c in p.iter() {
-            raw.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    let mut json = format!(
-        concat!(
-            r#"{{"timestamp":{{"sec":{},"nsec":{}}},"frame_id":"world","#,
-            r#""pose":{{"position":{{"x":0,"y":0,"z":0}},"orientation":{{"x":0,"y":0,"z":0,"w":1}}}},"#,
-            r#""point_stride":12,"fields":[{{"name":"x","offset":0,"type":7}},"#,
-            r#"{{"name":"y","offset":4,"type":7}},{{"name":"z","offset":8,"type":7}}],"data":""#
-        ),
-        time_ns / 1_000_000_000,
-        time_ns % 1_000_000_000
-    );
-    base64_into(&raw, &mut json);
-    json.push_str("\"}");
-    json.into_bytes()
-}
-
-/// Standard base64 (RFC 4648, padded: what `contentEncoding: base64` in the
-/// point cloud schema means) of `bytes`, appended to `out`.
-pub(crate) fn base64_into(bytes: &[u8], out: &mut String) {
-    base64::engine::general_purpose::STANDARD.encode_string(bytes, out);
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn base64_matches_rfc4648_vectors() {
-        for (raw, enc) in [
-            ("", ""),
-            ("f", "Zg=="),
-            ("fo", "Zm8="),
-            ("foo", "Zm9v"),
-            ("foobar", "Zm9vYmFy"),
-        ] {
-            let mut out = String::from("x");
-            base64_into(raw.as_bytes(), &mut out);
-            assert_eq!(out, format!("x{enc}"), "appends to what is there: {raw}");
-        }
-    }
 
     #[test]
     fn topology_round_trip_and_inconsistent_sizes() {

@@ -5,20 +5,21 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
-use hair_core::{Groom, Vec3};
+use foxglove::messages::{FrameTransform, SceneUpdate};
+use hair_core::{Groom, TriangleMesh, Vec3};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 
 use super::FrameLogReader;
 use super::payload::{
-    CHECKPOINT_LAYOUT_DOC, Frame, FrameRecord, POINTCLOUD_JSON_SCHEMA, STATE_LAYOUT_DOC, STATS_JSON_SCHEMA,
-    StatsMessage, TIMING_JSON_SCHEMA, TOPOLOGY_LAYOUT_DOC, Topology, encode_checkpoint, encode_pointcloud,
-    encode_state, encode_topology,
+    CHECKPOINT_LAYOUT_DOC, Frame, FrameRecord, STATE_LAYOUT_DOC, STATS_JSON_SCHEMA, StatsMessage,
+    TIMING_JSON_SCHEMA, TOPOLOGY_LAYOUT_DOC, Topology, encode_checkpoint, encode_state, encode_topology,
 };
+use super::viz::{HeadPose, StrandLines, encode_colliders, encode_head_transform, schema_of};
 use super::{
-    BINARY_ENCODING, CHECKPOINT_SCHEMA, CHECKPOINT_TOPIC, CHUNKS_METADATA, FRAMES_METADATA, POINTS_SCHEMA,
-    POINTS_TOPIC, SCENE_METADATA, STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC,
-    TIMING_SCHEMA, TIMING_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
+    BINARY_ENCODING, CHECKPOINT_SCHEMA, CHECKPOINT_TOPIC, CHUNKS_METADATA, COLLIDER_TOPIC, FRAMES_METADATA,
+    SCENE_METADATA, SCENE_TOPIC, STAGES_METADATA, STATE_SCHEMA, STATE_TOPIC, STATS_SCHEMA, STATS_TOPIC,
+    TF_TOPIC, TIMING_SCHEMA, TIMING_TOPIC, TOPOLOGY_SCHEMA, TOPOLOGY_TOPIC, VERSION_METADATA,
 };
 use crate::{ErrorKind, IoError, Location};
 
@@ -57,7 +58,7 @@ impl std::str::FromStr for LogCompression {
 }
 
 /// How a log is written.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LogOptions {
     /// Chunk compression.
     pub compression: LogCompression,
@@ -66,11 +67,17 @@ pub struct LogOptions {
     /// starts a new chunk (after the checkpoint's chunk of its own), so with
     /// `checkpoint_every` a multiple of this the chunks stay this long.
     pub frames_per_chunk: u32,
-    /// Also write every `k`-th frame's positions as a `foxglove.PointCloud`
-    /// (JSON, base64 points) on [`POINTS_TOPIC`](super::POINTS_TOPIC), so the
-    /// log opens in Foxglove's 3D panel; 0 writes none. The exact-state
-    /// channel stays the source of truth.
-    pub foxglove_points_every: u32,
+    /// Also write every `k`-th frame's strands as a `foxglove.SceneUpdate`
+    /// of line segments on [`SCENE_TOPIC`](super::SCENE_TOPIC), with the
+    /// head pose ([`FrameRecord::head`]) as a `foxglove.FrameTransform` on
+    /// [`TF_TOPIC`](super::TF_TOPIC), so the log opens in Foxglove's 3D
+    /// panel; 0 writes none (and no collider). The exact-state channel
+    /// stays the source of truth.
+    pub foxglove_every: u32,
+    /// Collider meshes in head coordinates, written once (with
+    /// [`foxglove_every`](Self::foxglove_every) on) as triangle lists on
+    /// [`COLLIDER_TOPIC`](super::COLLIDER_TOPIC), in the topology's chunk.
+    pub foxglove_colliders: Vec<TriangleMesh>,
     /// How often a caller that writes checkpoints should write one (see
     /// [`checkpoint_due`](Self::checkpoint_due)): every this many frames,
     /// plus the last; 0 writes none. The writer itself never decides: it
@@ -108,7 +115,8 @@ impl Default for LogOptions {
         Self {
             compression: LogCompression::None,
             frames_per_chunk: 1,
-            foxglove_points_every: 0,
+            foxglove_every: 0,
+            foxglove_colliders: Vec::new(),
             checkpoint_every: Self::DEFAULT_CHECKPOINT_EVERY,
             timing: false,
         }
@@ -122,10 +130,9 @@ pub struct FrameLogWriter<W: Write + Seek = BufWriter<File>> {
     mcap: Writer<W>,
     state_channel: u16,
     stats_channel: Option<u16>,
-    points_channel: Option<u16>,
     checkpoint_channel: Option<u16>,
     timing_channel: Option<u16>,
-    points_every: u64,
+    foxglove: Option<Foxglove>,
     timing: bool,
     vertex_count: usize,
     frames_per_chunk: u64,
@@ -235,6 +242,7 @@ impl FrameLogWriter<BufWriter<File>> {
                 stats: &stats,
                 timing: &timing,
                 checkpoint: f.checkpoint.as_deref(),
+                head: f.head,
                 ..FrameRecord::new(f.frame, f.time_s, &f.positions, &f.velocities)
             })?;
             last = Some(f);
@@ -317,16 +325,38 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         };
         mcap.write_to_known_channel(&header, &encode_topology(&Topology::of(groom)))
             .map_err(fail)?;
+        let foxglove = (options.foxglove_every > 0).then(|| Foxglove {
+            every: u64::from(options.foxglove_every),
+            lines: StrandLines::new(groom.strand_offsets()),
+            scene_channel: None,
+            tf_channel: None,
+        });
+        if foxglove.is_some() && !options.foxglove_colliders.is_empty() {
+            // Sent once, beside the topology: the colliders never change
+            // shape, the transforms move them.
+            let (name, encoding, data) = schema_of::<SceneUpdate>();
+            let schema = mcap.add_schema(&name, &encoding, &data).map_err(fail)?;
+            let channel = mcap
+                .add_channel(schema, COLLIDER_TOPIC, &encoding, &BTreeMap::new())
+                .map_err(fail)?;
+            mcap.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: channel,
+                    ..header
+                },
+                &encode_colliders(&options.foxglove_colliders),
+            )
+            .map_err(fail)?;
+        }
         mcap.flush().map_err(fail)?;
         Ok(Self {
             path,
             mcap,
             state_channel,
             stats_channel: None,
-            points_channel: None,
             checkpoint_channel: None,
             timing_channel: None,
-            points_every: u64::from(options.foxglove_points_every),
+            foxglove,
             timing: options.timing,
             vertex_count: groom.vertex_count(),
             frames_per_chunk: u64::from(options.frames_per_chunk.max(1)),
@@ -343,20 +373,20 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         IoError::new(&self.path, Location::File, kind)
     }
 
-    /// Adds the schema `name` (`schema_text` in `schema_encoding`) and a
+    /// Adds the schema `name` (`schema_data` in `schema_encoding`) and a
     /// channel on `topic` of it, schema first: for the optional channels,
     /// which a log gets only when their first message comes.
     fn add_channel_of_own_schema(
         &mut self,
         name: &str,
         schema_encoding: &str,
-        schema_text: &str,
+        schema_data: &[u8],
         topic: &str,
         message_encoding: &str,
     ) -> Result<u16, IoError> {
         let schema = self
             .mcap
-            .add_schema(name, schema_encoding, schema_text.as_bytes())
+            .add_schema(name, schema_encoding, schema_data)
             .map_err(|e| self.err(e.into()))?;
         self.mcap
             .add_channel(schema, topic, message_encoding, &BTreeMap::new())
@@ -416,8 +446,8 @@ impl<W: Write + Seek> FrameLogWriter<W> {
     /// Appends one frame with everything logged for it: a checkpoint first,
     /// in a chunk of its own (closing the current chunk), so that reading
     /// the frame never decompresses it; then, in the frame's chunk, the
-    /// state, the stats, the Foxglove points (when due) and the timings. The
-    /// rules of [`write_frame`](Self::write_frame) apply.
+    /// state, the stats, the Foxglove strands and head transform (when due)
+    /// and the timings. The rules of [`write_frame`](Self::write_frame) apply.
     pub fn write_record(&mut self, r: &FrameRecord<'_>) -> Result<(), IoError> {
         let FrameRecord {
             frame,
@@ -427,6 +457,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             stats,
             timing,
             checkpoint,
+            head,
         } = *r;
         if let Some(next) = self.next_frame
             && frame != next
@@ -476,8 +507,12 @@ impl<W: Write + Seek> FrameLogWriter<W> {
         if !stats.is_empty() {
             self.write_json_values(false, frame, time_s, time_ns, stats)?;
         }
-        if self.points_every > 0 && self.written.is_multiple_of(self.points_every) {
-            self.write_points(frame, time_ns, positions)?;
+        if self
+            .foxglove
+            .as_ref()
+            .is_some_and(|f| self.written.is_multiple_of(f.every))
+        {
+            self.write_foxglove(frame, time_ns, positions, head.as_ref())?;
         }
         if self.timing && !timing.is_empty() {
             self.write_json_values(true, frame, time_s, time_ns, timing)?;
@@ -499,7 +534,7 @@ impl<W: Write + Seek> FrameLogWriter<W> {
                 let c = self.add_channel_of_own_schema(
                     CHECKPOINT_SCHEMA,
                     BINARY_ENCODING,
-                    CHECKPOINT_LAYOUT_DOC,
+                    CHECKPOINT_LAYOUT_DOC.as_bytes(),
                     CHECKPOINT_TOPIC,
                     BINARY_ENCODING,
                 )?;
@@ -514,24 +549,58 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             .map_err(|e| IoError::new(&self.path, Location::File, e.into()))
     }
 
-    fn write_points(&mut self, frame: u64, time_ns: u64, positions: &[Vec3]) -> Result<(), IoError> {
-        let channel = match self.points_channel {
+    /// The strands' scene update and, with a pose, the head transform.
+    fn write_foxglove(
+        &mut self,
+        frame: u64,
+        time_ns: u64,
+        positions: &[Vec3],
+        head: Option<&HeadPose>,
+    ) -> Result<(), IoError> {
+        let Some(mut fox) = self.foxglove.take() else {
+            return Ok(());
+        };
+        let written = self.write_foxglove_with(&mut fox, frame, time_ns, positions, head);
+        self.foxglove = Some(fox);
+        written
+    }
+
+    fn write_foxglove_with(
+        &mut self,
+        fox: &mut Foxglove,
+        frame: u64,
+        time_ns: u64,
+        positions: &[Vec3],
+        head: Option<&HeadPose>,
+    ) -> Result<(), IoError> {
+        let scene = match fox.scene_channel {
             Some(c) => c,
             None => {
-                let c = self.add_channel_of_own_schema(
-                    POINTS_SCHEMA,
-                    "jsonschema",
-                    POINTCLOUD_JSON_SCHEMA,
-                    POINTS_TOPIC,
-                    "json",
-                )?;
-                self.points_channel = Some(c);
+                let (name, encoding, data) = schema_of::<SceneUpdate>();
+                let c = self.add_channel_of_own_schema(&name, &encoding, &data, SCENE_TOPIC, &encoding)?;
+                fox.scene_channel = Some(c);
                 c
             }
         };
-        let header = frame_header(channel, frame, time_ns);
+        fox.lines.encode(&mut self.buf, time_ns, positions);
         self.mcap
-            .write_to_known_channel(&header, &encode_pointcloud(time_ns, positions))
+            .write_to_known_channel(&frame_header(scene, frame, time_ns), &self.buf)
+            .map_err(|e| self.err(e.into()))?;
+        let Some(pose) = head else {
+            return Ok(());
+        };
+        let tf = match fox.tf_channel {
+            Some(c) => c,
+            None => {
+                let (name, encoding, data) = schema_of::<FrameTransform>();
+                let c = self.add_channel_of_own_schema(&name, &encoding, &data, TF_TOPIC, &encoding)?;
+                fox.tf_channel = Some(c);
+                c
+            }
+        };
+        encode_head_transform(&mut self.buf, time_ns, pose);
+        self.mcap
+            .write_to_known_channel(&frame_header(tf, frame, time_ns), &self.buf)
             .map_err(|e| self.err(e.into()))
     }
 
@@ -557,7 +626,13 @@ impl<W: Write + Seek> FrameLogWriter<W> {
                 } else {
                     (STATS_SCHEMA, STATS_TOPIC, STATS_JSON_SCHEMA)
                 };
-                let c = self.add_channel_of_own_schema(name, "jsonschema", schema_text, topic, "json")?;
+                let c = self.add_channel_of_own_schema(
+                    name,
+                    "jsonschema",
+                    schema_text.as_bytes(),
+                    topic,
+                    "json",
+                )?;
                 if timing {
                     self.timing_channel = Some(c);
                 } else {
@@ -619,6 +694,14 @@ impl<W: Write + Seek> FrameLogWriter<W> {
             .map_err(|e| IoError::new(&self.path, Location::File, e.into()))?;
         Ok(out)
     }
+}
+
+/// What the writer keeps for the Foxglove channels.
+struct Foxglove {
+    every: u64,
+    lines: StrandLines,
+    scene_channel: Option<u16>,
+    tf_channel: Option<u16>,
 }
 
 /// The header of frame `frame`'s message on `channel`: the frame number as

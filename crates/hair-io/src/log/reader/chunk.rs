@@ -15,8 +15,11 @@ const MAX_CHUNK_RATIO: u64 = 1024;
 const MIN_CHUNK_BOUND: u64 = 16 << 20;
 
 /// The largest record inside a chunk of a log of `vertices` vertices: the
-/// state (24 bytes per vertex), point cloud (16, base64) or a checkpoint
-/// (the `hair` crate's f64 state: 56), plus room for stats.
+/// state (24 bytes per vertex), the Foxglove strands (a 29-byte `Point3`
+/// and at most 8 bytes of segment indices: 37) or a checkpoint (the `hair`
+/// crate's f64 state: 56), plus room for stats. The colliders' update,
+/// whose size does not follow the groom's, is in the topology's chunk,
+/// read before the vertex count is known under the looser bound below.
 /// Chunks are decoded record by record under this limit, so a corrupt length
 /// cannot make the reader allocate far beyond what the log can hold.
 pub(super) fn record_limit(vertices: usize) -> u64 {

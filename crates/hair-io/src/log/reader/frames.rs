@@ -1,9 +1,10 @@
 //! Decoding frames: one by number through the indexes, or a whole chunk's,
-//! with their stats, timings and (older layout) checkpoints.
+//! with their stats, timings, head poses and (older layout) checkpoints.
 
 use super::FrameLogReader;
 use super::chunk::{Registry, walk_chunk};
 use crate::log::payload::{Frame, StatsMessage, decode_checkpoint, decode_state};
+use crate::log::viz::decode_head_transform;
 use crate::{ErrorKind, IoError, Location};
 
 impl FrameLogReader {
@@ -51,6 +52,10 @@ impl FrameLogReader {
         let (state, stats) = (self.state_channel, self.stats_channel);
         let checkpoint = self.checkpoint_channel.filter(|_| with_checkpoints);
         let timing = self.timing_channel;
+        let tf = self.tf_channel;
+        // The frame whose state came last in the chunk, if it is decoded: a
+        // head transform follows its frame's state.
+        let mut current: Option<usize> = None;
         let vertices = self.topology.vertex_count();
         let bytes = self.read_chunk(c.offset, c.length)?;
         let first = self.summary.first_frame.unwrap_or(0) + c.first + only.unwrap_or(0);
@@ -60,7 +65,9 @@ impl FrameLogReader {
             &mut Registry::default(),
             self.chunk_record_limit(),
             |ch, k, data| {
-                if ch == state && only.is_none_or(|o| o == k) {
+                if ch == state && only.is_some_and(|o| o != k) {
+                    current = None;
+                } else if ch == state {
                     let f = decode_state(data).map_err(ErrorKind::Log)?;
                     let expected = first + frames.len() as u64;
                     if f.frame != expected || f.positions.len() != vertices {
@@ -71,6 +78,11 @@ impl FrameLogReader {
                         )));
                     }
                     frames.push(f);
+                    current = Some(frames.len() - 1);
+                } else if Some(ch) == tf {
+                    if let Some(f) = current.and_then(|i| frames.get_mut(i)) {
+                        f.head = Some(decode_head_transform(data).map_err(ErrorKind::Log)?);
+                    }
                 } else if Some(ch) == stats || Some(ch) == timing {
                     let what = if Some(ch) == stats { "stats" } else { "timing" };
                     let s: StatsMessage =

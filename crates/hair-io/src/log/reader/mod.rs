@@ -77,6 +77,7 @@ pub struct FrameLogReader {
     stats_channel: Option<u16>,
     checkpoint_channel: Option<u16>,
     timing_channel: Option<u16>,
+    tf_channel: Option<u16>,
 }
 
 impl FrameLogReader {
@@ -114,6 +115,7 @@ impl FrameLogReader {
             stats_channel: None,
             checkpoint_channel: None,
             timing_channel: None,
+            tf_channel: None,
         };
         match reader.load_indexed() {
             Ok(true) => Ok(reader),
@@ -140,6 +142,7 @@ impl FrameLogReader {
         self.stats_channel = None;
         self.checkpoint_channel = None;
         self.timing_channel = None;
+        self.tf_channel = None;
     }
 
     fn err(&self, at: Location, kind: ErrorKind) -> IoError {

@@ -7,7 +7,7 @@ use super::FrameLogReader;
 use super::chunk::Registry;
 use crate::log::payload::state_frame;
 use crate::log::{
-    CHECKPOINT_TOPIC, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATS_TOPIC, TIMING_TOPIC,
+    CHECKPOINT_TOPIC, FRAMES_METADATA, SCENE_METADATA, STAGES_METADATA, STATS_TOPIC, TF_TOPIC, TIMING_TOPIC,
 };
 use crate::{IoError, Location};
 
@@ -101,6 +101,7 @@ impl FrameLogReader {
         self.stats_channel = reg.channel(STATS_TOPIC);
         self.checkpoint_channel = reg.channel(CHECKPOINT_TOPIC);
         self.timing_channel = reg.channel(TIMING_TOPIC);
+        self.tf_channel = reg.channel(TF_TOPIC);
     }
 
     /// Lists the channels of `reg` in the summary with their message
