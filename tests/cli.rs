@@ -687,3 +687,83 @@ fn bench_records_its_report_in_the_history_only_when_asked() {
     );
     assert!(!run(&["--history", "none"]).contains("updated "));
 }
+
+/// `--foxglove-every`: the same bytes on one and two threads, the head
+/// transforms are the scene's head motion at each logged frame, and a
+/// resume without the flag follows the log to the uninterrupted run's bytes.
+#[test]
+fn foxglove_channels_are_deterministic_follow_the_head_and_resume_byte_identically() {
+    let dir = scratch("resume_foxglove");
+    let scene = resume_scene(&dir);
+    let (full, two) = (dir.join("full.mcap"), dir.join("two.mcap"));
+    for (threads, out) in [("1", &full), ("2", &two)] {
+        let o = hair(&[
+            "--threads",
+            threads,
+            "simulate",
+            scene.to_str().unwrap(),
+            "--checkpoint-every",
+            "4",
+            "--foxglove-every",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let bytes = std::fs::read(&full).unwrap();
+    assert!(std::fs::read(&two).unwrap() == bytes, "1 and 2 threads differ");
+    let v = json_of(&hair(&["inspect", full.to_str().unwrap(), "--json"]));
+    let count = |topic: &str| {
+        v["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["topic"] == topic)
+            .map(|c| c["messages"].clone())
+    };
+    // Frames 0, 2, ..., 14; the sphere collider once.
+    assert_eq!(count("/hair/scene"), Some(serde_json::json!(8)), "{v}");
+    assert_eq!(count("/tf"), Some(serde_json::json!(8)), "{v}");
+    assert_eq!(count("/hair/colliders"), Some(serde_json::json!(1)), "{v}");
+
+    let text_of_scene = std::fs::read_to_string(&scene).unwrap();
+    let motion = hair_sim::Scene::from_toml_str(&text_of_scene, "scene")
+        .unwrap()
+        .head_motion();
+    let mut r = hair_io::log::FrameLogReader::open(&full).unwrap();
+    let mut posed = 0;
+    for f in r.frames() {
+        let f = f.unwrap();
+        let Some(head) = f.head else {
+            assert!(f.frame % 2 == 1, "frame {} has no head transform", f.frame);
+            continue;
+        };
+        let t = motion.at(f.time_s);
+        let q = t.rotation.quaternion();
+        assert_eq!(
+            head.translation,
+            [t.translation.x, t.translation.y, t.translation.z]
+        );
+        assert_eq!(head.rotation_xyzw, [q.i, q.j, q.k, q.w], "frame {}", f.frame);
+        posed += 1;
+    }
+    assert_eq!(posed, 8);
+    // The head does move in this scene, so the poses are not all equal.
+    assert_ne!(motion.at(0.0), motion.at(0.5));
+
+    let cut_path = dir.join("cut.mcap");
+    std::fs::write(&cut_path, &bytes[..bytes.len() * 6 / 10]).unwrap();
+    // No --foxglove-every: the resume goes on with the log's channels.
+    let o = hair(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--resume",
+        cut_path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        std::fs::read(&cut_path).unwrap() == bytes,
+        "the resumed Foxglove log is not the uninterrupted run's"
+    );
+}

@@ -39,8 +39,10 @@ pub struct Args {
     /// files of identical runs differ; `hair diff` ignores the channel).
     #[arg(long)]
     timing: bool,
-    /// Also log every K-th frame's positions as a `foxglove.PointCloud` on
-    /// /hair/points, for Foxglove's 3D panel (0 = none).
+    /// Also log every K-th frame's strands as a `foxglove.SceneUpdate` of
+    /// line segments on /hair/scene, the head pose on /tf and the colliders
+    /// once on /hair/colliders, for Foxglove's 3D panel (0 = none). A resume
+    /// follows the log's.
     #[arg(long, value_name = "K", default_value_t = 0)]
     foxglove_every: u32,
     /// Chunk compression of the log: none, lz4 or zstd. Simulated f32 state
@@ -224,7 +226,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let options = LogOptions {
         checkpoint_every: args.checkpoint_every,
         timing: args.timing,
-        foxglove_points_every: args.foxglove_every,
+        foxglove_every: args.foxglove_every,
         compression: args.compression,
         ..LogOptions::default()
     };

@@ -25,6 +25,7 @@ mod load;
 mod log_thread;
 mod outputs;
 mod run;
+mod viz;
 
 pub use load::{LoadedScene, SOURCE_METADATA};
 pub use outputs::{refuse_overwriting, same_file};

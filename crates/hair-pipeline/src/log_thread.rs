@@ -17,8 +17,11 @@ use std::time::Instant;
 
 use anyhow::{Result, anyhow};
 use hair_core::Vec3;
+use hair_io::log::HeadPose;
 use hair_io::log::{FrameLogWriter, FrameRecord};
 use hair_sim::{SimState, Simulation, checkpoint};
+
+use crate::viz::head_pose;
 
 /// One frame, owned, on its way to the writer.
 struct Outgoing {
@@ -30,6 +33,8 @@ struct Outgoing {
     timing: Vec<(&'static str, f64)>,
     /// The exact state, encoded by the writer ([`checkpoint::encode`]).
     checkpoint: Option<SimState>,
+    /// The head's pose at `time_s` (logged when Foxglove channels are on).
+    head: HeadPose,
 }
 
 /// What the writer did, once the log is finished.
@@ -56,7 +61,7 @@ pub(crate) struct WriterStopped;
 
 impl LogSender {
     /// Hands `sim`'s current frame over: its `f32` positions and velocities,
-    /// the statistics, and with `checkpoint` its exact state. Waits while the
+    /// the head pose, the statistics, and with `checkpoint` its exact state. Waits while the
     /// writer still has a frame queued.
     pub(crate) fn send(
         &self,
@@ -81,6 +86,7 @@ impl LogSender {
             stats,
             timing,
             checkpoint: checkpoint.then(|| sim.state()),
+            head: head_pose(&sim.head_at(time_s)),
         };
         self.to_writer.send(out).map_err(|_| WriterStopped)
     }
@@ -131,6 +137,7 @@ fn write_all(
             stats: &f.stats,
             timing: &f.timing,
             checkpoint: ckpt.as_deref(),
+            head: Some(f.head),
             ..FrameRecord::new(f.frame, f.time_s, &f.positions, &f.velocities)
         })?;
         w.busy_s += t.elapsed().as_secs_f64();

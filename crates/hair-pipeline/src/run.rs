@@ -12,6 +12,7 @@ use hair_sim::{FrameStats, SimError, Simulation, StageTimes, checkpoint};
 
 use crate::load::{LoadedScene, SOURCE_METADATA};
 use crate::log_thread::with_log_thread;
+use crate::viz::{head_pose, with_colliders};
 
 /// What a resumed run recovered and kept.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,8 +74,9 @@ pub struct RunReport {
     pub checkpoints: (u64, u64),
 }
 
-/// Log metadata record of the run's plan: `frames` (the last frame number)
-/// and `checkpoint_every`, which a resume follows.
+/// Log metadata record of the run's plan: `frames` (the last frame number),
+/// `checkpoint_every` and, when the Foxglove channels are on,
+/// `foxglove_every`, which a resume follows.
 pub const RUN_METADATA: &str = "hair.run";
 
 /// The simulation of `loaded`, with its density target set.
@@ -104,6 +106,7 @@ pub fn simulate_to_log(
 ) -> Result<RunReport> {
     let wall = Instant::now();
     let sim = new_simulation(loaded)?;
+    let options = &with_colliders(options, loaded);
     let mut log = FrameLogWriter::create(out, options, &loaded.text, &loaded.groom)?;
     let effects = sim.effect_names();
     let mut stage_map = BTreeMap::new();
@@ -121,13 +124,17 @@ pub fn simulate_to_log(
         let source = BTreeMap::from([("scene_dir".to_string(), dir.display().to_string())]);
         log.write_metadata(SOURCE_METADATA, &source)?;
     }
-    let plan = BTreeMap::from([
+    let mut plan = BTreeMap::from([
         ("frames".to_string(), frames.to_string()),
         (
             "checkpoint_every".to_string(),
             options.checkpoint_every.to_string(),
         ),
     ]);
+    if options.foxglove_every > 0 {
+        // Only when on: a log without the Foxglove channels keeps its bytes.
+        plan.insert("foxglove_every".to_string(), options.foxglove_every.to_string());
+    }
     log.write_metadata(RUN_METADATA, &plan)?;
     let mut run = Run::new(&sim, options, frames);
     let t = Instant::now();
@@ -140,6 +147,7 @@ pub fn simulate_to_log(
     }
     log.write_record(&FrameRecord {
         checkpoint: ckpt.as_deref(),
+        head: Some(head_pose(&sim.head_at(0.0))),
         ..FrameRecord::new(0, 0.0, sim.positions(), sim.velocities())
     })?;
     run.logging_s += t.elapsed().as_secs_f64();
@@ -196,6 +204,12 @@ pub fn resume_log(
     if let Some(k) = planned("checkpoint_every").and_then(|k| u32::try_from(k).ok()) {
         options.checkpoint_every = k;
     }
+    // The Foxglove channels go on as the log has them (none when its plan
+    // does not say), so the finished file is the uninterrupted run's.
+    options.foxglove_every = planned("foxglove_every")
+        .and_then(|k| u32::try_from(k).ok())
+        .unwrap_or(0);
+    let mut options = with_colliders(&options, loaded);
     // The chunks go on in the log's compression, so the finished file is
     // the uninterrupted run's.
     if let [one] = summary.compression.as_slice()
