@@ -187,12 +187,14 @@ pub(super) fn lock_exclusively(file: &File) -> std::io::Result<()> {
 impl FrameLogWriter<BufWriter<File>> {
     /// Continues the log at `path`, typically one left by a killed run:
     /// every frame that can be read back (all complete chunks) is copied,
-    /// with its stats, timings and checkpoint, into a fresh log written with
-    /// `options`, which then replaces the file; the writer is returned with
-    /// the last frame copied (`None` if there was none), from which the
-    /// simulation resumes.
+    /// with its stats, timings, checkpoint and head pose, into a fresh log
+    /// written with `options`, which then replaces the file; the writer is
+    /// returned with the last frame copied (`None` if there was none), from
+    /// which the simulation resumes. The Foxglove strands are encoded anew
+    /// from the copied states, the transforms from the poses read back (a
+    /// frame logged without one gets none).
     ///
-    /// With the original `options`, and extra metadata written before the
+    /// With the original `options` (colliders included), and extra metadata written before the
     /// first frame (it is copied in file order), the finished log is
     /// byte-for-byte the log an uninterrupted run writes.
     pub fn resume(path: impl AsRef<Path>, options: &LogOptions) -> Result<(Self, Option<Frame>), IoError> {
