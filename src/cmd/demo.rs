@@ -1,4 +1,4 @@
-//! `hair demo [--out DIR]`: the built-in scene end to end. Simulate with a
+//! `hair demo [--out DIR] [--foxglove-every K]`: the built-in scene end to end. Simulate with a
 //! progress bar, log every frame to `DIR/run.mcap`, render a few frames and
 //! the paper's figure 3 comparison, and print what ran and what it cost.
 
@@ -38,6 +38,10 @@ pub struct Args {
     /// Render hairs per keyhair.
     #[arg(long, default_value_t = 6)]
     render_hairs: usize,
+    /// Also log every K-th frame's strands, the head pose and the collider
+    /// for Foxglove's 3D panel, as `hair simulate --foxglove-every` (0 = none).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    foxglove_every: u32,
 }
 
 /// Runs `hair demo`.
@@ -73,7 +77,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let log_path = args.out.join("run.mcap");
     let bar = progress_bar(frames);
     let interrupts = Interrupts::install()?;
-    let report = simulate_to_log(&loaded, frames, &log_path, &LogOptions::default(), |f| {
+    let options = LogOptions {
+        foxglove_every: args.foxglove_every,
+        ..LogOptions::default()
+    };
+    let report = simulate_to_log(&loaded, frames, &log_path, &options, |f| {
         bar.set_position(f);
         match interrupts.received() {
             Some(_) => ControlFlow::Break(()),
