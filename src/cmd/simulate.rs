@@ -114,6 +114,25 @@ pub fn print_report(r: &RunReport, out: &std::path::Path) -> Result<()> {
         r.logging_s,
         r.log_writer_s
     );
+    let parts = |v: &mut dyn Iterator<Item = (&str, f64)>| {
+        v.map(|(k, x)| format!("{k} {x:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let forces = parts(&mut t.forces_by_effect());
+    if !forces.is_empty() {
+        out!("forces by effect (s): {forces}");
+    }
+    if t.grids_s > 0.0 {
+        let grids = parts(
+            &mut t
+                .grid_parts
+                .parts()
+                .into_iter()
+                .map(|(k, x)| (k.trim_start_matches("grids.").trim_end_matches("_s"), x)),
+        );
+        out!("grids by part (s): {grids}");
+    }
     if let Some(s) = &r.last {
         out!(
             "last frame: kinetic {:.3e} J, max speed {:.3} m/s, max strain {:.2e}, contacts {}",
@@ -167,6 +186,10 @@ pub fn report_json(r: &RunReport, out: &Path) -> Value {
             "checks": t.checks_s, "energies": t.energies_s, "logging": r.logging_s,
             "log_writer_thread": r.log_writer_s,
         },
+        "forces_by_effect_s": t.forces_by_effect().map(|(k, x)| (k.to_owned(), json!(x))).collect::<serde_json::Map<_, _>>(),
+        "grids_by_part_s": t.grid_parts.parts().into_iter()
+            .map(|(k, x)| (k.trim_start_matches("grids.").trim_end_matches("_s").to_owned(), json!(x)))
+            .collect::<serde_json::Map<_, _>>(),
         "last_frame": r.last.as_ref().map(|s| json!({
             "kinetic_energy_j": s.kinetic_energy_j, "max_speed_m_s": s.max_speed_m_s,
             "max_strain": s.max_strain, "contacts": s.contacts,

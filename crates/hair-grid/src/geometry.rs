@@ -207,7 +207,7 @@ impl GridGeometry {
     /// `Ok` when `other` is the same geometry; otherwise the
     /// [`GridError::GeometryMismatch`] naming both, for operations that
     /// combine grids vertex by vertex.
-    pub(crate) fn check_same(&self, other: &GridGeometry) -> Result<(), GridError> {
+    pub fn check_same(&self, other: &GridGeometry) -> Result<(), GridError> {
         if self == other {
             Ok(())
         } else {

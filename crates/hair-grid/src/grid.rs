@@ -239,51 +239,87 @@ pub(crate) fn fill_fresh(slots: &mut [Block], indices: &[(usize, bool)], backgro
     }
 }
 
-/// A reader that remembers the last block it looked up, for walking points
-/// in strand order (consecutive hair vertices mostly share a block, so most
-/// reads skip the hash). Reads equal [`Grid::cell_values`] exactly.
+/// A reader that remembers the block it last read from and the seven blocks
+/// above it (+x, +y, +z and their combinations), each looked up on first
+/// need, for walking points in strand or block order: consecutive hair
+/// vertices mostly share a block, and a cell on a block's upper faces reads
+/// its neighbours from the cache instead of from the hash. Reads equal
+/// [`Grid::cell_values`] exactly.
 #[derive(Debug)]
 pub struct BlockReader<'a, G: Grid + ?Sized> {
     grid: &'a G,
-    last: Option<(BlockCoord, Option<&'a Block>)>,
+    base: Option<BlockCoord>,
+    /// Block `base + (k & 1, k >> 1 & 1, k >> 2)` in slot `k`; the outer
+    /// `None` until it is looked up.
+    slots: [Option<Option<&'a Block>>; 8],
 }
 
 impl<'a, G: Grid + ?Sized> BlockReader<'a, G> {
     /// A reader over `grid` with an empty cache.
     pub fn new(grid: &'a G) -> Self {
-        BlockReader { grid, last: None }
+        BlockReader {
+            grid,
+            base: None,
+            slots: [None; 8],
+        }
     }
 
-    /// [`Grid::cell_values`], through the one-block cache.
+    /// The block in slot `k` of the current base.
+    #[inline]
+    fn slot(&mut self, base: BlockCoord, k: usize) -> Option<&'a Block> {
+        if let Some(b) = self.slots[k] {
+            return b;
+        }
+        let d = [k & 1, (k >> 1) & 1, k >> 2].map(|d| d as i32);
+        let b = self.grid.block([base[0] + d[0], base[1] + d[1], base[2] + d[2]]);
+        self.slots[k] = Some(b);
+        b
+    }
+
+    /// [`Grid::cell_values`], through the cache.
     #[inline]
     pub fn cell_values(&mut self, lower: Vertex) -> [f32; 8] {
-        if lower.iter().any(|&c| c & 7 == 7) {
-            return self.grid.cell_values(lower);
+        let base = block_of(lower);
+        if self.base != Some(base) {
+            self.base = Some(base);
+            self.slots = [None; 8];
         }
-        let b = block_of(lower);
-        let blk = match self.last {
-            Some((k, blk)) if k == b => blk,
-            _ => {
-                let blk = self.grid.block(b);
-                self.last = Some((b, blk));
-                blk
+        let bg = self.grid.background();
+        let l = lower.map(|c| (c & 7) as usize);
+        if l.iter().all(|&c| c != 7) {
+            return match self.slot(base, 0) {
+                None => [bg; 8],
+                Some(x) => {
+                    let i = local_index(lower);
+                    [
+                        x[i],
+                        x[i + 1],
+                        x[i + 8],
+                        x[i + 9],
+                        x[i + 64],
+                        x[i + 65],
+                        x[i + 72],
+                        x[i + 73],
+                    ]
+                }
+            };
+        }
+        let mut out = [bg; 8];
+        for (c, o) in out.iter_mut().enumerate() {
+            let d = [c & 1, (c >> 1) & 1, c >> 2];
+            let (mut k, mut local) = (0, 0);
+            for a in 0..3 {
+                let x = l[a] + d[a];
+                if x == 8 {
+                    k |= 1 << a;
+                } else {
+                    local += x << (3 * a);
+                }
             }
-        };
-        match blk {
-            None => [self.grid.background(); 8],
-            Some(x) => {
-                let i = local_index(lower);
-                [
-                    x[i],
-                    x[i + 1],
-                    x[i + 8],
-                    x[i + 9],
-                    x[i + 64],
-                    x[i + 65],
-                    x[i + 72],
-                    x[i + 73],
-                ]
+            if let Some(b) = self.slot(base, k) {
+                *o = b[local];
             }
         }
+        out
     }
 }

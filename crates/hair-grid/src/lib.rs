@@ -126,10 +126,10 @@ pub use grid::{
     block_vertex, local_index,
 };
 pub use npy::{save_npy, write_npy};
-pub use sample::{sample, sample_gradient, sample_gradient_many, sample_many};
+pub use sample::{interpolate, sample, sample_gradient, sample_gradient_many, sample_many};
 pub use smooth::{filter_121, filter_121_into, passes_for_radius, smooth};
 pub use sparse::SparseGrid;
 pub use splat::{SplatPhase, Splatter, splat_density, splat_density_direct, splat_momentum};
 pub use strands::strand_samples;
-pub use target::{density_target_energy, density_target_forces};
+pub use target::{density_target_energy, density_target_forces, target_force_at};
 pub use velocity::{VelocityGrid, corner_velocity};

@@ -5,9 +5,10 @@ use rayon::prelude::*;
 
 use crate::{CellPoint, Grid, GridError};
 
-/// Trilinear interpolation of the 8 corner values of a cell.
+/// Trilinear interpolation of the 8 corner values of a cell (what
+/// [`sample`] computes from [`Grid::cell_values`]).
 #[inline]
-pub(crate) fn interpolate(c: &CellPoint, values: &[f32; 8]) -> f32 {
+pub fn interpolate(c: &CellPoint, values: &[f32; 8]) -> f32 {
     let w = c.weights();
     (0..8).map(|k| w[k] * values[k]).sum()
 }

@@ -17,7 +17,7 @@ use hair_core::Vec3;
 use rayon::prelude::*;
 
 use crate::sample::collect_located;
-use crate::{BlockCoord, BlockReader, Grid, GridError, block_order};
+use crate::{BlockCoord, BlockReader, CellPoint, Grid, GridError, block_order};
 
 /// `E = 1/2 sum_v (Ds - Dt)^2` over every vertex active in either grid
 /// (f64, summed per block, then over blocks in canonical order).
@@ -63,15 +63,28 @@ pub fn density_target_forces<G: Grid, H: Grid>(
             let mut rt = BlockReader::new(target);
             chunk.iter().map(move |p| {
                 let c = geometry.locate(p)?;
-                let s = rs.cell_values(c.lower);
-                let t = rt.cell_values(c.lower);
-                let dd: [f32; 8] = std::array::from_fn(|k| s[k] - t[k]);
-                // -dE/dp is minus the gradient of the interpolant of Dd.
-                let g = crate::sample::gradient_grid(&c, &dd);
-                let f: [f32; 3] = std::array::from_fn(|k| if c.frac[k] == 0.0 { 0.0 } else { -g[k] * inv_h });
-                Some(Vec3::from(f))
+                Some(target_force_at(
+                    &c,
+                    &rs.cell_values(c.lower),
+                    &rt.cell_values(c.lower),
+                    inv_h,
+                ))
             })
         })
         .collect();
     collect_located(simulated, points_world, out)
+}
+
+/// The force `-dE/dP` of [`density_target_forces`] on a point in cell `c`,
+/// from the cell's corner values of the simulated (`s`) and target (`t`)
+/// densities, `inv_h` the inverse cell size: for callers that visit the
+/// points in their own order.
+#[inline]
+pub fn target_force_at(c: &CellPoint, s: &[f32; 8], t: &[f32; 8], inv_h: f32) -> Vec3 {
+    let dd: [f32; 8] = std::array::from_fn(|k| s[k] - t[k]);
+    // -dE/dp is minus the gradient of the interpolant of Dd.
+    let g = crate::sample::gradient_grid(c, &dd);
+    Vec3::from(std::array::from_fn::<f32, 3, _>(|k| {
+        if c.frac[k] == 0.0 { 0.0 } else { -g[k] * inv_h }
+    }))
 }

@@ -27,7 +27,7 @@ struct Outgoing {
     positions: Vec<Vec3>,
     velocities: Vec<Vec3>,
     stats: Vec<(&'static str, f64)>,
-    timing: Vec<(&'static str, f64)>,
+    timing: Vec<(String, f64)>,
     /// The exact state, encoded by the writer ([`checkpoint::encode`]).
     checkpoint: Option<SimState>,
 }
@@ -64,7 +64,7 @@ impl LogSender {
         time_s: f64,
         sim: &Simulation,
         stats: Vec<(&'static str, f64)>,
-        timing: Vec<(&'static str, f64)>,
+        timing: Vec<(String, f64)>,
         checkpoint: bool,
     ) -> Result<(), WriterStopped> {
         // Buffers of a frame already written, or new ones for the first two.
@@ -127,9 +127,10 @@ fn write_all(
             w.checkpoints.0 += 1;
             w.checkpoints.1 += c.len() as u64;
         }
+        let timing: Vec<(&str, f64)> = f.timing.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         log.write_record(&FrameRecord {
             stats: &f.stats,
-            timing: &f.timing,
+            timing: &timing,
             checkpoint: ckpt.as_deref(),
             ..FrameRecord::new(f.frame, f.time_s, &f.positions, &f.velocities)
         })?;

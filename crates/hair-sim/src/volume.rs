@@ -130,4 +130,54 @@ pub(crate) struct GridStep {
     pub density: bool,
     pub velocity: bool,
     pub seconds: f64,
+    pub parts: GridTimes,
+}
+
+/// Elapsed seconds of the parts of the grids stage (summed over a frame's
+/// steps by the stepper): where the volumetric method's time goes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GridTimes {
+    /// Copying positions (and velocities) to `f32` and checking that the
+    /// hair's box fits the grids.
+    pub prepare_s: f64,
+    /// Density (and momentum) splats of the hair.
+    pub splat_s: f64,
+    /// The smoothing filter's passes.
+    pub smoothing_s: f64,
+    /// Sampling the smoothed velocity at every vertex and the
+    /// momentum-conserving drag targets.
+    pub sampling_s: f64,
+    /// Splatting the target point set (once per schedule level).
+    pub target_build_s: f64,
+    /// The density target's energy, gradient and self-stiffness at every vertex.
+    pub target_s: f64,
+    /// The end-of-frame energy report on the finest target grid.
+    pub report_s: f64,
+}
+
+impl GridTimes {
+    /// Names (the timing channel's keys) and seconds of each part.
+    pub fn parts(&self) -> [(&'static str, f64); 7] {
+        [
+            ("grids.prepare_s", self.prepare_s),
+            ("grids.splat_s", self.splat_s),
+            ("grids.smoothing_s", self.smoothing_s),
+            ("grids.sampling_s", self.sampling_s),
+            ("grids.target_build_s", self.target_build_s),
+            ("grids.target_s", self.target_s),
+            ("grids.report_s", self.report_s),
+        ]
+    }
+}
+
+impl std::ops::AddAssign<&GridTimes> for GridTimes {
+    fn add_assign(&mut self, o: &GridTimes) {
+        self.prepare_s += o.prepare_s;
+        self.splat_s += o.splat_s;
+        self.smoothing_s += o.smoothing_s;
+        self.sampling_s += o.sampling_s;
+        self.target_build_s += o.target_build_s;
+        self.target_s += o.target_s;
+        self.report_s += o.report_s;
+    }
 }

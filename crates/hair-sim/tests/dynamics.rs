@@ -364,9 +364,13 @@ fn frame_stats_report_the_solve_residual_reproducibly_and_keep_time_apart() {
             assert_eq!(bits(fa), bits(fb), "{solver:?}");
             let names: Vec<_> = fa.reproducible_values().iter().map(|(n, _)| *n).collect();
             assert!(names.contains(&"solve_residual"));
-            let clock: Vec<_> = fa.wall_clock_values().iter().map(|(n, _)| *n).collect();
-            assert!(clock.contains(&"step_time_s"));
-            assert!(names.iter().all(|n| !clock.contains(n)), "{names:?} / {clock:?}");
+            let clock: Vec<String> = fa.wall_clock_values().into_iter().map(|(n, _)| n).collect();
+            assert!(clock.iter().any(|n| n == "step_time_s"));
+            assert!(clock.iter().any(|n| n == "forces.springs_s"), "{clock:?}");
+            assert!(
+                names.iter().all(|n| !clock.iter().any(|c| c == n)),
+                "{names:?} / {clock:?}"
+            );
         }
     }
     let s = chain_scene(LinearSolver::Banded)

@@ -95,6 +95,22 @@ fn smoothing_and_target_at_one_cell_splat_density_once_per_step() {
             st.stages
         );
         assert!(st.density_target_energy.is_some());
+        // The profile names the parts that ran and nothing else, and they
+        // add up to no more than the stage.
+        let p = st.times.grid_parts;
+        assert!(
+            p.splat_s > 0.0 && p.smoothing_s > 0.0 && p.sampling_s > 0.0,
+            "{p:?}"
+        );
+        assert!(p.target_s > 0.0 && p.report_s > 0.0, "{p:?}");
+        let sum: f64 = p.parts().iter().map(|(_, x)| x).sum();
+        assert!(
+            sum <= st.times.grids_s * (1.0 + 1e-9),
+            "{sum} > {}",
+            st.times.grids_s
+        );
+        let effects: Vec<&str> = st.times.forces_by_effect().map(|(k, _)| k).collect();
+        assert_eq!(effects, ["springs", "smoothing", "density_target"]);
     }
     let c = sim.grid_counters();
     let steps = u64::from(substeps) * frames;

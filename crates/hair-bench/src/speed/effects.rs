@@ -8,6 +8,7 @@ use hair_sim::Simulation;
 use hair_sim::V3;
 use hair_sim::effects::{CollisionsParams, Gravity, Springs, WindParams};
 use hair_sim::scene::{ColliderSpec, EffectSpec};
+use hair_sim::volume::GridTimes;
 
 use crate::report::{Table, ms, sig};
 use crate::scenes::{drag, scene};
@@ -89,6 +90,9 @@ struct EffectRun {
     step_s: Vec<f64>,
     /// Grid time per step, averaged over the frames, seconds.
     grids_s: f64,
+    /// The grids' parts summed over the frames' `steps` steps.
+    grid_parts: GridTimes,
+    steps: u32,
     /// The stages that ran.
     stages: Vec<&'static str>,
     /// Largest linear-solve residual.
@@ -127,6 +131,8 @@ fn run_case(case: &Case, groom: &Groom, mesh: Option<&TriangleMesh>, frames: usi
         let mut run = EffectRun {
             step_s: Vec::new(),
             grids_s: 0.0,
+            grid_parts: GridTimes::default(),
+            steps: 0,
             stages: Vec::new(),
             residual: 0.0,
         };
@@ -134,11 +140,32 @@ fn run_case(case: &Case, groom: &Groom, mesh: Option<&TriangleMesh>, frames: usi
             let f = sim.step_frame()?;
             run.step_s.push(f.step_time_s);
             run.grids_s += f.times.grids_s / f64::from(f.steps) / frames as f64;
+            run.grid_parts += &f.times.grid_parts;
+            run.steps += f.steps;
             run.residual = run.residual.max(f.solve_residual.unwrap_or(0.0));
             run.stages = f.stages.iter().map(|s| s.name()).collect();
         }
         Ok(run)
     })?
+}
+
+/// The parts of the grids stage that took any time over `steps` steps, per
+/// step: `splat 1.2, sampling 3.4`.
+fn grid_parts(t: &GridTimes, steps: u32) -> String {
+    let parts: Vec<String> = t
+        .parts()
+        .into_iter()
+        .filter(|(_, x)| *x > 0.0)
+        .map(|(k, x)| {
+            let name = k.trim_start_matches("grids.").trim_end_matches("_s");
+            format!("{name} {}", ms(x / f64::from(steps.max(1))))
+        })
+        .collect();
+    if parts.is_empty() {
+        "-".into()
+    } else {
+        parts.join(", ")
+    }
 }
 
 /// Cost per step of each effect next to the springs-only step: the
@@ -159,6 +186,7 @@ pub fn effect_costs(
         "ms/step",
         "extra ms/step vs springs only",
         "grids ms/step",
+        "grids by part, ms/step",
         "solve residual",
     ]);
     let mut base = None;
@@ -175,6 +203,7 @@ pub fn effect_costs(
                     ms(step),
                     extra,
                     ms(run.grids_s),
+                    grid_parts(&run.grid_parts, run.steps),
                     format!("{:.1e}", run.residual),
                 ]
             }

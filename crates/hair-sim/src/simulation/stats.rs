@@ -1,6 +1,9 @@
 //! What a frame reports: the stages that ran, their times, and the
 //! reproducible statistics of the state.
 
+use crate::solver::MAX_TIMED_EFFECTS;
+use crate::volume::GridTimes;
+
 /// A stage of the step, as reported in [`FrameStats::stages`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stage {
@@ -61,8 +64,20 @@ pub struct StageTimes {
     pub energies_s: f64,
     /// Volumetric grids: splats, smoothing, sampling, target gradients.
     pub grids_s: f64,
+    /// `grids_s` by part.
+    pub grid_parts: GridTimes,
+    /// `forces_s` by force effect (kind, seconds), in scene order; unused
+    /// slots have an empty kind. Measured by the banded solver (the default).
+    pub effect_forces: [(&'static str, f64); MAX_TIMED_EFFECTS],
     /// Elapsed time of the whole frame.
     pub wall_s: f64,
+}
+
+impl StageTimes {
+    /// The force effects' times, skipping unused slots.
+    pub fn forces_by_effect(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        self.effect_forces.iter().copied().filter(|(k, _)| !k.is_empty())
+    }
 }
 
 impl std::ops::AddAssign<&StageTimes> for StageTimes {
@@ -76,6 +91,13 @@ impl std::ops::AddAssign<&StageTimes> for StageTimes {
         self.checks_s += o.checks_s;
         self.energies_s += o.energies_s;
         self.grids_s += o.grids_s;
+        self.grid_parts += &o.grid_parts;
+        for (a, b) in self.effect_forces.iter_mut().zip(&o.effect_forces) {
+            if a.0.is_empty() {
+                a.0 = b.0;
+            }
+            a.1 += b.1;
+        }
         self.wall_s += o.wall_s;
     }
 }
@@ -172,9 +194,9 @@ impl FrameStats {
     /// The wall-clock statistics as (name, value) pairs, seconds: the step
     /// time and the time per stage. Keep them out of anything compared byte
     /// for byte.
-    pub fn wall_clock_values(&self) -> Vec<(&'static str, f64)> {
+    pub fn wall_clock_values(&self) -> Vec<(String, f64)> {
         let t = &self.times;
-        vec![
+        let mut v: Vec<(String, f64)> = [
             ("step_time_s", self.step_time_s),
             ("frame_wall_s", t.wall_s),
             ("forces_s", t.forces_s),
@@ -186,5 +208,13 @@ impl FrameStats {
             ("energies_s", t.energies_s),
             ("grids_s", t.grids_s),
         ]
+        .into_iter()
+        .map(|(k, x)| (k.to_owned(), x))
+        .collect();
+        if t.grids_s > 0.0 {
+            v.extend(t.grid_parts.parts().into_iter().map(|(k, x)| (k.to_owned(), x)));
+        }
+        v.extend(t.forces_by_effect().map(|(k, x)| (format!("forces.{k}_s"), x)));
+        v
     }
 }

@@ -10,9 +10,9 @@ use rayon::prelude::*;
 use super::{FrameStats, Simulation, Stage, StageTimes};
 use crate::effects::{ChunkProjection, Effect, Phase, ProjectionCounts, StepContext, StrandView};
 use crate::scene::{EventSpec, Limits, MAX_COORDINATE_M};
-use crate::solver::{ChunkState, SolveInput, SolveReport, SolveTimes, SolverKind};
+use crate::solver::{ChunkState, MAX_TIMED_EFFECTS, SolveInput, SolveReport, SolveTimes, SolverKind};
 use crate::transform::V3;
-use crate::volume::{GridStep, Volume};
+use crate::volume::{GridStep, GridTimes, Volume};
 use crate::{BlowUpQuantity, SimError, StrandModel};
 
 /// Vertices per work item of the kinematic targets.
@@ -65,6 +65,7 @@ struct FrameSteps {
     /// Contacts summed over the steps.
     contacts: u64,
     grids_s: f64,
+    grid_parts: GridTimes,
     density_grid: bool,
     velocity_grid: bool,
     /// Largest relative residual of the measured linear solves.
@@ -80,6 +81,7 @@ impl FrameSteps {
         }
         self.contacts += r.post.counts.contacts;
         self.grids_s += r.grids.seconds;
+        self.grid_parts += &r.grids.parts;
         self.density_grid |= r.grids.density;
         self.velocity_grid |= r.grids.velocity;
         let (projection_s, checks_s, energies_s) = (
@@ -110,7 +112,9 @@ impl Simulation {
         let steps_started = Instant::now();
         let stepped = self.step_substeps(frame);
         let step_time_s = steps_started.elapsed().as_secs_f64() / f64::from(self.substeps.max(1));
+        let report_started = Instant::now();
         let done = stepped.and_then(|steps| Ok((steps, self.end_of_frame_target_energy()?)));
+        let report_s = report_started.elapsed().as_secs_f64();
         let (steps, density_target_energy) = match done {
             Ok(d) => d,
             Err(e) => {
@@ -135,7 +139,21 @@ impl Simulation {
                 projection_s: steps.post.projection_s,
                 checks_s: steps.post.checks_s,
                 energies_s: steps.post.energies_s,
-                grids_s: steps.grids_s,
+                grids_s: steps.grids_s
+                    + if density_target_energy.is_some() {
+                        report_s
+                    } else {
+                        0.0
+                    },
+                grid_parts: GridTimes {
+                    report_s: if density_target_energy.is_some() {
+                        report_s
+                    } else {
+                        0.0
+                    },
+                    ..steps.grid_parts
+                },
+                effect_forces: self.effect_forces(&steps.solve),
                 wall_s: wall.elapsed().as_secs_f64(),
             },
             step_time_s,
@@ -151,6 +169,16 @@ impl Simulation {
             density_target_energy,
             density_target_cell_m: self.volume.as_ref().and_then(Volume::target_cell_m),
         })
+    }
+
+    /// The force effects' kinds beside their times, in the step's order.
+    fn effect_forces(&self, solve: &SolveTimes) -> [(&'static str, f64); MAX_TIMED_EFFECTS] {
+        let mut out = [("", 0.0); MAX_TIMED_EFFECTS];
+        let forces = self.effects.iter().filter(|e| e.phase() == Phase::Force);
+        for ((o, e), &t) in out.iter_mut().zip(forces).zip(&solve.effect_forces_s) {
+            *o = (e.name(), t);
+        }
+        out
     }
 
     /// The teleports and resets at the start of `frame`, in scene order.

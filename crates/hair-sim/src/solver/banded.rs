@@ -11,8 +11,8 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::{
-    CHUNK_STRANDS, ChunkOutcome, ChunkState, LineSearch, SolveInput, SolveReport, SolveTimes, Solver,
-    SolverKind, accumulate, accumulate_with_potential_force, kinematic_dv, strand_view, update_strand,
+    CHUNK_STRANDS, ChunkOutcome, ChunkState, LineSearch, MAX_TIMED_EFFECTS, SolveInput, SolveReport,
+    SolveTimes, Solver, SolverKind, kinematic_dv, strand_view, update_strand,
 };
 use crate::packed::PackedBand;
 use crate::system::{BlockBand, StrandSystem, assemble_blocks, assemble_rhs, strand_residual};
@@ -176,7 +176,7 @@ impl<'i, 'p, 's> ChunkStep<'i, 'p, 's> {
     /// Forces, assembly, factorisation, solve and update, each timed.
     fn run(&mut self, sc: &mut Scratch) -> Result<ChunkOutcome, SimError> {
         let t0 = Instant::now();
-        self.forces(sc);
+        let effect_forces_s = self.forces(sc);
         let t1 = Instant::now();
         self.group(sc);
         self.assemble(sc);
@@ -187,6 +187,7 @@ impl<'i, 'p, 's> ChunkStep<'i, 'p, 's> {
         let t4 = Instant::now();
         outcome.times = SolveTimes {
             forces_s: (t1 - t0).as_secs_f64(),
+            effect_forces_s,
             assembly_s: (t2 - t1).as_secs_f64(),
             factorisation_s: (t3 - t2).as_secs_f64(),
             solve_s: (t4 - t3).as_secs_f64(),
@@ -195,23 +196,40 @@ impl<'i, 'p, 's> ChunkStep<'i, 'p, 's> {
     }
 
     /// Every force effect on every strand, with the conservative part of
-    /// the force when the energy guard needs it.
-    fn forces(&self, sc: &mut Scratch) {
+    /// the force when the energy guard needs it; returns each effect's
+    /// time. The loop runs effect by effect over the chunk's strands so
+    /// that each effect is timed once per chunk; every strand still sees
+    /// the effects in scene order, so its sums are those of [`super::accumulate`].
+    fn forces(&self, sc: &mut Scratch) -> [f64; MAX_TIMED_EFFECTS] {
         let input = self.input;
-        for (k, s) in self.part.chunk.strands.clone().enumerate() {
-            let view = strand_view(input, s, self.local(s), self.part.x, self.part.v);
+        let strands = self.part.chunk.strands.clone();
+        for (k, s) in strands.clone().enumerate() {
+            let n = self.model.range(s).len();
+            sc.systems[k].reset(n, input.ctx.dt_s, true);
             if input.energy_guard {
-                accumulate_with_potential_force(
-                    input,
-                    &view,
-                    &mut sc.systems[k],
-                    true,
-                    &mut sc.potential_force[k],
-                );
-            } else {
-                accumulate(input, &view, &mut sc.systems[k], true);
+                sc.potential_force[k][..n].fill(V3::zeros());
             }
         }
+        let mut times = [0.0; MAX_TIMED_EFFECTS];
+        for (i, e) in input.effects.iter().enumerate() {
+            let t = Instant::now();
+            for (k, s) in strands.clone().enumerate() {
+                let view = strand_view(input, s, self.local(s), self.part.x, self.part.v);
+                if input.energy_guard {
+                    let n = view.x.len();
+                    e.add_forces_and_potential_force(
+                        &input.ctx,
+                        &view,
+                        &mut sc.systems[k],
+                        &mut sc.potential_force[k][..n],
+                    );
+                } else {
+                    e.add_forces(&input.ctx, &view, &mut sc.systems[k]);
+                }
+            }
+            times[i.min(MAX_TIMED_EFFECTS - 1)] += t.elapsed().as_secs_f64();
+        }
+        times
     }
 
     /// Groups consecutive strands of the same length into lanes.

@@ -87,11 +87,19 @@ pub struct ChunkState<'a> {
     pub v: &'a mut [V3],
 }
 
+/// Force effects whose evaluation a step times one by one (a scene lists
+/// each kind at most once, so every scene's force effects fit).
+pub const MAX_TIMED_EFFECTS: usize = 16;
+
 /// CPU seconds spent in each solver stage (summed over threads).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SolveTimes {
     /// Force evaluation (all force effects, with their Jacobians).
     pub forces_s: f64,
+    /// Part of `forces_s` spent in each force effect, in the order of
+    /// [`SolveInput::effects`] (the banded solver measures it; the others
+    /// leave it 0).
+    pub effect_forces_s: [f64; MAX_TIMED_EFFECTS],
     /// Building the linear systems.
     pub assembly_s: f64,
     /// Numeric factorisation.
@@ -105,6 +113,7 @@ impl SolveTimes {
     pub fn plus(self, o: Self) -> Self {
         Self {
             forces_s: self.forces_s + o.forces_s,
+            effect_forces_s: std::array::from_fn(|i| self.effect_forces_s[i] + o.effect_forces_s[i]),
             assembly_s: self.assembly_s + o.assembly_s,
             factorisation_s: self.factorisation_s + o.factorisation_s,
             solve_s: self.solve_s + o.solve_s,

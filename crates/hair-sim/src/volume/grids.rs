@@ -5,8 +5,8 @@ use std::time::Instant;
 
 use hair_core::{Aabb, Vec3};
 use hair_grid::{
-    BlockReader, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
-    density_target_forces, filter_121_into, sample,
+    BlockReader, CellPoint, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid,
+    density_target_energy, filter_121_into, interpolate, target_force_at,
 };
 use rayon::prelude::*;
 
@@ -268,11 +268,13 @@ impl Volume {
     /// Builds the step's grids at the start-of-step state and fills the fields.
     pub(crate) fn prepare(&mut self, x: &[V3], v: &[V3], mass: &[f64]) -> Result<GridStep, SimError> {
         let t0 = Instant::now();
+        let mut lap = Lap::start();
         let mut out = GridStep::default();
         if self.target.is_some() && self.target_points.is_none() {
             return Err(missing_target());
         }
         self.mirror(x, self.smoothing.map(|_| v));
+        lap.to(&mut out.parts.prepare_s);
         let mut shared_cell = None;
         if let Some((cell, passes)) = self.smoothing {
             // The filter spreads the splat by one cell per pass.
@@ -283,6 +285,7 @@ impl Volume {
                 self.smooth = VelocityGrid::new(SparseGrid::new(g));
                 self.scratch = VelocityGrid::new(SparseGrid::new(g));
             }
+            lap.to(&mut out.parts.prepare_s);
             self.velocity
                 .splat_with(&mut self.splatter, &self.x32, &self.v32)
                 .map_err(|e| grid_error("smoothing", e))?;
@@ -291,13 +294,17 @@ impl Volume {
             out.density = true;
             out.velocity = true;
             shared_cell = Some(cell as f32);
+            lap.to(&mut out.parts.splat_s);
             smooth_into(&self.velocity, passes, &mut self.smooth, &mut self.scratch)
                 .map_err(|e| grid_error("smoothing", e))?;
+            lap.to(&mut out.parts.smoothing_s);
             let smooth = if passes == 0 { &self.velocity } else { &self.smooth };
-            let sampled = sample_in_block_order(smooth, &self.x32, v, &mut self.sample_order);
+            sort_by_block(&g, &self.x32, &mut self.sample_order);
+            let sampled = sample_in_block_order(smooth, &self.x32, v, &self.sample_order);
             let (targets, guard) = momentum_conserving_targets(sampled, v, mass);
             self.fields.smoothing_target = targets;
             self.fields.smoothing_guard = guard;
+            lap.to(&mut out.parts.sampling_s);
         }
         if let Some(cfg) = self.target {
             let level = self.schedule.level;
@@ -307,6 +314,7 @@ impl Volume {
                 return Err(missing_target());
             };
             check_fits(&self.x32, cell, 2.0, "density_target")?;
+            lap.to(&mut out.parts.prepare_s);
             if self.target_grids[level].is_none() {
                 check_fits(points, cell, 2.0, "density_target")?;
                 let mut tg = SparseGrid::new(g);
@@ -315,6 +323,7 @@ impl Volume {
                     .map_err(|e| grid_error("density_target", e))?;
                 self.counters.target_splats += 1;
                 self.target_grids[level] = Some(tg);
+                lap.to(&mut out.parts.target_build_s);
             }
             let sim: &SparseGrid = if shared_cell == Some(cell as f32) {
                 &self.velocity.density
@@ -324,18 +333,22 @@ impl Volume {
                     .density(&mut self.density, &self.x32)
                     .map_err(|e| grid_error("density_target", e))?;
                 self.counters.density_splats += 1;
+                lap.to(&mut out.parts.splat_s);
                 &self.density
             };
             out.density = true;
             let target = self.target_grids[level].as_ref().ok_or_else(missing_target)?;
             let e = density_target_energy(sim, target).map_err(|e| grid_error("density_target", e))?;
-            let f =
-                density_target_forces(sim, target, &self.x32).map_err(|e| grid_error("density_target", e))?;
-            self.fields.target_gradient = f.par_iter().map(|f| f.cast()).collect();
-            self.fields.target_stiffness = self.x32.par_iter().map(|p| self_stiffness(sim, &g, p)).collect();
+            // The smoothing's block order when the grids agree; no second sort otherwise.
+            let order = (shared_cell == Some(cell as f32)).then_some(self.sample_order.as_slice());
+            let (gradient, stiffness) =
+                target_fields(sim, target, &self.x32, order).map_err(|e| grid_error("density_target", e))?;
+            self.fields.target_gradient = gradient;
+            self.fields.target_stiffness = stiffness;
             self.fields.target_energy = Some(e);
             self.fields.target_cell_m = Some(cell);
             self.advance_schedule(cfg, e);
+            lap.to(&mut out.parts.target_s);
         }
         self.counters.steps_with_grids += 1;
         out.seconds = t0.elapsed().as_secs_f64();
@@ -451,43 +464,105 @@ fn block_key(g: &GridGeometry, p: &Vec3) -> u64 {
     })
 }
 
-/// The smoothed grid velocity at every particle (its own velocity where the
-/// grid has no density around it), sampled in block order: the particles are
-/// sorted by the 8^3 block they fall in, so the four grids' blocks are read
-/// once per block from cache instead of once per particle from memory
-/// (consecutive vertices of a strand are cells apart: Sintel's 1 cm segments
-/// at 2 mm cells), then the samples are scattered back. `order` keeps the
-/// previous step's order, which is nearly sorted again after a step. Each
-/// sample is the same pure function of its particle, so the result does not
-/// depend on the order or the thread count.
-fn sample_in_block_order(
-    grid: &VelocityGrid<SparseGrid>,
-    x: &[Vec3],
-    v: &[V3],
-    order: &mut Vec<(u64, u32)>,
-) -> Vec<V3> {
-    let geometry = *grid.density.geometry();
+/// Sorts `order` (block key, particle) by the 8^3 block of `geometry` each
+/// particle of `x` falls in. The previous step's order is kept: it is nearly
+/// sorted again after a step.
+fn sort_by_block(geometry: &GridGeometry, x: &[Vec3], order: &mut Vec<(u64, u32)>) {
     if order.len() != x.len() {
         order.clear();
         order.extend((0..x.len() as u32).map(|i| (0, i)));
     }
     order
         .par_iter_mut()
-        .for_each(|(k, i)| *k = block_key(&geometry, &x[*i as usize]));
+        .for_each(|(k, i)| *k = block_key(geometry, &x[*i as usize]));
     order.par_sort_unstable();
-    let samples: Vec<Option<Vec3>> = order
+}
+
+/// `f(state, i)` for each of `n` particles, returned in particle order, with
+/// one `init()` state per work item: visited in `order` when given
+/// (particles sorted by block, see [`sort_by_block`]), else in strand order.
+/// Visiting by block lets the grids' blocks be read once per block from
+/// cache instead of once per particle from memory (consecutive vertices of
+/// a strand are cells apart: Sintel's 1 cm segments at 2 mm cells), at the
+/// price of the sort and of reading the particles out of order. Each result
+/// must be a pure function of its particle, so it does not depend on the
+/// order or the thread count.
+fn map_in_order<S, T: Copy + Send>(
+    n: usize,
+    order: Option<&[(u64, u32)]>,
+    empty: T,
+    init: impl Fn() -> S + Sync + Send,
+    f: impl Fn(&mut S, usize) -> T + Sync + Send,
+) -> Vec<T> {
+    let Some(order) = order else {
+        let mut out = vec![empty; n];
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+            let mut state = init();
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = f(&mut state, c * CHUNK + k);
+            }
+        });
+        return out;
+    };
+    let sorted: Vec<T> = order
         .par_iter()
-        .map_init(
-            || VelocitySampler::new(grid),
-            |s, &(_, i)| s.sample(&x[i as usize]),
-        )
+        .map_init(&init, |s, &(_, i)| f(s, i as usize))
         .collect();
-    let mut out = vec![V3::zeros(); x.len()];
-    for (&(_, i), u) in order.iter().zip(samples) {
-        let i = i as usize;
-        out[i] = u.map_or(v[i], |u| u.cast());
+    let mut out = vec![empty; n];
+    for (&(_, i), t) in order.iter().zip(sorted) {
+        out[i as usize] = t;
     }
     out
+}
+
+/// The smoothed grid velocity at every particle (its own velocity where the
+/// grid has no density around it), sampled in block order `order`.
+fn sample_in_block_order(
+    grid: &VelocityGrid<SparseGrid>,
+    x: &[Vec3],
+    v: &[V3],
+    order: &[(u64, u32)],
+) -> Vec<V3> {
+    map_in_order(
+        x.len(),
+        Some(order),
+        V3::zeros(),
+        || VelocitySampler::new(grid),
+        |s, i| s.sample(&x[i]).map_or(v[i], |u| u.cast()),
+    )
+}
+
+/// The density target's fields at every particle, in `order` (see
+/// [`map_in_order`]):
+/// `-dE/dP_i` (hair-grid's [`hair_grid::density_target_forces`]) and the
+/// Gauss-Newton self-stiffness ([`self_stiffness`]), both from one read of
+/// the particle's cell in each grid. A particle off the grid is an error.
+fn target_fields(
+    sim: &SparseGrid,
+    target: &SparseGrid,
+    x: &[Vec3],
+    order: Option<&[(u64, u32)]>,
+) -> Result<(Vec<V3>, Vec<M3>), GridError> {
+    sim.geometry().check_same(target.geometry())?;
+    let g = *sim.geometry();
+    let inv_h = 1.0 / g.cell_size();
+    let fields = map_in_order(
+        x.len(),
+        order,
+        None,
+        || (BlockReader::new(sim), BlockReader::new(target)),
+        |(rs, rt), i| {
+            let c = g.locate(&x[i])?;
+            let s = rs.cell_values(c.lower);
+            let f = target_force_at(&c, &s, &rt.cell_values(c.lower), inv_h);
+            Some((f.cast(), self_stiffness(&g, &c, interpolate(&c, &s))))
+        },
+    );
+    if let Some(i) = fields.iter().position(Option::is_none) {
+        g.try_locate(i, &x[i])?;
+        return Err(GridError::BadVertex([0; 3]));
+    }
+    Ok(fields.into_iter().flatten().unzip())
 }
 
 /// [`VelocityGrid::sample_velocity`] for points visited in block order,
@@ -520,6 +595,22 @@ impl<'a> VelocitySampler<'a> {
     }
 }
 
+/// A stopwatch whose laps are added to the part they timed.
+struct Lap(Instant);
+
+impl Lap {
+    fn start() -> Self {
+        Self(Instant::now())
+    }
+
+    /// Adds the time since the last lap to `part` and starts the next.
+    fn to(&mut self, part: &mut f64) {
+        let now = Instant::now();
+        *part += (now - self.0).as_secs_f64();
+        self.0 = now;
+    }
+}
+
 /// Clears `grid` for geometry `g`, keeping its memory when the geometry is unchanged.
 fn reuse(grid: &mut SparseGrid, g: GridGeometry) {
     if *grid.geometry() == g {
@@ -536,18 +627,16 @@ fn missing_target() -> SimError {
     }
 }
 
-/// Gauss-Newton self-stiffness of `E` at one particle, per m²: its own
-/// splat's `sum_v grad w grad wᵀ / h²`, times the local density (at least 1).
-fn self_stiffness(sim: &SparseGrid, g: &GridGeometry, p: &Vec3) -> M3 {
-    let Some(c) = g.locate(p) else {
-        return M3::zeros();
-    };
+/// Gauss-Newton self-stiffness of `E` at a particle in cell `c`, per m²: its
+/// own splat's `sum_v grad w grad wᵀ / h²`, times the local simulated
+/// density `density` (at least 1).
+fn self_stiffness(g: &GridGeometry, c: &CellPoint, density: f32) -> M3 {
     let f = c.frac.map(f64::from);
     // sum over the two corners along an axis of w^2, and of ±w.
     let s = f.map(|f| (1.0 - f) * (1.0 - f) + f * f);
     let d = f.map(|f| 2.0 * f - 1.0);
     let h = f64::from(g.cell_size());
-    let local = f64::from(sample(sim, p).unwrap_or(1.0)).max(1.0);
+    let local = f64::from(density).max(1.0);
     let k = local / (h * h);
     let diag = |a: usize, b: usize| 2.0 * s[a] * s[b] * k;
     let off = |a: usize, b: usize, c: usize| d[a] * d[b] * s[c] * k;
@@ -699,7 +788,8 @@ mod tests {
         for shift in [0.0, 0.004] {
             // The second pass reuses (and re-sorts) the first pass's order.
             let moved: Vec<Vec3> = pts.iter().map(|p| p + Vec3::new(shift, 0.0, 0.0)).collect();
-            let got = sample_in_block_order(&grid, &moved, &v64, &mut order);
+            sort_by_block(grid.density.geometry(), &moved, &mut order);
+            let got = sample_in_block_order(&grid, &moved, &v64, &order);
             let want: Vec<V3> = moved
                 .iter()
                 .zip(&v64)
@@ -750,13 +840,15 @@ mod tests {
     #[test]
     fn self_stiffness_is_symmetric_psd_and_scales_with_cell() {
         let g = GridGeometry::new(Vec3::zeros(), 0.01).unwrap();
-        let empty = SparseGrid::new(g);
-        let k = self_stiffness(&empty, &g, &Vec3::new(0.0123, 0.0371, -0.0052));
+        let c = g.locate(&Vec3::new(0.0123, 0.0371, -0.0052)).unwrap();
+        // An empty grid: the local density is floored at 1.
+        let k = self_stiffness(&g, &c, 0.0);
+        assert_eq!(k, self_stiffness(&g, &c, 1.0));
+        assert!((self_stiffness(&g, &c, 3.0) - k * 3.0).amax() < 1e-12 * k.amax());
         assert_eq!(k, k.transpose());
         let e = k.symmetric_eigenvalues();
         assert!(e.iter().all(|&x| x >= -1e-9), "{e}");
         // Matches the finite-difference Gauss-Newton sum over the 8 corners.
-        let c = g.locate(&Vec3::new(0.0123, 0.0371, -0.0052)).unwrap();
         let mut gn = M3::zeros();
         for corner in 0..8 {
             let bits = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
