@@ -30,7 +30,7 @@ struct Outgoing {
     positions: Vec<Vec3>,
     velocities: Vec<Vec3>,
     stats: Vec<(&'static str, f64)>,
-    timing: Vec<(&'static str, f64)>,
+    timing: Vec<(String, f64)>,
     /// The exact state, encoded by the writer ([`checkpoint::encode`]).
     checkpoint: Option<SimState>,
     /// The head's pose at `time_s` (logged when Foxglove channels are on).
@@ -69,7 +69,7 @@ impl LogSender {
         time_s: f64,
         sim: &Simulation,
         stats: Vec<(&'static str, f64)>,
-        timing: Vec<(&'static str, f64)>,
+        timing: Vec<(String, f64)>,
         checkpoint: bool,
     ) -> Result<(), WriterStopped> {
         // Buffers of a frame already written, or new ones for the first two.
@@ -133,9 +133,10 @@ fn write_all(
             w.checkpoints.0 += 1;
             w.checkpoints.1 += c.len() as u64;
         }
+        let timing: Vec<(&str, f64)> = f.timing.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         log.write_record(&FrameRecord {
             stats: &f.stats,
-            timing: &f.timing,
+            timing: &timing,
             checkpoint: ckpt.as_deref(),
             head: Some(f.head),
             ..FrameRecord::new(f.frame, f.time_s, &f.positions, &f.velocities)
