@@ -138,6 +138,15 @@ pub enum ErrorKind {
     /// The file's format could not be recognised.
     #[error("unknown format: {0}")]
     UnknownFormat(String),
+    /// A USD stage was refused: the prim at fault (`/` for the whole
+    /// layer) and why.
+    #[error("USD prim {prim}: {reason}")]
+    Usd {
+        /// Path of the prim at fault.
+        prim: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// The MCAP layer refused the file.
     #[error("MCAP: {0}")]
     Mcap(#[from] mcap::McapError),

@@ -198,10 +198,17 @@ pub fn read_obj(path: &Path) -> Result<Vec<u8>, IoError> {
     read_capped(path, MAX_OBJ_BYTES, "OBJ file")
 }
 
+/// Reads a USD file (at most [`crate::usd::MAX_USD_BYTES`]).
+pub fn read_usd(path: &Path) -> Result<Vec<u8>, IoError> {
+    read_capped(path, crate::usd::MAX_USD_BYTES, "USD file")
+}
+
 /// Reads a mesh file (`.obj` or `.tfxmesh`, at most the larger of their
-/// caps, as the format may be told only by the content).
+/// caps, as the format may be told only by the content; USD by extension,
+/// at most [`crate::usd::MAX_USD_BYTES`]).
 pub fn read_mesh(path: &Path) -> Result<Vec<u8>, IoError> {
     let limit = match crate::extension(path).as_str() {
+        "usd" | "usda" | "usdc" => crate::usd::MAX_USD_BYTES,
         "tfxmesh" => MAX_TFXMESH_BYTES,
         _ => MAX_OBJ_BYTES.max(MAX_TFXMESH_BYTES),
     };
@@ -217,6 +224,13 @@ pub fn read_groom(path: &Path) -> Result<Vec<u8>, IoError> {
     read_exact_into(&mut file, &mut buf, len.min(HEAD_LEN), path)?;
     let format = crate::groom_format_of(&buf, len, path).ok_or_else(|| crate::unknown_groom(path))?;
     let (announced, vertices, slack) = match format {
+        GroomFormat::Usd => {
+            let limit = crate::usd::MAX_USD_BYTES;
+            if len > limit {
+                return Err(too_large(path, "USD file", len, limit));
+            }
+            (len, 0, 0)
+        }
         GroomFormat::ObjPolylines => {
             if len > MAX_OBJ_BYTES {
                 return Err(too_large(path, "OBJ file", len, MAX_OBJ_BYTES));

@@ -12,7 +12,8 @@
 //! | OBJ polylines (`l` lines) | [`parse_obj_polylines`] | [`write_obj_polylines`] |
 //! | OBJ meshes (`f` lines) | [`parse_obj_mesh`] | |
 //! | TressFX `.tfxmesh` (text) | [`parse_tfxmesh`] | |
-//! | USD `.usda` `BasisCurves` | | [`write_usda`] |
+//! | USD `.usd` `.usda` `.usdc` `BasisCurves` | [`parse_usd_groom`] | [`write_usda`] (one groom), [`UsdCache`] (a run) |
+//! | USD `Mesh` (static or time-sampled `points`) | [`parse_usd_mesh`], [`parse_usd_mesh_animation`] | [`UsdCache::set_head`] |
 //! | MCAP frame log | [`log::FrameLogReader`] | [`log::FrameLogWriter`] |
 //!
 //! [`load_groom`] and [`load_mesh`] pick the reader by signature, then by
@@ -53,7 +54,7 @@ mod obj;
 mod text;
 mod tfx;
 mod tfxmesh;
-mod usd;
+pub mod usd;
 
 use std::path::Path;
 
@@ -64,6 +65,11 @@ pub use error::{ErrorKind, IoError, Location};
 pub use obj::{parse_obj_mesh, parse_obj_polylines, write_obj_polylines};
 pub use tfx::{TfxVersion, detect_tfx, parse_tfx};
 pub use tfxmesh::parse_tfxmesh;
+#[cfg(feature = "usd")]
+pub use usd::{
+    UsdCache, UsdCacheOptions, UsdLayerFormat, UsdMeshAnimation, UsdReadOptions, parse_usd_groom,
+    parse_usd_mesh, parse_usd_mesh_animation,
+};
 pub use usd::{UsdCurveBasis, UsdOptions, write_usda};
 
 /// The segment tolerance readers validate with: 0, so only non-finite and
@@ -79,6 +85,8 @@ pub enum GroomFormat {
     CyHair,
     /// OBJ polylines.
     ObjPolylines,
+    /// USD `BasisCurves` (`.usd`, `.usda`, `.usdc`).
+    Usd,
 }
 
 /// Mesh file formats.
@@ -88,6 +96,16 @@ pub enum MeshFormat {
     Obj,
     /// TressFX `.tfxmesh` text.
     TfxMesh,
+    /// USD `Mesh` prims (`.usd`, `.usda`, `.usdc`).
+    Usd,
+}
+
+/// Whether a file is a USD layer: by the binary crate magic or the text
+/// header, else by extension.
+pub fn is_usd(head: &[u8], path: &Path) -> bool {
+    head.starts_with(b"PXR-USDC")
+        || head.starts_with(b"#usda")
+        || matches!(extension(path).as_str(), "usd" | "usda" | "usdc")
 }
 
 fn extension(path: &Path) -> String {
@@ -109,6 +127,9 @@ fn groom_format_of(head: &[u8], file_len: u64, path: &Path) -> Option<GroomForma
     if head.starts_with(b"HAIR") {
         return Some(GroomFormat::CyHair);
     }
+    if is_usd(head, path) {
+        return Some(GroomFormat::Usd);
+    }
     match extension(path).as_str() {
         "tfx" => Some(GroomFormat::Tfx),
         "hair" => Some(GroomFormat::CyHair),
@@ -120,6 +141,9 @@ fn groom_format_of(head: &[u8], file_len: u64, path: &Path) -> Option<GroomForma
 /// The mesh format of a file: by extension, else `.tfxmesh` if it mentions
 /// `numOfVertices`, else OBJ.
 pub fn mesh_format(data: &[u8], path: &Path) -> MeshFormat {
+    if is_usd(data, path) {
+        return MeshFormat::Usd;
+    }
     match extension(path).as_str() {
         "tfxmesh" => MeshFormat::TfxMesh,
         "obj" => MeshFormat::Obj,
@@ -135,6 +159,7 @@ pub fn parse_groom(data: &[u8], path: &Path) -> Result<Groom, IoError> {
         Some(GroomFormat::Tfx) => parse_tfx(data, path),
         Some(GroomFormat::CyHair) => parse_cyhair(data, path),
         Some(GroomFormat::ObjPolylines) => parse_obj_polylines(data, path),
+        Some(GroomFormat::Usd) => parse_usd_groom_default(data, path),
         None => Err(unknown_groom(path)),
     }
 }
@@ -143,7 +168,9 @@ fn unknown_groom(path: &Path) -> IoError {
     IoError::new(
         path,
         Location::File,
-        ErrorKind::UnknownFormat("not a cyHair, TressFX or OBJ groom (use .tfx, .hair or .obj)".into()),
+        ErrorKind::UnknownFormat(
+            "not a cyHair, TressFX, OBJ or USD groom (use .tfx, .hair, .obj, .usd, .usda or .usdc)".into(),
+        ),
     )
 }
 
@@ -152,17 +179,66 @@ pub fn parse_mesh(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> {
     match mesh_format(data, path) {
         MeshFormat::TfxMesh => parse_tfxmesh(data, path),
         MeshFormat::Obj => parse_obj_mesh(data, path),
+        MeshFormat::Usd => parse_usd_mesh_default(data, path),
     }
 }
 
-/// Reads a groom file (`.tfx`, `.hair`, `.obj` polylines), no more of it
+#[cfg(feature = "usd")]
+fn parse_usd_groom_default(data: &[u8], path: &Path) -> Result<Groom, IoError> {
+    parse_usd_groom(data, path, &UsdReadOptions::default())
+}
+
+#[cfg(feature = "usd")]
+fn parse_usd_mesh_default(data: &[u8], path: &Path) -> Result<TriangleMesh, IoError> {
+    parse_usd_mesh(data, path, &UsdReadOptions::default())
+}
+
+#[cfg(not(feature = "usd"))]
+fn no_usd(path: &Path) -> IoError {
+    IoError::new(
+        path,
+        Location::File,
+        ErrorKind::UnknownFormat("a USD file, but hair-io was built without its `usd` feature".into()),
+    )
+}
+
+#[cfg(not(feature = "usd"))]
+fn parse_usd_groom_default(_: &[u8], path: &Path) -> Result<Groom, IoError> {
+    Err(no_usd(path))
+}
+
+#[cfg(not(feature = "usd"))]
+fn parse_usd_mesh_default(_: &[u8], path: &Path) -> Result<TriangleMesh, IoError> {
+    Err(no_usd(path))
+}
+
+/// Reads the `BasisCurves` of a USD file (all of them, or those under
+/// `options.prim`), up to [`usd::MAX_USD_BYTES`].
+#[cfg(feature = "usd")]
+pub fn load_usd_groom(path: impl AsRef<Path>, options: &UsdReadOptions) -> Result<Groom, IoError> {
+    let path = path.as_ref();
+    parse_usd_groom(&input::read_usd(path)?, path, options)
+}
+
+/// Reads one `Mesh` prim of a USD file with every time sample of its
+/// points (see [`parse_usd_mesh_animation`]), up to [`usd::MAX_USD_BYTES`].
+#[cfg(feature = "usd")]
+pub fn load_usd_mesh_animation(
+    path: impl AsRef<Path>,
+    options: &UsdReadOptions,
+) -> Result<UsdMeshAnimation, IoError> {
+    let path = path.as_ref();
+    parse_usd_mesh_animation(&input::read_usd(path)?, path, options)
+}
+
+/// Reads a groom file (`.tfx`, `.hair`, `.obj` polylines, `.usd`/`.usda`/`.usdc`), no more of it
 /// than its header announces ([`input::read_groom`]).
 pub fn load_groom(path: impl AsRef<Path>) -> Result<Groom, IoError> {
     let path = path.as_ref();
     parse_groom(&input::read_groom(path)?, path)
 }
 
-/// Reads a mesh file (`.obj`, `.tfxmesh`), up to [`input::MAX_OBJ_BYTES`]
+/// Reads a mesh file (`.obj`, `.tfxmesh`, `.usd`/`.usda`/`.usdc`), up to [`input::MAX_OBJ_BYTES`]
 /// or [`input::MAX_TFXMESH_BYTES`] ([`input::read_mesh`]).
 pub fn load_mesh(path: impl AsRef<Path>) -> Result<TriangleMesh, IoError> {
     let path = path.as_ref();

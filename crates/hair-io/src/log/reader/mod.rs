@@ -217,6 +217,11 @@ impl FrameLogReader {
     pub fn frame_count(&self) -> u64 {
         self.summary.frames
     }
+
+    /// The file the log was read from (as given), for errors.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
 }
 
 impl std::fmt::Debug for FrameLogReader {
