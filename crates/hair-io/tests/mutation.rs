@@ -51,6 +51,40 @@ fn fuzz<T>(
     (ok, err)
 }
 
+/// [`fuzz`] with a mutation of the caller's choosing.
+#[cfg(feature = "usd")]
+fn fuzz_with<T>(
+    name: &str,
+    base: &[u8],
+    count: usize,
+    seed: u64,
+    mutate: impl Fn(&[u8], &mut Rng) -> Vec<u8>,
+    parse: impl Fn(&[u8]) -> Result<T, IoError>,
+    check: impl Fn(&T) -> bool,
+) -> (usize, usize) {
+    let mut rng = Rng(seed);
+    let (mut ok, mut err) = (0, 0);
+    for i in 0..count {
+        let input = mutate(base, &mut rng);
+        match catch_unwind(AssertUnwindSafe(|| parse(&input))) {
+            Ok(Ok(v)) => {
+                assert!(
+                    check(&v),
+                    "{name}: mutation {i} (seed {seed}) parsed to an invalid result"
+                );
+                ok += 1;
+            }
+            Ok(Err(e)) => {
+                assert!(e.to_string().starts_with(name), "{e}");
+                err += 1;
+            }
+            Err(_) => panic!("{name}: mutation {i} (seed {seed}) panicked"),
+        }
+    }
+    println!("{name}: {count} mutations, {ok} parsed, {err} refused");
+    (ok, err)
+}
+
 /// Mutations per small input: `HAIR_IO_MUTATIONS` or `default`.
 fn mutation_count(default: usize) -> usize {
     hair_testkit::mutation::mutation_count("HAIR_IO_MUTATIONS", default)
@@ -197,6 +231,106 @@ fn tfxmesh_mutations_never_panic() {
         4096,
         |b| parse_tfxmesh(b, Path::new("full.tfxmesh")),
         mesh_ok,
+    );
+}
+
+/// The USD readers (text and binary layers, curves and meshes). A panic
+/// inside the library is caught by the reader and reported as an error
+/// ("the USD reader failed"); the count of those is printed.
+#[cfg(feature = "usd")]
+#[test]
+fn usd_mutations_never_panic() {
+    use hair_io::{UsdCache, UsdCacheOptions, UsdCurveBasis, UsdLayerFormat, UsdReadOptions};
+    let n = mutation_count(10_000) / 5;
+    let opts = UsdReadOptions::default();
+    let hand =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hand_groom.usda")).unwrap();
+    let g = match hair_testkit::data::groom("sintel/sintel_lite_emit001_hair.tfx") {
+        Some(g) => g.select_strands(0..20),
+        None => hair_testkit::logs::log_groom(20, 8),
+    };
+    let widths = vec![1e-4; g.strand_count()];
+    let mut cache = UsdCache::new(
+        g.strand_offsets(),
+        &widths,
+        UsdCacheOptions {
+            frames_per_second: 24.0,
+            basis: UsdCurveBasis::BsplinePinned,
+        },
+    );
+    for f in 0..3 {
+        cache
+            .add_frame(f as f64, g.positions(), Some(g.positions()))
+            .unwrap();
+    }
+    let usdc = cache
+        .to_bytes(UsdLayerFormat::Usdc, Path::new("cache.usdc"))
+        .unwrap();
+    let mesh = b"#usda 1.0\n(\n    metersPerUnit = 1\n)\ndef Mesh \"M\"\n{\n    int[] faceVertexCounts = [4, 3]\n    int[] faceVertexIndices = [0, 1, 2, 3, 0, 2, 4]\n    point3f[] points.timeSamples = {\n        1: [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1)],\n        2: [(0, 1, 0), (1, 1, 0), (1, 2, 0), (0, 2, 0), (0, 1, 1)],\n    }\n}\n".to_vec();
+    let caught = std::cell::Cell::new(0usize);
+    let count_caught = |e: &IoError| {
+        if e.to_string().contains("the USD reader failed") {
+            caught.set(caught.get() + 1);
+        }
+    };
+    let opts = &opts;
+    let count_caught = &count_caught;
+    let groom = |name: &'static str| {
+        move |b: &[u8]| {
+            let r = hair_io::parse_usd_groom(b, Path::new(name), opts);
+            if let Err(e) = &r {
+                count_caught(e);
+            }
+            r
+        }
+    };
+    fuzz("hand.usda", &hand, n, 20, 64, groom("hand.usda"), groom_ok);
+    // Binary: truncations and splices only. openusd 0.6.0's crate reader
+    // allocates whatever an array or section count says before reading it,
+    // so a count corrupted to an absurd value aborts the process (an
+    // allocation failure cannot be caught); see the README's USD section.
+    fuzz_with(
+        "cache.usdc",
+        &usdc,
+        n,
+        21,
+        |b, rng| {
+            let mut b = b.to_vec();
+            match rng.below(2) {
+                0 => b.truncate(rng.below(b.len())),
+                _ => {
+                    let from = rng.below(b.len());
+                    let to = (from + 1 + rng.below(64)).min(b.len());
+                    b.drain(from..to);
+                }
+            }
+            b
+        },
+        groom("cache.usdc"),
+        groom_ok,
+    );
+    fuzz(
+        "mesh.usda",
+        &mesh,
+        n,
+        22,
+        64,
+        |b| {
+            let r = hair_io::parse_usd_mesh_animation(b, Path::new("mesh.usda"), opts);
+            if let Err(e) = &r {
+                count_caught(e);
+            }
+            r
+        },
+        |a| {
+            a.samples
+                .iter()
+                .all(|(_, p)| p.iter().all(|v| v.iter().all(|c| c.is_finite())))
+        },
+    );
+    println!(
+        "USD: {} panics inside the library caught and reported",
+        caught.get()
     );
 }
 

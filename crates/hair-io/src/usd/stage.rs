@@ -200,6 +200,7 @@ impl UsdStage {
     /// [`guard`].
     pub fn open(bytes: &[u8], path: &Path) -> Result<Self, IoError> {
         let name = layer_name(bytes);
+        check_layer(bytes, path)?;
         let resolver = OneAsset {
             name,
             bytes: Arc::from(bytes),
@@ -390,6 +391,87 @@ impl UsdStage {
             Vec3::new((w[0] * s) as f32, (w[1] * s) as f32, (w[2] * s) as f32)
         }
     }
+}
+
+/// Parses the layer once on its own and checks every spec path, before the
+/// stage sees it: the stage recurses without end (a stack overflow, which
+/// aborts the process and cannot be caught) on a prim name the text parser
+/// let through, such as `"Cub}c"`. The binary reader is lazy, so this costs
+/// little there; text is parsed twice. A text syntax error is reported at
+/// its line.
+fn check_layer(bytes: &[u8], path: &Path) -> Result<(), IoError> {
+    use openusd::sdf::AbstractData;
+    let paths = if bytes.starts_with(b"PXR-USDC") {
+        let data = openusd::usdc::CrateData::open(Cursor::new(bytes), true)
+            .map_err(|e| usd_error(path, "/", format!("not a readable USD crate file: {}", chain(&e))))?;
+        data.spec_paths()
+    } else {
+        let text = std::str::from_utf8(bytes).map_err(|e| {
+            IoError::new(
+                path,
+                Location::Byte(e.valid_up_to() as u64),
+                ErrorKind::Syntax("a USD text layer must be UTF-8".into()),
+            )
+        })?;
+        let mut parser = openusd::usda::parser::Parser::new(text);
+        let specs = parser.parse().map_err(|e| {
+            let at = parser
+                .last_error_highlight()
+                .map_or(Location::File, |h| Location::Line(h.line));
+            IoError::new(path, at, ErrorKind::Syntax(format!("USD text: {}", chain(&e))))
+        })?;
+        specs.into_keys().collect()
+    };
+    match paths.iter().find(|p| !valid_path(p.as_str())) {
+        Some(bad) => Err(usd_error(
+            path,
+            bad.as_str(),
+            "the path holds a name USD does not allow (letters, digits and _ only)",
+        )),
+        None => Ok(()),
+    }
+}
+
+fn identifier(s: &str) -> bool {
+    let mut c = s.chars();
+    c.next().is_some_and(|f| f.is_alphabetic() || f == '_') && c.all(|x| x.is_alphanumeric() || x == '_')
+}
+
+/// Whether a spec path is absolute and made of identifiers: prim names
+/// (with optional `{set=selection}` variant selections) and a property name
+/// of identifiers joined by `:`.
+fn valid_path(p: &str) -> bool {
+    if p == "/" {
+        return true;
+    }
+    let Some(rest) = p.strip_prefix('/') else {
+        return false;
+    };
+    let (prims, prop) = match rest.split_once('.') {
+        Some((a, b)) => (a, Some(b)),
+        None => (rest, None),
+    };
+    // A prim element is an identifier, optionally with variant selections
+    // (`Model{shading=red}Geom`): identifier characters, `=`, and braces
+    // that open and close without nesting.
+    let prim_ok = prims.split('/').all(|e| {
+        let mut open = false;
+        e.chars().next().is_some_and(|f| f.is_alphabetic() || f == '_')
+            && e.chars().all(|c| match c {
+                '{' if !open => {
+                    open = true;
+                    true
+                }
+                '}' if open => {
+                    open = false;
+                    true
+                }
+                '=' => open,
+                c => c.is_alphanumeric() || c == '_',
+            })
+            && !open
+    });
+    prim_ok && prop.is_none_or(|q| q.split(':').all(identifier))
 }
 
 /// Refuses a stage that reached for another file: composition errors
