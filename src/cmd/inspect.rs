@@ -14,7 +14,8 @@ use crate::output::out;
 /// Arguments of `hair inspect`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// A groom (.tfx, .hair, .obj polylines), mesh (.obj, .tfxmesh), scene (.toml) or log (.mcap).
+    /// A groom (.tfx, .hair, .obj polylines, .usd/.usda/.usdc curves), mesh (.obj, .tfxmesh,
+    /// USD meshes), scene (.toml) or log (.mcap).
     file: PathBuf,
     /// Print JSON instead of text.
     #[arg(long)]
@@ -174,6 +175,17 @@ fn is_mesh(path: &Path) -> Result<bool> {
     })
 }
 
+/// A USD stage: its curves as a groom, or, when it has none, its meshes.
+fn usd_summary(path: &Path) -> Result<Value> {
+    match hair_io::load_groom(path) {
+        Ok(g) => Ok(groom_summary(&g)),
+        Err(e) if matches!(&e.kind, hair_io::ErrorKind::Usd { reason, .. } if reason.starts_with("no BasisCurves prim")) => {
+            Ok(mesh_summary(&hair_io::load_mesh(path).map_err(|_| e)?))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
 /// Runs `hair inspect`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let path = &args.file;
@@ -185,6 +197,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let mut summary = match ext.as_str() {
         "mcap" => log_summary(path)?,
         "toml" => scene_summary(path)?,
+        "usd" | "usda" | "usdc" => usd_summary(path)?,
         _ if is_mesh(path)? => mesh_summary(&hair_io::load_mesh(path)?),
         _ => groom_summary(&hair_io::load_groom(path)?),
     };

@@ -7,4 +7,5 @@ pub mod grid;
 pub mod inspect;
 pub mod render;
 pub mod replay;
+pub mod replay_usd;
 pub mod simulate;

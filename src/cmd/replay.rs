@@ -1,5 +1,6 @@
-//! `hair replay RUN.mcap [--frame N | --frames A..B] [--export OUT.usda|OUT.obj|OUT.hair]`:
-//! the run's summary, one frame's statistics, and exports.
+//! `hair replay RUN.mcap [--frame N | --frames A..B] [--export OUT.usdc|OUT.usda|OUT.obj|OUT.hair]
+//! [--render-hairs K] [--with-head]`: the run's summary, one frame's statistics, and exports:
+//! USD as one time-sampled stage ([`super::replay_usd`]), OBJ and cyHair one file per frame.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -22,12 +23,21 @@ pub struct Args {
     /// Frame to report and export (default: the last).
     #[arg(long, conflicts_with = "frames")]
     frame: Option<u64>,
-    /// Export a range `A..B` (B excluded), one file per frame (out.0007.obj).
+    /// Export a range `A..B` (B excluded): into one USD stage, or one OBJ
+    /// or cyHair file per frame (out.0007.obj).
     #[arg(long, requires = "export")]
     frames: Option<String>,
-    /// Export the frame as USD (.usda BasisCurves), OBJ polylines or cyHair.
+    /// Export as USD (.usdc or .usda: one stage with a time sample per
+    /// frame, all frames unless --frame or --frames), OBJ polylines or
+    /// cyHair (.obj, .hair: the frame).
     #[arg(long)]
     export: Option<PathBuf>,
+    /// USD export: K interpolated render hairs per keyhair instead of the keyhairs.
+    #[arg(long, default_value_t = 1, requires = "export")]
+    render_hairs: usize,
+    /// USD export: add the scene's head meshes, moved per frame by its keyframes.
+    #[arg(long, requires = "export")]
+    with_head: bool,
     /// Print JSON instead of text: the log's summary, each frame's
     /// statistics and the files exported.
     #[arg(long)]
@@ -49,6 +59,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
         bail!("{}: the log holds no frame", args.log.display());
     };
     let last = first + s.frames - 1;
+    let usd_out = args
+        .export
+        .as_ref()
+        .filter(|p| hair_io::UsdLayerFormat::of_path(p).is_some());
+    if usd_out.is_none() && (args.render_hairs > 1 || args.with_head) {
+        bail!("--render-hairs and --with-head apply to a USD export (.usdc, .usda)");
+    }
     let frames: Vec<u64> = match (&args.frames, args.frame) {
         (Some(r), _) => {
             let (a, b) = parse_range(r)?;
@@ -58,8 +75,40 @@ pub fn run(args: Args) -> Result<ExitCode> {
             (a..b).collect()
         }
         (None, Some(f)) => vec![f],
+        (None, None) if usd_out.is_some() => (first..=last).collect(),
         (None, None) => vec![last],
     };
+    if let Some(out) = usd_out {
+        refuse_overwriting(out, std::slice::from_ref(&args.log))?;
+        let scene = s
+            .scene_toml
+            .as_deref()
+            .map(|t| Scene::from_toml_str(t, &format!("{}: the scene in the log", args.log.display())))
+            .transpose()?;
+        let thickness = scene.as_ref().map_or(1e-4, |sc| sc.strands.thickness_m as f32);
+        let export = super::replay_usd::UsdExport {
+            out,
+            frames: &frames,
+            render_hairs: args.render_hairs,
+            with_head: args.with_head,
+            default_width_m: thickness,
+        };
+        let (curves, vertices) = super::replay_usd::export(&mut log, &args.log, scene.as_ref(), &export)?;
+        let (a, b) = (frames[0], frames[frames.len() - 1]);
+        if args.json {
+            let report = json!({ "log": summary, "exported": {
+                "file": out.display().to_string(), "frames": [a, b], "samples": frames.len(),
+                "curves": curves, "vertices": vertices, "head": args.with_head } });
+            out!("{}", serde_json::to_string_pretty(&report)?);
+        } else {
+            out!(
+                "exported frames {a}..={b} ({} samples, {curves} curves, {vertices} vertices each) to {}",
+                frames.len(),
+                out.display()
+            );
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     if let Some(out) = &args.export {
         let inputs = [args.log.clone()];
         refuse_overwriting(out, &inputs)?;

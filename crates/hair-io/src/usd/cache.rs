@@ -112,6 +112,11 @@ impl UsdCache {
         }
     }
 
+    /// Curves and vertices per sample.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.counts.len(), self.vertex_count)
+    }
+
     /// Frames added so far.
     pub fn frames(&self) -> usize {
         self.points.len()
