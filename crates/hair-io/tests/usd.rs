@@ -56,6 +56,17 @@ fn hand_written_groom_imports_with_counts_widths_and_units() {
     assert_eq!(g.pinned_count(), 3);
 }
 
+/// `hand_groom_pixar.usdc` is `hand_groom.usda` converted to a crate file by
+/// Pixar's own USD library (`Sdf.Layer.Export`): the reader must read what
+/// DCC tools write, not only what this crate writes.
+#[test]
+fn a_crate_file_written_by_pixar_usd_reads_like_its_text() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let text = hair_io::load_groom(dir.join("hand_groom.usda")).unwrap();
+    let binary = hair_io::load_groom(dir.join("hand_groom_pixar.usdc")).unwrap();
+    assert_eq!(binary, text);
+}
+
 #[test]
 fn groom_round_trips_through_a_one_sample_cache() {
     let g = log_groom(9, 6);
