@@ -93,12 +93,6 @@ pub fn run(args: Args) -> Result<ExitCode> {
             with_head: args.with_head,
             default_width_m: thickness,
         };
-        if hair_io::UsdLayerFormat::of_path(out) == Some(hair_io::UsdLayerFormat::Usdc) {
-            eprintln!(
-                "note: .usdc is written by the openusd crate, whose crate files Pixar's USD library does not \
-                 yet read back; for Karma, RenderMan or usdview export .usda"
-            );
-        }
         let (curves, vertices) = super::replay_usd::export(&mut log, &args.log, scene.as_ref(), &export)?;
         let (a, b) = (frames[0], frames[frames.len() - 1]);
         if args.json {

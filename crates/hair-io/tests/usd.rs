@@ -273,6 +273,43 @@ fn a_48_frame_cache_holds_the_logged_states_exactly() {
     assert_eq!(first.positions(), r.read_frame(0).unwrap().positions.as_slice());
 }
 
+/// Pixar's USD reads a prim's children only as a token vector (value type
+/// 41); `openusd` writes a token array, which the cache writer rewrites.
+#[test]
+fn cache_crate_files_store_children_as_token_vectors() {
+    let g = log_groom(3, 4);
+    let mut cache = UsdCache::new(g.strand_offsets(), g.thickness().unwrap(), options());
+    cache.add_frame(0.0, g.positions(), None).unwrap();
+    cache.set_head(
+        hair_testkit::meshes::closed_sphere(Vec3::zeros(), 0.1, 4, 6),
+        vec![(0.0, [0.0; 16])],
+    );
+    let bytes = cache.to_bytes(UsdLayerFormat::Usdc, Path::new("c.usdc")).unwrap();
+    let file = openusd::usdc::CrateFile::open(Cursor::new(&bytes[..])).unwrap();
+    let mut seen = 0;
+    for f in &file.fields {
+        if matches!(file.tokens[f.token_index].as_str(), "primChildren" | "properties") {
+            assert_eq!((f.value_rep.0 >> 48) & 0xff, 41, "{}", file.tokens[f.token_index]);
+            assert_eq!(f.value_rep.0 >> 63, 0);
+            seen += 1;
+        }
+    }
+    assert!(seen >= 2, "{seen}");
+    // Still a valid layer for the library, with every prim in place.
+    let back = parse_usd_groom(&bytes, Path::new("c.usdc"), &UsdReadOptions::default()).unwrap();
+    assert_eq!(back.positions(), g.positions());
+    let head = UsdReadOptions {
+        prim: Some("/hair/head".into()),
+        ..UsdReadOptions::default()
+    };
+    assert!(
+        !parse_usd_mesh(&bytes, Path::new("c.usdc"), &head)
+            .unwrap()
+            .triangles
+            .is_empty()
+    );
+}
+
 const MESH: &str = r#"#usda 1.0
 (
     metersPerUnit = 1

@@ -300,7 +300,11 @@ impl UsdCache {
             UsdLayerFormat::Usda => openusd::usda::TextWriter::write(&data, &mut out),
         }
         .map_err(|e| err(name, format!("cannot encode the stage: {}", chain(&e))))?;
-        Ok(out.into_inner())
+        match format {
+            UsdLayerFormat::Usdc => super::crate_fix::children_as_token_vectors(&out.into_inner())
+                .map_err(|e| err(name, format!("cannot re-encode the crate file's children: {e}"))),
+            UsdLayerFormat::Usda => Ok(out.into_inner()),
+        }
     }
 
     /// Writes the stage to `path` (format by extension: `.usda` text,

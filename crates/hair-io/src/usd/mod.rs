@@ -14,6 +14,8 @@ pub mod text;
 #[cfg(feature = "usd")]
 pub mod cache;
 #[cfg(feature = "usd")]
+mod crate_fix;
+#[cfg(feature = "usd")]
 mod curves;
 #[cfg(feature = "usd")]
 mod from_log;
