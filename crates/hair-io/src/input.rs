@@ -19,7 +19,8 @@
 //! - a **text file** (OBJ, `.tfxmesh`, scene TOML) is read up to a cap
 //!   ([`read_capped`], [`read_text`]) and refused beyond it, with the size and
 //!   the limit in the message: [`MAX_OBJ_BYTES`], [`MAX_TFXMESH_BYTES`],
-//!   [`MAX_SCENE_BYTES`].
+//!   [`MAX_SCENE_BYTES`], and USD layers [`crate::usd::MAX_USD_BYTES`]
+//!   ([`read_usd`]).
 //!
 //! ```
 //! let dir = std::env::temp_dir();

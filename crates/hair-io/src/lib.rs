@@ -30,7 +30,10 @@
 //! refused; coincident vertices are left to the simulator's own tolerance),
 //! and a bad vertex is reported at its byte offset or line. Files are opened
 //! through [`input`], which refuses anything but a regular file and never
-//! reads more than a binary header announces or a text cap allows.
+//! reads more than a binary header announces or a text cap allows. USD
+//! layers (at most [`usd::MAX_USD_BYTES`]) are parsed by `openusd` behind
+//! an adapter that catches its panics and checks what would make it recurse
+//! without end; see the `usd` module for what it cannot guard.
 //!
 //! ```
 //! use hair_core::{Groom, Vec3};

@@ -6,7 +6,7 @@
 //!   [`parse_usd_groom`], [`parse_usd_mesh`] and [`parse_usd_mesh_animation`]
 //!   read `.usd`, `.usda` and `.usdc` stages (see [`read`]), and
 //!   [`UsdCache`] writes a whole run as one stage with time-sampled points
-//!   (see [`cache`]). [`stage`] is the adapter that keeps the library's
+//!   (see [`cache`]). A private `stage` module is the adapter that keeps the library's
 //!   gaps and panics out of the rest of the crate.
 
 pub mod text;

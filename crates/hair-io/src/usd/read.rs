@@ -9,7 +9,7 @@
 //!   `"catmullRom"`, under any `wrap` (`nonperiodic`, `pinned`,
 //!   `periodic`); cubic curves are sampled at
 //!   [`UsdReadOptions::samples_per_segment`] points per segment (see
-//!   [`super::curves`]). Unauthored tokens take the schema fallbacks (`cubic`,
+//!   the formulas in the `curves` module). Unauthored tokens take the schema fallbacks (`cubic`,
 //!   `bezier`, `nonperiodic`), so an unauthored basis is refused as `bezier`.
 //!   Each strand's root (first vertex) is pinned.
 //! - **Widths.** `widths` under any interpolation (`constant`, `uniform`,

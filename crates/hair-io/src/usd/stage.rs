@@ -12,6 +12,9 @@
 //! - The library can panic on corrupt input (the mutation tests found it),
 //!   so each call into it runs under [`guard`], which catches the unwind and
 //!   silences the default panic message for that thread only.
+//! - Not guarded: the crate reader allocates an array's announced count
+//!   before reading it, so a `.usdc` whose count is corrupted to an absurd
+//!   value aborts the process with an allocation failure.
 //! - `Xformable` views exist only for typed prims and treat an op kind they
 //!   do not know as the identity, silently. [`AnyXformable`] views any prim,
 //!   and [`UsdStage::local_to_world`] refuses unknown op kinds.
