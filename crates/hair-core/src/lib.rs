@@ -65,7 +65,7 @@ pub use bspline::{BSplineCurve, resample, resample_groom};
 pub use error::{GroomError, ParamsError, SplineError};
 pub use frames::{Frame, GroomFrames, RootReference, strand_frames, strand_frames_into};
 pub use groom::{Groom, SegmentStats, StrandRef};
-pub use mesh::{MeshDiagnosis, TriangleMesh};
+pub use mesh::{AnimatedMesh, AnimatedMeshError, MeshDiagnosis, P64, TriangleMesh, vertex_normals_f64};
 pub use procedural::{
     Ellipsoid, GroomParams, HairStyle, ScalpParams, SphereGroomParams, generate_groom, sphere_groom,
 };

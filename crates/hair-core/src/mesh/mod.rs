@@ -1,8 +1,10 @@
 //! Triangle meshes (heads, bodies, colliders) shared by readers, colliders
 //! and the renderer.
 
+mod animated;
 mod diagnosis;
 
+pub use animated::{AnimatedMesh, AnimatedMeshError, P64, vertex_normals_f64};
 pub use diagnosis::MeshDiagnosis;
 
 use crate::{Aabb, Vec3};
