@@ -32,6 +32,7 @@ fn main() {
         path: mesh_name.into(),
         sdf_resolution: 64,
         exact: false,
+        animation: None,
     }];
     let meshes = vec![mesh];
     let frames: u64 = std::env::var("HAIR_BENCH_FRAMES")

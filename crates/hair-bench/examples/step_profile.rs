@@ -13,6 +13,7 @@ fn main() {
         path: "sphere".into(),
         sdf_resolution: 32,
         exact: false,
+        animation: None,
     }];
     let scene = benchmark_scene(SolverKind::Banded, 4, colliders);
     let pool = rayon::ThreadPoolBuilder::new()

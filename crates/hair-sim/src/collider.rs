@@ -7,6 +7,7 @@ use hair_core::TriangleMesh;
 use parry3d::shape::TriMesh;
 use rayon::prelude::*;
 
+use crate::deform::DeformingCollider;
 use crate::parry_glam;
 use crate::transform::V3;
 
@@ -236,6 +237,21 @@ pub enum ColliderShape {
         /// Query parry exactly instead of sampling the field.
         exact: bool,
     },
+    /// A closed triangle mesh that deforms over time, in world coordinates,
+    /// queried exactly ([`DeformingCollider`]).
+    Deforming(Box<DeformingCollider>),
+}
+
+/// A contact found by [`ColliderSet::contact_with_clearance`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    /// Signed distance, negative inside, metres.
+    pub distance: f64,
+    /// Outward unit normal.
+    pub normal: V3,
+    /// Velocity of the surface at the closest point, when the collider
+    /// deforms (`None`: it moves rigidly with the head).
+    pub velocity: Option<V3>,
 }
 
 impl ColliderShape {
@@ -308,7 +324,33 @@ impl ColliderShape {
                 let clearance = if d > band { (d - band) / sdf.lipschitz } else { 0.0 };
                 (g.try_normalize(1e-12).map(|n| (d, n)), clearance)
             }
+            Self::Deforming(c) => {
+                let (q, clearance) = c.contact(p, band);
+                (q.map(|(d, n, _)| (d, n)), clearance)
+            }
         }
+    }
+
+    /// [`ColliderShape::query_with_clearance`] with the surface velocity of
+    /// a deforming mesh.
+    #[inline]
+    pub fn contact_with_clearance(&self, p: &V3, band: f64) -> (Option<Contact>, f64) {
+        if let Self::Deforming(c) = self {
+            let (q, clearance) = c.contact(p, band);
+            let contact = q.map(|(distance, normal, v)| Contact {
+                distance,
+                normal,
+                velocity: Some(v),
+            });
+            return (contact, clearance);
+        }
+        let (q, clearance) = self.query_with_clearance(p, band);
+        let contact = q.map(|(distance, normal)| Contact {
+            distance,
+            normal,
+            velocity: None,
+        });
+        (contact, clearance)
     }
 }
 
@@ -317,6 +359,62 @@ impl ColliderShape {
 pub struct ColliderSet {
     /// The shapes.
     pub shapes: Vec<ColliderShape>,
+}
+
+/// The parts of [`ColliderSet::contact_with_clearance`] that are not plain data.
+impl ColliderSet {
+    /// Moves every deforming shape to the end of the step `t0 -> t1`.
+    pub fn set_step(&mut self, t0: f64, t1: f64) {
+        for s in &mut self.shapes {
+            if let ColliderShape::Deforming(c) = s {
+                c.set_step(t0, t1);
+            }
+        }
+    }
+
+    /// Whether some shape deforms.
+    pub fn deforms(&self) -> bool {
+        self.shapes.iter().any(|s| matches!(s, ColliderShape::Deforming(_)))
+    }
+
+    /// Sum of the deforming shapes' `S(t)` at the end of the current step
+    /// (0 without one): between two steps no collider surface point has
+    /// moved farther (`|Δp|₁`) than the difference of their values, so a
+    /// clearance found at one step still holds, less that difference, at
+    /// another.
+    pub fn swept_l1_m(&self) -> f64 {
+        self.shapes
+            .iter()
+            .map(|s| match s {
+                ColliderShape::Deforming(c) => c.swept_l1_m(),
+                _ => 0.0,
+            })
+            .sum()
+    }
+
+    /// [`ColliderSet::query_with_clearance`] with the contact's surface
+    /// velocity where the deepest collider deforms.
+    pub fn contact_with_clearance(&self, p: &V3, band: f64) -> (Option<Contact>, f64) {
+        let mut best: Option<Contact> = None;
+        let mut clearance = f64::INFINITY;
+        let mut nan = false;
+        for s in &self.shapes {
+            let (q, c) = s.contact_with_clearance(p, band);
+            nan |= c.is_nan();
+            clearance = clearance.min(c);
+            if let Some(q) = q
+                && best.is_none_or(|b| q.distance < b.distance)
+            {
+                best = Some(q);
+            }
+        }
+        let clearance = if self.shapes.is_empty() || nan {
+            0.0
+        } else {
+            (clearance - Self::CLEARANCE_MARGIN_M).max(0.0)
+        };
+        (best, clearance)
+    }
 }
 
 impl ColliderSet {

@@ -65,6 +65,7 @@
 
 pub mod checkpoint;
 pub mod collider;
+pub mod deform;
 pub mod effects;
 mod error;
 pub mod interpenetration;

@@ -44,6 +44,26 @@ pub fn trimesh(mesh: &TriangleMesh) -> Result<TriMesh, String> {
     .map_err(|e| e.to_string())
 }
 
+/// Builds an oriented parry `TriMesh` whose vertices will move
+/// ([`TriMesh::set_vertices`] refits its BVH and pseudo-normals). The
+/// vertices are taken as given (the caller welds them): a merge would
+/// renumber them and break the correspondence with the animation.
+pub fn trimesh_deformable(mesh: &TriangleMesh) -> Result<TriMesh, String> {
+    if let Some(t) = mesh.first_bad_triangle() {
+        return Err(format!(
+            "triangle {t} indexes past the {} vertices",
+            mesh.vertices.len()
+        ));
+    }
+    let vertices: Vec<GVec3> = mesh.vertices.iter().map(|v| GVec3::new(v.x, v.y, v.z)).collect();
+    TriMesh::with_flags(
+        vertices,
+        mesh.triangles.clone(),
+        TriMeshFlags::ORIENTED | TriMeshFlags::DEFORMABLE,
+    )
+    .map_err(|e| e.to_string())
+}
+
 /// Signed distance from `p` (mesh coordinates) to the mesh, negative inside,
 /// and the closest surface point.
 pub fn signed_distance(mesh: &TriMesh, p: &V3) -> (f64, V3) {

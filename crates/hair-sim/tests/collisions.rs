@@ -36,6 +36,7 @@ fn no_vertex_ends_a_step_inside_a_sphere_or_a_mesh() {
         path: "ball.obj".into(),
         sdf_resolution: 48,
         exact: false,
+        animation: None,
     };
     let ball_mesh = closed_sphere(Vec3::zeros(), 0.1, 24, 48);
     let exact = ColliderShape::mesh(&ball_mesh, 8, true).unwrap();
@@ -267,6 +268,7 @@ fn contact_cache_changes_no_result() {
         path: "ball.obj".into(),
         sdf_resolution: 32,
         exact: false,
+        animation: None,
     };
     let ball = ColliderSpec::Sphere {
         center: [0.15, 0.0, 0.0],

@@ -22,6 +22,7 @@
 //! crate under test, whose types do not match the first's).
 
 pub mod data;
+pub mod deforming;
 pub mod files;
 pub mod grids;
 pub mod logs;

@@ -108,6 +108,7 @@ fn run_case(case: &Case, groom: &Groom, mesh: Option<&TriangleMesh>, frames: usi
                 path: "<groom mesh>".into(),
                 sdf_resolution: 64,
                 exact: false,
+                animation: None,
             }];
             vec![m.clone()]
         }

@@ -105,6 +105,10 @@ pub struct Clearance {
     pub at: V3,
     /// Clearance from there, metres (0: query every step).
     pub l1_m: f64,
+    /// [`ColliderSet::swept_l1_m`] at the query: a deforming surface
+    /// moves toward the vertex by at most the change of that value, which
+    /// the skip takes off the clearance (always 0 for rigid colliders).
+    pub swept_l1_m: f64,
 }
 
 /// The per-vertex contact state of one chunk of strands.
@@ -183,6 +187,8 @@ impl Collisions {
         let head_start = ctx.head_start;
         let head_end = ctx.head_end;
         let shrink = self.params.depenetration_speed_m_s * ctx.dt_s;
+        let deforms = colliders.deforms();
+        let swept = colliders.swept_l1_m();
         for i in 0..s.x.len() {
             if s.pinned[i] {
                 continue;
@@ -191,23 +197,25 @@ impl Collisions {
             let p_local = to_local.apply(&s.x[i]);
             let query = if let Some(c) = cache.as_deref_mut().map(|c| &mut c[i]) {
                 let moved = p_local - c.at;
-                if moved.x.abs() + moved.y.abs() + moved.z.abs() < c.l1_m {
+                let surface = if deforms { (swept - c.swept_l1_m).abs() } else { 0.0 };
+                if moved.x.abs() + moved.y.abs() + moved.z.abs() + surface < c.l1_m {
                     // Certainly out of contact: what the query would give.
                     depth[i] = 0.0;
                     continue;
                 }
-                let (q, clearance) = colliders.query_with_clearance(&p_local, self.params.thickness_m);
+                let (q, clearance) = self.query(colliders, deforms, &p_local, true);
                 *c = Clearance {
                     at: p_local,
                     l1_m: clearance,
+                    swept_l1_m: swept,
                 };
                 q
             } else {
-                colliders.query(&p_local, self.params.thickness_m)
+                self.query(colliders, deforms, &p_local, false).0
             };
             // No collider within the band, or one at least `thickness_m` away
             // (then the penetration below is not positive): no contact.
-            let Some((d, n_local)) = query else {
+            let Some((d, n_local, v_surface)) = query else {
                 depth[i] = 0.0;
                 continue;
             };
@@ -228,8 +236,12 @@ impl Collisions {
                 counts.depenetrating += 1;
             }
             counts.max_penetration_m = counts.max_penetration_m.max(left.max(0.0));
-            // Collider velocity at the contact point (rigid head motion over the step).
-            let v_collider = (head_end.apply(&p_local) - head_start.apply(&p_local)) / ctx.dt_s;
+            // Collider velocity at the contact point: the deforming surface's
+            // own, or the rigid head motion's over the step.
+            let v_collider = match v_surface {
+                Some(v) => v,
+                None => (head_end.apply(&p_local) - head_start.apply(&p_local)) / ctx.dt_s,
+            };
             let v_rel = s.v[i] - v_collider;
             let vn = v_rel.dot(&n);
             if vn >= 0.0 {
@@ -251,6 +263,32 @@ impl Collisions {
             s.v[i] = v_new;
         }
         counts
+    }
+}
+
+impl Collisions {
+    /// The deepest contact at `p_local` (distance, normal, the surface
+    /// velocity of a deforming collider) and, when `clearance`, the
+    /// clearance. Rigid sets take the queries they always took.
+    #[inline]
+    fn query(
+        &self,
+        colliders: &ColliderSet,
+        deforms: bool,
+        p_local: &V3,
+        clearance: bool,
+    ) -> (Option<(f64, V3, Option<V3>)>, f64) {
+        let band = self.params.thickness_m;
+        if deforms {
+            let (q, c) = colliders.contact_with_clearance(p_local, band);
+            return (q.map(|q| (q.distance, q.normal, q.velocity)), c);
+        }
+        let (q, c) = if clearance {
+            colliders.query_with_clearance(p_local, band)
+        } else {
+            (colliders.query(p_local, band), 0.0)
+        };
+        (q.map(|(d, n)| (d, n, None)), c)
     }
 }
 

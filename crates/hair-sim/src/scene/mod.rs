@@ -44,10 +44,12 @@
 //! rotation = [0.9659258, 0.0, 0.258819, 0.0]   # w, x, y, z
 //! ```
 
+mod animation;
 mod keys;
 mod sections;
 
 pub(crate) use keys::vector3;
+pub use animation::{MAX_MESH_FRAMES, MeshAnimationSpec, ScalpSpec, frame_path};
 pub use keys::{Invalid, KeyPath, MAX_COORDINATE_M};
 pub use sections::{
     ColliderSpec, EventSpec, GroomSpec, HeadSpec, Integrator, KeyframeSpec, Limits, LinearSolver,
@@ -96,6 +98,9 @@ pub struct Scene {
     /// Teleports and resets at given frames.
     #[serde(default)]
     pub events: Vec<EventSpec>,
+    /// The mesh the roots ride on (default: the first deforming collider).
+    #[serde(default)]
+    pub scalp: Option<ScalpSpec>,
     /// Blow-up detection thresholds.
     #[serde(default)]
     pub limits: Limits,
@@ -171,7 +176,69 @@ impl Scene {
         for (i, e) in self.events.iter().enumerate() {
             e.check(&top.key("events").index(i), self.frames)?;
         }
+        self.check_deforming(&top)?;
         self.limits.check(&top.key("limits"))
+    }
+
+    /// A deforming character carries its own motion: no head keyframes or
+    /// teleports move it, and a reset would put roots back on the rest pose
+    /// of a body that has moved on.
+    fn check_deforming(&self, top: &KeyPath) -> Result<(), Invalid> {
+        let deforming = self.deforming_colliders();
+        if let Some(s) = &self.scalp {
+            s.check(&top.key("scalp"), &deforming)?;
+        }
+        if !self.deforms() {
+            return Ok(());
+        }
+        top.key("head").ensure(self.head.keyframes.is_empty(), "keyframes", || {
+            "a scene with a deforming collider or scalp moves by its mesh animation: give no head keyframes (bake a rigid motion into the mesh sequence)".into()
+        })?;
+        top.ensure(self.events.is_empty(), "events", || {
+            "teleports and resets are not supported with a deforming collider or scalp".into()
+        })
+    }
+
+    /// Indices of the mesh colliders that have an `animation`.
+    pub fn deforming_colliders(&self) -> Vec<usize> {
+        self.colliders
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| matches!(c, ColliderSpec::Mesh { animation: Some(_), .. }))
+            .map(|(i, _)| i)
+            .collect()
+    }
+
+    /// Whether the character deforms: a collider has an animation or a
+    /// separate scalp is given (the roots are then bound to a surface).
+    pub fn deforms(&self) -> bool {
+        !self.deforming_colliders().is_empty() || self.scalp.is_some()
+    }
+
+    /// The animated meshes the caller loads and passes to
+    /// [`crate::Simulation::with_animated`], in order: the deforming mesh
+    /// colliders, then a separate scalp. Each is its path pattern and its
+    /// animation (`None`: a separate scalp that holds still).
+    pub fn animated_mesh_sources(&self) -> Vec<(&str, Option<&MeshAnimationSpec>)> {
+        let mut out: Vec<(&str, Option<&MeshAnimationSpec>)> = self
+            .colliders
+            .iter()
+            .filter_map(|c| match c {
+                ColliderSpec::Mesh {
+                    path,
+                    animation: Some(a),
+                    ..
+                } => Some((path.as_str(), Some(a))),
+                _ => None,
+            })
+            .collect();
+        if let Some(ScalpSpec {
+            path: Some(p), animation, ..
+        }) = &self.scalp
+        {
+            out.push((p.as_str(), animation.as_ref()));
+        }
+        out
     }
 
     /// Each effect's values, and each kind listed once (two of a kind
@@ -215,6 +282,7 @@ impl Scene {
             head: HeadSpec::default(),
             effects: default_effects(),
             events: Vec::new(),
+            scalp: None,
             limits: Limits::default(),
         }
     }
@@ -242,13 +310,15 @@ impl Scene {
             .collect()
     }
 
-    /// Paths of the mesh colliders, in the order their meshes must be passed
-    /// to [`crate::Simulation::new`].
+    /// Paths of the rigid mesh colliders (those without an animation), in
+    /// the order their meshes must be passed to [`crate::Simulation::new`].
     pub fn mesh_paths(&self) -> Vec<&str> {
         self.colliders
             .iter()
             .filter_map(|c| match c {
-                ColliderSpec::Mesh { path, .. } => Some(path.as_str()),
+                ColliderSpec::Mesh {
+                    path, animation: None, ..
+                } => Some(path.as_str()),
                 _ => None,
             })
             .collect()

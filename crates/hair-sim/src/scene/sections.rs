@@ -5,7 +5,7 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 use serde::Deserialize;
 
-use super::{Invalid, KeyPath};
+use super::{Invalid, KeyPath, MeshAnimationSpec};
 
 /// Most steps a frame may be cut into.
 pub const MAX_SUBSTEPS: u64 = 65_536;
@@ -160,6 +160,10 @@ pub enum ColliderSpec {
         /// Query parry3d exactly instead of the baked field.
         #[serde(default)]
         exact: bool,
+        /// How the mesh deforms (none: a rigid body moved by the head
+        /// keyframes).
+        #[serde(default)]
+        animation: Option<MeshAnimationSpec>,
     },
 }
 
@@ -374,12 +378,19 @@ impl ColliderSpec {
                 at.positive("radius_m", *radius_m)
             }
             Self::Mesh {
-                path, sdf_resolution, ..
+                path,
+                sdf_resolution,
+                animation,
+                ..
             } => {
                 at.path("path", path)?;
                 at.ensure((4..=512).contains(sdf_resolution), "sdf_resolution", || {
                     format!("must be in 4..=512, got {sdf_resolution}")
-                })
+                })?;
+                match animation {
+                    Some(a) => a.check(&at.key("animation"), path),
+                    None => Ok(()),
+                }
             }
         }
     }

@@ -8,10 +8,11 @@ mod step;
 pub use state::SimState;
 pub use stats::{FrameStats, Stage, StageTimes};
 
-use hair_core::{Groom, TriangleMesh, Vec3};
+use hair_core::{AnimatedMesh, Groom, TriangleMesh, Vec3};
 use rayon::prelude::*;
 
 use crate::collider::{ColliderSet, ColliderShape};
+use crate::deform::{DeformingCollider, DeformingState, ScalpBinding};
 use crate::effects::{Effect, EffectSetup, Needs, PlacedStrands, StepNeeds};
 use crate::scene::{ColliderSpec, EventSpec, Limits, Scene};
 use crate::solver::{Chunk, Solver, SolverKind, chunks, make_solver};
@@ -48,13 +49,40 @@ pub struct Simulation {
     needs: StepNeeds,
     events: Vec<EventSpec>,
     volume: Option<Volume>,
+    /// The deforming scalp and the roots bound to it (a deforming
+    /// character); `None`: the kinematic vertices follow the rigid head.
+    scalp: Option<(DeformingState, ScalpBinding)>,
 }
 
 impl Simulation {
     /// Builds a simulation from a validated scene, the loaded groom, and one
     /// mesh per mesh collider of the scene (in [`Scene::mesh_paths`] order).
     pub fn new(scene: &Scene, groom: &Groom, meshes: &[TriangleMesh]) -> Result<Self, SimError> {
+        Self::with_animated(scene, groom, meshes, &[])
+    }
+
+    /// [`Simulation::new`] for a scene with a deforming character: `meshes`
+    /// are the rigid mesh colliders ([`Scene::mesh_paths`]), `animated` the
+    /// animated meshes in [`Scene::animated_mesh_sources`] order. The roots
+    /// are bound to the scalp at time 0.
+    pub fn with_animated(
+        scene: &Scene,
+        groom: &Groom,
+        meshes: &[TriangleMesh],
+        animated: &[AnimatedMesh],
+    ) -> Result<Self, SimError> {
         scene.validate()?;
+        let sources = scene.animated_mesh_sources();
+        if animated.len() != sources.len() {
+            return Err(SimError::Parameter {
+                key: "colliders".into(),
+                reason: format!(
+                    "the scene names {} animated mesh(es) but {} were supplied",
+                    sources.len(),
+                    animated.len()
+                ),
+            });
+        }
         let model = StrandModel::new(groom, &scene.strand_params())?;
         let effect_needs: Vec<Needs> = scene.effects.iter().map(|e| e.needs()).collect();
         let needs = StepNeeds::of(&effect_needs);
@@ -66,11 +94,12 @@ impl Simulation {
             Volume::new(&grid_uses)?
         };
         let colliders = if needs.collider_sdf {
-            Some(build_colliders(&scene.colliders, meshes)?)
+            Some(build_colliders(&scene.colliders, meshes, animated)?)
         } else {
             check_mesh_count(&scene.colliders, meshes)?;
             None
         };
+        let scalp = bind_scalp(scene, &model, animated)?;
         let solver = make_solver(scene.solver.kind(), &model)?;
         let chunks = chunks(&model.offsets);
         let setup = EffectSetup {
@@ -107,6 +136,7 @@ impl Simulation {
             needs,
             events: scene.events.clone(),
             volume,
+            scalp,
         };
         sim.reset();
         if let Some(v) = sim.volume.as_mut() {
@@ -277,11 +307,42 @@ impl Simulation {
     }
 }
 
-/// The scene's mesh colliders must come with one loaded mesh each.
+/// The scene's scalp and its roots' binding, for a deforming character:
+/// the scene's `[scalp]`, else its first deforming collider.
+fn bind_scalp(
+    scene: &Scene,
+    model: &StrandModel,
+    animated: &[AnimatedMesh],
+) -> Result<Option<(DeformingState, ScalpBinding)>, SimError> {
+    let deforming = scene.deforming_colliders();
+    let (mesh, tolerance, key) = match &scene.scalp {
+        Some(s) => {
+            let k = match s.collider {
+                Some(c) => deforming.iter().position(|&d| d == c),
+                None => Some(animated.len() - 1),
+            };
+            (k.and_then(|k| animated.get(k)), s.tolerance_m, "scalp")
+        }
+        None if !deforming.is_empty() => (animated.first(), 5e-3, "colliders"),
+        None => return Ok(None),
+    };
+    let mesh = mesh.ok_or_else(|| SimError::Parameter {
+        key: key.into(),
+        reason: "no animated mesh was supplied for the scalp".into(),
+    })?;
+    let state = DeformingState::new(mesh.clone(), 0.0);
+    let binding = ScalpBinding::bind(model, &state, tolerance).map_err(|reason| SimError::Parameter {
+        key: format!("{key} (root binding)"),
+        reason,
+    })?;
+    Ok(Some((state, binding)))
+}
+
+/// The scene's rigid mesh colliders must come with one loaded mesh each.
 fn check_mesh_count(specs: &[ColliderSpec], meshes: &[TriangleMesh]) -> Result<(), SimError> {
     let expected = specs
         .iter()
-        .filter(|c| matches!(c, ColliderSpec::Mesh { .. }))
+        .filter(|c| matches!(c, ColliderSpec::Mesh { animation: None, .. }))
         .count();
     if meshes.len() == expected {
         Ok(())
@@ -294,9 +355,14 @@ fn check_mesh_count(specs: &[ColliderSpec], meshes: &[TriangleMesh]) -> Result<(
 }
 
 /// The collider set of the scene, the mesh colliders taking `meshes` in order.
-fn build_colliders(specs: &[ColliderSpec], meshes: &[TriangleMesh]) -> Result<ColliderSet, SimError> {
+fn build_colliders(
+    specs: &[ColliderSpec],
+    meshes: &[TriangleMesh],
+    animated: &[AnimatedMesh],
+) -> Result<ColliderSet, SimError> {
     check_mesh_count(specs, meshes)?;
     let mut mesh_iter = meshes.iter();
+    let mut animated_iter = animated.iter();
     let mut shapes = Vec::with_capacity(specs.len());
     for (i, c) in specs.iter().enumerate() {
         shapes.push(match c {
@@ -309,6 +375,17 @@ fn build_colliders(specs: &[ColliderSpec], meshes: &[TriangleMesh]) -> Result<Co
                 b: V3::from(*b),
                 radius: *radius_m,
             },
+            ColliderSpec::Mesh {
+                animation: Some(_), ..
+            } => {
+                let mesh = animated_iter.next().ok_or_else(|| SimError::Collider {
+                    collider: i,
+                    reason: "no animated mesh was supplied".into(),
+                })?;
+                let c = DeformingCollider::new(mesh.clone(), 0.0)
+                    .map_err(|reason| SimError::Collider { collider: i, reason })?;
+                ColliderShape::Deforming(Box::new(c))
+            }
             ColliderSpec::Mesh {
                 sdf_resolution,
                 exact,

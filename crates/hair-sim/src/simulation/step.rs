@@ -234,7 +234,18 @@ impl Simulation {
         let t = self.time_s;
         let head_start = self.head_at(t);
         let head_end = self.head_at(t + h);
-        self.place_kinematic_targets(&head_end);
+        if let Some(c) = self.colliders.as_mut()
+            && c.deforms()
+        {
+            c.set_step(t, t + h);
+        }
+        match self.scalp.as_mut() {
+            Some((scalp, binding)) => {
+                scalp.set_step(t, t + h);
+                binding.place(scalp, &mut self.kinematic_target);
+            }
+            None => self.place_kinematic_targets(&head_end),
+        }
         let grids = match self.volume.as_mut() {
             Some(vol) => vol.prepare(&self.x, &self.v, &self.model.mass)?,
             None => GridStep::default(),
