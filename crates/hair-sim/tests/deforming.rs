@@ -168,14 +168,16 @@ fn a_rising_shoulder_lifts_the_strands_lying_on_it() {
         sim.step_frame().unwrap();
         let top = rise.y * f as f64 / FPS;
         for (i, p) in sim.positions_f64().iter().enumerate() {
-            if i % 12 != 0 && p.x > 0.01 && p.x < 0.29 {
+            // Over the block's top (a strand sliding off its side hangs there).
+            if i % 12 != 0 && p.x > 0.01 && p.x < 0.29 && p.z.abs() < 0.095 {
                 lowest_above_top = lowest_above_top.min(p.y - top);
             }
         }
     }
     assert!(lowest_above_top > -thickness, "a vertex is {lowest_above_top} m below the risen top");
     let x = sim.positions_f64();
-    assert!(x[6].y > 0.025, "the middle of a strand was not lifted: y = {}", x[6].y);
+    // The middle strand (z = 0) stays on the top and rises with it.
+    assert!(x[30].y > 0.025, "the middle of a strand was not lifted: {:?}", x[30]);
 
     let (anim, groom, scene) = head_setup(24);
     let mut sim = Simulation::with_animated(&scene, &groom, &[], std::slice::from_ref(&anim)).unwrap();
