@@ -26,6 +26,8 @@ mod log_thread;
 mod outputs;
 mod run;
 
+pub mod sequence;
+
 pub use load::{LoadedScene, SOURCE_METADATA};
 pub use outputs::{refuse_overwriting, same_file};
 pub use run::{RUN_METADATA, ResumeInfo, RunReport, resume_log, simulate_to_log};

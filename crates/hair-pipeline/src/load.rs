@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
-use hair_core::{Groom, TriangleMesh, Vec3};
+use hair_core::{AnimatedMesh, Groom, TriangleMesh, Vec3};
 use hair_io::log::FrameLogReader;
 use hair_sim::Scene;
 use hair_sim::effects::TargetSource;
@@ -22,8 +22,14 @@ pub struct LoadedScene {
     pub path: Option<PathBuf>,
     /// The rest groom.
     pub groom: Groom,
-    /// Collider meshes, in [`Scene::mesh_paths`] order.
+    /// Rigid collider meshes, in [`Scene::mesh_paths`] order.
     pub meshes: Vec<TriangleMesh>,
+    /// Animated meshes (deforming colliders, then a separate scalp), in
+    /// [`Scene::animated_mesh_sources`] order.
+    pub animated: Vec<AnimatedMesh>,
+    /// Every mesh the run uses: its scene path and the content hash of its
+    /// files ([`crate::sequence::content_hash`]), rigid meshes first.
+    pub mesh_hashes: Vec<(String, String)>,
     /// Points of the density target (another groom's vertices, or a frame of
     /// an earlier run), when the scene has a `density_target` effect.
     pub target_points: Option<Vec<Vec3>>,
@@ -37,7 +43,7 @@ pub struct LoadedScene {
 }
 
 /// Resolves a path from a scene file relative to the scene's directory.
-fn resolve(base: Option<&Path>, p: &str) -> PathBuf {
+pub(crate) fn resolve(base: Option<&Path>, p: &str) -> PathBuf {
     let p = Path::new(p);
     match base.and_then(Path::parent) {
         Some(dir) if p.is_relative() => dir.join(p),
@@ -86,7 +92,29 @@ impl LoadedScene {
                 ));
             }
         }
+        let mut mesh_hashes = Vec::new();
+        for (p, resolved) in scene.mesh_paths().into_iter().zip(&mesh_paths) {
+            mesh_hashes.push((
+                p.to_string(),
+                crate::sequence::content_hash(std::slice::from_ref(resolved))?,
+            ));
+        }
         inputs.extend(mesh_paths);
+        let mut animated = Vec::new();
+        for (pattern, animation) in scene.animated_mesh_sources() {
+            let seq = crate::sequence::load_animated(pattern, animation, crate::sequence::resolver(path))?;
+            let first = seq.mesh.frame_mesh(0);
+            if let Some(defects) = first.diagnose().defects() {
+                warnings.push(format!(
+                    "{}: mesh of {} triangles has {defects}; its signed distance is unreliable near them",
+                    seq.files[0].display(),
+                    first.triangles.len()
+                ));
+            }
+            mesh_hashes.push((pattern.to_string(), crate::sequence::content_hash(&seq.files)?));
+            inputs.extend(seq.files);
+            animated.push(seq.mesh);
+        }
         let target_points = match scene.density_target_sources().first() {
             None => None,
             Some((i, source)) => {
@@ -105,6 +133,8 @@ impl LoadedScene {
             path: path.map(Path::to_path_buf),
             groom,
             meshes,
+            animated,
+            mesh_hashes,
             target_points,
             inputs,
             warnings,

@@ -79,7 +79,7 @@ pub const RUN_METADATA: &str = "hair.run";
 
 /// The simulation of `loaded`, with its density target set.
 fn new_simulation(loaded: &LoadedScene) -> Result<Simulation> {
-    let mut sim = Simulation::new(&loaded.scene, &loaded.groom, &loaded.meshes)?;
+    let mut sim = Simulation::with_animated(&loaded.scene, &loaded.groom, &loaded.meshes, &loaded.animated)?;
     if let Some(points) = &loaded.target_points {
         sim.set_density_target(points)?;
     }

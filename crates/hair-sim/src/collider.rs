@@ -374,7 +374,9 @@ impl ColliderSet {
 
     /// Whether some shape deforms.
     pub fn deforms(&self) -> bool {
-        self.shapes.iter().any(|s| matches!(s, ColliderShape::Deforming(_)))
+        self.shapes
+            .iter()
+            .any(|s| matches!(s, ColliderShape::Deforming(_)))
     }
 
     /// Sum of the deforming shapes' `S(t)` at the end of the current step

@@ -7,7 +7,8 @@ use hair_sim::effects::{CollisionsParams, EffectSpec};
 use hair_sim::scene::{KeyframeSpec, ScalpSpec};
 use hair_sim::{Simulation, V3};
 use hair_testkit::deforming::{
-    ELLIPSOID_CENTER, bake_rigid, deforming_head, deforming_scene, groom_on_mesh, moving_slab, sequence_collider,
+    ELLIPSOID_CENTER, bake_rigid, deforming_head, deforming_scene, groom_on_mesh, moving_slab,
+    sequence_collider,
 };
 use hair_testkit::scenes::{SceneExt, collisions, default_springs, gravity, springs, supplied};
 use hair_testkit::threads::with_threads;
@@ -21,9 +22,16 @@ const FPS: f64 = 24.0;
 fn parry_at(anim: &AnimatedMesh, time_s: f64) -> TriMesh {
     let mut p = Vec::new();
     anim.positions_at(time_s, &mut p);
-    let v: Vec<G> = p.iter().map(|p| G::new(p.x as f32, p.y as f32, p.z as f32)).collect();
-    TriMesh::with_flags(v, anim.triangles().to_vec(), TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES)
-        .unwrap()
+    let v: Vec<G> = p
+        .iter()
+        .map(|p| G::new(p.x as f32, p.y as f32, p.z as f32))
+        .collect();
+    TriMesh::with_flags(
+        v,
+        anim.triangles().to_vec(),
+        TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES,
+    )
+    .unwrap()
 }
 
 fn g(p: &V3) -> G {
@@ -73,7 +81,10 @@ fn roots_ride_on_the_deforming_scalp_and_first_segments_keep_their_angle() {
         }
     }
     assert!(worst_d < 1e-5, "a root left the scalp by {worst_d} m");
-    assert!(worst_a < 0.5, "a first segment turned {worst_a} degrees against the surface");
+    assert!(
+        worst_a < 0.5,
+        "a first segment turned {worst_a} degrees against the surface"
+    );
     // The head did move: the last frame's roots are far from the first's.
     let moved = (sim.positions_f64()[0] - groom.positions()[0].cast::<f64>()).norm();
     assert!(moved > 0.01, "roots moved only {moved} m");
@@ -122,10 +133,18 @@ fn a_rigid_motion_as_a_mesh_sequence_matches_the_same_keyframes() {
         a.step_frame().unwrap();
         b.step_frame().unwrap();
         let (xa, xb) = (a.positions_f64(), b.positions_f64());
-        let ms = xa.iter().zip(xb).map(|(p, q)| (p - q).norm_squared()).sum::<f64>() / xa.len() as f64;
+        let ms = xa
+            .iter()
+            .zip(xb)
+            .map(|(p, q)| (p - q).norm_squared())
+            .sum::<f64>()
+            / xa.len() as f64;
         worst = worst.max(ms.sqrt());
     }
-    assert!(worst < 1e-4, "state RMS {worst} m between keyframes and the baked sequence");
+    assert!(
+        worst < 1e-4,
+        "state RMS {worst} m between keyframes and the baked sequence"
+    );
     // The motion was not trivial: the tips travelled centimetres.
     let travel = (a.positions_f64()[9] - groom.positions()[9].cast::<f64>()).norm();
     assert!(travel > 0.02, "tip moved only {travel} m");
@@ -139,7 +158,13 @@ fn a_rising_shoulder_lifts_the_strands_lying_on_it() {
     let thickness = CollisionsParams::default().thickness_m;
     let frames = 24;
     let rise = V3::new(0.0, 0.03, 0.0);
-    let slab = moving_slab(V3::new(0.0, -0.1, -0.1), V3::new(0.3, 0.0, 0.1), rise, frames + 1, FPS);
+    let slab = moving_slab(
+        V3::new(0.0, -0.1, -0.1),
+        V3::new(0.3, 0.0, 0.1),
+        rise,
+        frames + 1,
+        FPS,
+    );
     // Each strand: a root on a still scalp triangle 5 cm above the block's
     // edge, then a run lying on the block's top.
     let lists: Vec<Vec<Vec3>> = (0..5)
@@ -152,7 +177,11 @@ fn a_rising_shoulder_lifts_the_strands_lying_on_it() {
         .collect();
     let groom = Groom::from_strands(lists).unwrap();
     let scalp = AnimatedMesh::still(&TriangleMesh {
-        vertices: vec![Vec3::new(-0.1, 0.05, -0.2), Vec3::new(0.0, 0.05, 0.2), Vec3::new(0.1, 0.05, -0.2)],
+        vertices: vec![
+            Vec3::new(-0.1, 0.05, -0.2),
+            Vec3::new(0.0, 0.05, 0.2),
+            Vec3::new(0.1, 0.05, -0.2),
+        ],
         normals: None,
         triangles: vec![[0, 1, 2]],
     })
@@ -174,10 +203,17 @@ fn a_rising_shoulder_lifts_the_strands_lying_on_it() {
             }
         }
     }
-    assert!(lowest_above_top > -thickness, "a vertex is {lowest_above_top} m below the risen top");
+    assert!(
+        lowest_above_top > -thickness,
+        "a vertex is {lowest_above_top} m below the risen top"
+    );
     let x = sim.positions_f64();
     // The middle strand (z = 0) stays on the top and rises with it.
-    assert!(x[30].y > 0.025, "the middle of a strand was not lifted: {:?}", x[30]);
+    assert!(
+        x[30].y > 0.025,
+        "the middle of a strand was not lifted: {:?}",
+        x[30]
+    );
 
     let (anim, groom, scene) = head_setup(24);
     let mut sim = Simulation::with_animated(&scene, &groom, &[], std::slice::from_ref(&anim)).unwrap();
@@ -191,12 +227,16 @@ fn a_rising_shoulder_lifts_the_strands_lying_on_it() {
             }
             let q = tm.project_local_point(g(p), false);
             if q.is_inside {
-                let d = (V3::new(f64::from(q.point.x), f64::from(q.point.y), f64::from(q.point.z)) - p).norm();
+                let d =
+                    (V3::new(f64::from(q.point.x), f64::from(q.point.y), f64::from(q.point.z)) - p).norm();
                 deepest = deepest.max(d);
             }
         }
     }
-    assert!(deepest <= thickness, "a vertex ended {deepest} m inside the deforming head");
+    assert!(
+        deepest <= thickness,
+        "a vertex ended {deepest} m inside the deforming head"
+    );
 }
 
 fn still_scalp() -> ScalpSpec {
@@ -227,7 +267,11 @@ fn static_friction_carries_a_particle_at_the_moving_surface_speed() {
         let tip = Vec3::new(0.0, thickness as f32, 0.0);
         let groom = Groom::from_strands([vec![Vec3::new(0.0, 0.3, 0.0), tip]]).unwrap();
         let scalp = AnimatedMesh::still(&TriangleMesh {
-            vertices: vec![Vec3::new(-0.1, 0.3, -0.1), Vec3::new(0.0, 0.3, 0.1), Vec3::new(0.1, 0.3, -0.1)],
+            vertices: vec![
+                Vec3::new(-0.1, 0.3, -0.1),
+                Vec3::new(0.0, 0.3, 0.1),
+                Vec3::new(0.1, 0.3, -0.1),
+            ],
             normals: None,
             triangles: vec![[0, 1, 2]],
         })
@@ -255,8 +299,14 @@ fn static_friction_carries_a_particle_at_the_moving_surface_speed() {
     };
     let stuck = run(0.8);
     let free = run(0.0);
-    assert!((stuck - 1.0).abs() < 0.02, "static friction carried it at {stuck} of the surface speed");
-    assert!(free.abs() < 0.05, "without friction it still moved at {free} of the surface speed");
+    assert!(
+        (stuck - 1.0).abs() < 0.02,
+        "static friction carried it at {stuck} of the surface speed"
+    );
+    assert!(
+        free.abs() < 0.05,
+        "without friction it still moved at {free} of the surface speed"
+    );
 }
 
 #[test]
@@ -267,7 +317,10 @@ fn a_deforming_run_is_bit_identical_on_one_and_two_threads() {
         for _ in 0..12 {
             sim.step_frame().unwrap();
         }
-        sim.positions_f64().iter().flat_map(|p| p.iter().map(|c| c.to_bits())).collect::<Vec<u64>>()
+        sim.positions_f64()
+            .iter()
+            .flat_map(|p| p.iter().map(|c| c.to_bits()))
+            .collect::<Vec<u64>>()
     };
     let one = with_threads(1, run);
     let two = with_threads(2, run);
@@ -277,17 +330,25 @@ fn a_deforming_run_is_bit_identical_on_one_and_two_threads() {
 #[test]
 fn a_root_far_from_the_scalp_is_refused_naming_the_strand() {
     let (anim, groom, scene) = head_setup(4);
-    let mut strands: Vec<Vec<Vec3>> = (0..groom.strand_count()).map(|s| groom.strand(s).positions.to_vec()).collect();
+    let mut strands: Vec<Vec<Vec3>> = (0..groom.strand_count())
+        .map(|s| groom.strand(s).positions.to_vec())
+        .collect();
     for v in &mut strands[3] {
         *v += Vec3::new(0.0, 0.05, 0.0);
     }
     let far = Groom::from_strands(strands).unwrap();
     let e = Simulation::with_animated(&scene, &far, &[], std::slice::from_ref(&anim)).unwrap_err();
     let text = e.to_string();
-    assert!(text.contains("strand 3") && text.contains("from the scalp"), "{text}");
+    assert!(
+        text.contains("strand 3") && text.contains("from the scalp"),
+        "{text}"
+    );
     // Head keyframes with a deforming collider are refused, not mixed.
     let mut keyed = scene.clone();
-    keyed = keyed.head_keys([0.0; 3], &[(0.0, [1.0, 0.0, 0.0, 0.0]), (1.0, [1.0, 0.0, 0.0, 0.0])]);
+    keyed = keyed.head_keys(
+        [0.0; 3],
+        &[(0.0, [1.0, 0.0, 0.0, 0.0]), (1.0, [1.0, 0.0, 0.0, 0.0])],
+    );
     let e = Simulation::with_animated(&keyed, &groom, &[], std::slice::from_ref(&anim)).unwrap_err();
     assert!(e.to_string().contains("keyframes"), "{e}");
     // The wrong number of animated meshes.

@@ -33,12 +33,7 @@ pub fn bake(mesh: &TriangleMesh, frames: usize, fps: f64, motion: impl Fn(V3, f6
     let times: Vec<f64> = (0..frames).map(|k| k as f64 / fps).collect();
     let positions = times
         .iter()
-        .map(|&t| {
-            mesh.vertices
-                .iter()
-                .map(|v| motion(v.cast(), t).cast())
-                .collect()
-        })
+        .map(|&t| mesh.vertices.iter().map(|v| motion(v.cast(), t).cast()).collect())
         .collect();
     AnimatedMesh::new(mesh.triangles.clone(), times, positions).unwrap_or_else(|e| panic!("{e}"))
 }
@@ -86,7 +81,13 @@ pub fn moving_slab(lo: V3, hi: V3, velocity: V3, frames: usize, fps: f64) -> Ani
 /// A groom of up to `strands` straight strands of `vertices` vertices and
 /// `length_m`, rooted at the centroids of triangles of `mesh` whose
 /// centroid is at least `min_y` high, growing along the face normal.
-pub fn groom_on_mesh(mesh: &TriangleMesh, strands: usize, vertices: usize, length_m: f64, min_y: f64) -> Groom {
+pub fn groom_on_mesh(
+    mesh: &TriangleMesh,
+    strands: usize,
+    vertices: usize,
+    length_m: f64,
+    min_y: f64,
+) -> Groom {
     let candidates: Vec<(V3, V3)> = mesh
         .triangles
         .iter()
@@ -103,7 +104,11 @@ pub fn groom_on_mesh(mesh: &TriangleMesh, strands: usize, vertices: usize, lengt
         .iter()
         .step_by(step)
         .take(strands)
-        .map(|(root, n)| (0..vertices).map(|i| (root + n * (seg * i as f64)).cast()).collect())
+        .map(|(root, n)| {
+            (0..vertices)
+                .map(|i| (root + n * (seg * i as f64)).cast())
+                .collect()
+        })
         .collect();
     Groom::from_strands(lists).unwrap_or_else(|e| panic!("{e}"))
 }

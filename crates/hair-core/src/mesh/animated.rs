@@ -59,7 +59,11 @@ impl AnimatedMesh {
         if frames.is_empty() || frames.len() != times_s.len() {
             return refuse(
                 0,
-                format!("{} frames and {} frame times: need at least one frame and one time each", frames.len(), times_s.len()),
+                format!(
+                    "{} frames and {} frame times: need at least one frame and one time each",
+                    frames.len(),
+                    times_s.len()
+                ),
             );
         }
         if triangles.is_empty() {
@@ -71,10 +75,19 @@ impl AnimatedMesh {
         }
         for (k, (f, &t)) in frames.iter().zip(&times_s).enumerate() {
             if !t.is_finite() || (k > 0 && t <= times_s[k - 1]) {
-                return refuse(k, format!("time {t} s is not finite and after the previous frame's"));
+                return refuse(
+                    k,
+                    format!("time {t} s is not finite and after the previous frame's"),
+                );
             }
             if f.len() != n {
-                return refuse(k, format!("{} vertices, the first frame has {n} (the topology must not change)", f.len()));
+                return refuse(
+                    k,
+                    format!(
+                        "{} vertices, the first frame has {n} (the topology must not change)",
+                        f.len()
+                    ),
+                );
             }
             if let Some(i) = f.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
                 return refuse(k, format!("vertex {i} is not finite ({:?})", f[i]));
@@ -199,7 +212,11 @@ mod tests {
     use super::*;
 
     fn tri(z: f32) -> Vec<Vec3> {
-        vec![Vec3::new(0.0, 0.0, z), Vec3::new(1.0, 0.0, z), Vec3::new(0.0, 1.0, z)]
+        vec![
+            Vec3::new(0.0, 0.0, z),
+            Vec3::new(1.0, 0.0, z),
+            Vec3::new(0.0, 1.0, z),
+        ]
     }
 
     #[test]
@@ -225,7 +242,12 @@ mod tests {
         assert!(e.reason.contains("2 vertices") && e.reason.contains("3"), "{e}");
         let mut nan = tri(1.0);
         nan[2].y = f32::NAN;
-        let e = AnimatedMesh::new(vec![[0, 1, 2]], vec![0.0, 1.0, 2.0], vec![tri(0.0), tri(0.5), nan]).unwrap_err();
+        let e = AnimatedMesh::new(
+            vec![[0, 1, 2]],
+            vec![0.0, 1.0, 2.0],
+            vec![tri(0.0), tri(0.5), nan],
+        )
+        .unwrap_err();
         assert_eq!(e.frame, 2);
         assert!(e.reason.contains("vertex 2"), "{e}");
         let e = AnimatedMesh::new(vec![[0, 1, 3]], vec![0.0], vec![tri(0.0)]).unwrap_err();

@@ -56,7 +56,8 @@ impl DeformingCollider {
     pub fn set_step(&mut self, t0: f64, t1: f64) {
         self.state.set_step(t0, t1);
         self.glam.clear();
-        self.glam.extend(self.state.positions.iter().map(parry_glam::to_glam));
+        self.glam
+            .extend(self.state.positions.iter().map(parry_glam::to_glam));
         self.mesh.set_vertices(&self.glam);
         self.swept_l1_m = self.state.swept_l1(t1);
     }
@@ -85,11 +86,14 @@ impl DeformingCollider {
         let n = if l > 1e-9 {
             Some(diff / l * d.signum())
         } else {
-            (x[t[1]] - x[t[0]]).cross(&(x[t[2]] - x[t[0]])).try_normalize(1e-30)
+            (x[t[1]] - x[t[0]])
+                .cross(&(x[t[2]] - x[t[0]]))
+                .try_normalize(1e-30)
         };
         let bary = loc.barycentric_coordinates().unwrap_or([1.0 / 3.0; 3]);
         let v = &self.state.velocities;
-        let velocity = v[t[0]] * f64::from(bary[0]) + v[t[1]] * f64::from(bary[1]) + v[t[2]] * f64::from(bary[2]);
+        let velocity =
+            v[t[0]] * f64::from(bary[0]) + v[t[1]] * f64::from(bary[1]) + v[t[2]] * f64::from(bary[2]);
         // The exact distance is 1-Lipschitz and |Δp|₂ <= |Δp|₁.
         let clearance = (d - band).max(0.0);
         (n.map(|n| (d, n, velocity)), clearance)

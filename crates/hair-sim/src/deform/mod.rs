@@ -47,7 +47,11 @@ impl DeformingState {
     /// The state of `mesh` at `time_s`, at rest.
     pub fn new(mesh: AnimatedMesh, time_s: f64) -> Self {
         let (representative, weld) = weld(&mesh);
-        let triangles = mesh.triangles().iter().map(|t| t.map(|i| weld[i as usize])).collect();
+        let triangles = mesh
+            .triangles()
+            .iter()
+            .map(|t| t.map(|i| weld[i as usize]))
+            .collect();
         let mut swept_at_frame = vec![0.0];
         for k in 0..mesh.frame_count() - 1 {
             let last = swept_at_frame[k];
@@ -83,7 +87,8 @@ impl DeformingState {
         self.mesh.positions_at(t1, &mut self.scratch);
         let rep = &self.representative;
         self.positions.clear();
-        self.positions.extend(rep.iter().map(|&i| self.scratch[i as usize]));
+        self.positions
+            .extend(rep.iter().map(|&i| self.scratch[i as usize]));
         self.velocities.clear();
         if t1 > t0 {
             self.mesh.positions_at(t0, &mut self.scratch);

@@ -197,7 +197,11 @@ impl Collisions {
             let p_local = to_local.apply(&s.x[i]);
             let query = if let Some(c) = cache.as_deref_mut().map(|c| &mut c[i]) {
                 let moved = p_local - c.at;
-                let surface = if deforms { (swept - c.swept_l1_m).abs() } else { 0.0 };
+                let surface = if deforms {
+                    (swept - c.swept_l1_m).abs()
+                } else {
+                    0.0
+                };
                 if moved.x.abs() + moved.y.abs() + moved.z.abs() + surface < c.l1_m {
                     // Certainly out of contact: what the query would give.
                     depth[i] = 0.0;

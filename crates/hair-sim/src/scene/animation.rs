@@ -90,7 +90,11 @@ fn frame_field(pattern: &str) -> Option<(usize, usize, usize)> {
     if rest.as_bytes().get(digits) != Some(&b'd') {
         return None;
     }
-    let width = if digits == 0 { 0 } else { rest[..digits].parse().ok()? };
+    let width = if digits == 0 {
+        0
+    } else {
+        rest[..digits].parse().ok()?
+    };
     Some((start, start + 1 + digits + 1, width))
 }
 

@@ -48,8 +48,8 @@ mod animation;
 mod keys;
 mod sections;
 
-pub(crate) use keys::vector3;
 pub use animation::{MAX_MESH_FRAMES, MeshAnimationSpec, ScalpSpec, frame_path};
+pub(crate) use keys::vector3;
 pub use keys::{Invalid, KeyPath, MAX_COORDINATE_M};
 pub use sections::{
     ColliderSpec, EventSpec, GroomSpec, HeadSpec, Integrator, KeyframeSpec, Limits, LinearSolver,
@@ -204,7 +204,15 @@ impl Scene {
         self.colliders
             .iter()
             .enumerate()
-            .filter(|(_, c)| matches!(c, ColliderSpec::Mesh { animation: Some(_), .. }))
+            .filter(|(_, c)| {
+                matches!(
+                    c,
+                    ColliderSpec::Mesh {
+                        animation: Some(_),
+                        ..
+                    }
+                )
+            })
             .map(|(i, _)| i)
             .collect()
     }
@@ -233,7 +241,9 @@ impl Scene {
             })
             .collect();
         if let Some(ScalpSpec {
-            path: Some(p), animation, ..
+            path: Some(p),
+            animation,
+            ..
         }) = &self.scalp
         {
             out.push((p.as_str(), animation.as_ref()));
@@ -317,7 +327,9 @@ impl Scene {
             .iter()
             .filter_map(|c| match c {
                 ColliderSpec::Mesh {
-                    path, animation: None, ..
+                    path,
+                    animation: None,
+                    ..
                 } => Some(path.as_str()),
                 _ => None,
             })
