@@ -44,7 +44,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         position: args.tol,
         velocity: tol_velocity,
     };
-    let d = diff_logs(&args.a, &args.b, tol)?;
+    let mut d = diff_logs(&args.a, &args.b, tol)?;
+    d.scene.extend(mesh_differences(&args.a, &args.b)?);
     let verdict = if d.matches() {
         ExitCode::SUCCESS
     } else {
@@ -187,4 +188,29 @@ fn print_checkpoints(d: &LogDiff) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The meshes of a deforming character whose files differ between the two
+/// logs (by the content hashes the runs recorded), as scene differences
+/// `meshes."PATH"`.
+fn mesh_differences(a: &std::path::Path, b: &std::path::Path) -> Result<Vec<hair_io::log::ParamDiff>> {
+    let meshes = |p: &std::path::Path| -> Result<std::collections::BTreeMap<String, String>> {
+        let r = hair_io::log::FrameLogReader::open(p)?;
+        Ok(r.summary()
+            .metadata
+            .get(hair_pipeline::MESHES_METADATA)
+            .cloned()
+            .unwrap_or_default())
+    };
+    let (ma, mb) = (meshes(a)?, meshes(b)?);
+    let keys: std::collections::BTreeSet<&String> = ma.keys().chain(mb.keys()).collect();
+    Ok(keys
+        .into_iter()
+        .filter(|k| ma.get(*k) != mb.get(*k))
+        .map(|k| hair_io::log::ParamDiff {
+            key: format!("meshes.{k:?} (content hash)"),
+            a: ma.get(k).cloned(),
+            b: mb.get(k).cloned(),
+        })
+        .collect())
 }

@@ -60,6 +60,58 @@ fn mesh_summary(mesh: &TriangleMesh) -> Value {
     })
 }
 
+/// The frames, vertices, triangles and bounds over time of the OBJ
+/// sequence `pattern` (`bust.%04d.obj`): the first existing frame number up
+/// to 10000, and every consecutive frame after it.
+fn sequence_summary(pattern: &Path) -> Result<Value> {
+    let text = pattern.display().to_string();
+    let exists = |f: u64| Path::new(&hair_sim::scene::frame_path(&text, f)).is_file();
+    let Some(first) = (0..=10_000).find(|&f| exists(f)) else {
+        anyhow::bail!("{text}: no frame of the sequence found (frame numbers 0..=10000)");
+    };
+    let mut last = first;
+    while last - first + 1 < hair_sim::scene::MAX_MESH_FRAMES && exists(last + 1) {
+        last += 1;
+    }
+    let spec = hair_sim::scene::MeshAnimationSpec::ObjSequence {
+        first_frame: first,
+        last_frame: last,
+        frame_rate: 24.0,
+        start_time_s: 0.0,
+    };
+    let seq = hair_pipeline::sequence::load_animated(&text, Some(&spec), |p: &str| PathBuf::from(p))?;
+    let m = &seq.mesh;
+    let bounds = m.bounds_per_frame();
+    let mut all = bounds[0];
+    for b in &bounds {
+        all = Aabb {
+            min: all.min.inf(&b.min),
+            max: all.max.sup(&b.max),
+        };
+    }
+    let moved = (0..m.vertex_count())
+        .map(|i| {
+            (0..m.frame_count())
+                .map(|k| (m.frame(k)[i] - m.frame(0)[i]).norm())
+                .fold(0.0f32, f32::max)
+        })
+        .fold(0.0f32, f32::max);
+    Ok(json!({
+        "kind": "mesh_sequence",
+        "first_frame": first,
+        "last_frame": last,
+        "frames": m.frame_count(),
+        "vertices": m.vertex_count(),
+        "triangles": m.triangles().len(),
+        "bounds_over_time": bounds_json(&all),
+        "bounds_first_frame": bounds_json(&bounds[0]),
+        "bounds_last_frame": bounds_json(&bounds[bounds.len() - 1]),
+        "largest_vertex_displacement_m": moved,
+        "content_hash": hair_pipeline::sequence::content_hash(&seq.files)?,
+        "as_collider_first_frame": mesh_summary(&m.frame_mesh(0))["as_collider"],
+    }))
+}
+
 /// Prints a summary value as indented `key: value` lines.
 pub fn print_text(v: &Value, indent: usize) -> Result<()> {
     if let Value::Object(map) = v {
@@ -120,6 +172,7 @@ pub fn log_summary(path: &Path) -> Result<Value> {
         "channels": channels,
         "stages": s.stages,
         "scene": scene,
+        "meshes": s.metadata.get(hair_pipeline::MESHES_METADATA),
         "recovered": s.recovered.as_ref().map(|r| json!({
             "frames_recovered": r.frames_recovered, "valid_bytes": r.valid_bytes, "reason": r.reason })),
     }))
@@ -153,6 +206,8 @@ pub fn scene_summary(path: &Path) -> Result<Value> {
         "colliders": scene.colliders.len(),
         "effects": scene.effect_kinds(),
         "head_keyframes": scene.head.keyframes.len(),
+        "deforming_colliders": scene.deforming_colliders(),
+        "animated_meshes": scene.animated_mesh_sources().iter().map(|(p, _)| *p).collect::<Vec<_>>(),
         "events": scene.events.len(),
     }))
 }
@@ -182,7 +237,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
+    let is_sequence = path.to_str().is_some_and(|p| p.contains('%'));
     let mut summary = match ext.as_str() {
+        _ if is_sequence && !path.is_file() => sequence_summary(path)?,
         "mcap" => log_summary(path)?,
         "toml" => scene_summary(path)?,
         _ if is_mesh(path)? => mesh_summary(&hair_io::load_mesh(path)?),

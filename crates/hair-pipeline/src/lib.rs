@@ -30,4 +30,4 @@ pub mod sequence;
 
 pub use load::{LoadedScene, SOURCE_METADATA};
 pub use outputs::{refuse_overwriting, same_file};
-pub use run::{RUN_METADATA, ResumeInfo, RunReport, resume_log, simulate_to_log};
+pub use run::{MESHES_METADATA, RUN_METADATA, ResumeInfo, RunReport, resume_log, simulate_to_log};

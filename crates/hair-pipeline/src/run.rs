@@ -77,6 +77,11 @@ pub struct RunReport {
 /// and `checkpoint_every`, which a resume follows.
 pub const RUN_METADATA: &str = "hair.run";
 
+/// Log metadata record of the meshes a deforming character's run used:
+/// scene path (a sequence's pattern) to the content hash of its files
+/// ([`crate::sequence::content_hash`]).
+pub const MESHES_METADATA: &str = "hair.meshes";
+
 /// The simulation of `loaded`, with its density target set.
 fn new_simulation(loaded: &LoadedScene) -> Result<Simulation> {
     let mut sim = Simulation::with_animated(&loaded.scene, &loaded.groom, &loaded.meshes, &loaded.animated)?;
@@ -129,6 +134,12 @@ pub fn simulate_to_log(
         ),
     ]);
     log.write_metadata(RUN_METADATA, &plan)?;
+    if !loaded.animated.is_empty() {
+        // Which character the run used: a scene path names a sequence, the
+        // hash its contents. Rigid scenes keep the log they always wrote.
+        let meshes: BTreeMap<String, String> = loaded.mesh_hashes.iter().cloned().collect();
+        log.write_metadata(MESHES_METADATA, &meshes)?;
+    }
     let mut run = Run::new(&sim, options, frames);
     let t = Instant::now();
     let ckpt = options

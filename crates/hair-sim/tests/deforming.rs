@@ -312,8 +312,9 @@ fn static_friction_carries_a_particle_at_the_moving_surface_speed() {
 #[test]
 fn a_deforming_run_is_bit_identical_on_one_and_two_threads() {
     let (anim, groom, scene) = head_setup(12);
-    let run = || {
+    let run = |cache: bool| {
         let mut sim = Simulation::with_animated(&scene, &groom, &[], std::slice::from_ref(&anim)).unwrap();
+        sim.set_contact_cache(cache);
         for _ in 0..12 {
             sim.step_frame().unwrap();
         }
@@ -322,9 +323,14 @@ fn a_deforming_run_is_bit_identical_on_one_and_two_threads() {
             .flat_map(|p| p.iter().map(|c| c.to_bits()))
             .collect::<Vec<u64>>()
     };
-    let one = with_threads(1, run);
-    let two = with_threads(2, run);
+    let one = with_threads(1, || run(true));
+    let two = with_threads(2, || run(true));
     assert!(one == two, "1 and 2 threads differ");
+    // The contact cache (clearances and bounded queries) changes no bit.
+    assert!(
+        with_threads(2, || run(false)) == two,
+        "the contact cache changed the result"
+    );
 }
 
 #[test]

@@ -30,6 +30,7 @@ pub mod meshes;
 pub mod mutation;
 pub mod scenes;
 pub mod shapes;
+pub mod skinning;
 pub mod states;
 pub mod strands;
 pub mod threads;

@@ -9,6 +9,7 @@
 //! effect, writing the MCAP frame log and rendering
 //! ([`crate::render::time_render`]).
 
+mod deforming;
 mod effects;
 mod stages;
 
@@ -156,6 +157,7 @@ pub fn run(out: &Path, effort: Effort) -> Result<SpeedReport> {
     md += &stages::splatting(&subjects, effort)?;
     md += &stages::sdf(&subjects, effort)?;
     md += &stages::simulation(&subjects, effort)?;
+    md += &deforming::deforming_cost(&subjects, effort)?;
     if let Some(s) = subjects.first() {
         md += &effects::effect_costs(&s.groom, s.mesh.as_ref(), 0.002, effort)?;
     }

@@ -71,9 +71,32 @@ impl DeformingCollider {
     /// point of the surface to `p`, and a clearance (`|Δp|₁` the point may
     /// move, the surface held, and stay at least `band` away).
     pub fn contact(&self, p: &V3, band: f64) -> (Option<(f64, V3, V3)>, f64) {
-        let (proj, (tri, loc)) = self
+        let (proj, location) = self
             .mesh
             .project_local_point_and_get_location(parry_glam::to_glam(p), false);
+        self.answer(p, band, proj, location)
+    }
+
+    /// [`DeformingCollider::contact`] for a point known to be outside the
+    /// mesh: `None` when the surface is farther than `max_dist` (a query
+    /// that prunes the bounding-volume tree at `max_dist`, several times
+    /// cheaper than the unbounded one away from the surface).
+    pub fn contact_outside(&self, p: &V3, band: f64, max_dist: f64) -> Option<(Option<(f64, V3, V3)>, f64)> {
+        let (proj, location) = self.mesh.project_local_point_and_get_location_with_max_dist(
+            parry_glam::to_glam(p),
+            false,
+            max_dist as f32,
+        )?;
+        Some(self.answer(p, band, proj, location))
+    }
+
+    fn answer(
+        &self,
+        p: &V3,
+        band: f64,
+        proj: parry3d::query::PointProjection,
+        (tri, loc): (u32, parry3d::shape::TrianglePointLocation),
+    ) -> (Option<(f64, V3, V3)>, f64) {
         let closest = parry_glam::from_glam(proj.point);
         let diff = p - closest;
         let l = diff.norm();

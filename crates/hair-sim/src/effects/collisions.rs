@@ -109,6 +109,10 @@ pub struct Clearance {
     /// moves toward the vertex by at most the change of that value, which
     /// the skip takes off the clearance (always 0 for rigid colliders).
     pub swept_l1_m: f64,
+    /// How far (`|Δp|₁`, with the surfaces' motion) the vertex is certainly
+    /// outside every deforming collider: within it the next query of a
+    /// deforming mesh is bounded ([`ColliderSet::contact_outside`]).
+    pub outside_l1_m: f64,
 }
 
 /// The per-vertex contact state of one chunk of strands.
@@ -202,16 +206,25 @@ impl Collisions {
                 } else {
                     0.0
                 };
-                if moved.x.abs() + moved.y.abs() + moved.z.abs() + surface < c.l1_m {
+                let moved = moved.x.abs() + moved.y.abs() + moved.z.abs() + surface;
+                if moved < c.l1_m {
                     // Certainly out of contact: what the query would give.
                     depth[i] = 0.0;
                     continue;
                 }
-                let (q, clearance) = self.query(colliders, deforms, &p_local, true);
+                let (q, clearance, outside_l1_m) = if deforms {
+                    let outside = moved < c.outside_l1_m;
+                    let (q, c, o) = colliders.contact_outside(&p_local, self.params.thickness_m, outside);
+                    (q.map(|q| (q.distance, q.normal, q.velocity)), c, o)
+                } else {
+                    let (q, c) = self.query(colliders, false, &p_local, true);
+                    (q, c, 0.0)
+                };
                 *c = Clearance {
                     at: p_local,
                     l1_m: clearance,
                     swept_l1_m: swept,
+                    outside_l1_m,
                 };
                 q
             } else {
