@@ -169,6 +169,10 @@ pub fn collider_meshes(scene: &Scene, scene_dir: Option<&Path>, log_path: &Path)
                 let c = Vec3::new(center[0] as f32, center[1] as f32, center[2] as f32);
                 out.push(TriangleMesh::uv_sphere(c, *radius_m as f32 * 0.97, 48, 64));
             }
+            // A deforming mesh is drawn frame by frame ([`deforming_meshes_at`]).
+            ColliderSpec::Mesh {
+                animation: Some(_), ..
+            } => {}
             ColliderSpec::Mesh { path, .. } => {
                 let candidates = [scene_dir, log_path.parent()]
                     .into_iter()
@@ -182,6 +186,43 @@ pub fn collider_meshes(scene: &Scene, scene_dir: Option<&Path>, log_path: &Path)
                 }
             }
             ColliderSpec::Capsule { .. } => {}
+        }
+    }
+    out
+}
+
+/// The deforming mesh colliders of a scene as they are at `time_s`: each
+/// sequence's frame nearest that time, found like [`collider_meshes`]'s
+/// files (a missing frame is noted and not drawn).
+pub fn deforming_meshes_at(
+    scene: &Scene,
+    scene_dir: Option<&Path>,
+    log_path: &Path,
+    time_s: f64,
+) -> Vec<TriangleMesh> {
+    let mut out = Vec::new();
+    for (pattern, animation) in scene.animated_mesh_sources() {
+        let Some(a) = animation else { continue };
+        let frames = a.frames();
+        let Some(&(frame, _)) = frames
+            .iter()
+            .min_by(|x, y| (x.1 - time_s).abs().total_cmp(&(y.1 - time_s).abs()))
+        else {
+            continue;
+        };
+        let path = hair_sim::scene::frame_path(pattern, frame);
+        let candidates = [scene_dir, log_path.parent()]
+            .into_iter()
+            .flatten()
+            .map(|d| d.join(&path));
+        match candidates
+            .chain([PathBuf::from(&path)])
+            .find(|p| p.is_file())
+            .map(hair_io::load_mesh)
+        {
+            Some(Ok(m)) => out.push(m),
+            Some(Err(e)) => eprintln!("note: deforming mesh not drawn: {e}"),
+            None => eprintln!("note: deforming mesh {path} not found; not drawn"),
         }
     }
     out
@@ -299,16 +340,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .as_deref()
         .map(|t| Scene::from_toml_str(t, "scene in log"))
         .transpose()?;
+    let scene_dir = summary
+        .metadata
+        .get(SOURCE_METADATA)
+        .and_then(|m| m.get("scene_dir"))
+        .map(PathBuf::from);
     let colliders = match (&extra_head, &scene) {
         (Some(h), _) => vec![h.clone()],
-        (None, Some(s)) => {
-            let dir = summary
-                .metadata
-                .get(SOURCE_METADATA)
-                .and_then(|m| m.get("scene_dir"))
-                .map(PathBuf::from);
-            collider_meshes(s, dir.as_deref(), &args.input)
-        }
+        (None, Some(s)) => collider_meshes(s, scene_dir.as_deref(), &args.input),
         (None, None) => Vec::new(),
     };
     if args.frames.is_some() {
@@ -327,7 +366,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
             Some(t) => (t.rotation, [t.translation.x, t.translation.y, t.translation.z]),
             None => (UnitQuaternion::identity(), [0.0; 3]),
         };
-        let head = (!colliders.is_empty()).then(|| merged_posed(&colliders, &rotation, translation));
+        let mut drawn = colliders.clone();
+        if let (None, Some(s)) = (&extra_head, &scene) {
+            drawn.extend(deforming_meshes_at(
+                s,
+                scene_dir.as_deref(),
+                &args.input,
+                frame.time_s,
+            ));
+        }
+        let head = (!drawn.is_empty()).then(|| merged_posed(&drawn, &rotation, translation));
         let pose = Pose {
             keyhairs: &keyhairs,
             rest: Some(&rest),
