@@ -158,3 +158,72 @@ fn bad_sequences_are_refused_naming_file_and_frame() {
     let o = run();
     assert!(o.status.success(), "{}", text(&o));
 }
+
+#[test]
+fn a_deforming_run_logs_the_same_bytes_on_one_and_two_threads_and_diff_names_a_changed_mesh() {
+    let dir = hair_testkit::files::scratch("deforming_cli", "threads");
+    let scene = deforming_scene(&dir, 6);
+    let log = |threads: &str, name: &str| {
+        let out = dir.join(name);
+        let o = hair(&[
+            "simulate",
+            scene.to_str().unwrap(),
+            "--threads",
+            threads,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        out
+    };
+    let (one, two) = (log("1", "one.mcap"), log("2", "two.mcap"));
+    assert!(
+        std::fs::read(&one).unwrap() == std::fs::read(&two).unwrap(),
+        "1 and 2 threads logged different bytes"
+    );
+    // The log names the sequence and its content hash.
+    let o = hair(&["inspect", one.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        v["meshes"]["head.%04d.obj"]
+            .as_str()
+            .is_some_and(|h| h.len() == 16),
+        "{v}"
+    );
+    // One frame of the character changed: diff names the sequence.
+    let f = dir.join("head.0017.obj");
+    let moved: String = std::fs::read_to_string(&f)
+        .unwrap()
+        .lines()
+        .enumerate()
+        .map(
+            |(i, l)| match (i, l.split_whitespace().collect::<Vec<_>>().as_slice()) {
+                (0, ["v", x, y, z]) => format!("v {} {y} {z}\n", x.parse::<f64>().unwrap() + 0.001),
+                _ => format!("{l}\n"),
+            },
+        )
+        .collect();
+    std::fs::write(&f, moved).unwrap();
+    let changed = log("2", "changed.mcap");
+    let o = hair(&["diff", one.to_str().unwrap(), changed.to_str().unwrap()]);
+    assert!(text(&o).contains("head.%04d.obj"), "{}", text(&o));
+    // And the sequence itself is inspected frame by frame.
+    let pattern = dir.join("head.%04d.obj");
+    let o = hair(&["inspect", pattern.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        (
+            v["first_frame"].as_u64(),
+            v["last_frame"].as_u64(),
+            v["frames"].as_u64()
+        ),
+        (Some(1), Some(17), Some(17)),
+        "{v}"
+    );
+    assert!(
+        v["largest_vertex_displacement_m"]
+            .as_f64()
+            .is_some_and(|d| d > 0.01),
+        "{v}"
+    );
+}

@@ -41,7 +41,8 @@ pub fn load_animated(
                 file.display()
             );
         }
-        let mesh = hair_io::load_mesh(&file)?;
+        let mesh = hair_io::load_mesh(&file)
+            .map_err(|e| anyhow::anyhow!("frame {frame} of the mesh sequence {pattern:?}: {e}"))?;
         if let Some(first) = &triangles {
             let first_file = files[0].display();
             if mesh.vertices.len() != positions.first().map_or(0, Vec::len) {

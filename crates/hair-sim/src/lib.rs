@@ -29,7 +29,12 @@
 //! **collisions** with spheres,
 //! capsules and meshes (a signed distance field baked once with parry3d, or
 //! exact parry queries) with static and kinetic friction, and gentle
-//! push-out of vertices that start inside. **Volumetric effects**
+//! push-out of vertices that start inside. **Deforming characters**
+//! ([`deform`]): a mesh collider may deform over time (an animated mesh,
+//! linear in time between its frames), queried exactly at each step with
+//! friction relative to its surface velocity, and the strands' kinematic
+//! vertices are then bound to a scalp surface they ride on instead of
+//! following the rigid head. **Volumetric effects**
 //! ([`volume`]; paper 5.1, 5.2): velocity smoothing (implicit drag toward
 //! the momentum-conserving smoothed grid velocity, `f = m r (U - v)`) and
 //! density targets (`F = m k (-dE/dP)`, `E = 1/2 sum (Ds - Dt)^2`, optional

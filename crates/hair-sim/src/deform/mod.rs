@@ -12,9 +12,11 @@
 
 mod binding;
 mod collider;
+mod contacts;
 
 pub use binding::ScalpBinding;
 pub use collider::DeformingCollider;
+pub use contacts::Contact;
 
 use std::collections::HashMap;
 

@@ -2,8 +2,9 @@
 //!
 //! Each free vertex is tested in head-local coordinates at the end of the
 //! step; a vertex closer than `thickness_m` to a collider is pushed out along
-//! the collider normal and its velocity relative to the (rigidly moving)
-//! collider loses its inward normal part `Δv_n`. Coulomb friction on the
+//! the collider normal and its velocity relative to the collider (moving
+//! rigidly with the head, or, for a deforming mesh, at the surface velocity
+//! interpolated at the closest point) loses its inward normal part `Δv_n`. Coulomb friction on the
 //! tangential part `v_t`: if `|v_t| <= μ_s Δv_n` it sticks (`v_t = 0`),
 //! otherwise `v_t` shrinks by `μ_k Δv_n`; the tangential displacement of the
 //! step is corrected to match, so a sticking vertex does not creep.
