@@ -185,7 +185,7 @@ impl AnimatedMesh {
 
     /// Bounds of every frame's vertices (min, max), frame by frame.
     pub fn bounds_per_frame(&self) -> Vec<crate::Aabb> {
-        self.frames.iter().map(|f| crate::Aabb::from_points(f)).collect()
+        self.frames.iter().map(crate::Aabb::from_points).collect()
     }
 }
 

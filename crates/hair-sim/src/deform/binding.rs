@@ -79,7 +79,8 @@ impl ScalpBinding {
                 let (proj, (tri, loc)) = tm.project_local_point_and_get_location(parry_glam::to_glam(&root), false);
                 let closest = parry_glam::from_glam(proj.point);
                 let distance = (root - closest).norm();
-                if !(distance <= tolerance_m) {
+                // A NaN distance (a non-finite root) is refused too.
+                if distance.is_nan() || distance > tolerance_m {
                     return Err(format!(
                         "strand {s}: root {root:?} is {distance:.3e} m from the scalp (tolerance {tolerance_m:e} m)"
                     ));

@@ -14,6 +14,10 @@ use super::DeformingState;
 use crate::parry_glam;
 use crate::transform::V3;
 
+/// Signed distance, outward normal and surface velocity at a contact, and
+/// the clearance ([`DeformingCollider::contact`]).
+pub type SurfaceContact = (Option<(f64, V3, V3)>, f64);
+
 /// A mesh collider that deforms over time (world coordinates).
 #[derive(Debug, Clone)]
 pub struct DeformingCollider {
@@ -70,7 +74,7 @@ impl DeformingCollider {
     /// Signed distance, outward normal and surface velocity at the closest
     /// point of the surface to `p`, and a clearance (`|Δp|₁` the point may
     /// move, the surface held, and stay at least `band` away).
-    pub fn contact(&self, p: &V3, band: f64) -> (Option<(f64, V3, V3)>, f64) {
+    pub fn contact(&self, p: &V3, band: f64) -> SurfaceContact {
         let (proj, location) = self
             .mesh
             .project_local_point_and_get_location(parry_glam::to_glam(p), false);
@@ -81,7 +85,7 @@ impl DeformingCollider {
     /// mesh: `None` when the surface is farther than `max_dist` (a query
     /// that prunes the bounding-volume tree at `max_dist`, several times
     /// cheaper than the unbounded one away from the surface).
-    pub fn contact_outside(&self, p: &V3, band: f64, max_dist: f64) -> Option<(Option<(f64, V3, V3)>, f64)> {
+    pub fn contact_outside(&self, p: &V3, band: f64, max_dist: f64) -> Option<SurfaceContact> {
         let (proj, location) = self.mesh.project_local_point_and_get_location_with_max_dist(
             parry_glam::to_glam(p),
             false,
@@ -96,7 +100,7 @@ impl DeformingCollider {
         band: f64,
         proj: parry3d::query::PointProjection,
         (tri, loc): (u32, parry3d::shape::TrianglePointLocation),
-    ) -> (Option<(f64, V3, V3)>, f64) {
+    ) -> SurfaceContact {
         let closest = parry_glam::from_glam(proj.point);
         let diff = p - closest;
         let l = diff.norm();
