@@ -360,3 +360,40 @@ fn a_root_far_from_the_scalp_is_refused_naming_the_strand() {
     // The wrong number of animated meshes.
     assert!(Simulation::with_animated(&scene, &groom, &[], &[]).is_err());
 }
+
+#[test]
+fn bad_animation_and_scalp_keys_are_refused_naming_the_key() {
+    let base = "[groom.procedural]\nstrands = 4\nvertices = 4\n[[colliders]]\nkind = \"mesh\"\n";
+    let refused = |extra: &str, key: &str| {
+        let text = format!("{base}{extra}");
+        let e = hair_sim::Scene::from_toml_str(&text, "s.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key), "{extra}: {e}");
+    };
+    refused(
+        "path = \"bust.obj\"\n[colliders.animation]\nkind = \"obj_sequence\"\nfirst_frame = 1\nlast_frame = 4\n",
+        "colliders[0].animation.kind",
+    );
+    refused(
+        "path = \"bust.%04d.obj\"\n[colliders.animation]\nkind = \"obj_sequence\"\nfirst_frame = 5\nlast_frame = 4\n",
+        "colliders[0].animation.last_frame",
+    );
+    refused(
+        "path = \"bust.%04d.obj\"\n[colliders.animation]\nkind = \"obj_sequence\"\nfirst_frame = 1\nlast_frame = 4\nframe_rate = 0.0\n",
+        "frame_rate",
+    );
+    refused("path = \"head.obj\"\n[scalp]\ncollider = 0\n", "scalp.collider");
+    refused("path = \"head.obj\"\n[scalp]\n", "scalp");
+    refused(
+        "path = \"head.obj\"\n[scalp]\npath = \"scalp.obj\"\n[[head.keyframes]]\ntime_s = 0.0\n",
+        "head.keyframes",
+    );
+    let ok = format!(
+        "{base}path = \"bust.%04d.obj\"\n[colliders.animation]\nkind = \"obj_sequence\"\nfirst_frame = 1\nlast_frame = 4\n"
+    );
+    let s = hair_sim::Scene::from_toml_str(&ok, "s.toml").unwrap();
+    assert_eq!(s.deforming_colliders(), vec![0]);
+    assert!(s.mesh_paths().is_empty());
+    assert_eq!(s.animated_mesh_sources().len(), 1);
+}
