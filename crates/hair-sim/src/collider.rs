@@ -7,6 +7,8 @@ use hair_core::TriangleMesh;
 use parry3d::shape::TriMesh;
 use rayon::prelude::*;
 
+pub use crate::deform::Contact;
+use crate::deform::DeformingCollider;
 use crate::parry_glam;
 use crate::transform::V3;
 
@@ -236,6 +238,9 @@ pub enum ColliderShape {
         /// Query parry exactly instead of sampling the field.
         exact: bool,
     },
+    /// A closed triangle mesh that deforms over time, in world coordinates,
+    /// queried exactly ([`DeformingCollider`]).
+    Deforming(Box<DeformingCollider>),
 }
 
 impl ColliderShape {
@@ -308,7 +313,33 @@ impl ColliderShape {
                 let clearance = if d > band { (d - band) / sdf.lipschitz } else { 0.0 };
                 (g.try_normalize(1e-12).map(|n| (d, n)), clearance)
             }
+            Self::Deforming(c) => {
+                let (q, clearance) = c.contact(p, band);
+                (q.map(|(d, n, _)| (d, n)), clearance)
+            }
         }
+    }
+
+    /// [`ColliderShape::query_with_clearance`] with the surface velocity of
+    /// a deforming mesh.
+    #[inline]
+    pub fn contact_with_clearance(&self, p: &V3, band: f64) -> (Option<Contact>, f64) {
+        if let Self::Deforming(c) = self {
+            let (q, clearance) = c.contact(p, band);
+            let contact = q.map(|(distance, normal, v)| Contact {
+                distance,
+                normal,
+                velocity: Some(v),
+            });
+            return (contact, clearance);
+        }
+        let (q, clearance) = self.query_with_clearance(p, band);
+        let contact = q.map(|(distance, normal)| Contact {
+            distance,
+            normal,
+            velocity: None,
+        });
+        (contact, clearance)
     }
 }
 

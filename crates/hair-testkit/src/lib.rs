@@ -22,6 +22,7 @@
 //! crate under test, whose types do not match the first's).
 
 pub mod data;
+pub mod deforming;
 pub mod files;
 pub mod grids;
 pub mod logs;
@@ -29,6 +30,7 @@ pub mod meshes;
 pub mod mutation;
 pub mod scenes;
 pub mod shapes;
+pub mod skinning;
 pub mod states;
 pub mod strands;
 pub mod threads;
