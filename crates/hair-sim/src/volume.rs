@@ -87,12 +87,65 @@ pub struct VolumeFields {
     pub smoothing_guard: f64,
     /// `-dE/dP_i`, per metre (multiply by `m_i k` for a force).
     pub target_gradient: Vec<V3>,
-    /// Gauss-Newton self-stiffness of `E` per particle, per m² (multiply by `m_i k`).
-    pub target_stiffness: Vec<M3>,
+    /// Where each particle sits in the target grid, what its Gauss-Newton
+    /// self-stiffness is computed from ([`VolumeFields::target_stiffness`]):
+    /// 16 bytes a particle instead of a 72-byte matrix written and read
+    /// back every step.
+    pub target_cells: Vec<TargetCell>,
+    /// Cell size of the target grid as the grid holds it (`f32`), metres.
+    pub target_grid_cell: f32,
     /// `E` at the start of the step on the current grid.
     pub target_energy: Option<f64>,
     /// Cell size of the current target grid, metres.
     pub target_cell_m: Option<f64>,
+}
+
+impl VolumeFields {
+    /// Gauss-Newton self-stiffness of `E` at particle `i`, per m² (multiply
+    /// by `m_i k`); `None` when the step computed no target fields.
+    pub fn target_stiffness(&self, i: usize) -> Option<M3> {
+        self.target_cells
+            .get(i)
+            .map(|c| c.stiffness(self.target_grid_cell))
+    }
+}
+
+/// A particle's place in the density target's grid: its cell fractions and
+/// the simulated density interpolated there.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TargetCell {
+    /// Position within its cell, each component in `[0, 1)`.
+    pub frac: [f32; 3],
+    /// Simulated density at the particle.
+    pub density: f32,
+}
+
+impl TargetCell {
+    /// Gauss-Newton self-stiffness of `E` per m² on a grid of cell `h_m`:
+    /// the particle's own splat's `sum_v grad w grad wᵀ / h²`, times the
+    /// local density (at least 1, standing for the cell's collective mode).
+    pub fn stiffness(&self, h_m: f32) -> M3 {
+        let f = self.frac.map(f64::from);
+        // sum over the two corners along an axis of w^2, and of ±w.
+        let s = f.map(|f| (1.0 - f) * (1.0 - f) + f * f);
+        let d = f.map(|f| 2.0 * f - 1.0);
+        let h = f64::from(h_m);
+        let local = f64::from(self.density).max(1.0);
+        let k = local / (h * h);
+        let diag = |a: usize, b: usize| 2.0 * s[a] * s[b] * k;
+        let off = |a: usize, b: usize, c: usize| d[a] * d[b] * s[c] * k;
+        M3::new(
+            diag(1, 2),
+            off(0, 1, 2),
+            off(0, 2, 1),
+            off(0, 1, 2),
+            diag(0, 2),
+            off(1, 2, 0),
+            off(0, 2, 1),
+            off(1, 2, 0),
+            diag(0, 1),
+        )
+    }
 }
 
 /// How often grids were built (for tests and reports: a scene that needs no

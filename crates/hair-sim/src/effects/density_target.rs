@@ -151,14 +151,15 @@ impl Effect for DensityTarget {
             return;
         };
         let r = s.first_vertex..s.first_vertex + s.x.len();
-        let (Some(g), Some(k)) = (vol.target_gradient.get(r.clone()), vol.target_stiffness.get(r)) else {
+        let (Some(g), Some(cells)) = (vol.target_gradient.get(r.clone()), vol.target_cells.get(r)) else {
             return;
         };
         let zero = M3::zeros();
         for i in 0..s.x.len() {
             let c = self.strength * s.mass[i];
             sys.force[i] += g[i] * c;
-            sys.add_diagonal(i, &(k[i] * c), &zero, &s.v[i]);
+            let k = cells[i].stiffness(vol.target_grid_cell);
+            sys.add_diagonal(i, &(k * c), &zero, &s.v[i]);
         }
     }
 }

@@ -5,16 +5,16 @@ use std::time::Instant;
 
 use hair_core::{Aabb, Vec3};
 use hair_grid::{
-    BlockReader, CellPoint, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid,
-    density_target_energy, filter_121_into, interpolate, target_force_at,
+    BlockReader, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
+    filter_121_into, interpolate, target_force_at,
 };
 use rayon::prelude::*;
 
 use super::{
-    GridCounters, GridStep, REFINE_PATIENCE, REFINE_TOLERANCE, TargetSchedule, VolumeFields, VolumeUse,
+    GridCounters, GridStep, REFINE_PATIENCE, REFINE_TOLERANCE, TargetCell, TargetSchedule, VolumeFields,
+    VolumeUse,
 };
 use crate::SimError;
-use crate::system::M3;
 use crate::transform::V3;
 
 /// Particles per parallel work item of the reductions (fixed, for determinism).
@@ -60,8 +60,11 @@ pub(crate) struct Volume {
     density: SparseGrid,
     x32: Vec<Vec3>,
     v32: Vec<Vec3>,
-    /// (block key, particle) pairs of the last smoothing step, re-sorted each step.
+    /// (block key, particle) pairs of the last step's smoothing grid, kept
+    /// to be re-sorted (see [`visit_order`]).
     sample_order: Vec<(u64, u32)>,
+    /// The same for the density target's grid when its cell is not the smoothing's.
+    target_order: Vec<(u64, u32)>,
     fields: VolumeFields,
     counters: GridCounters,
 }
@@ -177,6 +180,7 @@ impl Volume {
             x32: Vec::new(),
             v32: Vec::new(),
             sample_order: Vec::new(),
+            target_order: Vec::new(),
             fields: VolumeFields {
                 smoothing_guard: 1.0,
                 ..VolumeFields::default()
@@ -299,8 +303,8 @@ impl Volume {
                 .map_err(|e| grid_error("smoothing", e))?;
             lap.to(&mut out.parts.smoothing_s);
             let smooth = if passes == 0 { &self.velocity } else { &self.smooth };
-            sort_by_block(&g, &self.x32, &mut self.sample_order);
-            let sampled = sample_in_block_order(smooth, &self.x32, v, &self.sample_order);
+            let order = visit_order(&self.velocity.density, 4, &self.x32, &mut self.sample_order);
+            let sampled = sample_velocities(smooth, &self.x32, v, order);
             let (targets, guard) = momentum_conserving_targets(sampled, v, mass);
             self.fields.smoothing_target = targets;
             self.fields.smoothing_guard = guard;
@@ -340,11 +344,16 @@ impl Volume {
             let target = self.target_grids[level].as_ref().ok_or_else(missing_target)?;
             let e = density_target_energy(sim, target).map_err(|e| grid_error("density_target", e))?;
             // The smoothing's block order when the grids agree; no second sort otherwise.
-            let order = (shared_cell == Some(cell as f32)).then_some(self.sample_order.as_slice());
-            let (gradient, stiffness) =
+            let order = if shared_cell == Some(cell as f32) {
+                visit_order(sim, 4, &self.x32, &mut self.sample_order)
+            } else {
+                visit_order(sim, 2, &self.x32, &mut self.target_order)
+            };
+            let (gradient, cells) =
                 target_fields(sim, target, &self.x32, order).map_err(|e| grid_error("density_target", e))?;
             self.fields.target_gradient = gradient;
-            self.fields.target_stiffness = stiffness;
+            self.fields.target_cells = cells;
+            self.fields.target_grid_cell = g.cell_size();
             self.fields.target_energy = Some(e);
             self.fields.target_cell_m = Some(cell);
             self.advance_schedule(cfg, e);
@@ -464,6 +473,31 @@ fn block_key(g: &GridGeometry, p: &Vec3) -> u64 {
     })
 }
 
+/// Bytes of grid data above which particles are visited in block order: the
+/// grids read per particle no longer fit in cache, and reading each block
+/// once (after a sort) beats reading the particles in order. Below it the
+/// sort and the scattered particle reads cost more than they save: a
+/// Sintel groom at 1 cm cells spans about 60 blocks, at 2 mm some 1,600.
+const BLOCK_ORDER_MIN_BYTES: usize = 4 << 20;
+
+/// The order to visit the particles `x` in when each reads `grids` grids
+/// of `grid`'s geometry and extent: `None` (strand order) for small grids,
+/// else `order` sorted by block ([`sort_by_block`]). A choice of speed only:
+/// the results do not depend on it.
+fn visit_order<'o>(
+    grid: &SparseGrid,
+    grids: usize,
+    x: &[Vec3],
+    order: &'o mut Vec<(u64, u32)>,
+) -> Option<&'o [(u64, u32)]> {
+    let bytes = grids * grid.active_block_count() * std::mem::size_of::<hair_grid::Block>();
+    if bytes < BLOCK_ORDER_MIN_BYTES {
+        return None;
+    }
+    sort_by_block(grid.geometry(), x, order);
+    Some(order)
+}
+
 /// Sorts `order` (block key, particle) by the 8^3 block of `geometry` each
 /// particle of `x` falls in. The previous step's order is kept: it is nearly
 /// sorted again after a step.
@@ -516,16 +550,16 @@ fn map_in_order<S, T: Copy + Send>(
 }
 
 /// The smoothed grid velocity at every particle (its own velocity where the
-/// grid has no density around it), sampled in block order `order`.
-fn sample_in_block_order(
+/// grid has no density around it), visited in `order` ([`map_in_order`]).
+fn sample_velocities(
     grid: &VelocityGrid<SparseGrid>,
     x: &[Vec3],
     v: &[V3],
-    order: &[(u64, u32)],
+    order: Option<&[(u64, u32)]>,
 ) -> Vec<V3> {
     map_in_order(
         x.len(),
-        Some(order),
+        order,
         V3::zeros(),
         || VelocitySampler::new(grid),
         |s, i| s.sample(&x[i]).map_or(v[i], |u| u.cast()),
@@ -535,14 +569,14 @@ fn sample_in_block_order(
 /// The density target's fields at every particle, in `order` (see
 /// [`map_in_order`]):
 /// `-dE/dP_i` (hair-grid's [`hair_grid::density_target_forces`]) and the
-/// Gauss-Newton self-stiffness ([`self_stiffness`]), both from one read of
-/// the particle's cell in each grid. A particle off the grid is an error.
+/// particle's [`TargetCell`], both from one read of the particle's cell in
+/// each grid. A particle off the grid is an error.
 fn target_fields(
     sim: &SparseGrid,
     target: &SparseGrid,
     x: &[Vec3],
     order: Option<&[(u64, u32)]>,
-) -> Result<(Vec<V3>, Vec<M3>), GridError> {
+) -> Result<(Vec<V3>, Vec<TargetCell>), GridError> {
     sim.geometry().check_same(target.geometry())?;
     let g = *sim.geometry();
     let inv_h = 1.0 / g.cell_size();
@@ -555,7 +589,11 @@ fn target_fields(
             let c = g.locate(&x[i])?;
             let s = rs.cell_values(c.lower);
             let f = target_force_at(&c, &s, &rt.cell_values(c.lower), inv_h);
-            Some((f.cast(), self_stiffness(&g, &c, interpolate(&c, &s))))
+            let cell = TargetCell {
+                frac: c.frac,
+                density: interpolate(&c, &s),
+            };
+            Some((f.cast(), cell))
         },
     );
     if let Some(i) = fields.iter().position(Option::is_none) {
@@ -627,32 +665,6 @@ fn missing_target() -> SimError {
     }
 }
 
-/// Gauss-Newton self-stiffness of `E` at a particle in cell `c`, per m²: its
-/// own splat's `sum_v grad w grad wᵀ / h²`, times the local simulated
-/// density `density` (at least 1).
-fn self_stiffness(g: &GridGeometry, c: &CellPoint, density: f32) -> M3 {
-    let f = c.frac.map(f64::from);
-    // sum over the two corners along an axis of w^2, and of ±w.
-    let s = f.map(|f| (1.0 - f) * (1.0 - f) + f * f);
-    let d = f.map(|f| 2.0 * f - 1.0);
-    let h = f64::from(g.cell_size());
-    let local = f64::from(density).max(1.0);
-    let k = local / (h * h);
-    let diag = |a: usize, b: usize| 2.0 * s[a] * s[b] * k;
-    let off = |a: usize, b: usize, c: usize| d[a] * d[b] * s[c] * k;
-    M3::new(
-        diag(1, 2),
-        off(0, 1, 2),
-        off(0, 2, 1),
-        off(0, 1, 2),
-        diag(0, 2),
-        off(1, 2, 0),
-        off(0, 2, 1),
-        off(1, 2, 0),
-        diag(0, 1),
-    )
-}
-
 /// Sums over fixed chunks, in chunk order (bit-identical for any thread count).
 fn chunked_sum<T: Sync>(items: &[T], mass: &[f64], f: impl Fn(&T, f64) -> [f64; 4] + Sync) -> [f64; 4] {
     let parts: Vec<[f64; 4]> = items
@@ -711,6 +723,7 @@ pub fn momentum_conserving_targets(mut sampled: Vec<V3>, v: &[V3], mass: &[f64])
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::system::M3;
 
     #[test]
     fn targets_keep_momentum_and_spread() {
@@ -789,7 +802,8 @@ mod tests {
             // The second pass reuses (and re-sorts) the first pass's order.
             let moved: Vec<Vec3> = pts.iter().map(|p| p + Vec3::new(shift, 0.0, 0.0)).collect();
             sort_by_block(grid.density.geometry(), &moved, &mut order);
-            let got = sample_in_block_order(&grid, &moved, &v64, &order);
+            let got = sample_velocities(&grid, &moved, &v64, Some(&order));
+            assert_eq!(got, sample_velocities(&grid, &moved, &v64, None));
             let want: Vec<V3> = moved
                 .iter()
                 .zip(&v64)
@@ -841,10 +855,17 @@ mod tests {
     fn self_stiffness_is_symmetric_psd_and_scales_with_cell() {
         let g = GridGeometry::new(Vec3::zeros(), 0.01).unwrap();
         let c = g.locate(&Vec3::new(0.0123, 0.0371, -0.0052)).unwrap();
+        let at = |density| {
+            TargetCell {
+                frac: c.frac,
+                density,
+            }
+            .stiffness(g.cell_size())
+        };
         // An empty grid: the local density is floored at 1.
-        let k = self_stiffness(&g, &c, 0.0);
-        assert_eq!(k, self_stiffness(&g, &c, 1.0));
-        assert!((self_stiffness(&g, &c, 3.0) - k * 3.0).amax() < 1e-12 * k.amax());
+        let k = at(0.0);
+        assert_eq!(k, at(1.0));
+        assert!((at(3.0) - k * 3.0).amax() < 1e-12 * k.amax());
         assert_eq!(k, k.transpose());
         let e = k.symmetric_eigenvalues();
         assert!(e.iter().all(|&x| x >= -1e-9), "{e}");
