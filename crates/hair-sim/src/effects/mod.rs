@@ -273,6 +273,13 @@ pub trait Effect: Send + Sync + std::fmt::Debug {
         counts
     }
 
+    /// Called once at the start of every step, before any force, with the
+    /// step's start time and positions: for what a step's forces share (the
+    /// wind's turbulence lattice). Whatever it keeps must be a function of
+    /// these alone, so that results stay a function of the state (a resumed
+    /// run equals an uninterrupted one).
+    fn begin_step(&mut self, _time_s: f64, _x: &[V3]) {}
+
     /// Sets the effect's per-vertex state for strands just placed.
     fn place(&mut self, _strands: &PlacedStrands<'_>) {}
 

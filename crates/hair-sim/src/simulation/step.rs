@@ -267,6 +267,17 @@ impl Simulation {
             Some(vol) => vol.prepare(&self.x, &self.v, &self.model.mass)?,
             None => GridStep::default(),
         };
+        // Each force effect's start-of-step work is part of its force time.
+        let mut begin_s = [0.0; MAX_TIMED_EFFECTS];
+        let mut force_index = 0;
+        for e in &mut self.effects {
+            let started = Instant::now();
+            e.begin_step(t, &self.x);
+            if e.phase() == Phase::Force {
+                begin_s[force_index.min(MAX_TIMED_EFFECTS - 1)] += started.elapsed().as_secs_f64();
+                force_index += 1;
+            }
+        }
         let ctx = StepContext {
             time_s: t,
             dt_s: h,
@@ -294,7 +305,11 @@ impl Simulation {
             measure_residual: energies,
         };
         let mut parts = split_chunks(&self.chunks, &mut self.x, &mut self.v);
-        let solve = self.solver.advance(&input, &mut parts)?;
+        let mut solve = self.solver.advance(&input, &mut parts)?;
+        for (t, b) in solve.times.effect_forces_s.iter_mut().zip(begin_s) {
+            *t += b;
+            solve.times.forces_s += b;
+        }
         let post = Post {
             ctx: &ctx,
             projections: &projections,
