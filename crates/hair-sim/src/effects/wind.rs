@@ -164,7 +164,7 @@ impl GustLattice {
         for k in 0..3 {
             let a = (lo[k] / spacing_m).floor() - 1.0;
             let b = (hi[k] / spacing_m).ceil() + 1.0;
-            if !(b - a < max_nodes as f64) {
+            if b - a >= max_nodes as f64 {
                 return None;
             }
             first[k] = a as i64;
