@@ -248,6 +248,7 @@ pub(crate) fn fill_fresh(slots: &mut [Block], indices: &[(usize, bool)], backgro
 #[derive(Debug)]
 pub struct BlockReader<'a, G: Grid + ?Sized> {
     grid: &'a G,
+    background: f32,
     base: Option<BlockCoord>,
     /// Block `base + (k & 1, k >> 1 & 1, k >> 2)` in slot `k`; the outer
     /// `None` until it is looked up.
@@ -259,6 +260,7 @@ impl<'a, G: Grid + ?Sized> BlockReader<'a, G> {
     pub fn new(grid: &'a G) -> Self {
         BlockReader {
             grid,
+            background: grid.background(),
             base: None,
             slots: [None; 8],
         }
@@ -284,7 +286,7 @@ impl<'a, G: Grid + ?Sized> BlockReader<'a, G> {
             self.base = Some(base);
             self.slots = [None; 8];
         }
-        let bg = self.grid.background();
+        let bg = self.background;
         let l = lower.map(|c| (c & 7) as usize);
         if l.iter().all(|&c| c != 7) {
             return match self.slot(base, 0) {

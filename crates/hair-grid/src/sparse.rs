@@ -88,10 +88,12 @@ impl SparseGrid {
 }
 
 impl Grid for SparseGrid {
+    #[inline]
     fn geometry(&self) -> &GridGeometry {
         &self.geometry
     }
 
+    #[inline]
     fn background(&self) -> f32 {
         self.background
     }
