@@ -279,7 +279,7 @@ impl<'a, G: Grid + ?Sized> BlockReader<'a, G> {
     }
 
     /// [`Grid::cell_values`], through the cache.
-    #[inline]
+    #[inline(always)]
     pub fn cell_values(&mut self, lower: Vertex) -> [f32; 8] {
         let base = block_of(lower);
         if self.base != Some(base) {
@@ -306,20 +306,26 @@ impl<'a, G: Grid + ?Sized> BlockReader<'a, G> {
                 }
             };
         }
-        let mut out = [bg; 8];
+        self.straddling(base, l)
+    }
+
+    /// [`Self::cell_values`] of a cell on a block's upper faces (a third
+    /// of the cells of 8^3 blocks), out of line so that the common case
+    /// inlines into its callers.
+    #[inline(never)]
+    fn straddling(&mut self, base: BlockCoord, l: [usize; 3]) -> [f32; 8] {
+        // Per axis, the (neighbour bit, local coordinate) of the lower and
+        // upper corner: the upper one is in the next block when l is 7.
+        let step = |a: usize| -> [(usize, usize); 2] {
+            let up = if l[a] == 7 { (1 << a, 0) } else { (0, l[a] + 1) };
+            [(0, l[a]), up]
+        };
+        let (sx, sy, sz) = (step(0), step(1), step(2));
+        let mut out = [self.background; 8];
         for (c, o) in out.iter_mut().enumerate() {
-            let d = [c & 1, (c >> 1) & 1, c >> 2];
-            let (mut k, mut local) = (0, 0);
-            for a in 0..3 {
-                let x = l[a] + d[a];
-                if x == 8 {
-                    k |= 1 << a;
-                } else {
-                    local += x << (3 * a);
-                }
-            }
-            if let Some(b) = self.slot(base, k) {
-                *o = b[local];
+            let (x, y, z) = (sx[c & 1], sy[(c >> 1) & 1], sz[c >> 2]);
+            if let Some(b) = self.slot(base, x.0 | y.0 | z.0) {
+                *o = b[x.1 | (y.1 << 3) | (z.1 << 6)];
             }
         }
         out

@@ -628,7 +628,13 @@ impl<'a> VelocitySampler<'a> {
         let c = self.geometry.locate(p_world)?;
         let w = c.weights();
         let d = self.density.cell_values(c.lower);
-        let m = self.momentum.each_mut().map(|r| r.cell_values(c.lower));
+        // Three plain calls rather than an array map, which does not inline.
+        let [m0, m1, m2] = &mut self.momentum;
+        let m = [
+            m0.cell_values(c.lower),
+            m1.cell_values(c.lower),
+            m2.cell_values(c.lower),
+        ];
         hair_grid::corner_velocity(&w, &d, &m)
     }
 }
