@@ -152,14 +152,14 @@ fn run_case(case: &Case, groom: &Groom, mesh: Option<&TriangleMesh>, frames: usi
 
 /// The parts of the grids stage that took any time over `steps` steps, per
 /// step: `splat 1.2, sampling 3.4`.
-fn grid_parts(t: &GridTimes, steps: u32) -> String {
+pub(super) fn grid_parts(t: &GridTimes, steps: f64) -> String {
     let parts: Vec<String> = t
         .parts()
         .into_iter()
         .filter(|(_, x)| *x > 0.0)
         .map(|(k, x)| {
             let name = k.trim_start_matches("grids.").trim_end_matches("_s");
-            format!("{name} {}", ms(x / f64::from(steps.max(1))))
+            format!("{name} {}", ms(x / steps.max(1.0)))
         })
         .collect();
     if parts.is_empty() {
@@ -204,7 +204,7 @@ pub fn effect_costs(
                     ms(step),
                     extra,
                     ms(run.grids_s),
-                    grid_parts(&run.grid_parts, run.steps),
+                    grid_parts(&run.grid_parts, f64::from(run.steps)),
                     format!("{:.1e}", run.residual),
                 ]
             }

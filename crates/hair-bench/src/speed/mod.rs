@@ -12,6 +12,8 @@
 mod deforming;
 mod effects;
 mod stages;
+#[cfg(feature = "volumetric")]
+mod volumetric;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -158,6 +160,10 @@ pub fn run(out: &Path, effort: Effort) -> Result<SpeedReport> {
     md += &stages::sdf(&subjects, effort)?;
     md += &stages::simulation(&subjects, effort)?;
     md += &deforming::deforming_cost(&subjects, effort)?;
+    #[cfg(feature = "volumetric")]
+    {
+        md += &volumetric::volumetric_cost(&subjects, effort)?;
+    }
     if let Some(s) = subjects.first() {
         md += &effects::effect_costs(&s.groom, s.mesh.as_ref(), 0.002, effort)?;
     }
