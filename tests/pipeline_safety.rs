@@ -241,10 +241,28 @@ fn simulate_replay_and_render_print_json_when_asked() {
     assert!(v[0]["curves"].as_u64().unwrap() > 0);
 }
 
+/// Writes the skinned Sintel bust that `scenes/sintel_skinned.toml` reads
+/// (what the README's `skin_sintel` command makes) when it is not there yet.
+fn make_skinned_bust(scenes: &Path, data: &Path) {
+    let dir = scenes.join("sintel-skinned");
+    if dir.join("bust.0049.obj").is_file() {
+        return;
+    }
+    let mesh = hair::io::load_mesh(data.join("sintel/sintel-collider.obj")).unwrap();
+    let rig = &hair_testkit::skinning::BustRig::SINTEL;
+    let anim = hair_testkit::skinning::skinned_bust(&mesh, rig, 49, 24.0);
+    std::fs::create_dir_all(&dir).unwrap();
+    hair::pipeline::sequence::save_obj_sequence(&anim, &dir, "bust.%04d.obj", 1).unwrap();
+}
+
 #[test]
 fn every_scene_in_scenes_runs_as_shipped() {
     let dir = hair_testkit::files::scratch("safety", "scenes");
-    let scenes = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes")).unwrap();
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes"));
+    if let Some(data) = hair_testkit::data::data_dir() {
+        make_skinned_bust(root, &data);
+    }
+    let scenes = std::fs::read_dir(root).unwrap();
     let mut ran = 0;
     for entry in scenes {
         let path = entry.unwrap().path();
