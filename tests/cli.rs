@@ -1,26 +1,16 @@
 //! End-to-end tests of the `hair` binary: the demo on a fresh clone, the log
 //! it writes read back, determinism across thread counts, and clear errors.
 
+use hair_testkit::cli::text;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn hair(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hair"))
-        .args(args)
-        .output()
-        .expect("the hair binary runs")
+    hair_testkit::cli::run(env!("CARGO_BIN_EXE_hair"), args)
 }
 
 fn scratch(name: &str) -> PathBuf {
     hair_testkit::files::scratch("cli", name)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 #[test]

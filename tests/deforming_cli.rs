@@ -4,23 +4,13 @@
 //! naming the file and the frame, without a panic.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
+use hair_testkit::cli::text;
 use hair_testkit::deforming::{ELLIPSOID_CENTER, deforming_head, groom_on_mesh};
 
 fn hair(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hair"))
-        .args(args)
-        .output()
-        .expect("the hair binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    hair_testkit::cli::run(env!("CARGO_BIN_EXE_hair"), args)
 }
 
 /// Writes the head sequence (frames 1..=17), a groom on it and a scene

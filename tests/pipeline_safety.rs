@@ -3,28 +3,14 @@
 //! log to resume, a closed pipe is no crash, summaries come as JSON, and
 //! every scene shipped in `scenes/` runs as it is.
 
+use hair_testkit::cli::{arg as s, text};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 fn hair(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hair"))
-        .args(args)
-        .output()
-        .expect("the hair binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
+    hair_testkit::cli::run(env!("CARGO_BIN_EXE_hair"), args)
 }
 
 const PROCEDURAL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/procedural.toml");

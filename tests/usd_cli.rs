@@ -3,28 +3,14 @@
 //! back through the library, and a `.usda` groom simulated from a scene.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use hair::io::log::FrameLogReader;
 use hair::io::{UsdReadOptions, parse_usd_mesh_animation};
+use hair_testkit::cli::{arg as s, text};
 
 fn hair(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hair"))
-        .args(args)
-        .output()
-        .expect("the hair binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
+    hair_testkit::cli::run(env!("CARGO_BIN_EXE_hair"), args)
 }
 
 const PROCEDURAL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/procedural.toml");

@@ -21,6 +21,7 @@
 //! from other crates (a dev-dependency cycle links a second copy of the
 //! crate under test, whose types do not match the first's).
 
+pub mod cli;
 pub mod data;
 pub mod deforming;
 pub mod files;
