@@ -126,13 +126,7 @@ pub fn print_report(r: &RunReport, out: &std::path::Path) -> Result<()> {
         out!("forces by effect (s): {forces}");
     }
     if t.grids_s > 0.0 {
-        let grids = parts(
-            &mut t
-                .grid_parts
-                .parts()
-                .into_iter()
-                .map(|(k, x)| (k.trim_start_matches("grids.").trim_end_matches("_s"), x)),
-        );
+        let grids = parts(&mut t.grid_parts.parts().into_iter());
         out!("grids by part (s): {grids}");
     }
     if let Some(s) = &r.last {
@@ -190,7 +184,7 @@ pub fn report_json(r: &RunReport, out: &Path) -> Value {
         },
         "forces_by_effect_s": t.forces_by_effect().map(|(k, x)| (k.to_owned(), json!(x))).collect::<serde_json::Map<_, _>>(),
         "grids_by_part_s": t.grid_parts.parts().into_iter()
-            .map(|(k, x)| (k.trim_start_matches("grids.").trim_end_matches("_s").to_owned(), json!(x)))
+            .map(|(k, x)| (k.to_owned(), json!(x)))
             .collect::<serde_json::Map<_, _>>(),
         "last_frame": r.last.as_ref().map(|s| json!({
             "kinetic_energy_j": s.kinetic_energy_j, "max_speed_m_s": s.max_speed_m_s,

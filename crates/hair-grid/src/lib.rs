@@ -126,7 +126,7 @@ pub use grid::{
     block_vertex, local_index,
 };
 pub use npy::{save_npy, write_npy};
-pub use sample::{interpolate, sample, sample_gradient, sample_gradient_many, sample_many};
+pub use sample::{collect_located, interpolate, sample, sample_gradient, sample_gradient_many, sample_many};
 pub use smooth::{filter_121, filter_121_into, passes_for_radius, smooth};
 pub use sparse::SparseGrid;
 pub use splat::{SplatPhase, Splatter, splat_density, splat_density_direct, splat_momentum};

@@ -63,7 +63,10 @@ pub fn sample_gradient_many<G: Grid>(grid: &G, points_world: &[Vec3]) -> Result<
     collect_located(grid, points_world, out)
 }
 
-pub(crate) fn collect_located<G: Grid, T>(
+/// The values of `out` (one per point of `points_world`, `None` where a
+/// point could not be located in `grid`), or the error naming the first
+/// point that could not: for callers that sample points their own way.
+pub fn collect_located<G: Grid, T>(
     grid: &G,
     points_world: &[Vec3],
     out: Vec<Option<T>>,

@@ -209,16 +209,17 @@ pub struct GridTimes {
 }
 
 impl GridTimes {
-    /// Names (the timing channel's keys) and seconds of each part.
+    /// Names and seconds of each part (the timing channel's keys are
+    /// `grids.NAME_s`).
     pub fn parts(&self) -> [(&'static str, f64); 7] {
         [
-            ("grids.prepare_s", self.prepare_s),
-            ("grids.splat_s", self.splat_s),
-            ("grids.smoothing_s", self.smoothing_s),
-            ("grids.sampling_s", self.sampling_s),
-            ("grids.target_build_s", self.target_build_s),
-            ("grids.target_s", self.target_s),
-            ("grids.report_s", self.report_s),
+            ("prepare", self.prepare_s),
+            ("splat", self.splat_s),
+            ("smoothing", self.smoothing_s),
+            ("sampling", self.sampling_s),
+            ("target_build", self.target_build_s),
+            ("target", self.target_s),
+            ("report", self.report_s),
         ]
     }
 }

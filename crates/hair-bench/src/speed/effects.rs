@@ -157,10 +157,7 @@ pub(super) fn grid_parts(t: &GridTimes, steps: f64) -> String {
         .parts()
         .into_iter()
         .filter(|(_, x)| *x > 0.0)
-        .map(|(k, x)| {
-            let name = k.trim_start_matches("grids.").trim_end_matches("_s");
-            format!("{name} {}", ms(x / steps.max(1.0)))
-        })
+        .map(|(name, x)| format!("{name} {}", ms(x / steps.max(1.0))))
         .collect();
     if parts.is_empty() {
         "-".into()

@@ -212,7 +212,12 @@ impl FrameStats {
         .map(|(k, x)| (k.to_owned(), x))
         .collect();
         if t.grids_s > 0.0 {
-            v.extend(t.grid_parts.parts().into_iter().map(|(k, x)| (k.to_owned(), x)));
+            v.extend(
+                t.grid_parts
+                    .parts()
+                    .into_iter()
+                    .map(|(k, x)| (format!("grids.{k}_s"), x)),
+            );
         }
         v.extend(t.forces_by_effect().map(|(k, x)| (format!("forces.{k}_s"), x)));
         v

@@ -5,8 +5,8 @@ use std::time::Instant;
 
 use hair_core::{Aabb, Vec3};
 use hair_grid::{
-    BlockReader, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, density_target_energy,
-    filter_121_into, interpolate, target_force_at,
+    BlockReader, Grid, GridError, GridGeometry, SparseGrid, Splatter, VelocityGrid, collect_located,
+    density_target_energy, filter_121_into, interpolate, target_force_at,
 };
 use rayon::prelude::*;
 
@@ -596,11 +596,7 @@ fn target_fields(
             Some((f.cast(), cell))
         },
     );
-    if let Some(i) = fields.iter().position(Option::is_none) {
-        g.try_locate(i, &x[i])?;
-        return Err(GridError::BadVertex([0; 3]));
-    }
-    Ok(fields.into_iter().flatten().unzip())
+    Ok(collect_located(sim, x, fields)?.into_iter().unzip())
 }
 
 /// [`VelocityGrid::sample_velocity`] for points visited in block order,
